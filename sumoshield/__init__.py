@@ -1,0 +1,3 @@
+"""sumoshield: delay-resilient safety shields for SUMO traffic simulations."""
+
+__version__ = "0.1.0"
