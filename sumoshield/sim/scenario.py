@@ -1,0 +1,505 @@
+"""Typed, validated scenario configuration (TOML into frozen dataclasses).
+
+A scenario names the network, the SUMO step and the decision period, the ego
+(route, vehicle type and the reckless agent's target speed), the other road users
+as flows with a density knob, the observation delay and the shield spec. Every key
+carries its unit in its name. Any unknown or mistyped key, wrong type, value out of
+range, missing network or a decision period that is not a whole multiple of the
+step raises :class:`~sumoshield.errors.ConfigError` with one line naming the file
+and the key, e.g.::
+
+    The 'delay_steps' parameter of scenario intersection.toml must be an int in
+    [0, 8]. Got -1 instead.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Final, NoReturn, TypeVar
+
+from sumoshield.errors import ConfigError
+from sumoshield.sim import files
+
+MAX_DELAY_STEPS: Final[int] = 8
+"""Largest observation delay (in decision steps) a scenario may ask for."""
+
+_E = TypeVar("_E", bound=enum.Enum)
+
+
+class DelayMode(enum.Enum):
+    """How the delay injector delays observations."""
+
+    FIXED = "fixed"
+    """Every observation arrives exactly ``delay_steps`` decision steps late."""
+    RANDOM = "random"
+    """Each observation arrives after a seeded random delay in [0, delay_steps]."""
+    DROP = "drop"
+    """Fixed delay, and each observation is lost with ``drop_probability``."""
+
+
+class RoadUserKind(enum.Enum):
+    """The kind of a road user (one game per kind)."""
+
+    VEHICLE = "vehicle"
+    PERSON = "person"
+
+
+@dataclass(frozen=True, slots=True)
+class EgoSpec:
+    """The ego vehicle: route, departure, vehicle type and reckless target speed.
+
+    Attributes:
+        route: Edge ids the ego drives, in order.
+        depart_s: Departure time.
+        depart_speed_mps: Speed at insertion.
+        length_m: Vehicle length (SUMO's ``length``).
+        width_m: Vehicle width (SUMO's ``width``).
+        max_speed_mps: Hard speed cap (SUMO's ``maxSpeed``).
+        accel_mps2: Largest acceleration of the game's "accelerate" action.
+        decel_mps2: Deceleration of the game's "brake" action.
+        emergency_decel_mps2: Largest possible deceleration (emergency braking).
+        target_speed_mps: The reckless agent's desired speed.
+    """
+
+    route: tuple[str, ...]
+    depart_s: float
+    depart_speed_mps: float
+    length_m: float
+    width_m: float
+    max_speed_mps: float
+    accel_mps2: float
+    decel_mps2: float
+    emergency_decel_mps2: float
+    target_speed_mps: float
+
+
+@dataclass(frozen=True, slots=True)
+class FlowSpec:
+    """A stream of other road users along one route (one direction).
+
+    Speeds: SUMO draws each road user's speed factor from
+    ``normc(1, speed_dev, 0.2, speed_factor_max)``; its desired speed is at most
+    ``max_speed_mps * speed_factor_max``, and the vType's hard cap ``maxSpeed`` is
+    set to exactly that value, so :attr:`top_speed_mps` bounds every speed SUMO
+    (or the stress driver) can produce.
+
+    Attributes:
+        id: Flow id; road users are named ``<id>.<n>``.
+        kind: Vehicle or person.
+        route: Edge ids (vehicles: driven; persons: walked).
+        per_h: Density in road users per hour (``veh_per_h`` / ``persons_per_h``).
+        begin_s: First possible departure.
+        depart_pos_m: Departure position on the first edge (None: SUMO default).
+        arrival_pos_m: Arrival position on the last edge (None: SUMO default).
+        length_m: Body length.
+        width_m: Body width.
+        max_speed_mps: Nominal top speed (SUMO ``desiredMaxSpeed``).
+        speed_factor_max: Largest speed factor.
+        speed_dev: Standard deviation of the speed factor distribution.
+        accel_mps2: Largest acceleration (vehicles; persons change speed at once).
+        decel_mps2: Normal deceleration (vehicles).
+        emergency_decel_mps2: Largest deceleration (vehicles).
+        sigma: Krauss driver imperfection in [0, 1] (vehicles).
+    """
+
+    id: str
+    kind: RoadUserKind
+    route: tuple[str, ...]
+    per_h: float
+    begin_s: float
+    depart_pos_m: float | None
+    arrival_pos_m: float | None
+    length_m: float
+    width_m: float
+    max_speed_mps: float
+    speed_factor_max: float
+    speed_dev: float
+    accel_mps2: float
+    decel_mps2: float
+    emergency_decel_mps2: float
+    sigma: float
+
+    @property
+    def top_speed_mps(self) -> float:
+        """The largest speed this flow's road users can ever have."""
+        return self.max_speed_mps * self.speed_factor_max
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes:
+        name: Scenario name (the TOML file's stem).
+        source: The TOML file it was read from (for messages).
+        network: Resolved path of the ``.net.xml``.
+        step_length_s: SUMO step length.
+        decision_period_s: Time between two shield decisions.
+        duration_s: Simulated time of a run.
+        seed: Seed of SUMO and of every random choice of the harness.
+        ego: The ego vehicle.
+        flows: The other road users.
+        delay_steps: Observation delay bound, in decision steps.
+        delay_mode: How observations are delayed.
+        drop_probability: Probability to drop an observation (``drop`` mode).
+        shield: Path of the shield spec, or None.
+    """
+
+    name: str
+    source: Path
+    network: Path
+    step_length_s: float
+    decision_period_s: float
+    duration_s: float
+    seed: int
+    ego: EgoSpec
+    flows: tuple[FlowSpec, ...]
+    delay_steps: int
+    delay_mode: DelayMode
+    drop_probability: float
+    shield: Path | None
+
+    @property
+    def steps_per_decision(self) -> int:
+        """Number of SUMO steps in one decision period."""
+        return round(self.decision_period_s / self.step_length_s)
+
+    def with_overrides(
+        self,
+        *,
+        delay: int | None = None,
+        seed: int | None = None,
+        density_scale: float | None = None,
+        delay_mode: DelayMode | None = None,
+        shield: Path | None = None,
+    ) -> Scenario:
+        """Return a copy with some parameters replaced.
+
+        Args:
+            delay: New ``delay_steps``.
+            seed: New seed.
+            density_scale: Factor applied to every flow's density.
+            delay_mode: New delay mode.
+            shield: New shield spec path.
+
+        Raises:
+            ConfigError: If an override is out of range.
+        """
+        label = f"scenario {self.source.name} (override)"
+        changes: dict[str, Any] = {}
+        if delay is not None:
+            _check_int(label, "delay_steps", delay, 0, MAX_DELAY_STEPS)
+            changes["delay_steps"] = delay
+        if seed is not None:
+            _check_int(label, "seed", seed, 0, 2**31 - 1)
+            changes["seed"] = seed
+        if density_scale is not None:
+            _check_float(label, "density_scale", density_scale, 0.0, 100.0, lo_open=False)
+            changes["flows"] = tuple(
+                replace(f, per_h=f.per_h * density_scale) for f in self.flows
+            )
+        if delay_mode is not None:
+            changes["delay_mode"] = delay_mode
+        if shield is not None:
+            changes["shield"] = shield
+        return replace(self, **changes)
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and validate a scenario.
+
+    Args:
+        name_or_path: A bundled scenario name (see :data:`files.SCENARIO_NAMES`)
+            or the path of a TOML file.
+
+    Raises:
+        ConfigError: On any invalid content, or if the file does not exist.
+    """
+    if isinstance(name_or_path, str) and name_or_path in files.SCENARIO_NAMES:
+        path = files.scenario_path(name_or_path)
+    else:
+        path = Path(name_or_path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"Scenario file {path} does not exist.") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"Scenario {path.name} is not valid TOML: {err}.") from None
+    return parse_scenario(raw, path)
+
+
+def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
+    """Validate an already parsed TOML document (see :func:`load_scenario`)."""
+    label = f"scenario {source.name}"
+    top = _Table(label, "", raw)
+    network = _resolve_network(label, top.get_str("network"))
+    step = top.get_float("step_length_s", 0.001, 1.0, default=0.1)
+    period = top.get_float("decision_period_s", 0.001, 10.0, default=0.5)
+    ratio = period / step
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise ConfigError(
+            f"The 'decision_period_s' parameter of {label} must be a whole multiple of "
+            f"step_length_s={step}. Got {period} instead."
+        )
+    duration = top.get_float("duration_s", 0.0, 86400.0)
+    seed = top.get_int("seed", 0, 2**31 - 1, default=0)
+    delay_steps = top.get_int("delay_steps", 0, MAX_DELAY_STEPS, default=0)
+    delay_mode = top.get_enum("delay_mode", DelayMode, default=DelayMode.FIXED)
+    drop = top.get_float("drop_probability", 0.0, 1.0, default=0.0, lo_open=False)
+    shield_raw = top.get_str("shield", default="")
+    shield = (files.REPO_ROOT / shield_raw) if shield_raw else None
+    ego = _parse_ego(label, top.get_table("ego"))
+    flows_raw = top.get_array_of_tables("flows")
+    flows = tuple(_parse_flow(label, i, t) for i, t in enumerate(flows_raw))
+    ids = [f.id for f in flows]
+    for i, fid in enumerate(ids):
+        if fid in ids[:i] or fid == "ego":
+            raise ConfigError(
+                f"The 'flows[{i}].id' parameter of {label} must be unique and not 'ego'. "
+                f"Got {fid!r} instead."
+            )
+    top.finish()
+    return Scenario(
+        name=source.stem,
+        source=source,
+        network=network,
+        step_length_s=step,
+        decision_period_s=period,
+        duration_s=duration,
+        seed=seed,
+        ego=ego,
+        flows=flows,
+        delay_steps=delay_steps,
+        delay_mode=delay_mode,
+        drop_probability=drop,
+        shield=shield,
+    )
+
+
+def _resolve_network(label: str, value: str) -> Path:
+    path = files.network_path(value) if value in files.NETWORK_NAMES else files.REPO_ROOT / value
+    if not path.is_file():
+        raise ConfigError(
+            f"The 'network' parameter of {label} must be a bundled network "
+            f"({', '.join(files.NETWORK_NAMES)}) or an existing .net.xml path relative "
+            f"to the repository. Got {value!r} instead."
+        )
+    return path
+
+
+def _parse_ego(label: str, t: _Table) -> EgoSpec:
+    route = t.get_str_list("route")
+    max_speed = t.get_float("max_speed_mps", 0.0, 70.0)
+    ego = EgoSpec(
+        route=route,
+        depart_s=t.get_float("depart_s", 0.0, 86400.0, default=0.0, lo_open=False),
+        depart_speed_mps=t.get_float("depart_speed_mps", 0.0, 70.0, default=0.0, lo_open=False),
+        length_m=t.get_float("length_m", 0.0, 30.0, default=5.0),
+        width_m=t.get_float("width_m", 0.0, 5.0, default=1.8),
+        max_speed_mps=max_speed,
+        accel_mps2=t.get_float("accel_mps2", 0.0, 20.0),
+        decel_mps2=t.get_float("decel_mps2", 0.0, 20.0),
+        emergency_decel_mps2=t.get_float("emergency_decel_mps2", 0.0, 20.0),
+        target_speed_mps=t.get_float("target_speed_mps", 0.0, max_speed),
+    )
+    if ego.depart_speed_mps > ego.max_speed_mps:
+        t.fail("depart_speed_mps", f"a float in [0, {max_speed}]", ego.depart_speed_mps)
+    if ego.emergency_decel_mps2 < ego.decel_mps2:
+        t.fail(
+            "emergency_decel_mps2",
+            f"a float >= decel_mps2={ego.decel_mps2}",
+            ego.emergency_decel_mps2,
+        )
+    t.finish()
+    return ego
+
+
+def _parse_flow(label: str, index: int, t: _Table) -> FlowSpec:
+    kind = t.get_enum("kind", RoadUserKind)
+    is_vehicle = kind is RoadUserKind.VEHICLE
+    density_key = "veh_per_h" if is_vehicle else "persons_per_h"
+    wrong_key = "persons_per_h" if is_vehicle else "veh_per_h"
+    if wrong_key in t.raw:
+        t.fail(wrong_key, f"absent for kind {kind.value!r} (use {density_key!r})", t.raw[wrong_key])
+    if is_vehicle:
+        length = t.get_float("length_m", 0.0, 30.0, default=5.0)
+        width = t.get_float("width_m", 0.0, 5.0, default=1.8)
+        max_speed = t.get_float("max_speed_mps", 0.0, 70.0)
+        accel = t.get_float("accel_mps2", 0.0, 20.0)
+        decel = t.get_float("decel_mps2", 0.0, 20.0)
+        emergency = t.get_float("emergency_decel_mps2", 0.0, 20.0)
+        sigma = t.get_float("sigma", 0.0, 1.0, default=0.5, lo_open=False)
+        if emergency < decel:
+            t.fail("emergency_decel_mps2", f"a float >= decel_mps2={decel}", emergency)
+    else:
+        length = t.get_float("length_m", 0.0, 2.0, default=0.21)
+        width = t.get_float("width_m", 0.0, 2.0, default=0.48)
+        max_speed = t.get_float("max_speed_mps", 0.0, 10.0)
+        accel = decel = emergency = math.inf
+        sigma = 0.0
+    flow = FlowSpec(
+        id=t.get_str("id"),
+        kind=kind,
+        route=t.get_str_list("route"),
+        per_h=t.get_float(density_key, 0.0, 20000.0, lo_open=False),
+        begin_s=t.get_float("begin_s", 0.0, 86400.0, default=0.0, lo_open=False),
+        depart_pos_m=t.get_optional_float("depart_pos_m", 0.0, 10000.0),
+        arrival_pos_m=t.get_optional_float("arrival_pos_m", 0.0, 10000.0),
+        length_m=length,
+        width_m=width,
+        max_speed_mps=max_speed,
+        speed_factor_max=t.get_float("speed_factor_max", 1.0, 3.0, default=1.0, lo_open=False),
+        speed_dev=t.get_float("speed_dev", 0.0, 1.0, default=0.0, lo_open=False),
+        accel_mps2=accel,
+        decel_mps2=decel,
+        emergency_decel_mps2=emergency,
+        sigma=sigma,
+    )
+    t.finish()
+    return flow
+
+
+def _fmt_interval(lo: float, hi: float, lo_open: bool) -> str:
+    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+
+
+def _check_int(label: str, key: str, value: object, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ConfigError(
+            f"The {key!r} parameter of {label} must be an int in [{lo}, {hi}]. "
+            f"Got {value!r} instead."
+        )
+    return value
+
+
+def _check_float(
+    label: str, key: str, value: object, lo: float, hi: float, *, lo_open: bool
+) -> float:
+    ok = (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and (lo < value if lo_open else lo <= value)
+        and value <= hi
+    )
+    if not ok:
+        raise ConfigError(
+            f"The {key!r} parameter of {label} must be a float in "
+            f"{_fmt_interval(lo, hi, lo_open)}. Got {value!r} instead."
+        )
+    return float(value)  # type: ignore[arg-type]
+
+
+_MISSING: Final = object()
+
+
+class _Table:
+    """One TOML table being validated; remembers which keys were read."""
+
+    __slots__ = ("label", "prefix", "raw", "seen")
+
+    def __init__(self, label: str, prefix: str, raw: Mapping[str, Any]) -> None:
+        self.label = label
+        self.prefix = prefix
+        self.raw = raw
+        self.seen: set[str] = set()
+
+    def _name(self, key: str) -> str:
+        return f"{self.prefix}{key}"
+
+    def fail(self, key: str, allowed: str, got: object) -> NoReturn:
+        raise ConfigError(
+            f"The {self._name(key)!r} parameter of {self.label} must be {allowed}. "
+            f"Got {got!r} instead."
+        )
+
+    def _get(self, key: str, default: object, allowed: str) -> object:
+        self.seen.add(key)
+        if key in self.raw:
+            return self.raw[key]
+        if default is _MISSING:
+            raise ConfigError(
+                f"The {self._name(key)!r} parameter of {self.label} is required "
+                f"({allowed})."
+            )
+        return default
+
+    def get_float(
+        self,
+        key: str,
+        lo: float,
+        hi: float,
+        *,
+        default: float | object = _MISSING,
+        lo_open: bool = True,
+    ) -> float:
+        allowed = f"a float in {_fmt_interval(lo, hi, lo_open)}"
+        value = self._get(key, default, allowed)
+        return _check_float(self.label, self._name(key), value, lo, hi, lo_open=lo_open)
+
+    def get_optional_float(self, key: str, lo: float, hi: float) -> float | None:
+        if key not in self.raw:
+            self.seen.add(key)
+            return None
+        return self.get_float(key, lo, hi, lo_open=False)
+
+    def get_int(self, key: str, lo: int, hi: int, *, default: int | object = _MISSING) -> int:
+        value = self._get(key, default, f"an int in [{lo}, {hi}]")
+        return _check_int(self.label, self._name(key), value, lo, hi)
+
+    def get_str(self, key: str, *, default: str | object = _MISSING) -> str:
+        value = self._get(key, default, "a string")
+        if not isinstance(value, str):
+            self.fail(key, "a string", value)
+        assert isinstance(value, str)
+        return value
+
+    def get_str_list(self, key: str) -> tuple[str, ...]:
+        value = self._get(key, _MISSING, "a non-empty list of edge ids")
+        if (
+            not isinstance(value, list)
+            or not value
+            or not all(isinstance(v, str) and v for v in value)
+        ):
+            self.fail(key, "a non-empty list of edge ids", value)
+        assert isinstance(value, list)
+        return tuple(value)
+
+    def get_enum(self, key: str, kind: type[_E], *, default: _E | object = _MISSING) -> _E:
+        allowed = "one of " + ", ".join(repr(m.value) for m in kind)
+        value = self._get(key, default, allowed)
+        if isinstance(value, kind):
+            return value
+        try:
+            return kind(value)
+        except ValueError:
+            self.fail(key, allowed, value)
+
+    def get_table(self, key: str) -> _Table:
+        value = self._get(key, _MISSING, "a table")
+        if not isinstance(value, Mapping):
+            self.fail(key, "a table", value)
+        assert isinstance(value, Mapping)
+        return _Table(self.label, f"{self._name(key)}.", value)
+
+    def get_array_of_tables(self, key: str) -> list[_Table]:
+        value = self._get(key, [], "an array of tables ([[flows]])")
+        if not isinstance(value, list) or not all(isinstance(v, Mapping) for v in value):
+            self.fail(key, "an array of tables", value)
+        assert isinstance(value, list)
+        return [_Table(self.label, f"{self._name(key)}[{i}].", v) for i, v in enumerate(value)]
+
+    def finish(self) -> None:
+        """Raise on the first key that was never read (unknown or mistyped)."""
+        for key in self.raw:
+            if key not in self.seen:
+                allowed = ", ".join(sorted(self.seen))
+                raise ConfigError(
+                    f"The {self._name(key)!r} parameter of {self.label} is unknown. "
+                    f"Allowed parameters here: {allowed}."
+                )
