@@ -1,0 +1,292 @@
+"""Exact, maximally permissive winning regions of delayed safety games.
+
+Two information models (:class:`InfoModel`):
+
+**Full state** (the paper's). The shield sees the controller state ``s`` from
+``k`` rounds ago and the ``k`` ego actions ``h = (h1 … hk)`` taken since. The
+knowledge state ``(s, h)`` moves under a new action ``a`` to ``(s', h2 … hk a)``
+for every controller state ``s'`` that the round ``h1`` can lead to from ``s``.
+``Wk`` is the greatest set of knowledge states in which ``s`` and every outcome
+of ``h1`` are safe and some ``a`` keeps every successor in ``Wk``.
+
+Histories are numbered with ``h1`` as the most significant base-``A`` digit,
+``idx(h) = h1·A^(k-1) + … + hk``, so that both ``(b, g)`` (a history seen from
+its first action) and ``(g, a)`` (the same actions shifted by one round) are
+contiguous. The fixpoint keeps, per controller state and per ``g`` in
+``A^(k-1)``, a bit mask over the last action: bit ``a`` of ``M[s, g]`` says
+``(s, (g, a))`` is still a candidate. Then the actions still allowed at
+``(s, (b, g))`` are the bitwise AND of ``M[s', g]`` over the round's successors
+``s'`` — one gather per label, no loop over histories. The iteration starts from
+the upper bound that delay ``k-1`` gives (a player who knows more cannot do
+worse: ``(s, (b, g)) ∈ Wk`` implies ``(s', g) ∈ W(k-1)`` for every successor) and
+only revisits controller states whose successors changed (semi-naive
+evaluation), so the cost is one full pass plus the work the changes cause.
+
+**Ego-exact.** The ego's own state is current; only the other road user's state
+is ``k`` rounds old. For a factored game (the other's moves do not depend on the
+ego) the shield's knowledge is ``(e_n, o_{n-k})``, and the set of states the other
+may be in now is exactly ``R^k(o_{n-k})``, the states its moves reach in ``k``
+rounds: every such path is possible, and none of the ego's actions so far could
+depend on it. Extra history of the other does not help, since its moves depend
+only on its current state. So the delayed game is the delay-0 game on
+``(e, o_old)`` with the unsafe set inflated to
+``U_k(e, o) = ∃ o' ∈ R^k(o): U(e, o')``, on controller and environment states
+alike (``(e_{n+1}, o_n)`` after the ego's move has ``o_n ∈ R^k(o_{n-k})`` too). Its
+cost does not grow with ``k`` beyond ``k`` sparse OR-passes for the inflation.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sumoshield.games.factored import FactoredGame
+from sumoshield.games.game import BoolArray, Csr, Game, IntArray
+
+SOLVER_VERSION = "1"
+
+MaskArray = NDArray[np.unsignedinteger]
+
+
+class InfoModel(enum.StrEnum):
+    """What the shield's observation is delayed by."""
+
+    FULL_STATE = "full-state"
+    EGO_EXACT = "ego-exact"
+
+
+def mask_dtype(n_labels: int) -> np.dtype[np.unsignedinteger]:
+    """The smallest unsigned integer type with one bit per label."""
+    for dt in (np.uint8, np.uint16, np.uint32, np.uint64):
+        if n_labels <= np.dtype(dt).itemsize * 8:
+            return np.dtype(dt)
+    raise ValueError(f"at most 64 labels are supported, got {n_labels}")
+
+
+@dataclass(frozen=True, slots=True)
+class DelayedStrategy:
+    """The maximally permissive strategy for one delay.
+
+    ``allowed[s, idx(h)]`` is the bit mask of allowed actions at knowledge state
+    ``(s, h)`` (full state), or ``allowed[e, o]`` at ``(e, o_old)`` (ego-exact);
+    zero means the knowledge state is not winning.
+    """
+
+    delay: int
+    allowed: MaskArray
+    seconds: float
+
+    @property
+    def winning(self) -> int:
+        """The spec's winning count: knowledge states with a non-empty allowed set."""
+        return int(np.count_nonzero(self.allowed))
+
+
+def gather_rows(rel: Csr, rows: IntArray) -> IntArray:
+    """All targets of the given rows of a relation, concatenated."""
+    deg = rel.degree[rows]
+    total = int(deg.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    starts = np.repeat(rel.indptr[rows], deg)
+    offsets = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(deg) - deg, deg)
+    return rel.indices[starts + offsets]
+
+
+def _sorted_unique(x: IntArray) -> IntArray:
+    if len(x) == 0:
+        return x
+    x = np.sort(x)
+    return x[np.concatenate(([True], x[1:] != x[:-1]))]
+
+
+class FullStateSolver:
+    """Solves delays ``0, 1, 2, …`` of a game in the full-state model, in order."""
+
+    def __init__(self, game: Game) -> None:
+        self.game = game
+        self.rounds = game.rounds
+        self.n = game.n_ctrl
+        self.A = game.n_labels
+        self.dtype = mask_dtype(self.A)
+        self.bits = (np.ones(1, dtype=self.dtype) << np.arange(self.A, dtype=self.dtype)).astype(
+            self.dtype
+        )
+        preds = [self.rounds.predecessors(b, self.n) for b in range(self.A)]
+        src = np.concatenate([p.indices for p in preds])
+        dst = np.concatenate([np.repeat(np.arange(self.n, dtype=np.int64), p.degree) for p in preds])
+        self.pred = Csr.from_pairs(self.n, dst, src)
+        self.strategies: list[DelayedStrategy] = []
+
+    def solve(self, max_delay: int) -> Iterator[DelayedStrategy]:
+        """Yield the strategy of each delay up to ``max_delay`` as it is found."""
+        for k in range(len(self.strategies), max_delay + 1):
+            start = time.perf_counter()
+            allowed = self._delay0() if k == 0 else self._delay(k)
+            strategy = DelayedStrategy(k, allowed, time.perf_counter() - start)
+            self.strategies.append(strategy)
+            yield strategy
+
+    # -- delay 0 ---------------------------------------------------------------
+
+    def _delay0(self) -> MaskArray:
+        r = self.rounds
+        win = np.ones(self.n + 1, dtype=bool)
+        win[: self.n] = ~self.game.unsafe_ctrl
+
+        def allowed_masks(rows: IntArray) -> MaskArray:
+            out = np.zeros(len(rows), dtype=self.dtype)
+            for a in range(self.A):
+                ok = r.safe_move[a][rows] & win[r.succ[a][rows]].all(axis=1)
+                out |= ok.astype(self.dtype) << self.dtype.type(a)
+            return out
+
+        dirty = np.flatnonzero(win[: self.n])
+        while len(dirty):
+            new = allowed_masks(dirty) != 0
+            changed = dirty[~new]
+            win[changed] = False
+            dirty = self._dirty(changed, lambda rows: win[rows])
+        rows = np.arange(self.n, dtype=np.int64)
+        return (allowed_masks(rows) * win[: self.n].astype(self.dtype))[:, None]
+
+    # -- delay k >= 1 ----------------------------------------------------------
+
+    def _delay(self, k: int) -> MaskArray:
+        r, A, n = self.rounds, self.A, self.n
+        H1 = A ** (k - 1)
+        prev_win = self.strategies[k - 1].allowed != 0  # (n, A^(k-1))
+        prev_ext = np.vstack([prev_win, np.ones((1, H1), dtype=bool)])
+        # Upper bound from delay k-1, as booleans over (b, g): (n, A, H1).
+        cand = np.empty((n, A, H1), dtype=bool)
+        for b in range(A):
+            succ = r.succ[b]
+            acc = prev_ext[succ[:, 0]]
+            for j in range(1, succ.shape[1]):
+                acc &= prev_ext[succ[:, j]]
+            cand[:, b, :] = acc & r.safe_move[b][:, None]
+        masks = np.zeros((n + 1, H1), dtype=self.dtype)
+        masks[n] = self.bits.sum(dtype=self.dtype)  # the dummy row allows everything
+        masks[:n] = self._pack(cand.reshape(n, A * H1))
+        del cand
+
+        dirty = np.flatnonzero(masks[:n].any(axis=1))
+        while len(dirty):
+            alive, _ = self._evaluate(k, masks, dirty)
+            new = self._pack(alive.reshape(len(dirty), A * H1))
+            changed = dirty[(new != masks[dirty]).any(axis=1)]
+            masks[dirty] = new
+            dirty = self._dirty(changed, lambda rows: masks[rows].any(axis=1))
+
+        allowed = np.zeros((n, A * H1), dtype=self.dtype)
+        for lo in range(0, n, 1 << 16):
+            rows = np.arange(lo, min(n, lo + (1 << 16)), dtype=np.int64)
+            alive, acts = self._evaluate(k, masks, rows)
+            allowed[rows] = np.where(alive, acts, 0).reshape(len(rows), A * H1)
+        return allowed
+
+    def _evaluate(self, k: int, masks: MaskArray, rows: IntArray) -> tuple[BoolArray, MaskArray]:
+        """Per ``(row, b, g)``: still winning, and the mask of actions allowed there."""
+        r, A = self.rounds, self.A
+        H1 = A ** (k - 1)
+        m = len(rows)
+        current = self._unpack(masks[rows]).reshape(m, A, H1)  # X[s, (b, g)]
+        acts = np.empty((m, A, H1), dtype=self.dtype)
+        for b in range(A):
+            succ = r.succ[b][rows]
+            acc = masks[succ[:, 0]]
+            for j in range(1, succ.shape[1]):
+                acc &= masks[succ[:, j]]
+            acc *= r.safe_move[b][rows, None].astype(self.dtype)
+            acts[:, b, :] = acc
+        alive = current & (acts != 0)
+        return alive, acts
+
+    # -- helpers ---------------------------------------------------------------
+
+    def _pack(self, x: BoolArray) -> MaskArray:
+        """Booleans over ``idx(h)`` to masks over the last action: (m, A^k) -> (m, A^(k-1))."""
+        m = x.shape[0]
+        y = x.reshape(m, -1, self.A).astype(self.dtype) * self.bits
+        return np.bitwise_or.reduce(y, axis=2)
+
+    def _unpack(self, masks: MaskArray) -> BoolArray:
+        m = masks.shape[0]
+        return ((masks[:, :, None] & self.bits) != 0).reshape(m, -1)
+
+    def _dirty(self, changed: IntArray, alive: Callable[[IntArray], BoolArray]) -> IntArray:
+        """Rows with a round into a changed row that can still change."""
+        if len(changed) == 0:
+            return changed
+        rows = _sorted_unique(gather_rows(self.pred, changed))
+        return rows[alive(rows)]
+
+
+def solve_full_state(game: Game, max_delay: int) -> list[DelayedStrategy]:
+    """Strategies for delays ``0 … max_delay`` in the full-state model."""
+    return list(FullStateSolver(game).solve(max_delay))
+
+
+# -- ego-exact ---------------------------------------------------------------------
+
+
+def inflate_unsafe(game: FactoredGame, delay: int) -> BoolArray:
+    """``U_k(e, o) = ∃ o' ∈ R^k(o): U(e, o')`` over the parts with their passed states."""
+    unsafe = game.unsafe_with_sinks()
+    succ = game.other_with_sink().padded(fill=-1)
+    valid = succ >= 0
+    safe_col = np.zeros((unsafe.shape[0], 1), dtype=bool)
+    for _ in range(delay):
+        ext = np.hstack([unsafe, safe_col])  # column -1 -> padding, never unsafe
+        unsafe = ext[:, np.where(valid, succ, -1)].any(axis=2)
+    return unsafe
+
+
+def _factored_delay0(game: FactoredGame, unsafe: BoolArray) -> MaskArray:
+    """Delay-0 allowed masks on ``(e, o)`` of a factored game with the given unsafe set."""
+    ego = [rel.padded(fill=-1) for rel in game.ego_with_sink()]
+    other = game.other_with_sink().padded(fill=-1)
+    n_e, n_o = unsafe.shape
+    dtype = mask_dtype(len(game.labels))
+    win = ~unsafe
+    o_valid = other >= 0
+    o_idx = np.where(o_valid, other, n_o)  # column n_o: padding, always winning
+
+    def allowed_masks() -> MaskArray:
+        ext = np.hstack([win, np.ones((n_e, 1), dtype=bool)])
+        # Environment state (e', o): safe, and every move of the other stays winning.
+        env_win = ~unsafe & ext[:, o_idx].all(axis=2)
+        env_ext = np.vstack([env_win, np.ones((1, n_o), dtype=bool)])
+        out = np.zeros((n_e, n_o), dtype=dtype)
+        for a, succ in enumerate(ego):
+            legal = (succ >= 0).any(axis=1)
+            e_idx = np.where(succ >= 0, succ, n_e)  # row n_e: padding, always winning
+            ok = env_ext[e_idx].all(axis=1) & legal[:, None]
+            out |= ok.astype(dtype) << dtype.type(a)
+        return out * win.astype(dtype)
+
+    while True:
+        masks = allowed_masks()
+        new = masks != 0
+        if np.array_equal(new, win):
+            return masks
+        win = new
+
+
+def solve_ego_exact(game: FactoredGame, max_delay: int) -> list[DelayedStrategy]:
+    """Strategies for delays ``0 … max_delay`` in the ego-exact model.
+
+    ``allowed[e, o]`` is indexed by the parts with their passed states
+    (``(n_ego + 1, n_other + 1)``), ``o`` being the other's delayed state.
+    """
+    out = []
+    for k in range(max_delay + 1):
+        start = time.perf_counter()
+        allowed = _factored_delay0(game, inflate_unsafe(game, k))
+        out.append(DelayedStrategy(k, allowed, time.perf_counter() - start))
+    return out

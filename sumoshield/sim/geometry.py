@@ -1,0 +1,397 @@
+"""Conflict zones from the network geometry (sumolib), not from getJunctionFoes.
+
+Coordinates
+-----------
+*Path coordinate* (vehicles, the ego included): the distance in metres along a
+road user's route, measured on the lanes it drives (the first route edge's lane
+from its start, then the junction's internal lanes, then the next edge...). A
+SUMO vehicle's lane position is its *front bumper*, so ``s_front =
+lane_offset + lanePosition``; its body covers ``[s_front - length, s_front]``.
+
+A :class:`Interval` ``[entry_m, exit_m]`` on a path is the set of path
+coordinates of body points that may overlap the other party's footprint. A road
+user of length ``L`` can therefore touch the other party exactly while
+``s_front`` is in ``[entry_m, exit_m + L]``; with ``dist = entry_m - s_front``
+and ``zone_length = exit_m - entry_m`` that is ``-(zone_length + L) <= dist <= 0``
+(the convention of :class:`~sumoshield.sim.snapshot.RoadUser`).
+
+*Crossing coordinate* (pedestrians): the signed distance in metres along the
+crossing's axis, from the start of the crossing lane's centre line (``c = 0``)
+towards its end (``c = crossing length``); ``c < 0`` is the start-side sidewalk,
+``c > length`` the end side. A pedestrian of body size ``D`` (its largest
+horizontal dimension, so any orientation is covered) centred at ``c`` covers
+``[c - D/2, c + D/2]``. The pedestrian zone is an :class:`Interval` on this axis
+(the ego's lane band); the pedestrian's front is ``c + direction * D/2``.
+
+Over-approximation
+------------------
+Bodies are bounded by their centre line swept by a disk: a vehicle of width ``w``
+in a lane of width ``W`` lies within ``max(w, W)/2`` of its lane's centre line
+(SUMO keeps vehicles on the lane centre without the sublane model). Two bodies can
+only overlap where the centre lines come closer than the sum of these radii plus
+``margin_m``. The zone is the hull of all such path coordinates (sampled every
+``SAMPLE_M`` and widened by one sample), so it is generous rather than tight.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+
+from sumoshield.errors import ConfigError
+from sumoshield.sim.scenario import RoadUserKind, Scenario
+
+SAMPLE_M: Final[float] = 0.05
+"""Sampling step along paths when computing zones."""
+
+DEFAULT_MARGIN_M: Final[float] = 0.5
+"""Extra clearance added to every zone on each side."""
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class Interval:
+    """A closed interval ``[entry_m, exit_m]`` of a path or crossing coordinate."""
+
+    entry_m: float
+    exit_m: float
+
+    @property
+    def length_m(self) -> float:
+        """``exit_m - entry_m``."""
+        return self.exit_m - self.entry_m
+
+    def hull(self, other: Interval) -> Interval:
+        """The smallest interval containing both."""
+        return Interval(min(self.entry_m, other.entry_m), max(self.exit_m, other.exit_m))
+
+
+@dataclass(frozen=True, slots=True)
+class LanePath:
+    """A route as a chain of lanes, with the path coordinate of each lane start.
+
+    Attributes:
+        lane_ids: Lanes in driving order (internal lanes included).
+        offsets_m: Path coordinate of each lane's start.
+        lengths_m: SUMO length of each lane.
+        widths_m: Width of each lane.
+        shapes: Each lane's centre line as ``((x, y), ...)``.
+    """
+
+    lane_ids: tuple[str, ...]
+    offsets_m: tuple[float, ...]
+    lengths_m: tuple[float, ...]
+    widths_m: tuple[float, ...]
+    shapes: tuple[tuple[tuple[float, float], ...], ...]
+
+    @property
+    def length_m(self) -> float:
+        """Total length of the path."""
+        return self.offsets_m[-1] + self.lengths_m[-1]
+
+    @property
+    def max_width_m(self) -> float:
+        """Largest lane width along the path."""
+        return max(self.widths_m)
+
+    def coordinate(self, lane_id: str, lane_pos_m: float) -> float | None:
+        """Path coordinate of a lane position, or None if the lane is not on the path."""
+        try:
+            i = self.lane_ids.index(lane_id)
+        except ValueError:
+            return None
+        return self.offsets_m[i] + lane_pos_m
+
+    def samples(self, step_m: float = SAMPLE_M) -> tuple[FloatArray, FloatArray]:
+        """Points along the centre line every ``step_m`` and their path coordinates.
+
+        Each lane's shape is stretched onto its SUMO length, so the coordinate of a
+        sample is what SUMO reports as ``offset + lanePosition`` there.
+        """
+        coords: list[FloatArray] = []
+        points: list[FloatArray] = []
+        for offset, length, shape in zip(self.offsets_m, self.lengths_m, self.shapes, strict=True):
+            pts = np.asarray(shape, dtype=np.float64)
+            seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+            cum = np.concatenate([[0.0], np.cumsum(seg)])
+            n = max(2, int(np.ceil(length / step_m)) + 1)
+            u = np.linspace(0.0, length, n)
+            geo = u * (cum[-1] / length) if length > 0 else u
+            points.append(np.column_stack([np.interp(geo, cum, pts[:, 0]), np.interp(geo, cum, pts[:, 1])]))
+            coords.append(offset + u)
+        return np.concatenate(coords), np.concatenate(points)
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleConflict:
+    """The conflict between the ego's route and one crossing vehicle stream.
+
+    Attributes:
+        stream_id: The flow id of the stream.
+        path: The stream's lane path.
+        ego_zone: Interval on the ego's path coordinate.
+        other_zone: Interval on the stream's path coordinate.
+    """
+
+    stream_id: str
+    path: LanePath
+    ego_zone: Interval
+    other_zone: Interval
+
+
+@dataclass(frozen=True, slots=True)
+class CrossingConflict:
+    """The conflict between the ego's route and a pedestrian crossing.
+
+    Attributes:
+        crossing_lane_id: The crossing's lane id (e.g. ``:X_c0_0``).
+        origin: Start of the crossing's centre line (crossing coordinate 0).
+        axis: Unit vector from the start towards the end of the crossing.
+        crossing_length_m: Length of the crossing's centre line.
+        ego_zone: Interval on the ego's path coordinate where the ego's body can
+            overlap the crossing (crossing width plus a pedestrian's size).
+        pedestrian_zone: Interval on the crossing coordinate where a pedestrian's
+            body can overlap the ego's lane (lane width plus margin).
+    """
+
+    crossing_lane_id: str
+    origin: tuple[float, float]
+    axis: tuple[float, float]
+    crossing_length_m: float
+    ego_zone: Interval
+    pedestrian_zone: Interval
+
+    def crossing_coordinate(self, x_m: float, y_m: float) -> float:
+        """Project a point onto the crossing axis (see the module docstring)."""
+        return (x_m - self.origin[0]) * self.axis[0] + (y_m - self.origin[1]) * self.axis[1]
+
+    def axial_direction(self, angle_deg: float) -> int:
+        """+1 if a SUMO heading (degrees, 0 = north, clockwise) points along the axis."""
+        rad = np.deg2rad(angle_deg)
+        dx, dy = float(np.sin(rad)), float(np.cos(rad))
+        return 1 if dx * self.axis[0] + dy * self.axis[1] >= 0.0 else -1
+
+
+@dataclass(frozen=True, slots=True)
+class ConflictGeometry:
+    """Every conflict zone of a scenario.
+
+    Attributes:
+        ego_path: The ego's lane path.
+        ego_zone: Hull of all the ego's zones: the ego is "in the conflict zone"
+            for the game whenever it may touch any stream or crossing.
+        vehicles: One entry per vehicle flow whose path meets the ego's.
+        crossings: One entry per crossing on the ego's route.
+    """
+
+    ego_path: LanePath
+    ego_zone: Interval
+    vehicles: tuple[VehicleConflict, ...]
+    crossings: tuple[CrossingConflict, ...]
+
+    def vehicle_conflict(self, stream_id: str) -> VehicleConflict | None:
+        """The conflict of a stream, or None if it never meets the ego."""
+        for c in self.vehicles:
+            if c.stream_id == stream_id:
+                return c
+        return None
+
+
+@lru_cache(maxsize=8)
+def _read_net(path: Path) -> Any:
+    import sumolib
+
+    return sumolib.net.readNet(str(path), withInternal=True, withPedestrianConnections=True)
+
+
+def route_path(net: Any, edges: tuple[str, ...], vclass: str = "passenger") -> LanePath:
+    """Chain the lanes a vehicle of ``vclass`` drives along ``edges``.
+
+    Raises:
+        ConfigError: If an edge is unknown, has no lane for ``vclass``, or two
+            consecutive edges are not connected.
+    """
+    lanes: list[Any] = []
+    try:
+        edge_objs = [net.getEdge(e) for e in edges]
+    except KeyError as err:
+        raise ConfigError(f"Route {list(edges)} names an unknown edge {err}.") from None
+    current = _lane_for(edge_objs[0], vclass)
+    lanes.append(current)
+    for nxt in edge_objs[1:]:
+        conns = [c for c in current.getEdge().getConnections(nxt) if c.getFromLane() is current]
+        if not conns:
+            raise ConfigError(
+                f"Route {list(edges)}: no connection from {current.getID()} to {nxt.getID()}."
+            )
+        via_id = conns[0].getViaLaneID()
+        while via_id:
+            via = net.getLane(via_id)
+            lanes.append(via)
+            outs = via.getOutgoing()
+            via_id = outs[0].getViaLaneID() if outs else ""
+        current = conns[0].getToLane()
+        lanes.append(current)
+    offsets = np.concatenate([[0.0], np.cumsum([lane.getLength() for lane in lanes])])
+    return LanePath(
+        lane_ids=tuple(lane.getID() for lane in lanes),
+        offsets_m=tuple(float(o) for o in offsets[:-1]),
+        lengths_m=tuple(float(lane.getLength()) for lane in lanes),
+        widths_m=tuple(float(lane.getWidth()) for lane in lanes),
+        shapes=tuple(tuple((float(x), float(y)) for x, y in lane.getShape()) for lane in lanes),
+    )
+
+
+def _lane_for(edge: Any, vclass: str) -> Any:
+    for lane in edge.getLanes():
+        if lane.allows(vclass):
+            return lane
+    raise ConfigError(f"Edge {edge.getID()} has no lane for vehicle class {vclass!r}.")
+
+
+def _distances(points: FloatArray, polyline: FloatArray) -> FloatArray:
+    """Distance from each point to a polyline (vectorised over points and segments)."""
+    a = polyline[:-1][None, :, :]
+    b = polyline[1:][None, :, :]
+    p = points[:, None, :]
+    ab = b - a
+    denom = np.maximum(np.sum(ab * ab, axis=2), 1e-12)
+    t = np.clip(np.sum((p - a) * ab, axis=2) / denom, 0.0, 1.0)
+    closest = a + t[..., None] * ab
+    return np.asarray(np.min(np.linalg.norm(p - closest, axis=2), axis=1), dtype=np.float64)
+
+
+def _near_interval(path: LanePath, polyline: FloatArray, radius_m: float) -> Interval | None:
+    coords, points = path.samples()
+    near = _distances(points, polyline) <= radius_m
+    if not near.any():
+        return None
+    hit = coords[near]
+    return Interval(float(hit.min()) - SAMPLE_M, float(hit.max()) + SAMPLE_M)
+
+
+def _polyline(path: LanePath) -> FloatArray:
+    _, points = path.samples(step_m=1.0)
+    return points
+
+
+def vehicle_conflict(
+    stream_id: str,
+    ego_path: LanePath,
+    ego_width_m: float,
+    other_path: LanePath,
+    other_width_m: float,
+    margin_m: float = DEFAULT_MARGIN_M,
+) -> VehicleConflict | None:
+    """Zones where the ego's body and a stream's bodies can overlap, or None."""
+    radius = (
+        max(ego_width_m, ego_path.max_width_m) / 2
+        + max(other_width_m, other_path.max_width_m) / 2
+        + margin_m
+    )
+    ego_zone = _near_interval(ego_path, _polyline(other_path), radius)
+    other_zone = _near_interval(other_path, _polyline(ego_path), radius)
+    if ego_zone is None or other_zone is None:
+        return None
+    return VehicleConflict(stream_id, other_path, ego_zone, other_zone)
+
+
+def crossing_conflicts(
+    net: Any,
+    ego_path: LanePath,
+    ego_width_m: float,
+    pedestrian_size_m: float,
+    margin_m: float = DEFAULT_MARGIN_M,
+) -> tuple[CrossingConflict, ...]:
+    """The crossings over the ego's route and their zones.
+
+    Args:
+        net: A sumolib network read with internal lanes.
+        ego_path: The ego's lane path.
+        ego_width_m: The ego's width.
+        pedestrian_size_m: The largest pedestrian body dimension of the scenario.
+        margin_m: Extra clearance.
+    """
+    route_edges = {net.getLane(lid).getEdge().getID() for lid in ego_path.lane_ids}
+    result = []
+    for edge in net.getEdges(withInternal=True):
+        if edge.getFunction() != "crossing":
+            continue
+        if not {e.getID() for e in edge.getCrossingEdges()} & route_edges:
+            continue
+        lane = edge.getLanes()[0]
+        shape = np.asarray(lane.getShape(), dtype=np.float64)
+        origin, end = shape[0], shape[-1]
+        length = float(np.linalg.norm(end - origin))
+        axis = (end - origin) / length
+        radius = (
+            max(ego_width_m, ego_path.max_width_m) / 2
+            + float(lane.getWidth()) / 2
+            + pedestrian_size_m / 2
+            + margin_m
+        )
+        ego_zone = _near_interval(ego_path, shape, radius)
+        if ego_zone is None:
+            continue
+        # The ego's lane band on the crossing axis: the crossing coordinates of the
+        # ego's centre-line points inside its crossing zone, widened by half the lane
+        # (>= half the vehicle) and the margin. The pedestrian's own size enters via
+        # the RoadUser length convention.
+        coords, points = ego_path.samples()
+        inside = (coords >= ego_zone.entry_m) & (coords <= ego_zone.exit_m)
+        proj = (points[inside] - origin) @ axis
+        half = max(ego_width_m, ego_path.max_width_m) / 2 + margin_m
+        ped_zone = Interval(float(proj.min()) - half, float(proj.max()) + half)
+        result.append(
+            CrossingConflict(
+                crossing_lane_id=lane.getID(),
+                origin=(float(origin[0]), float(origin[1])),
+                axis=(float(axis[0]), float(axis[1])),
+                crossing_length_m=length,
+                ego_zone=ego_zone,
+                pedestrian_zone=ped_zone,
+            )
+        )
+    return tuple(result)
+
+
+def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) -> ConflictGeometry:
+    """Compute every conflict zone of a scenario from its network.
+
+    Raises:
+        ConfigError: If the ego's route meets no stream and no crossing, or a route
+            is not drivable.
+    """
+    net = _read_net(scenario.network)
+    ego_path = route_path(net, scenario.ego.route)
+    vehicles = []
+    persons = [f for f in scenario.flows if f.kind is RoadUserKind.PERSON]
+    for flow in scenario.flows:
+        if flow.kind is not RoadUserKind.VEHICLE:
+            continue
+        other = route_path(net, flow.route)
+        conflict = vehicle_conflict(
+            flow.id, ego_path, scenario.ego.width_m, other, flow.width_m, margin_m
+        )
+        if conflict is not None:
+            vehicles.append(conflict)
+    crossings: tuple[CrossingConflict, ...] = ()
+    if persons:
+        size = max(max(f.length_m, f.width_m) for f in persons)
+        crossings = crossing_conflicts(net, ego_path, scenario.ego.width_m, size, margin_m)
+    zones = [c.ego_zone for c in vehicles] + [c.ego_zone for c in crossings]
+    if not zones:
+        raise ConfigError(
+            f"The ego route {list(scenario.ego.route)} of scenario {scenario.source.name} "
+            "meets no other road user's path."
+        )
+    hull = zones[0]
+    for z in zones[1:]:
+        hull = hull.hull(z)
+    return ConflictGeometry(ego_path, hull, tuple(vehicles), crossings)
