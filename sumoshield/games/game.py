@@ -61,6 +61,15 @@ class Csr:
         return Csr(indptr, targets.astype(np.int64))
 
     @staticmethod
+    def grouped(n: int, sources: IntArray, targets: IntArray) -> Csr:
+        """Like :meth:`from_pairs` but keeps duplicates and row order (a stable sort)."""
+        order = np.argsort(sources, kind="stable")
+        counts = np.bincount(sources, minlength=n)
+        indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(counts, out=indptr[1:])
+        return Csr(indptr, np.asarray(targets, dtype=np.int64)[order])
+
+    @staticmethod
     def from_padded(targets: IntArray) -> Csr:
         """Build from a ``(n, width)`` matrix where ``-1`` marks no edge."""
         n = targets.shape[0]
@@ -161,6 +170,7 @@ class Rounds:
         succ: list[IntArray] = []
         safe: list[BoolArray] = []
         n = game.n_ctrl
+        env_pad: IntArray | None = None
         for rel in game.ego:
             deg = rel.degree
             src = np.repeat(np.arange(n, dtype=np.int64), deg)
@@ -168,6 +178,14 @@ class Rounds:
             bad = np.zeros(n, dtype=np.int64)
             np.add.at(bad, src, game.unsafe_env[outcome])
             safe.append((deg > 0) & (bad == 0) & ~game.unsafe_ctrl)
+            if deg.max(initial=0) <= 1:
+                # Deterministic ego move: the round's successors are one environment row.
+                if env_pad is None:
+                    env_pad = game.env.padded(fill=n)
+                rows = np.full((n, env_pad.shape[1]), n, dtype=np.int64)
+                rows[src] = env_pad[outcome]
+                succ.append(rows)
+                continue
             env_deg = game.env.degree[outcome]
             pair_src = np.repeat(src, env_deg)
             starts = np.repeat(game.env.indptr[outcome], env_deg)
@@ -184,4 +202,4 @@ class Rounds:
         rows = np.repeat(np.arange(mat.shape[0], dtype=np.int64), mat.shape[1])
         flat = mat.reshape(-1)
         keep = flat < n_ctrl
-        return Csr.from_pairs(n_ctrl, flat[keep], rows[keep])
+        return Csr.grouped(n_ctrl, flat[keep], rows[keep])

@@ -108,8 +108,9 @@ def _sorted_unique(x: IntArray) -> IntArray:
 class FullStateSolver:
     """Solves delays ``0, 1, 2, …`` of a game in the full-state model, in order."""
 
-    def __init__(self, game: Game) -> None:
+    def __init__(self, game: Game, chunk_entries: int = 1 << 24) -> None:
         self.game = game
+        self.chunk_entries = chunk_entries
         self.rounds = game.rounds
         self.n = game.n_ctrl
         self.A = game.n_labels
@@ -117,10 +118,9 @@ class FullStateSolver:
         self.bits = (np.ones(1, dtype=self.dtype) << np.arange(self.A, dtype=self.dtype)).astype(
             self.dtype
         )
-        preds = [self.rounds.predecessors(b, self.n) for b in range(self.A)]
-        src = np.concatenate([p.indices for p in preds])
-        dst = np.concatenate([np.repeat(np.arange(self.n, dtype=np.int64), p.degree) for p in preds])
-        self.pred = Csr.from_pairs(self.n, dst, src)
+        self.succ_all = np.hstack(self.rounds.succ)
+        self._pred: Csr | None = None
+        self._dirty_calls = 0
         self.strategies: list[DelayedStrategy] = []
 
     def solve(self, max_delay: int) -> Iterator[DelayedStrategy]:
@@ -175,19 +175,23 @@ class FullStateSolver:
         masks[:n] = self._pack(cand.reshape(n, A * H1))
         del cand
 
+        # Evaluate in chunks of rows; updating in place (Gauss-Seidel) is sound since
+        # every row only ever shrinks and changed rows re-mark their predecessors.
+        chunk = max(1, self.chunk_entries // (A * H1))
+        # A row's allowed masks are exact from its last evaluation on: had a
+        # successor changed after it, the row would have been dirty again.
+        allowed = np.zeros((n, A * H1), dtype=self.dtype)
         dirty = np.flatnonzero(masks[:n].any(axis=1))
         while len(dirty):
-            alive, _ = self._evaluate(k, masks, dirty)
-            new = self._pack(alive.reshape(len(dirty), A * H1))
-            changed = dirty[(new != masks[dirty]).any(axis=1)]
-            masks[dirty] = new
-            dirty = self._dirty(changed, lambda rows: masks[rows].any(axis=1))
-
-        allowed = np.zeros((n, A * H1), dtype=self.dtype)
-        for lo in range(0, n, 1 << 16):
-            rows = np.arange(lo, min(n, lo + (1 << 16)), dtype=np.int64)
-            alive, acts = self._evaluate(k, masks, rows)
-            allowed[rows] = np.where(alive, acts, 0).reshape(len(rows), A * H1)
+            changed = []
+            for lo in range(0, len(dirty), chunk):
+                rows = dirty[lo : lo + chunk]
+                alive, acts = self._evaluate(k, masks, rows)
+                allowed[rows] = np.where(alive, acts, 0).reshape(len(rows), A * H1)
+                new = self._pack(alive.reshape(len(rows), A * H1))
+                changed.append(rows[(new != masks[rows]).any(axis=1)])
+                masks[rows] = new
+            dirty = self._dirty(np.concatenate(changed), lambda rows: masks[rows].any(axis=1))
         return allowed
 
     def _evaluate(self, k: int, masks: MaskArray, rows: IntArray) -> tuple[BoolArray, MaskArray]:
@@ -223,7 +227,20 @@ class FullStateSolver:
         """Rows with a round into a changed row that can still change."""
         if len(changed) == 0:
             return changed
-        rows = _sorted_unique(gather_rows(self.pred, changed))
+        self._dirty_calls += 1
+        if self._pred is None and self._dirty_calls <= 8:
+            # Few iterations are the rule (the bound from delay k-1 is tight), and
+            # one scan of the successor matrix is cheaper than building predecessors.
+            flag = np.zeros(self.n + 1, dtype=bool)
+            flag[changed] = True
+            rows = np.flatnonzero(flag[self.succ_all].any(axis=1))
+        else:
+            if self._pred is None:
+                src = np.repeat(np.arange(self.n, dtype=np.int64), self.succ_all.shape[1])
+                dst = self.succ_all.reshape(-1)
+                keep = dst < self.n
+                self._pred = Csr.grouped(self.n, dst[keep], src[keep])
+            rows = _sorted_unique(gather_rows(self._pred, changed))
         return rows[alive(rows)]
 
 

@@ -105,6 +105,10 @@ class FlowSpec:
         decel_mps2: Normal deceleration (vehicles).
         emergency_decel_mps2: Largest deceleration (vehicles).
         sigma: Krauss driver imperfection in [0, 1] (vehicles).
+        ignore_foe_prob: Probability that a driver ignores a foe with lower
+            priority or already inside the junction (SUMO ``jmIgnoreFoeProb`` and
+            ``jmIgnoreJunctionFoeProb``); 1 models drivers who do not expect a
+            right-of-way violator (vehicles).
     """
 
     id: str
@@ -123,6 +127,7 @@ class FlowSpec:
     decel_mps2: float
     emergency_decel_mps2: float
     sigma: float
+    ignore_foe_prob: float = 0.0
 
     @property
     def top_speed_mps(self) -> float:
@@ -334,6 +339,7 @@ def _parse_flow(label: str, index: int, t: _Table) -> FlowSpec:
         decel = t.get_float("decel_mps2", 0.0, 20.0)
         emergency = t.get_float("emergency_decel_mps2", 0.0, 20.0)
         sigma = t.get_float("sigma", 0.0, 1.0, default=0.5, lo_open=False)
+        ignore = t.get_float("ignore_foe_prob", 0.0, 1.0, default=0.0, lo_open=False)
         if emergency < decel:
             t.fail("emergency_decel_mps2", f"a float >= decel_mps2={decel}", emergency)
     else:
@@ -341,7 +347,7 @@ def _parse_flow(label: str, index: int, t: _Table) -> FlowSpec:
         width = t.get_float("width_m", 0.0, 2.0, default=0.48)
         max_speed = t.get_float("max_speed_mps", 0.0, 10.0)
         accel = decel = emergency = math.inf
-        sigma = 0.0
+        sigma = ignore = 0.0
     flow = FlowSpec(
         id=t.get_str("id"),
         kind=kind,
@@ -359,6 +365,7 @@ def _parse_flow(label: str, index: int, t: _Table) -> FlowSpec:
         decel_mps2=decel,
         emergency_decel_mps2=emergency,
         sigma=sigma,
+        ignore_foe_prob=ignore,
     )
     t.finish()
     return flow

@@ -1,0 +1,98 @@
+"""State properties for choosing corrective actions, and forward sets.
+
+* Robustness ``phi_r(s)``: the length of the shortest path, in half-moves and
+  ignoring who owns a state, from ``s`` to ``L0`` (the states from which the
+  environment can force an unsafe state). States that cannot reach ``L0`` get
+  the largest finite distance plus one ("maximally robust"), so that means over
+  forward sets stay finite.
+* Controllability ``phi_c(s)``: the largest delay ``d <= d_max`` for which some
+  knowledge state ``(s, h)`` is winning; ``-1`` if ``s`` is not winning at all.
+
+Under delay the current state is unknown; the shield scores an action by the
+*mean* of the property over the forward set (the states reachable from the last
+observed state through the pending actions and then that action, under every
+environment move) and picks the best, ties broken by label order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sumoshield.games.game import BoolArray, Csr, Game, IntArray
+from sumoshield.games.solve import DelayedStrategy, gather_rows
+
+Int32Array = NDArray[np.int32]
+
+
+def losing_region(game: Game, winning0: BoolArray) -> tuple[BoolArray, BoolArray]:
+    """``L0`` on controller and environment states, given the delay-0 winning set.
+
+    Safety games are determined: a controller state is in ``L0`` iff it is not
+    winning, and an environment state iff it is unsafe or has a losing successor.
+    """
+    lose_ctrl = ~winning0
+    env_rows = np.repeat(np.arange(game.n_env, dtype=np.int64), game.env.degree)
+    bad = np.zeros(game.n_env, dtype=np.int64)
+    np.add.at(bad, env_rows, lose_ctrl[game.env.indices])
+    return lose_ctrl, game.unsafe_env | (bad > 0)
+
+
+def robustness(game: Game, winning0: BoolArray) -> tuple[Int32Array, Int32Array]:
+    """``phi_r`` on controller and environment states (multi-source backward BFS)."""
+    lose_c, lose_e = losing_region(game, winning0)
+    n_c = game.n_ctrl
+    # One graph over both kinds: controller i is node i, environment t is n_c + t.
+    src = [np.repeat(np.arange(n_c, dtype=np.int64), rel.degree) for rel in game.ego]
+    dst = [rel.indices + n_c for rel in game.ego]
+    src.append(np.repeat(np.arange(game.n_env, dtype=np.int64), game.env.degree) + n_c)
+    dst.append(game.env.indices)
+    n = n_c + game.n_env
+    pred = Csr.from_pairs(n, np.concatenate(dst), np.concatenate(src))
+    dist = np.full(n, -1, dtype=np.int32)
+    frontier = np.flatnonzero(np.concatenate([lose_c, lose_e]))
+    dist[frontier] = 0
+    level = 0
+    while len(frontier):
+        level += 1
+        nxt = gather_rows(pred, frontier)
+        nxt = np.unique(nxt[dist[nxt] < 0])
+        dist[nxt] = level
+        frontier = nxt
+    dist[dist < 0] = level  # cannot reach L0: one more than the largest distance
+    return dist[:n_c], dist[n_c:]
+
+
+def controllability(strategies: Sequence[DelayedStrategy], d_max: int = 3) -> Int32Array:
+    """``phi_c`` per controller state from the strategies of delays ``0 … d_max``."""
+    n = strategies[0].allowed.shape[0]
+    out = np.full(n, -1, dtype=np.int32)
+    for strat in strategies[: d_max + 1]:
+        flat = strat.allowed.reshape(n, -1)
+        out[(flat != 0).any(axis=1)] = strat.delay
+    return out
+
+
+def forward_set(round_succ: Sequence[IntArray], state: int, actions: Sequence[int]) -> IntArray:
+    """Controller states reachable from ``state`` by the rounds of ``actions``.
+
+    ``round_succ`` are the padded round matrices of
+    :class:`~sumoshield.games.game.Rounds` (padding index ``n_ctrl``).
+    """
+    n = round_succ[0].shape[0]
+    current = np.array([state], dtype=np.int64)
+    for a in actions:
+        nxt = round_succ[a][current].reshape(-1)
+        current = np.unique(nxt[nxt < n])
+    return current
+
+
+def best_action(allowed: int, scores: Sequence[float]) -> int:
+    """The allowed action of highest score; ties go to the lowest label index."""
+    best, best_score = -1, -np.inf
+    for a, score in enumerate(scores):
+        if allowed >> a & 1 and score > best_score:
+            best, best_score = a, score
+    return best

@@ -1,0 +1,232 @@
+"""Shield specs: TOML files in ``shields/`` that name a game and its parameters.
+
+A spec looks like::
+
+    game = "paper-intersection"
+
+    [shield]
+    info_model = "full-state"      # default information model for synthesis
+    heuristic = "robustness"       # or "controllability"
+    controllability_max_delay = 3
+
+    [parameters]                   # optional; the reference's values by default
+    max_speed_mps = 10
+
+Unknown keys and values of the wrong type or range are a :class:`ConfigError`
+naming the file and key. The spec's hash covers the game, every resolved
+parameter and any layout file it reads, so an artifact can be checked against
+the spec it claims to implement.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import json
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sumoshield.errors import ConfigError
+from sumoshield.games.factored import FactoredGame
+from sumoshield.games.game import Game
+from sumoshield.games.paper import (
+    TRAFFIC_LABELS,
+    CarParams,
+    Layout,
+    PedestrianParams,
+    car_factored,
+    pedestrian_game,
+)
+from sumoshield.games.paper import gridworld as build_gridworld
+from sumoshield.games.solve import InfoModel
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+SHIELDS_DIR = REPO_ROOT / "shields"
+LAYOUTS_DIR = SHIELDS_DIR / "layouts"
+
+
+class Heuristic(enum.StrEnum):
+    """How the shield picks a corrective action."""
+
+    ROBUSTNESS = "robustness"
+    CONTROLLABILITY = "controllability"
+
+
+@dataclass(frozen=True, slots=True)
+class GridworldParams:
+    """Parameters of the gridworld game."""
+
+    layout: str = "park2"
+
+
+@dataclass(frozen=True, slots=True)
+class GameKind:
+    """A buildable game: its parameter type, builder and supported models."""
+
+    params: type[Any]
+    build: Callable[[Any, Path], Game | FactoredGame]
+    info_models: tuple[InfoModel, ...]
+    bounds: Mapping[str, tuple[float, float]]
+
+
+def _layout_path(params: GridworldParams, spec_dir: Path) -> Path:
+    name = params.layout
+    bundled = LAYOUTS_DIR / f"{name}.txt"
+    if bundled.is_file():
+        return bundled
+    return (spec_dir / name).resolve()
+
+
+def _build_gridworld(params: GridworldParams, spec_dir: Path) -> Game:
+    return build_gridworld(Layout.load(_layout_path(params, spec_dir))).game
+
+
+_TRAFFIC_BOUNDS = {
+    "max_distance_m": (1, 1000),
+    "distance_step_m": (1, 100),
+    "max_speed_mps": (1, 60),
+    "round_s": (0.01, 10.0),
+    "zone_m": (0, 1000),
+    "unsafe_min_speed_mps": (0, 60),
+    "flag_max_speed_mps": (0, 60),
+    "max_pedestrian": (1, 1000),
+}
+
+KINDS: dict[str, GameKind] = {
+    "paper-intersection": GameKind(
+        CarParams,
+        lambda p, _d: car_factored(p),
+        (InfoModel.FULL_STATE, InfoModel.EGO_EXACT),
+        _TRAFFIC_BOUNDS,
+    ),
+    "paper-crosswalk": GameKind(
+        PedestrianParams, lambda p, _d: pedestrian_game(p), (InfoModel.FULL_STATE,), _TRAFFIC_BOUNDS
+    ),
+    "paper-gridworld": GameKind(GridworldParams, _build_gridworld, (InfoModel.FULL_STATE,), {}),
+}
+"""Every game kind a spec can name. The SUMO games register themselves here."""
+
+
+@dataclass(frozen=True, slots=True)
+class ShieldSpec:
+    """A parsed, validated shield spec."""
+
+    path: Path
+    game: str
+    parameters: Any
+    info_model: InfoModel
+    heuristic: Heuristic
+    controllability_max_delay: int
+    spec_hash: str
+
+    @property
+    def kind(self) -> GameKind:
+        return KINDS[self.game]
+
+    def build(self) -> Game | FactoredGame:
+        """The game, factored where the kind is factored."""
+        return self.kind.build(self.parameters, self.path.parent)
+
+    def build_flat(self) -> Game:
+        """The flat game the full-state model solves.
+
+        The paper's intersection keeps the reference's joint sink here, so that
+        its counts are the reference's; other factored games get a sink per part.
+        """
+        game = self.build()
+        if isinstance(game, FactoredGame):
+            return game.product(joint_sink=self.game == "paper-intersection")
+        return game
+
+
+def _fail(path: Path, key: str, allowed: str, got: object) -> ConfigError:
+    return ConfigError(
+        f"The '{key}' parameter of shield spec {path.name} must be {allowed}. Got {got!r} instead."
+    )
+
+
+def _check_keys(path: Path, table: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise ConfigError(
+                f"Unknown key '{where}{key}' in shield spec {path.name}; "
+                f"allowed keys are {', '.join(sorted(allowed))}."
+            )
+
+
+def _parameters(path: Path, kind: GameKind, table: Mapping[str, Any]) -> Any:
+    defaults = kind.params()
+    fields = {f.name: getattr(defaults, f.name) for f in dataclasses.fields(defaults)}
+    _check_keys(path, table, set(fields), "parameters.")
+    values: dict[str, Any] = {}
+    for key, value in table.items():
+        default = fields[key]
+        if isinstance(default, dict):
+            if not isinstance(value, dict) or set(value) != set(default):
+                raise _fail(path, key, f"a table with keys {', '.join(default)}", value)
+            if not all(isinstance(v, int) and not isinstance(v, bool) for v in value.values()):
+                raise _fail(path, key, "a table of ints", value)
+            values[key] = dict(value)
+            continue
+        want: tuple[type, ...] = (int, float) if isinstance(default, float) else (type(default),)
+        if isinstance(value, bool) or not isinstance(value, want):
+            raise _fail(path, key, f"a {type(default).__name__}", value)
+        lo, hi = kind.bounds.get(key, (float("-inf"), float("inf")))
+        if not isinstance(value, str) and not lo <= value <= hi:
+            raise _fail(path, key, f"a {type(default).__name__} in [{lo}, {hi}]", value)
+        values[key] = type(default)(value)
+    return dataclasses.replace(defaults, **values)
+
+
+def load_spec(path: Path) -> ShieldSpec:
+    """Read and validate a shield spec."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"Shield spec {path} does not exist.")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"Shield spec {path.name} is not valid TOML: {exc}.") from None
+    _check_keys(path, raw, {"game", "description", "shield", "parameters"}, "")
+    game = raw.get("game")
+    if game not in KINDS:
+        raise _fail(path, "game", f"one of {', '.join(sorted(KINDS))}", game)
+    kind = KINDS[game]
+    shield = raw.get("shield", {})
+    _check_keys(path, shield, {"info_model", "heuristic", "controllability_max_delay"}, "shield.")
+    info = shield.get("info_model", kind.info_models[0].value)
+    models = [m.value for m in kind.info_models]
+    if info not in models:
+        raise _fail(path, "shield.info_model", f"one of {', '.join(models)}", info)
+    heuristic = shield.get("heuristic", "robustness")
+    if heuristic not in [h.value for h in Heuristic]:
+        raise _fail(path, "shield.heuristic", "one of robustness, controllability", heuristic)
+    d_max = shield.get("controllability_max_delay", 3)
+    if isinstance(d_max, bool) or not isinstance(d_max, int) or not 0 <= d_max <= 8:
+        raise _fail(path, "shield.controllability_max_delay", "an int in [0, 8]", d_max)
+    params = _parameters(path, kind, raw.get("parameters", {}))
+    return ShieldSpec(
+        path=path.resolve(),
+        game=game,
+        parameters=params,
+        info_model=InfoModel(info),
+        heuristic=Heuristic(heuristic),
+        controllability_max_delay=d_max,
+        spec_hash=spec_hash(game, params, path.parent),
+    )
+
+
+def spec_hash(game: str, params: Any, spec_dir: Path) -> str:
+    """Hash of everything that determines the game."""
+    content: dict[str, Any] = {"game": game, "parameters": dataclasses.asdict(params)}
+    if isinstance(params, GridworldParams):
+        content["layout_text"] = _layout_path(params, spec_dir).read_text()
+    blob = json.dumps(content, sort_keys=True).encode()
+    return hashlib.sha256(blob).hexdigest()
+
+
+__all__ = ["KINDS", "TRAFFIC_LABELS", "Heuristic", "ShieldSpec", "load_spec"]

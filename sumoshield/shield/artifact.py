@@ -1,0 +1,144 @@
+"""Shield artifacts: numpy arrays plus JSON metadata in one ``.npz`` file.
+
+An artifact never holds pickled objects (it is loaded with
+``allow_pickle=False``), so a shield file cannot run code. The metadata records
+what the arrays mean (game, spec hash, information model, delays, labels,
+solver version) and a SHA-256 of every array; :func:`load_artifact` checks all of
+it and fails closed with an :class:`~sumoshield.errors.ArtifactError` on a
+corrupt, truncated or mismatched file. Files are written atomically (a
+temporary file in the same folder, then a rename).
+
+The cache (:func:`cache_dir`) keys artifacts by spec hash, information model and
+largest delay, so the runtime finds precomputed shields without synthesising.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sumoshield.errors import ArtifactError
+
+FORMAT = "sumoshield-shield"
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True, eq=False)
+class ShieldArtifact:
+    """A synthesised shield: metadata and named arrays."""
+
+    meta: dict[str, Any]
+    arrays: dict[str, NDArray[Any]]
+
+    @property
+    def delays(self) -> list[int]:
+        return list(self.meta["delays"])
+
+    @property
+    def max_delay(self) -> int:
+        return max(self.delays)
+
+
+def _digest(arr: NDArray[Any]) -> str:
+    return hashlib.sha256(np.ascontiguousarray(arr).data).hexdigest()
+
+
+def save_artifact(artifact: ShieldArtifact, path: Path) -> Path:
+    """Write atomically; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = dict(artifact.meta)
+    meta["format"] = FORMAT
+    meta["format_version"] = FORMAT_VERSION
+    meta["arrays"] = {
+        name: {"sha256": _digest(a), "shape": list(a.shape), "dtype": a.dtype.str}
+        for name, a in artifact.arrays.items()
+    }
+    blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8)
+    fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, meta=blob, **artifact.arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArtifact:
+    """Load and validate an artifact.
+
+    Args:
+        path: The ``.npz`` file.
+        expect: Metadata values that must match (e.g. ``spec_hash``, ``info_model``).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ArtifactError(f"Shield artifact {path} does not exist.")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            meta = json.loads(bytes(npz["meta"]).decode())
+            arrays = {name: npz[name] for name in npz.files if name != "meta"}
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as exc:
+        raise ArtifactError(f"Shield artifact {path} is corrupt or truncated ({exc}).") from None
+    if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
+        raise ArtifactError(
+            f"Shield artifact {path} has format {meta.get('format')!r} version "
+            f"{meta.get('format_version')!r}; expected {FORMAT!r} version {FORMAT_VERSION}."
+        )
+    listed = meta.get("arrays", {})
+    if set(listed) != set(arrays):
+        raise ArtifactError(f"Shield artifact {path} does not hold the arrays its metadata lists.")
+    for name, info in listed.items():
+        arr = arrays[name]
+        if list(arr.shape) != info["shape"] or arr.dtype.str != info["dtype"]:
+            raise ArtifactError(f"Shield artifact {path}: array '{name}' has the wrong shape or type.")
+        if _digest(arr) != info["sha256"]:
+            raise ArtifactError(f"Shield artifact {path}: array '{name}' fails its checksum.")
+    for key, want in (expect or {}).items():
+        if meta.get(key) != want:
+            raise ArtifactError(
+                f"Shield artifact {path} was built for {key}={meta.get(key)!r}, "
+                f"but {want!r} is required."
+            )
+    return ShieldArtifact(meta, arrays)
+
+
+def cache_dir() -> Path:
+    """Where synthesised shields are kept: ``$SUMOSHIELD_CACHE`` or ``~/.cache/sumoshield``."""
+    env = os.environ.get("SUMOSHIELD_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "sumoshield"
+
+
+def cache_name(game: str, spec_hash: str, info_model: str, max_delay: int) -> str:
+    return f"{game}-{spec_hash[:16]}-{info_model}-k{max_delay}.npz"
+
+
+def find_cached(game: str, spec_hash: str, info_model: str, delay: int) -> Path | None:
+    """The cached artifact with the smallest largest-delay that covers ``delay``."""
+    folder = cache_dir()
+    if not folder.is_dir():
+        return None
+    prefix = f"{game}-{spec_hash[:16]}-{info_model}-k"
+    best: tuple[int, Path] | None = None
+    for p in folder.glob(prefix + "*.npz"):
+        try:
+            k = int(p.name[len(prefix) : -len(".npz")])
+        except ValueError:
+            continue
+        if k >= delay and (best is None or k < best[0]):
+            best = (k, p)
+    return best[1] if best else None

@@ -1,0 +1,200 @@
+"""From a shield spec to a shield artifact: solve, add heuristics, check memory first."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from sumoshield import __version__
+from sumoshield.errors import ConfigError, MemoryBudgetError
+from sumoshield.games.factored import FactoredGame
+from sumoshield.games.heuristics import controllability, robustness
+from sumoshield.games.solve import (
+    SOLVER_VERSION,
+    DelayedStrategy,
+    FullStateSolver,
+    InfoModel,
+    mask_dtype,
+    solve_ego_exact,
+)
+from sumoshield.games.spec import Heuristic, ShieldSpec
+from sumoshield.shield.artifact import ShieldArtifact
+
+CHUNK_ENTRIES = 1 << 24
+"""Knowledge states the solver evaluates at once (bounds its working memory)."""
+
+
+@dataclass(frozen=True, slots=True)
+class SynthesisReport:
+    """What a synthesis did: sizes and per-delay counts and times."""
+
+    game: str
+    states: int
+    unsafe: int
+    info_model: InfoModel
+    strategies: tuple[DelayedStrategy, ...]
+    seconds: float
+
+
+def physical_memory_bytes() -> int:
+    return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def default_max_memory_bytes() -> int:
+    """Three quarters of the machine's memory."""
+    return physical_memory_bytes() * 3 // 4
+
+
+def estimate_full_state_bytes(n_ctrl: int, n_states: int, n_labels: int, max_delay: int) -> int:
+    """Peak memory of a full-state synthesis up to ``max_delay`` (an over-estimate).
+
+    The game and its round structure, every kept allowed-mask table, the
+    candidate booleans and mask table of the last delay, and one chunk of the
+    solver's working arrays.
+    """
+    isz = mask_dtype(n_labels).itemsize
+    game = 400 * n_states
+    kept = sum(n_ctrl * n_labels**d * isz for d in range(max_delay + 1))
+    last = n_ctrl * n_labels**max_delay
+    work = last + (last // n_labels) * isz + CHUNK_ENTRIES * (2 + 4 * isz)
+    return game + kept + work
+
+
+def estimate_ego_exact_bytes(n_pairs: int, n_labels: int, max_delay: int, width: int) -> int:
+    isz = mask_dtype(n_labels).itemsize
+    return n_pairs * ((max_delay + 1) * isz + 2 * width + 600)
+
+
+def _check_memory(need: int, limit: int, what: str) -> None:
+    if need > limit:
+        raise MemoryBudgetError(
+            f"{what} needs about {need / 2**30:.1f} GiB, but --max-memory allows "
+            f"{limit / 2**30:.1f} GiB; lower the delay or raise --max-memory."
+        )
+
+
+def synthesize(
+    spec: ShieldSpec,
+    max_delay: int,
+    info_model: InfoModel | None = None,
+    max_memory_bytes: int | None = None,
+    progress: Callable[[DelayedStrategy], None] | None = None,
+) -> tuple[ShieldArtifact, SynthesisReport]:
+    """Solve delays ``0 … max_delay`` of a spec's game and build the artifact."""
+    start = time.perf_counter()
+    model = info_model or spec.info_model
+    if model not in spec.kind.info_models:
+        allowed = ", ".join(m.value for m in spec.kind.info_models)
+        raise ConfigError(
+            f"The information model of game {spec.game} ({spec.path.name}) must be one of "
+            f"{allowed}. Got '{model.value}' instead."
+        )
+    limit = max_memory_bytes if max_memory_bytes is not None else default_max_memory_bytes()
+    solve_to = max_delay
+    if spec.heuristic is Heuristic.CONTROLLABILITY:
+        solve_to = max(max_delay, spec.controllability_max_delay)
+    if model is InfoModel.FULL_STATE:
+        arrays, report_game = _full_state(spec, max_delay, solve_to, limit, progress)
+    else:
+        arrays, report_game = _ego_exact(spec, max_delay, solve_to, limit, progress)
+    strategies, n_states, n_unsafe, labels = report_game
+    meta = {
+        "game": spec.game,
+        "spec_hash": spec.spec_hash,
+        "spec_file": spec.path.name,
+        "info_model": model.value,
+        "heuristic": spec.heuristic.value,
+        "controllability_max_delay": spec.controllability_max_delay,
+        "delays": list(range(max_delay + 1)),
+        "labels": list(labels),
+        "states": n_states,
+        "unsafe": n_unsafe,
+        "winning": [s.winning for s in strategies[: max_delay + 1]],
+        "seconds": [round(s.seconds, 6) for s in strategies[: max_delay + 1]],
+        "solver_version": SOLVER_VERSION,
+        "sumoshield_version": __version__,
+    }
+    report = SynthesisReport(
+        spec.game,
+        n_states,
+        n_unsafe,
+        model,
+        tuple(strategies[: max_delay + 1]),
+        time.perf_counter() - start,
+    )
+    return ShieldArtifact(meta, arrays), report
+
+
+_GameReport = tuple[list[DelayedStrategy], int, int, tuple[str, ...]]
+
+
+def _full_state(
+    spec: ShieldSpec,
+    max_delay: int,
+    solve_to: int,
+    limit: int,
+    progress: Callable[[DelayedStrategy], None] | None,
+) -> tuple[dict[str, np.ndarray], _GameReport]:
+    game = spec.build_flat()
+    _check_memory(
+        estimate_full_state_bytes(game.n_ctrl, game.n_states, game.n_labels, solve_to),
+        limit,
+        f"Full-state synthesis of {spec.game} up to delay {solve_to}",
+    )
+    solver = FullStateSolver(game, chunk_entries=CHUNK_ENTRIES)
+    strategies = []
+    for strat in solver.solve(solve_to):
+        strategies.append(strat)
+        if progress and strat.delay <= max_delay:
+            progress(strat)
+    win0 = strategies[0].allowed[:, 0] != 0
+    phi_r, _ = robustness(game, win0)
+    arrays: dict[str, np.ndarray] = {
+        f"allowed_{s.delay}": s.allowed for s in strategies[: max_delay + 1]
+    }
+    arrays["robustness"] = phi_r
+    arrays["controllability"] = controllability(strategies, spec.controllability_max_delay)
+    for a, succ in enumerate(game.rounds.succ):
+        arrays[f"round_succ_{a}"] = succ.astype(np.int32)
+    return arrays, (strategies, game.n_states, game.n_unsafe, game.labels)
+
+
+def _ego_exact(
+    spec: ShieldSpec,
+    max_delay: int,
+    solve_to: int,
+    limit: int,
+    progress: Callable[[DelayedStrategy], None] | None,
+) -> tuple[dict[str, np.ndarray], _GameReport]:
+    game = spec.build()
+    assert isinstance(game, FactoredGame)
+    other = game.other_with_sink().padded(fill=-1)
+    n_pairs = (game.n_ego + 1) * (game.n_other + 1)
+    _check_memory(
+        estimate_ego_exact_bytes(n_pairs, len(game.labels), solve_to, other.shape[1]),
+        limit,
+        f"Ego-exact synthesis of {spec.game} up to delay {solve_to}",
+    )
+    strategies = solve_ego_exact(game, solve_to)
+    for strat in strategies[: max_delay + 1]:
+        if progress:
+            progress(strat)
+    flat = game.product()
+    win0 = strategies[0].allowed.reshape(-1) != 0
+    phi_r, _ = robustness(flat, win0)
+    arrays: dict[str, np.ndarray] = {
+        f"allowed_{s.delay}": s.allowed for s in strategies[: max_delay + 1]
+    }
+    arrays["robustness"] = phi_r
+    arrays["controllability"] = controllability(
+        [DelayedStrategy(s.delay, s.allowed.reshape(-1, 1), s.seconds) for s in strategies],
+        spec.controllability_max_delay,
+    )
+    for a, rel in enumerate(game.ego_with_sink()):
+        arrays[f"ego_succ_{a}"] = rel.padded(fill=-1).astype(np.int32)
+    arrays["other_succ"] = other.astype(np.int32)
+    return arrays, (strategies, flat.n_states, flat.n_unsafe, game.labels)

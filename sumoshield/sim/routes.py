@@ -1,0 +1,113 @@
+"""Generate the SUMO route/person file of a scenario (seeded, deterministic).
+
+Each flow is a Poisson process at its density (``per_h``), sampled with numpy from
+the scenario's seed, and written as explicit ``<vehicle>`` / ``<person>``
+elements sorted by departure time, so that a run depends only on the scenario.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from sumoshield.sim.scenario import RoadUserKind, Scenario
+
+EGO_ID = "ego"
+EGO_TYPE = "ego_type"
+
+
+def departures(scenario: Scenario) -> list[tuple[float, str, int]]:
+    """Departure times as ``(time_s, flow_id, n)``, sorted, within the duration."""
+    rng = np.random.default_rng(scenario.seed)
+    result: list[tuple[float, str, int]] = []
+    for flow in scenario.flows:
+        if flow.per_h <= 0:
+            continue
+        rate = flow.per_h / 3600.0
+        t = flow.begin_s
+        n = 0
+        while True:
+            t += float(rng.exponential(1.0 / rate))
+            if t >= scenario.duration_s:
+                break
+            result.append((round(t, 1), flow.id, n))
+            n += 1
+    result.sort()
+    return result
+
+
+def _speed_factor(dev: float, top: float) -> str:
+    if dev == 0.0:
+        return "1"
+    return f"normc(1,{dev},0.2,{top})"
+
+
+def routes_xml(scenario: Scenario) -> str:
+    """The route file's text."""
+    ego = scenario.ego
+    lines = ["<routes>"]
+    lines.append(
+        f'  <vType id="{EGO_TYPE}" vClass="passenger" length="{ego.length_m}" '
+        f'width="{ego.width_m}" maxSpeed="{ego.max_speed_mps}" accel="{ego.accel_mps2}" '
+        f'decel="{ego.decel_mps2}" emergencyDecel="{ego.emergency_decel_mps2}" '
+        f'sigma="0" speedFactor="1" minGap="0.5"/>'
+    )
+    for f in scenario.flows:
+        sf = _speed_factor(f.speed_dev, f.speed_factor_max)
+        if f.kind is RoadUserKind.VEHICLE:
+            lines.append(
+                f'  <vType id="{f.id}_type" vClass="passenger" length="{f.length_m}" '
+                f'width="{f.width_m}" maxSpeed="{f.top_speed_mps}" '
+                f'desiredMaxSpeed="{f.max_speed_mps}" accel="{f.accel_mps2}" '
+                f'decel="{f.decel_mps2}" emergencyDecel="{f.emergency_decel_mps2}" '
+                f'sigma="{f.sigma}" speedFactor="{sf}" jmIgnoreFoeProb="{f.ignore_foe_prob}" '
+                f'jmIgnoreFoeSpeed="100" jmIgnoreJunctionFoeProb="{f.ignore_foe_prob}"/>'
+            )
+        else:
+            lines.append(
+                f'  <vType id="{f.id}_type" vClass="pedestrian" length="{f.length_m}" '
+                f'width="{f.width_m}" maxSpeed="{f.top_speed_mps}" '
+                f'desiredMaxSpeed="{f.max_speed_mps}" speedFactor="{sf}"/>'
+            )
+    events: list[tuple[float, str]] = [
+        (
+            ego.depart_s,
+            f'  <vehicle id="{EGO_ID}" type="{EGO_TYPE}" depart="{ego.depart_s}" '
+            f'departSpeed="{ego.depart_speed_mps}"><route edges={quoteattr(" ".join(ego.route))}'
+            "/></vehicle>",
+        )
+    ]
+    flows = {f.id: f for f in scenario.flows}
+    for t, fid, n in departures(scenario):
+        f = flows[fid]
+        edges = quoteattr(" ".join(f.route))
+        pos = "" if f.depart_pos_m is None else f' departPos="{f.depart_pos_m}"'
+        arr = "" if f.arrival_pos_m is None else f' arrivalPos="{f.arrival_pos_m}"'
+        if f.kind is RoadUserKind.VEHICLE:
+            events.append(
+                (
+                    t,
+                    f'  <vehicle id="{fid}.{n}" type="{fid}_type" depart="{t}"{pos}{arr} '
+                    f'departSpeed="max"><route edges={edges}/></vehicle>',
+                )
+            )
+        else:
+            events.append(
+                (
+                    t,
+                    f'  <person id="{fid}.{n}" type="{fid}_type" depart="{t}"{pos}>'
+                    f"<walk edges={edges}{arr}/></person>",
+                )
+            )
+    events.sort(key=lambda e: e[0])
+    lines += [e[1] for e in events]
+    lines.append("</routes>")
+    return "\n".join(lines) + "\n"
+
+
+def write_routes(scenario: Scenario, path: Path) -> Path:
+    """Write the route file to ``path`` and return it."""
+    path.write_text(routes_xml(scenario), encoding="utf-8")
+    return path

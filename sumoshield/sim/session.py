@@ -1,0 +1,523 @@
+"""The libsumo session behind a small interface, and a scripted fake of it.
+
+:class:`SumoSession` owns one libsumo simulation (libsumo runs one simulation per
+process and is not thread-safe: never open two sessions at once in a process).
+Each decision step the runtime calls :meth:`SumoSession.observe` once (one
+batched subscription read), sets the ego's acceleration with
+:meth:`SumoSession.set_ego_speed_profile`, then calls :meth:`SumoSession.step`
+``steps_per_decision`` times.
+"""
+
+from __future__ import annotations
+
+import enum
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType, TracebackType
+from typing import Any, Protocol
+
+from sumoshield.errors import SimulationError
+from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry
+from sumoshield.sim.routes import EGO_ID, write_routes
+from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
+from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
+
+
+class SpeedMode(enum.IntFlag):
+    """SUMO's speed-mode bits (``vehicle.setSpeedMode``).
+
+    A set bit makes SUMO *check* the named constraint and possibly alter the
+    commanded speed, except :attr:`DISREGARD_JUNCTION_FOES`, which is inverted.
+    """
+
+    SAFE_SPEED = 1
+    """Regard the car-following safe speed (keep a safe gap to the leader)."""
+    MAX_ACCEL = 2
+    """Do not accelerate more than ``accel``."""
+    MAX_DECEL = 4
+    """Do not decelerate more than ``decel``."""
+    RIGHT_OF_WAY = 8
+    """Yield to foes at intersections (right of way, incl. pedestrians)."""
+    RED_LIGHT = 16
+    """Brake hard rather than pass a red light."""
+    DISREGARD_JUNCTION_FOES = 32
+    """Ignore foes that are already inside the intersection."""
+    SPEED_LIMIT = 64
+    """Do not exceed the lane's speed limit times the speed factor."""
+
+
+EGO_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES
+"""The reckless ego: no check at all, so SUMO applies exactly the commanded speed.
+
+No safe speed, no acceleration/deceleration limits (the harness already stays
+within the action's), no right of way, no red lights, ignore foes inside the
+junction and pedestrians, and no lane speed limit (the harness clamps at the
+ego's ``max_speed_mps``; SUMO's vType ``maxSpeed`` is the same value).
+"""
+
+STRESS_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES
+"""Other vehicles in stress mode: SUMO applies the stress driver's speed as is."""
+
+
+class OthersMode(enum.Enum):
+    """Who drives the other road users."""
+
+    SUMO = "sumo"
+    """SUMO's own (polite) drivers and walkers."""
+    STRESS = "stress"
+    """Random bang-bang driving within the game's bounds (:mod:`.stress`)."""
+
+
+class Simulator(Protocol):
+    """What the runtime loop needs from a simulator."""
+
+    @property
+    def time_s(self) -> float:
+        """Current simulation time."""
+        ...
+
+    @property
+    def ego_departed(self) -> bool:
+        """The ego has entered the network."""
+        ...
+
+    @property
+    def ego_arrived(self) -> bool:
+        """The ego has reached the end of its route."""
+        ...
+
+    def step(self) -> tuple[CollisionRecord, ...]:
+        """Advance one SUMO step; return the collisions SUMO reported in it."""
+        ...
+
+    def observe(self) -> Snapshot | None:
+        """One batched read; None while the ego is not in the network."""
+        ...
+
+    def set_ego_speed_profile(self, acceleration_mps2: float) -> None:
+        """Apply this acceleration on every step until the next call."""
+        ...
+
+    def collisions(self) -> tuple[CollisionRecord, ...]:
+        """The collisions of the last step."""
+        ...
+
+
+@contextmanager
+def _stdout_silenced() -> Iterator[None]:
+    """Redirect fd 1 to /dev/null (catches C-level prints as well)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def import_libsumo() -> ModuleType:
+    """Import libsumo with its import-time stdout noise discarded."""
+    if "libsumo" in sys.modules:
+        return sys.modules["libsumo"]
+    with _stdout_silenced():
+        import libsumo
+    return libsumo
+
+
+def sumo_options(scenario: Scenario, route_file: Path) -> list[str]:
+    """The SUMO command line of a scenario (without the binary)."""
+    return [
+        "--net-file", str(scenario.network),
+        "--route-files", str(route_file),
+        "--step-length", repr(scenario.step_length_s),
+        "--seed", str(scenario.seed),
+        "--begin", "0",
+        "--end", repr(scenario.duration_s),
+        "--collision.check-junctions", "true",
+        "--collision.action", "warn",
+        "--intermodal-collision.action", "warn",
+        "--collision.mingap-factor", "0",
+        "--time-to-teleport", "-1",
+        "--time-to-teleport.disconnected", "-1",
+        "--pedestrian.model", "striping",
+        "--no-step-log", "true",
+        "--no-warnings", "true",
+        "--duration-log.disable", "true",
+        "--verbose", "false",
+    ]  # fmt: skip
+
+
+@dataclass(slots=True)
+class _Tracked:
+    flow: FlowSpec
+
+
+class SumoSession:
+    """One libsumo simulation of a scenario (a context manager).
+
+    Example::
+
+        with SumoSession(scenario) as sim:
+            while sim.time_s < scenario.duration_s and not sim.ego_arrived:
+                snap = sim.observe()
+                sim.set_ego_speed_profile(1.0)
+                for _ in range(scenario.steps_per_decision):
+                    sim.step()
+
+    Args:
+        scenario: The scenario to run.
+        others: Who drives the other road users.
+        geometry: Precomputed conflict geometry (computed if None).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        others: OthersMode = OthersMode.SUMO,
+        geometry: ConflictGeometry | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.others = others
+        self.geometry = geometry if geometry is not None else conflict_geometry(scenario)
+        self._ls: Any = None
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        self._flows = {f.id: f for f in scenario.flows}
+        self._tracked: dict[str, _Tracked] = {}
+        self._ego_departed = False
+        self._ego_arrived = False
+        self._ego_speed = 0.0
+        self._ego_accel = 0.0
+        self._time = 0.0
+        self._last: tuple[CollisionRecord, ...] = ()
+        self._stress: Any = None
+
+    # -- lifecycle ---------------------------------------------------------
+    def __enter__(self) -> SumoSession:
+        self._tmp = tempfile.TemporaryDirectory(prefix="sumoshield-")
+        try:
+            routes = write_routes(self.scenario, Path(self._tmp.name) / "routes.rou.xml")
+            ls = import_libsumo()
+            try:
+                with _stdout_silenced():
+                    ls.start(["sumo", *sumo_options(self.scenario, routes)])
+            except Exception as err:  # libsumo raises its own TraCIException
+                raise SimulationError(f"SUMO failed to start: {err}") from err
+            self._ls = ls
+            c = ls.constants
+            ls.simulation.subscribe(
+                [
+                    c.VAR_DEPARTED_VEHICLES_IDS,
+                    c.VAR_ARRIVED_VEHICLES_IDS,
+                    c.VAR_DEPARTED_PERSONS_IDS,
+                    c.VAR_ARRIVED_PERSONS_IDS,
+                ]
+            )
+            if self.others is OthersMode.STRESS:
+                from sumoshield.sim.stress import StressDriver
+
+                self._stress = StressDriver(self.scenario, self.geometry)
+        except BaseException:
+            self._close()
+            raise
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self._close()
+
+    def _close(self) -> None:
+        try:
+            if self._ls is not None:
+                self._ls.close()
+        finally:
+            self._ls = None
+            if self._tmp is not None:
+                self._tmp.cleanup()
+                self._tmp = None
+
+    @property
+    def libsumo(self) -> Any:
+        """The live libsumo module (for the stress driver and tests)."""
+        if self._ls is None:
+            raise SimulationError("The SUMO session is not open.")
+        return self._ls
+
+    # -- Simulator ---------------------------------------------------------
+    @property
+    def time_s(self) -> float:
+        """Current simulation time."""
+        return self._time
+
+    @property
+    def ego_departed(self) -> bool:
+        """The ego has entered the network."""
+        return self._ego_departed
+
+    @property
+    def ego_arrived(self) -> bool:
+        """The ego has reached the end of its route."""
+        return self._ego_arrived
+
+    @property
+    def ego_speed_mps(self) -> float:
+        """The speed last commanded to (and applied by) SUMO for the ego."""
+        return self._ego_speed
+
+    def set_ego_speed_profile(self, acceleration_mps2: float) -> None:
+        """Apply ``acceleration_mps2`` on every following step until the next call.
+
+        Each step the ego's speed is set to ``v + a * dt``, clamped to
+        ``[0, max_speed_mps]``; with :data:`EGO_SPEED_MODE` SUMO applies it as is.
+        """
+        self._ego_accel = float(acceleration_mps2)
+
+    def step(self) -> tuple[CollisionRecord, ...]:
+        """Advance one SUMO step; return the collisions SUMO reported in it."""
+        ls = self.libsumo
+        dt = self.scenario.step_length_s
+        if self._ego_departed and not self._ego_arrived:
+            v = self._ego_speed + self._ego_accel * dt
+            self._ego_speed = min(max(v, 0.0), self.scenario.ego.max_speed_mps)
+            ls.vehicle.setSpeed(EGO_ID, self._ego_speed)
+        if self._stress is not None:
+            self._stress.before_step(ls, self._tracked_ids(), self._time)
+        ls.simulationStep()
+        self._time = float(ls.simulation.getTime())
+        self._after_step(ls)
+        self._last = tuple(
+            CollisionRecord(
+                time_s=self._time,
+                collider=col.collider,
+                victim=col.victim,
+                kind=col.type,
+                lane_id=col.lane,
+                pos_m=float(col.pos),
+            )
+            for col in ls.simulation.getCollisions()
+        )
+        return self._last
+
+    def collisions(self) -> tuple[CollisionRecord, ...]:
+        """The collisions of the last step."""
+        return self._last
+
+    def _tracked_ids(self) -> dict[str, FlowSpec]:
+        return {k: v.flow for k, v in self._tracked.items()}
+
+    def _after_step(self, ls: Any) -> None:
+        c = ls.constants
+        sub = ls.simulation.getSubscriptionResults()
+        vvars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LANE_ID, c.VAR_LANEPOSITION]
+        pvars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED]
+        for vid in sub.get(c.VAR_DEPARTED_VEHICLES_IDS, ()):
+            if vid == EGO_ID:
+                self._ego_departed = True
+                self._ego_speed = self.scenario.ego.depart_speed_mps
+                ls.vehicle.setSpeedMode(EGO_ID, int(EGO_SPEED_MODE))
+                ls.vehicle.setSpeed(EGO_ID, self._ego_speed)
+                ls.vehicle.subscribe(EGO_ID, vvars)
+                continue
+            flow = self._flow_of(vid)
+            if flow is not None and self.geometry.vehicle_conflict(flow.id) is not None:
+                self._tracked[vid] = _Tracked(flow)
+                ls.vehicle.subscribe(vid, vvars)
+                if self._stress is not None:
+                    self._stress.on_depart(ls, vid, flow)
+        if self.geometry.crossings:
+            for pid in sub.get(c.VAR_DEPARTED_PERSONS_IDS, ()):
+                flow = self._flow_of(pid)
+                if flow is not None:
+                    self._tracked[pid] = _Tracked(flow)
+                    ls.person.subscribe(pid, pvars)
+                    if self._stress is not None:
+                        self._stress.on_depart(ls, pid, flow)
+        for vid in sub.get(c.VAR_ARRIVED_VEHICLES_IDS, ()):
+            if vid == EGO_ID:
+                self._ego_arrived = True
+            self._tracked.pop(vid, None)
+        for pid in sub.get(c.VAR_ARRIVED_PERSONS_IDS, ()):
+            self._tracked.pop(pid, None)
+
+    def _flow_of(self, sumo_id: str) -> FlowSpec | None:
+        return self._flows.get(sumo_id.rpartition(".")[0])
+
+    def observe(self) -> Snapshot | None:
+        """One batched read of the ego and every relevant road user.
+
+        Returns None while the ego is not in the network.
+        """
+        if not self._ego_departed or self._ego_arrived:
+            return None
+        ls = self.libsumo
+        c = ls.constants
+        vehicles = ls.vehicle.getAllSubscriptionResults()
+        persons = ls.person.getAllSubscriptionResults() if self.geometry.crossings else {}
+        ego_vars = vehicles.get(EGO_ID)
+        if ego_vars is None:
+            return None
+        ego = self._vehicle_user(EGO_ID, "ego", self.scenario.ego.length_m, ego_vars, c)
+        if ego is None:
+            raise SimulationError(f"The ego left its route (lane {ego_vars[c.VAR_LANE_ID]}).")
+        others: list[RoadUser] = []
+        for uid in sorted(self._tracked):
+            flow = self._tracked[uid].flow
+            if flow.kind is RoadUserKind.VEHICLE:
+                values = vehicles.get(uid)
+                user = None if values is None else self._vehicle_user(
+                    uid, flow.id, flow.length_m, values, c
+                )
+            else:
+                values = persons.get(uid)
+                user = None if values is None else self._person_user(uid, flow, values, c)
+            if user is not None:
+                others.append(user)
+        return Snapshot(self._time, ego, tuple(others))
+
+    def _vehicle_user(
+        self, uid: str, stream: str, length: float, values: dict[int, Any], c: Any
+    ) -> RoadUser | None:
+        if stream == "ego":
+            path, zone = self.geometry.ego_path, self.geometry.ego_zone
+        else:
+            conflict = self.geometry.vehicle_conflict(stream)
+            if conflict is None:
+                return None
+            path, zone = conflict.path, conflict.other_zone
+        s = path.coordinate(values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION]))
+        if s is None:
+            return None
+        x, y = values[c.VAR_POSITION]
+        return RoadUser(
+            id=uid,
+            kind=RoadUserKind.VEHICLE,
+            stream_id=stream,
+            x_m=float(x),
+            y_m=float(y),
+            angle_deg=float(values[c.VAR_ANGLE]),
+            speed_mps=float(values[c.VAR_SPEED]),
+            length_m=length,
+            dist_to_zone_m=zone.entry_m - s,
+            zone_length_m=zone.length_m,
+        )
+
+    def _person_user(
+        self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any
+    ) -> RoadUser:
+        crossing = self.geometry.crossings[0]
+        x, y = (float(v) for v in values[c.VAR_POSITION])
+        angle = float(values[c.VAR_ANGLE])
+        return person_road_user(
+            uid, flow, x, y, angle, float(values[c.VAR_SPEED]), crossing
+        )
+
+
+def person_road_user(
+    uid: str,
+    flow: FlowSpec,
+    x_m: float,
+    y_m: float,
+    angle_deg: float,
+    speed_mps: float,
+    crossing: Any,
+) -> RoadUser:
+    """Build a pedestrian's :class:`RoadUser` on a crossing's axis."""
+    size = max(flow.length_m, flow.width_m)
+    coord = crossing.crossing_coordinate(x_m, y_m)
+    direction = crossing.axial_direction(angle_deg)
+    zone = crossing.pedestrian_zone
+    front = coord + direction * size / 2
+    dist = zone.entry_m - front if direction > 0 else front - zone.exit_m
+    return RoadUser(
+        id=uid,
+        kind=RoadUserKind.PERSON,
+        stream_id=flow.id,
+        x_m=x_m,
+        y_m=y_m,
+        angle_deg=angle_deg,
+        speed_mps=speed_mps,
+        length_m=size,
+        dist_to_zone_m=dist,
+        zone_length_m=zone.length_m,
+        crossing_coord_m=coord,
+        direction=direction,
+    )
+
+
+@dataclass
+class FakeSession:
+    """A scripted :class:`Simulator` for unit tests of the layers above.
+
+    Args:
+        snapshots: ``script(time_s)`` returns the snapshot at that time (or None).
+        step_length_s: Time per step.
+        collisions_at: Collisions to report after the step that ends at a time
+            (keys rounded to 6 decimals).
+        arrive_at_s: Time at which the ego counts as arrived (None: never).
+    """
+
+    script: Callable[[float], Snapshot | None]
+    step_length_s: float = 0.1
+    collisions_at: dict[float, tuple[CollisionRecord, ...]] = field(default_factory=dict)
+    arrive_at_s: float | None = None
+    accelerations: list[tuple[float, float]] = field(default_factory=list)
+    _time: float = 0.0
+    _last: tuple[CollisionRecord, ...] = ()
+
+    @property
+    def time_s(self) -> float:
+        """Current (scripted) time."""
+        return self._time
+
+    @property
+    def ego_departed(self) -> bool:
+        """The ego is observable."""
+        return self.script(self._time) is not None
+
+    @property
+    def ego_arrived(self) -> bool:
+        """The scripted arrival time has passed."""
+        return self.arrive_at_s is not None and self._time >= self.arrive_at_s
+
+    def step(self) -> tuple[CollisionRecord, ...]:
+        """Advance the clock; return the scripted collisions of this step."""
+        self._time = round(self._time + self.step_length_s, 6)
+        self._last = self.collisions_at.get(self._time, ())
+        return self._last
+
+    def observe(self) -> Snapshot | None:
+        """The scripted snapshot now."""
+        return self.script(self._time)
+
+    def set_ego_speed_profile(self, acceleration_mps2: float) -> None:
+        """Record the commanded acceleration with the time it was given."""
+        self.accelerations.append((self._time, acceleration_mps2))
+
+    def collisions(self) -> tuple[CollisionRecord, ...]:
+        """The collisions of the last step."""
+        return self._last
+
+
+def scripted_snapshots(snapshots: Sequence[Snapshot]) -> Callable[[float], Snapshot | None]:
+    """A FakeSession script returning the latest snapshot whose time has come."""
+
+    def script(t: float) -> Snapshot | None:
+        current = None
+        for s in snapshots:
+            if s.time_s <= t + 1e-9:
+                current = s
+        return current
+
+    return script
