@@ -123,7 +123,9 @@ class LanePath:
             n = max(2, int(np.ceil(length / step_m)) + 1)
             u = np.linspace(0.0, length, n)
             geo = u * (cum[-1] / length) if length > 0 else u
-            points.append(np.column_stack([np.interp(geo, cum, pts[:, 0]), np.interp(geo, cum, pts[:, 1])]))
+            points.append(
+                np.column_stack([np.interp(geo, cum, pts[:, 0]), np.interp(geo, cum, pts[:, 1])])
+            )
             coords.append(offset + u)
         return np.concatenate(coords), np.concatenate(points)
 

@@ -205,9 +205,7 @@ class Scenario:
             changes["seed"] = seed
         if density_scale is not None:
             _check_float(label, "density_scale", density_scale, 0.0, 100.0, lo_open=False)
-            changes["flows"] = tuple(
-                replace(f, per_h=f.per_h * density_scale) for f in self.flows
-            )
+            changes["flows"] = tuple(replace(f, per_h=f.per_h * density_scale) for f in self.flows)
         if delay_mode is not None:
             changes["delay_mode"] = delay_mode
         if shield is not None:
@@ -431,8 +429,7 @@ class _Table:
             return self.raw[key]
         if default is _MISSING:
             raise ConfigError(
-                f"The {self._name(key)!r} parameter of {self.label} is required "
-                f"({allowed})."
+                f"The {self._name(key)!r} parameter of {self.label} is required ({allowed})."
             )
         return default
 

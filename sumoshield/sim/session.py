@@ -127,7 +127,8 @@ def _stdout_silenced() -> Iterator[None]:
 def import_libsumo() -> ModuleType:
     """Import libsumo with its import-time stdout noise discarded."""
     if "libsumo" in sys.modules:
-        return sys.modules["libsumo"]
+        loaded: ModuleType = sys.modules["libsumo"]
+        return loaded
     with _stdout_silenced():
         import libsumo
     return libsumo
@@ -376,8 +377,10 @@ class SumoSession:
             flow = self._tracked[uid].flow
             if flow.kind is RoadUserKind.VEHICLE:
                 values = vehicles.get(uid)
-                user = None if values is None else self._vehicle_user(
-                    uid, flow.id, flow.length_m, values, c
+                user = (
+                    None
+                    if values is None
+                    else self._vehicle_user(uid, flow.id, flow.length_m, values, c)
                 )
             else:
                 values = persons.get(uid)
@@ -413,15 +416,11 @@ class SumoSession:
             zone_length_m=zone.length_m,
         )
 
-    def _person_user(
-        self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any
-    ) -> RoadUser:
+    def _person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:
         crossing = self.geometry.crossings[0]
         x, y = (float(v) for v in values[c.VAR_POSITION])
         angle = float(values[c.VAR_ANGLE])
-        return person_road_user(
-            uid, flow, x, y, angle, float(values[c.VAR_SPEED]), crossing
-        )
+        return person_road_user(uid, flow, x, y, angle, float(values[c.VAR_SPEED]), crossing)
 
 
 def person_road_user(
