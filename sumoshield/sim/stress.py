@@ -1,0 +1,126 @@
+"""Stress mode: drive the other road users at random within the game's bounds.
+
+Instead of SUMO's polite drivers and walkers, each road user picks, at every
+decision period and uniformly at random (seeded), one of the bang-bang choices of
+its :class:`StressBounds` and holds it for the period:
+
+* vehicles: full acceleration, keep speed, normal braking or emergency braking;
+  each SUMO step ``v <- clamp(v + a * dt, 0, top_speed_mps)`` is applied with
+  ``setSpeed`` and :data:`~sumoshield.sim.session.STRESS_SPEED_MODE` (no SUMO
+  check alters it, so they also ignore the ego and each other);
+* pedestrians: stop, walk at the nominal speed, or run at the top speed
+  (``person.setSpeed``; pedestrians change speed instantly in SUMO's striping
+  model).
+
+Turning back is NOT driven: libsumo has no way to reverse a walking stage in
+place (``person.moveToXY`` with free placement moves the body but leaves SUMO's
+walking state inconsistent: it walks off the network). :attr:`StressBounds.
+may_turn_back` stays True, so the game must still assume it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sumoshield.sim.geometry import ConflictGeometry
+from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
+
+
+@dataclass(frozen=True, slots=True)
+class StressBounds:
+    """The exact behaviour bounds of one flow's road users (shared with the game).
+
+    Attributes:
+        kind: Vehicle or person.
+        top_speed_mps: Largest speed (``max_speed_mps * speed_factor_max``).
+        min_speed_mps: Smallest speed (they never reverse along their path).
+        accel_mps2: Largest acceleration (inf: instantaneous, pedestrians).
+        decel_mps2: Normal braking.
+        emergency_decel_mps2: Largest deceleration (inf for pedestrians).
+        may_turn_back: Pedestrians may reverse direction (the game must assume so).
+    """
+
+    kind: RoadUserKind
+    top_speed_mps: float
+    min_speed_mps: float
+    accel_mps2: float
+    decel_mps2: float
+    emergency_decel_mps2: float
+    may_turn_back: bool
+
+    @property
+    def accelerations(self) -> tuple[float, ...]:
+        """Vehicles' bang-bang choices, in m/s^2."""
+        return (self.accel_mps2, 0.0, -self.decel_mps2, -self.emergency_decel_mps2)
+
+    def speeds(self, nominal_mps: float) -> tuple[float, ...]:
+        """Pedestrians' choices: stop, walk, run."""
+        return (0.0, min(nominal_mps, self.top_speed_mps), self.top_speed_mps)
+
+
+def stress_bounds(flow: FlowSpec) -> StressBounds:
+    """The bounds of a flow's road users, from the scenario's numbers."""
+    is_person = flow.kind is RoadUserKind.PERSON
+    return StressBounds(
+        kind=flow.kind,
+        top_speed_mps=flow.top_speed_mps,
+        min_speed_mps=0.0,
+        accel_mps2=flow.accel_mps2,
+        decel_mps2=flow.decel_mps2,
+        emergency_decel_mps2=flow.emergency_decel_mps2,
+        may_turn_back=is_person,
+    )
+
+
+class StressDriver:
+    """Drives the tracked road users of a :class:`SumoSession` (seeded).
+
+    Args:
+        scenario: The scenario (its seed seeds the choices).
+        geometry: The conflict geometry (unused for now; kept for the interface).
+    """
+
+    def __init__(self, scenario: Scenario, geometry: ConflictGeometry) -> None:
+        self._rng = np.random.default_rng([scenario.seed, 0x57E55])
+        self._dt = scenario.step_length_s
+        self._steps = scenario.steps_per_decision
+        self._bounds = {f.id: stress_bounds(f) for f in scenario.flows}
+        self._speed: dict[str, float] = {}
+        self._choice: dict[str, float] = {}
+        self._step = 0
+        self.geometry = geometry
+
+    def on_depart(self, ls: Any, uid: str, flow: FlowSpec) -> None:
+        """Take over a road user that just entered the network."""
+        from sumoshield.sim.session import STRESS_SPEED_MODE
+
+        if flow.kind is RoadUserKind.VEHICLE:
+            ls.vehicle.setSpeedMode(uid, int(STRESS_SPEED_MODE))
+            self._speed[uid] = float(ls.vehicle.getSpeed(uid))
+
+    def before_step(self, ls: Any, tracked: dict[str, FlowSpec], time_s: float) -> None:
+        """Draw new choices at decision boundaries and apply this step's speeds."""
+        new_period = self._step % self._steps == 0
+        self._step += 1
+        for uid in sorted(tracked):
+            flow = tracked[uid]
+            bounds = self._bounds[flow.id]
+            if flow.kind is RoadUserKind.VEHICLE:
+                if new_period or uid not in self._choice:
+                    options = bounds.accelerations
+                    self._choice[uid] = options[int(self._rng.integers(len(options)))]
+                v = self._speed.get(uid, 0.0) + self._choice[uid] * self._dt
+                v = min(max(v, bounds.min_speed_mps), bounds.top_speed_mps)
+                self._speed[uid] = v
+                ls.vehicle.setSpeed(uid, v)
+            elif new_period or uid not in self._choice:
+                options = bounds.speeds(flow.max_speed_mps)
+                speed = options[int(self._rng.integers(len(options)))]
+                self._choice[uid] = speed
+                ls.person.setSpeed(uid, speed)
+        for uid in [u for u in self._speed if u not in tracked]:
+            del self._speed[uid]
+            self._choice.pop(uid, None)

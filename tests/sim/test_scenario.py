@@ -1,0 +1,124 @@
+"""Scenario loading, validation errors and overrides."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from sumoshield.errors import ConfigError
+from sumoshield.sim.files import scenario_path
+from sumoshield.sim.scenario import DelayMode, RoadUserKind, load_scenario, parse_scenario
+
+
+def _raw(name: str = "intersection") -> dict[str, Any]:
+    return tomllib.loads(scenario_path(name).read_text(encoding="utf-8"))
+
+
+def _parse(raw: dict[str, Any]) -> None:
+    parse_scenario(raw, Path("intersection.toml"))
+
+
+def test_bundled_scenarios_load() -> None:
+    s = load_scenario("intersection")
+    assert s.steps_per_decision == 5
+    assert s.delay_mode is DelayMode.FIXED
+    assert {f.kind for f in s.flows} == {RoadUserKind.VEHICLE}
+    c = load_scenario("crosswalk")
+    assert {f.kind for f in c.flows} == {RoadUserKind.PERSON}
+    assert c.flows[0].top_speed_mps == pytest.approx(1.39 * 1.3)
+
+
+def test_delay_out_of_range() -> None:
+    raw = _raw()
+    raw["delay_steps"] = -1
+    msg = (
+        "The 'delay_steps' parameter of scenario intersection.toml must be an int in "
+        "[0, 8]. Got -1 instead."
+    )
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        _parse(raw)
+
+
+def test_unknown_key() -> None:
+    raw = _raw()
+    raw["delay"] = 2
+    with pytest.raises(ConfigError, match=re.escape("The 'delay' parameter of scenario")):
+        _parse(raw)
+
+
+def test_unknown_nested_key() -> None:
+    raw = _raw()
+    raw["flows"][1]["veh_per_hour"] = 3
+    with pytest.raises(ConfigError, match=re.escape("'flows[1].veh_per_hour'")):
+        _parse(raw)
+
+
+def test_wrong_type() -> None:
+    raw = _raw()
+    raw["ego"]["length_m"] = "5"
+    msg = (
+        "The 'ego.length_m' parameter of scenario intersection.toml must be a float "
+        "in (0, 30]. Got '5' instead."
+    )
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        _parse(raw)
+
+
+def test_bool_is_not_an_int() -> None:
+    raw = _raw()
+    raw["seed"] = True
+    with pytest.raises(ConfigError, match=re.escape("'seed'")):
+        _parse(raw)
+
+
+def test_decision_period_not_multiple_of_step() -> None:
+    raw = _raw()
+    raw["decision_period_s"] = 0.25
+    raw["step_length_s"] = 0.1
+    msg = (
+        "The 'decision_period_s' parameter of scenario intersection.toml must be a "
+        "whole multiple of step_length_s=0.1. Got 0.25 instead."
+    )
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        _parse(raw)
+
+
+def test_missing_network() -> None:
+    raw = _raw()
+    raw["network"] = "nowhere"
+    with pytest.raises(ConfigError, match=re.escape("'network' parameter of scenario")):
+        _parse(raw)
+
+
+def test_bad_enum() -> None:
+    raw = _raw()
+    raw["delay_mode"] = "sometimes"
+    msg = "must be one of 'fixed', 'random', 'drop'. Got 'sometimes' instead."
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        _parse(raw)
+
+
+def test_person_density_key_on_vehicle_flow() -> None:
+    raw = _raw()
+    raw["flows"][0]["persons_per_h"] = 10.0
+    with pytest.raises(ConfigError, match=re.escape("'flows[0].persons_per_h'")):
+        _parse(raw)
+
+
+def test_missing_file() -> None:
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_scenario(Path("/nonexistent/x.toml"))
+
+
+def test_overrides() -> None:
+    s = load_scenario("intersection")
+    t = s.with_overrides(delay=3, seed=7, density_scale=0.5)
+    assert (t.delay_steps, t.seed) == (3, 7)
+    assert t.flows[0].per_h == pytest.approx(s.flows[0].per_h / 2)
+    assert s.delay_steps == 2  # the original is untouched
+    with pytest.raises(ConfigError, match=re.escape("must be an int in [0, 8]. Got 9")):
+        s.with_overrides(delay=9)
