@@ -52,7 +52,7 @@ class Csr:
         targets = np.asarray(targets, dtype=np.int64)
         if len(sources):
             width = int(targets.max()) + 1
-            key = np.sort(sources * width + targets)
+            key = np.sort(sources * width + targets, kind="stable")  # fast on sorted runs
             key = key[np.concatenate(([True], key[1:] != key[:-1]))]
             sources, targets = key // width, key % width
         counts = np.bincount(sources, minlength=n)

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sumoshield.games.game import BoolArray, Csr, Game, IntArray
-from sumoshield.games.solve import DelayedStrategy, gather_rows
+from sumoshield.games.solve import DelayedStrategy, gather_rows, sorted_unique
 
 Int32Array = NDArray[np.int32]
 
@@ -50,7 +50,7 @@ def robustness(game: Game, winning0: BoolArray) -> tuple[Int32Array, Int32Array]
     src.append(np.repeat(np.arange(game.n_env, dtype=np.int64), game.env.degree) + n_c)
     dst.append(game.env.indices)
     n = n_c + game.n_env
-    pred = Csr.from_pairs(n, np.concatenate(dst), np.concatenate(src))
+    pred = Csr.grouped(n, np.concatenate(dst), np.concatenate(src))
     dist = np.full(n, -1, dtype=np.int32)
     frontier = np.flatnonzero(np.concatenate([lose_c, lose_e]))
     dist[frontier] = 0
@@ -58,7 +58,7 @@ def robustness(game: Game, winning0: BoolArray) -> tuple[Int32Array, Int32Array]
     while len(frontier):
         level += 1
         nxt = gather_rows(pred, frontier)
-        nxt = np.unique(nxt[dist[nxt] < 0])
+        nxt = sorted_unique(nxt[dist[nxt] < 0])
         dist[nxt] = level
         frontier = nxt
     dist[dist < 0] = level  # cannot reach L0: one more than the largest distance
@@ -85,7 +85,7 @@ def forward_set(round_succ: Sequence[IntArray], state: int, actions: Sequence[in
     current = np.array([state], dtype=np.int64)
     for a in actions:
         nxt = round_succ[a][current].reshape(-1)
-        current = np.unique(nxt[nxt < n])
+        current = sorted_unique(nxt[nxt < n])
     return current
 
 

@@ -98,7 +98,7 @@ def gather_rows(rel: Csr, rows: IntArray) -> IntArray:
     return rel.indices[starts + offsets]
 
 
-def _sorted_unique(x: IntArray) -> IntArray:
+def sorted_unique(x: IntArray) -> IntArray:
     if len(x) == 0:
         return x
     x = np.sort(x)
@@ -216,6 +216,8 @@ class FullStateSolver:
     def _pack(self, x: BoolArray) -> MaskArray:
         """Booleans over ``idx(h)`` to masks over the last action: (m, A^k) -> (m, A^(k-1))."""
         m = x.shape[0]
+        if self.dtype == np.uint8:
+            return np.packbits(x.reshape(m, -1, self.A), axis=2, bitorder="little")[:, :, 0]
         y = x.reshape(m, -1, self.A).astype(self.dtype) * self.bits
         return np.bitwise_or.reduce(y, axis=2)
 
@@ -240,7 +242,7 @@ class FullStateSolver:
                 dst = self.succ_all.reshape(-1)
                 keep = dst < self.n
                 self._pred = Csr.grouped(self.n, dst[keep], src[keep])
-            rows = _sorted_unique(gather_rows(self._pred, changed))
+            rows = sorted_unique(gather_rows(self._pred, changed))
         return rows[alive(rows)]
 
 

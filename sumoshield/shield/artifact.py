@@ -68,6 +68,7 @@ def save_artifact(artifact: ShieldArtifact, path: Path) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh:
             np.savez(fh, meta=blob, **artifact.arrays)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -1,0 +1,122 @@
+"""The runtime side of a shield: allowed sets and corrective actions by lookup.
+
+A :class:`Shield` wraps a loaded artifact. Knowledge states are addressed by a
+controller-state index of the solved game and, in the full-state model, the
+pending actions (oldest first):
+
+* full state: ``state`` indexes the flat game, ``history`` has ``delay`` actions;
+* ego-exact: ``state = e * n_other_states + o`` over the parts (with their passed
+  states), ``o`` being the other road user's *delayed* state; ``history`` is empty.
+
+:meth:`Shield.allowed` is one array lookup. :meth:`Shield.scores` computes the
+mean heuristic over each action's forward set on demand, and caches it: only
+the knowledge states a run visits and that need a correction pay for it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sumoshield.errors import ArtifactError
+from sumoshield.games.heuristics import best_action, forward_set
+from sumoshield.games.solve import InfoModel
+from sumoshield.shield.artifact import ShieldArtifact, load_artifact
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """What the shield did with a proposed action.
+
+    ``action`` is ``-1`` when the allowed set is empty (the caller fails closed).
+    """
+
+    proposed: int
+    action: int
+    allowed: int
+
+    @property
+    def intervened(self) -> bool:
+        return self.action != self.proposed
+
+
+class Shield:
+    """Query interface over a shield artifact."""
+
+    def __init__(self, artifact: ShieldArtifact) -> None:
+        self.artifact = artifact
+        meta = artifact.meta
+        self.labels: tuple[str, ...] = tuple(meta["labels"])
+        self.info_model = InfoModel(meta["info_model"])
+        self.heuristic: str = meta["heuristic"]
+        self.max_delay: int = artifact.max_delay
+        arrays = artifact.arrays
+        try:
+            self._allowed = [arrays[f"allowed_{k}"] for k in artifact.delays]
+            self._value = arrays[self.heuristic].astype(np.float64)
+            if self.info_model is InfoModel.FULL_STATE:
+                self._rounds = [arrays[f"round_succ_{a}"] for a in range(len(self.labels))]
+            else:
+                self._ego = [arrays[f"ego_succ_{a}"] for a in range(len(self.labels))]
+                self._other = arrays["other_succ"]
+        except KeyError as exc:
+            raise ArtifactError(f"Shield artifact lacks array {exc}.") from None
+        self._cache: dict[tuple[int, int, tuple[int, ...]], tuple[float, ...]] = {}
+        if self.info_model is InfoModel.EGO_EXACT:
+            self.n_other_states = self._other.shape[0]
+            self.n_ego_states = self._ego[0].shape[0]
+
+    @staticmethod
+    def load(path: Path, expect: dict[str, Any] | None = None) -> Shield:
+        return Shield(load_artifact(path, expect))
+
+    # -- lookups ----------------------------------------------------------------
+
+    def allowed(self, delay: int, state: int, history: Sequence[int] = ()) -> int:
+        """Bit mask of the allowed actions at a knowledge state (0: not winning)."""
+        table = self._allowed[delay]
+        if self.info_model is InfoModel.EGO_EXACT:
+            return int(table.flat[state])
+        idx = 0
+        for a in history:
+            idx = idx * len(self.labels) + a
+        return int(table[state, idx])
+
+    def scores(self, delay: int, state: int, history: Sequence[int] = ()) -> tuple[float, ...]:
+        """Mean heuristic value over each action's forward set (computed once)."""
+        key = (delay, state, tuple(history))
+        cached = self._cache.get(key)
+        if cached is None:
+            cached = tuple(
+                float(self._value[fs].mean()) if len(fs := self.forward(delay, state, history, a)) else -np.inf
+                for a in range(len(self.labels))
+            )
+            self._cache[key] = cached
+        return cached
+
+    def forward(self, delay: int, state: int, history: Sequence[int], action: int) -> NDArray[np.int64]:
+        """The states the game may be in one round after ``action`` is applied."""
+        if self.info_model is InfoModel.FULL_STATE:
+            return forward_set(self._rounds, state, [*history, action])
+        e, o = divmod(state, self.n_other_states)
+        es = self._ego[action][e]
+        es = es[es >= 0]
+        os_ = np.array([o], dtype=np.int64)
+        for _ in range(delay + 1):
+            nxt = self._other[os_].reshape(-1)
+            os_ = np.unique(nxt[nxt >= 0])
+        return (es[:, None].astype(np.int64) * self.n_other_states + os_[None, :]).reshape(-1)
+
+    def decide(self, delay: int, state: int, history: Sequence[int], proposed: int) -> Decision:
+        """Keep the proposed action if allowed, else the best-scoring allowed one."""
+        mask = self.allowed(delay, state, history)
+        if mask >> proposed & 1:
+            return Decision(proposed, proposed, mask)
+        if mask == 0:
+            return Decision(proposed, -1, 0)
+        return Decision(proposed, best_action(mask, self.scores(delay, state, history)), mask)

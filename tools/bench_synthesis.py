@@ -1,0 +1,114 @@
+"""Benchmark shield synthesis: seconds per delay, whole process, peak memory.
+
+Each configuration runs in a fresh process (``python -m sumoshield.cli synth
+--json``), so "whole process" includes interpreter start, imports, building the
+game, solving, heuristics and writing the artifact. Ratios compare with the
+reference figures of ``paper-games.md``: the paper's Table 1 (AMD Ryzen 9 5900,
+unoptimised build) and the reference implementation built with ``g++ -O2`` on
+this machine kind.
+
+    uv run python tools/bench_synthesis.py            # the issue's table
+    uv run python tools/bench_synthesis.py --quick    # skip car delay 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+PAPER_TABLE1 = {"paper-intersection": [1.5, 13, 48, 167], "paper-crosswalk": [0.8, 9, 34, 119]}
+REFERENCE_O2 = {  # solve delays 0-3 total, whole process, peak GB
+    "paper-intersection": (44.5, 85.0, 6.9),
+    "paper-crosswalk": (27.2, 46.0, 4.1),
+}
+GRID_REFERENCE_LAST_STEP_S = 304.0  # exp2.txt: delta 6 (delay 3) alone
+GRID_REFERENCE_POST_S = 2065.0  # exp2.txt: safety strategy delta 6 post-processing
+
+
+@dataclass(frozen=True)
+class Case:
+    label: str
+    spec: str
+    delay: int
+    info_model: str
+    target_s: float | None
+    target_gb: float | None = None
+
+
+CASES = [
+    Case("car full-state", "paper-intersection", 3, "full-state", 2.0, 1.5),
+    Case("car ego-exact", "paper-intersection", 3, "ego-exact", None),
+    Case("car ego-exact k=10", "paper-intersection", 10, "ego-exact", 1.0),
+    Case("pedestrian full-state", "paper-crosswalk", 3, "full-state", 1.5),
+    Case("gridworld park2 full-state", "paper-gridworld", 3, "full-state", 10.0),
+    Case("car full-state k=5", "paper-intersection", 5, "full-state", 60.0, 8.0),
+]
+
+
+def run(case: Case, out_dir: Path) -> dict[str, object]:
+    cmd = [
+        sys.executable, "-m", "sumoshield.cli", "synth", f"shields/{case.spec}.toml",
+        "--delay", str(case.delay), "--info-model", case.info_model, "--json",
+        "--out", str(out_dir / f"{case.spec}-{case.info_model}-{case.delay}.npz"),
+    ]
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, check=True)
+    wall = time.perf_counter() - start
+    result: dict[str, object] = json.loads(proc.stdout)
+    result["wall_s"] = wall
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="skip the car delay-5 case")
+    args = parser.parse_args()
+    cases = [c for c in CASES if not (args.quick and c.delay == 5)]
+    with tempfile.TemporaryDirectory() as tmp:
+        for case in cases:
+            r = run(case, Path(tmp))
+            delays = r["delays"]
+            assert isinstance(delays, list)
+            per = ", ".join(f"k{d['delay']} {d['seconds']:.3f}s" for d in delays)
+            solve = sum(float(d["seconds"]) for d in delays)
+            wall, peak = float(r["wall_s"]), float(r["peak_rss_mb"])  # type: ignore[arg-type]
+            verdict = ""
+            if case.target_s is not None:
+                ok = wall <= case.target_s and (case.target_gb is None or peak / 1024 <= case.target_gb)
+                verdict = f"target <= {case.target_s} s" + (
+                    f", <= {case.target_gb} GB" if case.target_gb else ""
+                ) + (": met" if ok else ": MISSED")
+            print(f"{case.label}: {r['states']:,} states; {per}")
+            print(f"    solve {solve:.2f} s, whole process {wall:.2f} s, peak {peak:.0f} MB; {verdict}")
+            print(f"    winning {[d['winning'] for d in delays]}")
+            if case.info_model == "full-state" and case.spec in PAPER_TABLE1 and case.delay == 3:
+                paper = PAPER_TABLE1[case.spec]
+                cum = [sum(float(d["seconds"]) for d in delays[: i + 1]) for i in range(4)]
+                ratios = ", ".join(f"k{i} {paper[i] / max(c, 1e-9):.0f}x" for i, c in enumerate(cum))
+                ref_solve, ref_whole, ref_gb = REFERENCE_O2[case.spec]
+                print(f"    paper Table 1 / ours (cumulative): {ratios}")
+                print(
+                    f"    reference -O2 here / ours: solve {ref_solve / solve:.0f}x, "
+                    f"whole process {ref_whole / wall:.0f}x, memory {ref_gb * 1024 / peak:.1f}x"
+                )
+            if case.spec == "paper-gridworld":
+                last = float(delays[-1]["seconds"])
+                print(
+                    f"    reference log: delay 3 step {GRID_REFERENCE_LAST_STEP_S:.0f} s "
+                    f"({GRID_REFERENCE_LAST_STEP_S / last:.0f}x ours), post-processing "
+                    f"{GRID_REFERENCE_POST_S:.0f} s (ours: whole process {wall:.1f} s, "
+                    f"{GRID_REFERENCE_POST_S / wall:.0f}x)"
+                )
+            sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
