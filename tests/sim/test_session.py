@@ -30,13 +30,13 @@ def _run_constant(
 
 
 def test_junction_collision_is_reported() -> None:
-    # Seed 2 of the bundled scenario: the ego at a constant 10 m/s meets a car.
+    # Seed 2: the ego at a constant 10 m/s meets a car in the junction.
     hits = _run_constant(load_scenario("intersection").with_overrides(seed=2))
     assert any(kind == "junction" for _, kind in hits)
 
 
 def test_pedestrian_collision_is_reported() -> None:
-    hits = _run_constant(load_scenario("crosswalk").with_overrides(seed=0))
+    hits = _run_constant(load_scenario("crosswalk").with_overrides(seed=1))
     assert any(kind == "crossing" for _, kind in hits)
 
 
