@@ -131,7 +131,8 @@ def import_libsumo() -> ModuleType:
         return loaded
     with _stdout_silenced():
         import libsumo
-    return libsumo
+    module: ModuleType = libsumo
+    return module
 
 
 def sumo_options(scenario: Scenario, route_file: Path) -> list[str]:
