@@ -21,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import BoolArray, Csr, Game, IntArray
 from sumoshield.games.solve import DelayedStrategy, gather_rows, sorted_unique
 
@@ -63,6 +64,48 @@ def robustness(game: Game, winning0: BoolArray) -> tuple[Int32Array, Int32Array]
         frontier = nxt
     dist[dist < 0] = level  # cannot reach L0: one more than the largest distance
     return dist[:n_c], dist[n_c:]
+
+
+def robustness_factored(game: FactoredGame, winning0: BoolArray) -> tuple[Int32Array, Int32Array]:
+    """``phi_r`` of the per-part-sink product of a factored game, without building it.
+
+    Same result as :func:`robustness` on ``game.product()`` (``winning0`` over
+    its controller states), but the backward search steps through the parts'
+    own predecessor lists, so the product's edges are never stored.
+    """
+    n_o = game.n_other + 1
+    ego = game.ego_with_sink()
+    other = game.other_with_sink()
+    unsafe = game.unsafe_with_sinks().reshape(-1)
+    lose_c = ~winning0
+    # Environment (e', o) loses if unsafe or some move of the other reaches a loss.
+    o_pad = other.padded(fill=-1)
+    lose_mat = np.hstack([lose_c.reshape(-1, n_o), np.zeros((len(lose_c) // n_o, 1), dtype=bool)])
+    lose_e = unsafe | lose_mat[:, o_pad].any(axis=2).reshape(-1)
+    ego_src = np.concatenate([np.repeat(np.arange(r.n, dtype=np.int64), r.degree) for r in ego])
+    ego_dst = np.concatenate([r.indices for r in ego])
+    pre_ego = Csr.grouped(ego[0].n, ego_dst, ego_src)
+    pre_other = other.transpose(n_o)
+    n = len(lose_c)
+    dist_c = np.full(n, -1, dtype=np.int32)
+    dist_e = np.full(n, -1, dtype=np.int32)
+    front_c, front_e = np.flatnonzero(lose_c), np.flatnonzero(lose_e)
+    dist_c[front_c] = 0
+    dist_e[front_e] = 0
+    level = 0
+    while len(front_c) or len(front_e):
+        level += 1
+        e, o2 = np.divmod(front_c, n_o)
+        cand_e = np.repeat(e, pre_other.degree[o2]) * n_o + gather_rows(pre_other, o2)
+        e2, o = np.divmod(front_e, n_o)
+        cand_c = gather_rows(pre_ego, e2) * n_o + np.repeat(o, pre_ego.degree[e2])
+        front_e = sorted_unique(cand_e[dist_e[cand_e] < 0])
+        front_c = sorted_unique(cand_c[dist_c[cand_c] < 0])
+        dist_e[front_e] = level
+        dist_c[front_c] = level
+    dist_c[dist_c < 0] = level
+    dist_e[dist_e < 0] = level
+    return dist_c, dist_e
 
 
 def controllability(strategies: Sequence[DelayedStrategy], d_max: int = 3) -> Int32Array:

@@ -65,12 +65,17 @@ class GridworldParams:
 
 @dataclass(frozen=True, slots=True)
 class GameKind:
-    """A buildable game: its parameter type, builder and supported models."""
+    """A buildable game: its parameter type, builder and supported models.
+
+    ``fingerprint`` adds whatever else determines the game (a layout file's text,
+    the physical parameters derived from a scenario) to the spec hash.
+    """
 
     params: type[Any]
     build: Callable[[Any, Path], Game | FactoredGame]
     info_models: tuple[InfoModel, ...]
     bounds: Mapping[str, tuple[float, float]]
+    fingerprint: Callable[[Any, Path], dict[str, Any]] | None = None
 
 
 def _layout_path(params: GridworldParams, spec_dir: Path) -> Path:
@@ -106,9 +111,31 @@ KINDS: dict[str, GameKind] = {
     "paper-crosswalk": GameKind(
         PedestrianParams, lambda p, _d: pedestrian_game(p), (InfoModel.FULL_STATE,), _TRAFFIC_BOUNDS
     ),
-    "paper-gridworld": GameKind(GridworldParams, _build_gridworld, (InfoModel.FULL_STATE,), {}),
+    "paper-gridworld": GameKind(
+        GridworldParams,
+        _build_gridworld,
+        (InfoModel.FULL_STATE,),
+        {},
+        lambda p, d: {"layout_text": _layout_path(p, d).read_text()},
+    ),
 }
-"""Every game kind a spec can name. The SUMO games register themselves here."""
+"""Every game kind a spec can name."""
+
+
+def _sumo_kind(game: str) -> GameKind:
+    """A SUMO game kind; the SUMO side is imported only when such a spec is used."""
+    from sumoshield.sim import shields
+
+    return GameKind(
+        shields.SumoShieldParams,
+        lambda p, d: shields.build(game, p, d),
+        (InfoModel.EGO_EXACT, InfoModel.FULL_STATE),
+        shields.SUMO_BOUNDS,
+        lambda p, d: shields.fingerprint(game, p, d),
+    )
+
+
+SUMO_KINDS = ("sumo-intersection", "sumo-crosswalk")
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,7 +152,7 @@ class ShieldSpec:
 
     @property
     def kind(self) -> GameKind:
-        return KINDS[self.game]
+        return kind_of(self.game)
 
     def build(self) -> Game | FactoredGame:
         """The game, factored where the kind is factored."""
@@ -141,6 +168,10 @@ class ShieldSpec:
         if isinstance(game, FactoredGame):
             return game.product(joint_sink=self.game == "paper-intersection")
         return game
+
+
+def kind_of(game: str) -> GameKind:
+    return _sumo_kind(game) if game in SUMO_KINDS else KINDS[game]
 
 
 def _fail(path: Path, key: str, allowed: str, got: object) -> ConfigError:
@@ -193,9 +224,9 @@ def load_spec(path: Path) -> ShieldSpec:
         raise ConfigError(f"Shield spec {path.name} is not valid TOML: {exc}.") from None
     _check_keys(path, raw, {"game", "description", "shield", "parameters"}, "")
     game = raw.get("game")
-    if game not in KINDS:
-        raise _fail(path, "game", f"one of {', '.join(sorted(KINDS))}", game)
-    kind = KINDS[game]
+    if game not in KINDS and game not in SUMO_KINDS:
+        raise _fail(path, "game", f"one of {', '.join(sorted([*KINDS, *SUMO_KINDS]))}", game)
+    kind = kind_of(game)
     shield = raw.get("shield", {})
     _check_keys(path, shield, {"info_model", "heuristic", "controllability_max_delay"}, "shield.")
     info = shield.get("info_model", kind.info_models[0].value)
@@ -216,15 +247,15 @@ def load_spec(path: Path) -> ShieldSpec:
         info_model=InfoModel(info),
         heuristic=Heuristic(heuristic),
         controllability_max_delay=d_max,
-        spec_hash=spec_hash(game, params, path.parent),
+        spec_hash=spec_hash(game, kind, params, path.parent),
     )
 
 
-def spec_hash(game: str, params: Any, spec_dir: Path) -> str:
+def spec_hash(game: str, kind: GameKind, params: Any, spec_dir: Path) -> str:
     """Hash of everything that determines the game."""
     content: dict[str, Any] = {"game": game, "parameters": dataclasses.asdict(params)}
-    if isinstance(params, GridworldParams):
-        content["layout_text"] = _layout_path(params, spec_dir).read_text()
+    if kind.fingerprint is not None:
+        content["derived"] = kind.fingerprint(params, spec_dir)
     blob = json.dumps(content, sort_keys=True).encode()
     return hashlib.sha256(blob).hexdigest()
 

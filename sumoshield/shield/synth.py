@@ -12,7 +12,7 @@ import numpy as np
 from sumoshield import __version__
 from sumoshield.errors import ConfigError, MemoryBudgetError
 from sumoshield.games.factored import FactoredGame
-from sumoshield.games.heuristics import controllability, robustness
+from sumoshield.games.heuristics import controllability, robustness, robustness_factored
 from sumoshield.games.solve import (
     SOLVER_VERSION,
     DelayedStrategy,
@@ -183,9 +183,8 @@ def _ego_exact(
     for strat in strategies[: max_delay + 1]:
         if progress:
             progress(strat)
-    flat = game.product()
     win0 = strategies[0].allowed.reshape(-1) != 0
-    phi_r, _ = robustness(flat, win0)
+    phi_r, _ = robustness_factored(game, win0)
     arrays: dict[str, np.ndarray] = {
         f"allowed_{s.delay}": s.allowed for s in strategies[: max_delay + 1]
     }
@@ -197,4 +196,5 @@ def _ego_exact(
     for a, rel in enumerate(game.ego_with_sink()):
         arrays[f"ego_succ_{a}"] = rel.padded(fill=-1).astype(np.int32)
     arrays["other_succ"] = other.astype(np.int32)
-    return arrays, (strategies, flat.n_states, flat.n_unsafe, game.labels)
+    n_unsafe = 2 * int(game.unsafe.sum())  # the same pairs on both kinds of state
+    return arrays, (strategies, 2 * n_pairs, n_unsafe, game.labels)

@@ -133,3 +133,14 @@ def test_allowed_actions_keep_the_play_winning(build: object) -> None:
 def test_ego_exact_car_shrinks_with_delay() -> None:
     counts = [s.winning for s in solve_ego_exact(car_factored(), 4)]
     assert all(a > b for a, b in zip(counts, counts[1:], strict=False))
+
+
+@settings(max_examples=60, deadline=None)
+@given(factored_games())
+def test_factored_robustness_equals_flat(game: FactoredGame) -> None:
+    from sumoshield.games.heuristics import robustness, robustness_factored
+
+    win0 = solve_ego_exact(game, 0)[0].allowed.reshape(-1) != 0
+    flat_c, flat_e = robustness(game.product(), win0)
+    fac_c, fac_e = robustness_factored(game, win0)
+    assert np.array_equal(flat_c, fac_c) and np.array_equal(flat_e, fac_e)

@@ -1,0 +1,243 @@
+"""Sound finite abstractions of road users moving along a path.
+
+This is the game core's side of the SUMO shields: it knows nothing of SUMO, only
+the numbers a scenario implies (step length, decision period, speed ranges,
+acceleration bounds, the extent of the conflict zone). The SUMO side derives
+those numbers (``sumoshield/sim/shields.py``) and maps observations onto cells
+with :meth:`VehicleAxis.cell` and :meth:`PedestrianAxis.cell`.
+
+**Vehicles.** A vehicle's state is ``d``, the distance from its front bumper to
+the entry of its conflict zone along its own path (positive before the zone),
+and its speed ``v``. It occupies the zone while ``-extent <= d <= 0``, with
+``extent`` the zone's length plus the vehicle's length, and has passed it below
+``-extent``. Cells are a grid in ``d`` from ``-extent`` (the last cell open above:
+everything beyond the range, including road users not seen yet) times speed
+cells: a "stopped" cell ``[0, STOP_MPS]``, then ``(STOP_MPS, dv]``, ``(dv, 2dv]``, ….
+
+SUMO's default (Euler) update over one step ``dt`` is ``v' = clip(v + a·dt, 0,
+v_max)``, then ``x' = x + v'·dt``. Over a decision period of ``N`` steps with a
+per-step acceleration in ``[a_lo, a_hi]``, the final speed and the distance
+travelled are monotone in the initial speed and in every step's acceleration.
+So from a cell ``[d_lo, d_hi) × [v_lo, v_hi]`` the successor lies in
+``[d_lo - s(v_hi, a_hi), d_hi - s(v_lo, a_lo)] × [v_N(v_lo, a_lo), v_N(v_hi,
+a_hi)]``, where ``s`` sums the ``N`` clipped new speeds times ``dt``; every cell
+that this box touches is a successor (boundaries included, generously). The
+Euler bound with the new speeds also contains the ballistic update, whose step
+uses the mean of old and new speed.
+
+**Collisions between decision points.** If two road users are in their zones
+at some instant ``tau`` of the period starting at decision ``n``, then at ``n``
+each was at ``d(n) = d(tau) + (distance travelled until tau)``, so
+``-extent <= d(n) <= s(v_hi, a_max)``. A cell is *occupying* when its ``d``
+interval meets ``[-extent, s(v_hi, a_max)]``; a pair of occupying cells is
+unsafe. A shield that keeps every decision point out of unsafe pairs therefore
+excludes collisions at every instant, not just at the samples.
+
+**Pedestrians.** A pedestrian's state is ``q``, its planar distance to the
+conflict region (where it would overlap the ego's lane on the crossing). It
+can stop, turn and run at any moment, so only its top speed ``u`` matters:
+``q`` changes by at most ``u·T`` per period (distance to a set is 1-Lipschitz).
+Cells are a grid in ``q`` from 0, the last open above. A pedestrian cell is
+occupying when ``q_lo <= u·T``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sumoshield.games.factored import FactoredGame
+from sumoshield.games.game import BoolArray, Csr, IntArray
+
+EPS = 1e-6
+"""Slack on every cell boundary test: a value on a boundary counts for both cells."""
+
+STOP_MPS = 0.01
+"""Speeds up to this are the "stopped" cell: braking ends there exactly, so a
+stopped vehicle's abstract successor does not creep forward."""
+
+
+@dataclass(frozen=True, slots=True)
+class Timing:
+    """SUMO's step and the shield's decision period (a whole number of steps)."""
+
+    step_s: float
+    period_s: float
+
+    @property
+    def steps(self) -> int:
+        return round(self.period_s / self.step_s)
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleAxis:
+    """A vehicle's abstraction: zone extent, grid and dynamics bounds."""
+
+    extent_m: float
+    max_distance_m: float
+    distance_step_m: float
+    max_speed_mps: float
+    speed_step_mps: float
+    accel_mps2: float
+    decel_mps2: float
+
+    @property
+    def n_d(self) -> int:
+        return math.ceil((self.max_distance_m + self.extent_m) / self.distance_step_m) + 1
+
+    @property
+    def n_v(self) -> int:
+        """Speed cells: ``[0, STOP]``, then ``(STOP, dv]``, ``(dv, 2dv]``, … up to the top speed."""
+        return 1 + math.ceil(self.max_speed_mps / self.speed_step_mps - EPS)
+
+    def speed_cell(self, v: np.ndarray) -> IntArray:
+        v = np.asarray(v, dtype=np.float64)
+        j = np.ceil(v / self.speed_step_mps - 1e-12).astype(np.int64)
+        return np.where(v <= STOP_MPS, 0, np.clip(j, 1, self.n_v - 1))
+
+    @property
+    def n_states(self) -> int:
+        return self.n_d * self.n_v
+
+    def cell(self, d: np.ndarray, v: np.ndarray) -> IntArray:
+        """Part states of continuous ``(d, v)``; ``n_states`` means passed."""
+        d = np.asarray(d, dtype=np.float64)
+        v = np.asarray(v, dtype=np.float64)
+        k = np.floor((d + self.extent_m) / self.distance_step_m).astype(np.int64)
+        k = np.minimum(k, self.n_d - 1)
+        j = self.speed_cell(v)
+        return np.where(d < -self.extent_m, self.n_states, k * self.n_v + j)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per part state: ``d_lo, d_hi, v_lo, v_hi`` (``d_hi = inf`` on the last row)."""
+        k = np.repeat(np.arange(self.n_d), self.n_v)
+        j = np.tile(np.arange(self.n_v), self.n_d)
+        d_lo = -self.extent_m + k * self.distance_step_m
+        d_hi = np.where(k == self.n_d - 1, np.inf, d_lo + self.distance_step_m)
+        v_lo = np.where(j <= 1, 0.0, (j - 1) * self.speed_step_mps)
+        v_hi = np.where(j == 0, STOP_MPS, np.minimum(j * self.speed_step_mps, self.max_speed_mps))
+        return d_lo, d_hi, v_lo.astype(np.float64), v_hi
+
+    def travel(self, v0: np.ndarray, accel: float, timing: Timing) -> tuple[np.ndarray, np.ndarray]:
+        """Distance travelled and final speed over one period at constant acceleration."""
+        v = np.asarray(v0, dtype=np.float64).copy()
+        dist = np.zeros_like(v)
+        for _ in range(timing.steps):
+            v = np.clip(v + accel * timing.step_s, 0.0, self.max_speed_mps)
+            dist += v * timing.step_s
+        return dist, v
+
+    def occupying(self, timing: Timing) -> BoolArray:
+        d_lo, d_hi, _, v_hi = self.bounds()
+        reach, _ = self.travel(v_hi, self.accel_mps2, timing)
+        return (d_lo <= reach + EPS) & (d_hi >= -self.extent_m - EPS)
+
+    def moves(self, accel_lo: float, accel_hi: float, timing: Timing) -> Csr:
+        """Successor cells under per-step accelerations in ``[accel_lo, accel_hi]``."""
+        d_lo, d_hi, v_lo, v_hi = self.bounds()
+        far, v_top = self.travel(v_hi, accel_hi, timing)
+        near, v_bot = self.travel(v_lo, accel_lo, timing)
+        nd_lo, nd_hi = d_lo - far, d_hi - near
+        # A road user that cannot move stays where it is: no slack below then, or
+        # a stopped vehicle would creep into the next cell in the abstraction.
+        k_lo = np.floor((nd_lo + self.extent_m) / self.distance_step_m - EPS * (far > 0))
+        k_hi = np.floor((np.minimum(nd_hi, 1e9) + self.extent_m) / self.distance_step_m + EPS)
+        k_lo = np.clip(k_lo, -1, self.n_d - 1).astype(np.int64)  # -1: passed
+        k_hi = np.clip(k_hi, -1, self.n_d - 1).astype(np.int64)
+        j_lo = self.speed_cell(np.maximum(v_bot - EPS, 0.0))
+        j_hi = self.speed_cell(v_top + EPS)
+        src, dst = _boxes(k_lo, k_hi, j_lo, j_hi, self.n_v, passed=self.n_states)
+        return Csr.from_pairs(self.n_states, src, dst)
+
+
+@dataclass(frozen=True, slots=True)
+class PedestrianAxis:
+    """A pedestrian's abstraction: distance to the conflict region, top speed."""
+
+    max_distance_m: float
+    distance_step_m: float
+    max_speed_mps: float
+
+    @property
+    def n_states(self) -> int:
+        return math.ceil(self.max_distance_m / self.distance_step_m) + 1
+
+    def cell(self, q: np.ndarray) -> IntArray:
+        q = np.maximum(np.asarray(q, dtype=np.float64), 0.0)
+        k = np.floor(q / self.distance_step_m).astype(np.int64)
+        return np.minimum(k, self.n_states - 1)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        k = np.arange(self.n_states)
+        lo = k * self.distance_step_m
+        hi = np.where(k == self.n_states - 1, np.inf, lo + self.distance_step_m)
+        return lo.astype(np.float64), hi
+
+    def occupying(self, timing: Timing) -> BoolArray:
+        lo, _ = self.bounds()
+        return lo <= self.max_speed_mps * timing.period_s + EPS
+
+    def moves(self, timing: Timing) -> Csr:
+        lo, hi = self.bounds()
+        step = self.max_speed_mps * timing.period_s
+        k_lo = np.floor(np.maximum(lo - step, 0.0) / self.distance_step_m - EPS)
+        k_hi = np.floor(np.minimum(hi + step, 1e9) / self.distance_step_m + EPS)
+        k_lo = np.clip(k_lo, 0, self.n_states - 1).astype(np.int64)
+        k_hi = np.clip(k_hi, 0, self.n_states - 1).astype(np.int64)
+        zeros = np.zeros_like(k_lo)
+        src, dst = _boxes(k_lo, k_hi, zeros, zeros, 1, passed=self.n_states)
+        return Csr.from_pairs(self.n_states, src, dst)
+
+
+def _boxes(
+    k_lo: IntArray, k_hi: IntArray, j_lo: IntArray, j_hi: IntArray, n_v: int, passed: int
+) -> tuple[IntArray, IntArray]:
+    """Edges from each source to every cell of its box; ``k = -1`` is the passed state."""
+    src_list, dst_list = [], []
+    n = len(k_lo)
+    src = np.arange(n, dtype=np.int64)
+    for dk in range(int((k_hi - k_lo).max()) + 1):
+        for dj in range(int((j_hi - j_lo).max()) + 1):
+            k, j = k_lo + dk, j_lo + dj
+            ok = (k <= k_hi) & (j <= j_hi)
+            cell = np.where(k < 0, passed, k * n_v + j)
+            src_list.append(src[ok])
+            dst_list.append(cell[ok])
+    return np.concatenate(src_list), np.concatenate(dst_list)
+
+
+@dataclass(frozen=True, slots=True)
+class LongitudinalParams:
+    """Everything a SUMO shield game depends on (hashed into its spec).
+
+    ``ego_accel_mps2`` maps each label to the acceleration the harness applies
+    exactly over the period. Exactly one of ``vehicle`` and ``pedestrian`` is set.
+    """
+
+    timing: Timing
+    ego: VehicleAxis
+    ego_accel_mps2: dict[str, float]
+    vehicle: VehicleAxis | None = None
+    pedestrian: PedestrianAxis | None = None
+
+
+def longitudinal_game(name: str, p: LongitudinalParams) -> FactoredGame:
+    """The factored game: ego against one vehicle or one pedestrian."""
+    labels = tuple(p.ego_accel_mps2)
+    ego_moves = tuple(p.ego.moves(a, a, p.timing) for a in p.ego_accel_mps2.values())
+    ego_occ = p.ego.occupying(p.timing)
+    if p.vehicle is not None:
+        other = p.vehicle.moves(-p.vehicle.decel_mps2, p.vehicle.accel_mps2, p.timing)
+        other_occ = p.vehicle.occupying(p.timing)
+        initial_other = p.vehicle.n_states - p.vehicle.n_v
+    elif p.pedestrian is not None:
+        other = p.pedestrian.moves(p.timing)
+        other_occ = p.pedestrian.occupying(p.timing)
+        initial_other = p.pedestrian.n_states - 1
+    else:
+        raise ValueError("a longitudinal game needs a vehicle or a pedestrian")
+    unsafe = ego_occ[:, None] & other_occ[None, :]
+    initial_ego = p.ego.n_states - p.ego.n_v
+    return FactoredGame(name, labels, ego_moves, other, unsafe, (initial_ego, initial_other))

@@ -1,0 +1,216 @@
+"""Sound SUMO shield games, derived from a scenario and its network.
+
+A spec such as ``shields/sumo-intersection.toml`` names a scenario and the grid;
+everything physical comes from the scenario and the network geometry:
+
+* timing: SUMO's step length and the decision period;
+* the ego: conflict-zone extent (the hull of its zones plus its length), top
+  speed (the harness clamps to ``ego.max_speed_mps``), the three actions'
+  accelerations (``D = -decel``, ``S = 0``, ``A = +accel``), applied exactly;
+* other vehicles: the largest zone extent (zone plus length) over the flows,
+  their top speed (``max_speed * speed_factor_max``, written as SUMO's hard
+  ``maxSpeed``), their largest acceleration and their emergency deceleration
+  (the most any SUMO driver, or the stress driver, can brake);
+* pedestrians: their top speed times ``pedestrian_speed_margin`` (SUMO's striping
+  model adds lateral moves between stripes and around walking areas), and the
+  planar distance to the conflict region on the crossing.
+
+:mod:`sumoshield.games.longitudinal` states why the resulting game is an
+over-approximation; ``tests/sim/test_containment.py`` checks it against SUMO.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sumoshield.errors import ConfigError
+from sumoshield.games.factored import FactoredGame
+from sumoshield.games.longitudinal import (
+    LongitudinalParams,
+    PedestrianAxis,
+    Timing,
+    VehicleAxis,
+    longitudinal_game,
+)
+from sumoshield.sim.geometry import ConflictGeometry, CrossingConflict, conflict_geometry
+from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
+
+EGO_LABELS = ("D", "S", "A")
+"""Brake, keep, accelerate; also the tie-break order of corrective actions."""
+
+
+@dataclass(frozen=True, slots=True)
+class SumoShieldParams:
+    """The ``[parameters]`` of a SUMO shield spec."""
+
+    scenario: str = "../scenarios/intersection.toml"
+    max_distance_m: float = 100.0
+    distance_step_m: float = 2.0
+    speed_step_mps: float = 1.0
+    pedestrian_max_distance_m: float = 30.0
+    pedestrian_distance_step_m: float = 0.5
+    pedestrian_speed_margin: float = 1.25
+
+
+SUMO_BOUNDS = {
+    "max_distance_m": (10.0, 500.0),
+    "distance_step_m": (0.1, 20.0),
+    "speed_step_mps": (0.1, 10.0),
+    "pedestrian_max_distance_m": (1.0, 200.0),
+    "pedestrian_distance_step_m": (0.05, 10.0),
+    "pedestrian_speed_margin": (1.0, 3.0),
+}
+
+
+def crossing_width_m(scenario: Scenario, crossing: CrossingConflict) -> float:
+    """Width of the crossing lane, read from the network."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(scenario.network), withInternal=True, withPedestrianConnections=True)
+    return float(net.getLane(crossing.crossing_lane_id).getWidth())
+
+
+def derive(
+    kind: RoadUserKind, scenario: Scenario, geometry: ConflictGeometry, p: SumoShieldParams
+) -> LongitudinalParams:
+    """The game parameters a scenario implies for one kind of road user."""
+    ego = scenario.ego
+    timing = Timing(scenario.step_length_s, scenario.decision_period_s)
+    flows = [f for f in scenario.flows if f.kind is kind]
+    if not flows:
+        raise ConfigError(
+            f"Scenario {scenario.source.name} has no {kind.value} flows to derive a shield from."
+        )
+    if kind is RoadUserKind.VEHICLE:
+        zones = [geometry.ego_zone]
+    else:
+        zones = [c.ego_zone for c in geometry.crossings]
+    ego_axis = VehicleAxis(
+        extent_m=_up(max(z.length_m for z in zones) + ego.length_m),
+        max_distance_m=p.max_distance_m,
+        distance_step_m=p.distance_step_m,
+        max_speed_mps=ego.max_speed_mps,
+        speed_step_mps=p.speed_step_mps,
+        accel_mps2=ego.accel_mps2,
+        decel_mps2=ego.decel_mps2,
+    )
+    accel = {"D": -ego.decel_mps2, "S": 0.0, "A": ego.accel_mps2}
+    if kind is RoadUserKind.VEHICLE:
+        extents = []
+        for f in flows:
+            conflict = geometry.vehicle_conflict(f.id)
+            if conflict is not None:
+                extents.append(conflict.other_zone.length_m + f.length_m)
+        vehicle = VehicleAxis(
+            extent_m=_up(max(extents)),
+            max_distance_m=p.max_distance_m,
+            distance_step_m=p.distance_step_m,
+            max_speed_mps=_up(max(f.top_speed_mps for f in flows)),
+            speed_step_mps=p.speed_step_mps,
+            accel_mps2=_up(max(f.accel_mps2 for f in flows)),
+            decel_mps2=_up(max(max(f.decel_mps2, f.emergency_decel_mps2) for f in flows)),
+        )
+        return LongitudinalParams(timing, ego_axis, accel, vehicle=vehicle)
+    pedestrian = PedestrianAxis(
+        max_distance_m=p.pedestrian_max_distance_m,
+        distance_step_m=p.pedestrian_distance_step_m,
+        max_speed_mps=_up(max(f.top_speed_mps for f in flows) * p.pedestrian_speed_margin),
+    )
+    return LongitudinalParams(timing, ego_axis, accel, pedestrian=pedestrian)
+
+
+def _up(x: float) -> float:
+    """Round up to a centimetre, so that derived numbers hash stably."""
+    return math.ceil(x * 100 - 1e-9) / 100
+
+
+def spec_kind(game: str) -> RoadUserKind:
+    return RoadUserKind.VEHICLE if game == "sumo-intersection" else RoadUserKind.PERSON
+
+
+@dataclass(frozen=True, slots=True)
+class SumoGame:
+    """A SUMO shield game with what the runtime needs to map observations."""
+
+    kind: RoadUserKind
+    params: LongitudinalParams
+    scenario: Scenario
+    geometry: ConflictGeometry
+    crossing_width_m: float
+
+    def game(self, name: str) -> FactoredGame:
+        return longitudinal_game(name, self.params)
+
+
+def resolve(game: str, p: SumoShieldParams, spec_dir: Path) -> SumoGame:
+    """Load the spec's scenario and derive its game."""
+    path = (spec_dir / p.scenario).resolve()
+    scenario = load_scenario(path)
+    return bind(game, p, scenario)
+
+
+def bind(game: str, p: SumoShieldParams, scenario: Scenario) -> SumoGame:
+    """Derive the game of a spec's kind and grid for the given scenario."""
+    kind = spec_kind(game)
+    geometry = conflict_geometry(scenario)
+    width = crossing_width_m(scenario, geometry.crossings[0]) if geometry.crossings else 0.0
+    return SumoGame(kind, derive(kind, scenario, geometry, p), scenario, geometry, width)
+
+
+def build(game: str, p: SumoShieldParams, spec_dir: Path) -> FactoredGame:
+    return resolve(game, p, spec_dir).game(game)
+
+
+def fingerprint(game: str, p: SumoShieldParams, spec_dir: Path) -> dict[str, Any]:
+    """The derived physical parameters: part of the spec hash."""
+    return dataclasses.asdict(resolve(game, p, spec_dir).params)
+
+
+def check_matches(spec_name: str, built_for: LongitudinalParams, needed: LongitudinalParams) -> None:
+    """Fail if a shield was derived for other physical parameters than a scenario's."""
+    a, b = _flatten(dataclasses.asdict(built_for)), _flatten(dataclasses.asdict(needed))
+    for key in sorted(set(a) | set(b)):
+        if a.get(key) != b.get(key):
+            raise ConfigError(
+                f"The '{key}' parameter of shield spec {spec_name} was derived as "
+                f"{a.get(key)!r}, but the scenario needs {b.get(key)!r}; synthesise a shield "
+                "for this scenario (a spec naming it)."
+            )
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict) and k != "ego_accel_mps2":
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def pedestrian_distance(
+    crossing: CrossingConflict, width_m: float, size_m: float, x: np.ndarray, y: np.ndarray
+) -> np.ndarray:
+    """Planar distance from pedestrians' centres to the conflict region.
+
+    The region is the part of the crossing where a pedestrian's body can overlap
+    the ego's lane: along the crossing axis the pedestrian zone widened by half a
+    body, across it the crossing's width widened by half a body.
+    """
+    ox, oy = crossing.origin
+    ax, ay = crossing.axis
+    dx, dy = np.asarray(x) - ox, np.asarray(y) - oy
+    along = dx * ax + dy * ay
+    across = -dx * ay + dy * ax
+    lo = crossing.pedestrian_zone.entry_m - size_m / 2
+    hi = crossing.pedestrian_zone.exit_m + size_m / 2
+    half = width_m / 2 + size_m / 2
+    da = np.maximum(np.maximum(lo - along, along - hi), 0.0)
+    dc = np.maximum(np.abs(across) - half, 0.0)
+    return np.hypot(da, dc)
