@@ -95,6 +95,7 @@ class DelayedShields:
             raise ArtifactError("Shield artifact does not match the gridworld game.")
         self.max_delay = artifact.max_delay
         self._cache: dict[tuple[Correction, int, int, int], int] = {}
+        self._ties: dict[tuple[Correction, int], list[int]] = {}
 
     def masks(self, delay: int, observed: IntArray, history: IntArray) -> IntArray:
         """Allowed-action masks at knowledge states ``(observed, history index)``."""
@@ -119,9 +120,19 @@ class DelayedShields:
         action = self._cache.get(key)
         if action is None:
             mask = int(self.allowed[delay][observed, history])
-            action = best_action(mask, self.scores(heuristic, delay, observed, history))
+            scores = self.scores(heuristic, delay, observed, history)
+            action = best_action(mask, scores)
             self._cache[key] = action
+            if action >= 0:
+                tied = sum(1 for a, v in enumerate(scores) if mask >> a & 1 and v == scores[action])
+                self._ties.setdefault((heuristic, delay), []).append(tied)
         return action
+
+    def tie_fraction(self, heuristic: Correction, delay: int) -> float:
+        """Share of the corrected knowledge states where several allowed actions share
+        the best score (the label order then decides); nan if none was corrected."""
+        tied = self._ties.get((heuristic, delay), [])
+        return float(np.mean(np.array(tied) > 1)) if tied else float("nan")
 
     @property
     def cached(self) -> int:

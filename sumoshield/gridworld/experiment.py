@@ -143,7 +143,9 @@ class TreasureResult:
         }
 
 
-def run_treasure(setup: TreasureSetup, config: TreasureConfig, record: bool = False) -> TreasureResult:
+def run_treasure(
+    setup: TreasureSetup, config: TreasureConfig, record: bool = False
+) -> TreasureResult:
     """Play ``config.plays`` plays of the treasure experiment in lockstep."""
     start = time.perf_counter()
     k, corr, plays = config.delay, config.correction, config.plays
@@ -212,9 +214,11 @@ def run_treasure(setup: TreasureSetup, config: TreasureConfig, record: bool = Fa
         past.append(state)
     record_out = None
     if record:
-        cols = [np.stack([row[i] for row in rec]) for i in range(5)] if rec else [
-            np.zeros((0, plays), dtype=np.int64)
-        ] * 5
+        cols = (
+            [np.stack([row[i] for row in rec]) for i in range(5)]
+            if rec
+            else [np.zeros((0, plays), dtype=np.int64)] * 5
+        )
         record_out = Record(*cols)
     return TreasureResult(
         config,
@@ -228,7 +232,9 @@ def run_treasure(setup: TreasureSetup, config: TreasureConfig, record: bool = Fa
     )
 
 
-def paper_setup(max_delay: int = 3, strict_robot: bool = False) -> tuple[TreasureSetup, SynthesisReport]:
+def paper_setup(
+    max_delay: int = 3, strict_robot: bool = False
+) -> tuple[TreasureSetup, SynthesisReport]:
     """Synthesise the ``paper-gridworld`` spec's shields once and build the experiment.
 
     One full-state synthesis up to ``max(max_delay, d_max)`` yields the allowed

@@ -41,10 +41,7 @@ _STEP = {"U": (0, 1), "D": (0, -1), "L": (-1, 0), "R": (1, 0), "S": (0, 0)}
 def free_cells(layout: Layout) -> IntArray:
     """The layout's free cells as ``(x, y)`` rows, ``x`` major (the treasure's support)."""
     cells = [
-        (x, y)
-        for x in range(layout.width)
-        for y in range(layout.height)
-        if layout.free((x, y))
+        (x, y) for x in range(layout.width) for y in range(layout.height) if layout.free((x, y))
     ]
     return np.array(cells, dtype=np.int64).reshape(-1, 2)
 
@@ -129,7 +126,7 @@ class RobotPolicy:
         return RobotPolicy(end_cell, after, weight, strict)
 
     def weights(self, state: IntArray, treasure: IntArray) -> FloatArray:
-        """``(P, A)`` move weights at controller states ``state`` with treasures on cells ``treasure``."""
+        """``(P, A)`` move weights at controller states ``state``, treasures on ``treasure``."""
         return self.weight[self.end_cell[state], treasure[:, None]]
 
 
@@ -167,7 +164,8 @@ class KidPolicy:
         cum = self.cum[env_state]
         j = (cum <= u[:, None]).sum(axis=1)
         j = np.minimum(j, cum.shape[1] - 1)
-        return self.succ[env_state, j]
+        out: IntArray = self.succ[env_state, j]
+        return out
 
 
 def draw(weights: FloatArray, u: FloatArray) -> IntArray:
@@ -178,4 +176,5 @@ def draw(weights: FloatArray, u: FloatArray) -> IntArray:
     idx = (cum <= target[:, None]).sum(axis=1)
     # Float round-off could point past the last positive weight: clamp onto it.
     last = weights.shape[1] - 1 - np.argmax(weights[:, ::-1] > 0, axis=1)
-    return np.minimum(idx, last).astype(np.int64)
+    out: IntArray = np.minimum(idx, last).astype(np.int64)
+    return out
