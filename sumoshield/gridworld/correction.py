@@ -94,6 +94,9 @@ class DelayedShields:
         ):
             raise ArtifactError("Shield artifact does not match the gridworld game.")
         self.max_delay = artifact.max_delay
+        self.artifact = artifact
+        self.fallback = game.labels.index("S")
+        """Applied where a knowledge state allows nothing (fail closed): stay."""
         self._cache: dict[tuple[Correction, int, int, int], int] = {}
         self._ties: dict[tuple[Correction, int], list[int]] = {}
 

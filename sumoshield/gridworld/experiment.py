@@ -38,11 +38,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sumoshield.games.game import IntArray
+from sumoshield.games.game import BoolArray, IntArray
 from sumoshield.games.paper import Gridworld, Layout, gridworld
 from sumoshield.games.spec import LAYOUTS_DIR, SHIELDS_DIR, load_spec
 from sumoshield.gridworld.correction import Correction, DelayedShields, history_index
-from sumoshield.gridworld.policy import KidPolicy, RobotPolicy, draw, free_cells
+from sumoshield.gridworld.policy import FloatArray, KidPolicy, RobotPolicy, draw, free_cells
 from sumoshield.shield.synth import SynthesisReport, synthesize
 
 
@@ -143,6 +143,53 @@ class TreasureResult:
         }
 
 
+def shield_moves(
+    shields: DelayedShields,
+    correction: Correction,
+    delay: int,
+    observed: IntArray,
+    history: IntArray,
+    mask: IntArray,
+    proposed: IntArray,
+    weights: FloatArray,
+    u: FloatArray,
+) -> tuple[IntArray, BoolArray]:
+    """The shield stage for many plays: keep allowed proposals, replace the others.
+
+    Args:
+        shields: The delayed shields.
+        correction: How a proposal outside the allowed set is replaced.
+        delay: The shield's delay ``k``.
+        observed: The observed (``k`` rounds old) controller states.
+        history: Indices of the pending actions.
+        mask: The allowed masks at those knowledge states.
+        proposed: The robot's proposals.
+        weights: The robot's move weights (``RESAMPLE`` redraws from them).
+        u: Uniform draws in [0, 1) for the random corrections.
+
+    Returns:
+        The applied actions, and where the allowed set was empty (the robot then
+        stays: fail closed).
+    """
+    applied = proposed.copy()
+    empty = mask == 0
+    applied[empty] = shields.fallback
+    bad = np.flatnonzero(((mask >> proposed) & 1 == 0) & ~empty)
+    if len(bad):
+        if correction.heuristic:
+            applied[bad] = [
+                shields.corrective(correction, delay, int(observed[i]), int(history[i]))
+                for i in bad.tolist()
+            ]
+        else:
+            labels = np.arange(shields.n_labels, dtype=np.int64)
+            allowed = ((mask[bad, None] >> labels) & 1).astype(np.float64)
+            if correction is Correction.RESAMPLE:
+                allowed *= weights[bad]
+            applied[bad] = draw(allowed, u[bad])
+    return applied, empty
+
+
 def run_treasure(
     setup: TreasureSetup, config: TreasureConfig, record: bool = False
 ) -> TreasureResult:
@@ -153,7 +200,6 @@ def run_treasure(
         raise ValueError(f"no shield for delay {k} (have 0..{setup.shields.max_delay})")
     game, robot, kid, shields = setup.world.game, setup.robot, setup.kid, setup.shields
     n_labels = game.n_labels
-    stay = game.labels.index("S")
     keep = n_labels ** max(k - 1, 0)
     rng = np.random.default_rng(config.seed)
     treasure = rng.integers(0, setup.n_cells, plays)
@@ -165,7 +211,6 @@ def run_treasure(
     interventions = np.zeros(plays, dtype=np.int64)
     collisions = np.zeros(plays, dtype=np.int64)
     fail_closed = np.zeros(plays, dtype=np.int64)
-    labels = np.arange(n_labels, dtype=np.int64)
     rec: list[tuple[IntArray, ...]] = []
     rounds = (config.half_moves + 1) // 2
     for r in range(rounds):
@@ -177,24 +222,10 @@ def run_treasure(
             weights = robot.weights(state, treasure)
             proposed = draw(weights, u[0])
             mask = shields.masks(k, observed, history)
-            applied = proposed.copy()
-            bad = np.flatnonzero((mask >> proposed) & 1 == 0)
-            if len(bad):
-                empty = bad[mask[bad] == 0]
-                fail_closed[empty] += 1
-                applied[empty] = stay
-                bad = bad[mask[bad] != 0]
-            if len(bad):
-                if corr.heuristic:
-                    applied[bad] = [
-                        shields.corrective(corr, k, int(observed[i]), int(history[i]))
-                        for i in bad.tolist()
-                    ]
-                else:
-                    allowed = ((mask[bad, None] >> labels) & 1).astype(np.float64)
-                    if corr is Correction.RESAMPLE:
-                        allowed *= weights[bad]
-                    applied[bad] = draw(allowed, u[1, bad])
+            applied, failed = shield_moves(
+                shields, corr, k, observed, history, mask, proposed, weights, u[1]
+            )
+            fail_closed += failed
             interventions += applied != proposed
             if record:
                 rec.append((observed, history, mask, proposed, applied))
