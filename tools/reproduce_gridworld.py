@@ -72,7 +72,7 @@ def print_table(
             ref = reference(corr, metric)
             means = [float(getattr(results[corr, k], metric).mean()) for k in DELAYS]
             row = "".join(f"{cell(m, ref[i] if ref else None):>25}" for i, m in enumerate(means))
-            print(f"{metric + ', ' + corr.value:28}{row}")
+            print(f"{metric + ', ' + corr.value:32}{row}")
     print("reference: paper Table 2 (robustness, controllability); exp3.txt 'trivial strategy'")
     print("  (random, resample; the reference resamples its policy over the allowed moves)")
     for corr in corrections:
