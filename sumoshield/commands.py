@@ -1,17 +1,111 @@
-"""The SUMO-facing subcommands: ``run`` (and later ``view``, ``sweep``)."""
+"""The SUMO-facing subcommands: ``run`` (and the recording and sweep commands)."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
 from typing import Any
+
+from sumoshield.errors import ConfigError
+from sumoshield.games.solve import InfoModel
+
+DEFAULT_SCENARIO = "intersection"
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative int, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative int, got {text!r}")
+    return value
+
+
+def _density(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number (per hour per direction), got {text!r}") from None
+    if not 0 <= value <= 20000:
+        raise argparse.ArgumentTypeError(f"must be in [0, 20000] per hour, got {text!r}")
+    return value
+
+
+def build_config(args: argparse.Namespace) -> Any:
+    """A :class:`~sumoshield.runtime.loop.RunConfig` from ``run``'s arguments."""
+    from sumoshield.runtime.loop import RunConfig
+    from sumoshield.sim.scenario import load_scenario
+    from sumoshield.sim.session import OthersMode
+
+    scenario = load_scenario(args.scenario)
+    scenario = scenario.with_overrides(delay=args.delay, seed=args.seed)
+    if args.density is not None:
+        flows = tuple(dataclasses.replace(f, per_h=args.density) for f in scenario.flows)
+        scenario = dataclasses.replace(scenario, flows=flows)
+    return RunConfig(
+        scenario=scenario,
+        shielded=not args.no_shield,
+        info_model=InfoModel(args.info_model),
+        others=OthersMode(args.others),
+        shield_spec=Path(args.shield).resolve() if args.shield else None,
+        shield_delay=args.shield_delay,
+        allow_unsound=args.allow_unsound,
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from sumoshield.cli import main
+    from sumoshield.runtime.loop import run
 
-    return main(["synth", "shields/paper-intersection.toml", "--delay", "2"])
+    config = build_config(args)
+    sink = None
+    if args.record is not None:
+        from sumoshield.record import recording_path, RerunSink
+
+        sink = RerunSink(recording_path(args.record, config))
+    result = run(config, sink, quiet=args.json)
+    if args.json:
+        print(json.dumps(result.as_json()))
+    else:
+        r = result
+        state = "shielded" if r.shielded else "UNSHIELDED"
+        print(
+            f"{r.scenario}: {state}, {r.info_model}, delay {r.delay}, seed {r.seed}, others {r.others}"
+        )
+        travel = "did not arrive" if r.ego_travel_time_s is None else f"{r.ego_travel_time_s:.1f} s"
+        print(
+            f"  {r.steps} decision steps, {r.collisions} collisions, {r.interventions} interventions, "
+            f"{r.empty_allowed_steps} empty allowed sets, {r.stale_observation_steps} stale steps"
+        )
+        decide = "-" if r.shield_decide_us_mean is None else f"{r.shield_decide_us_mean:.0f} us"
+        print(
+            f"  ego travel time {travel}, min distance {r.min_distance_m} m, "
+            f"decision {decide} per step, wall {r.wall_s:.2f} s"
+        )
+    return 0
 
 
 def register(sub: Any) -> None:
-    run = sub.add_parser("run", help="a shielded run (for now: a synthesis demo)")
+    run = sub.add_parser("run", help="a shielded SUMO run (default: intersection, delay 2)")
+    run.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
+                     help="bundled scenario name (intersection, crosswalk) or TOML path")
+    run.add_argument("--delay", type=_nonneg_int, help="injected observation delay, decision steps")
+    run.add_argument("--seed", type=_nonneg_int)
+    run.add_argument("--density", type=_density, help="road users per hour per direction")
+    run.add_argument("--no-shield", action="store_true", help="let the reckless agent drive")
+    run.add_argument("--info-model", choices=[m.value for m in InfoModel], default="ego-exact")
+    run.add_argument("--others", choices=["sumo", "stress"], default="sumo")
+    run.add_argument("--shield", help="shield spec (default: the scenario's)")
+    run.add_argument("--shield-delay", type=_nonneg_int, help="the shield's delay bound (default: --delay)")
+    run.add_argument("--allow-unsound", action="store_true",
+                     help="allow an injected delay above the shield's bound")
+    run.add_argument("--record", nargs="?", const="", default=None, metavar="PATH.rrd",
+                     help="write a rerun recording (default name under runs/)")
+    run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     run.set_defaults(func=cmd_run)
+
+
+__all__ = ["ConfigError", "register"]

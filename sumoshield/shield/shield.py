@@ -67,6 +67,7 @@ class Shield:
         except KeyError as exc:
             raise ArtifactError(f"Shield artifact lacks array {exc}.") from None
         self._cache: dict[tuple[int, int, tuple[int, ...]], tuple[float, ...]] = {}
+        self._reach_cache: dict[tuple[int, int], NDArray[np.int64]] = {}
         if self.info_model is InfoModel.EGO_EXACT:
             self.n_other_states = self._other.shape[0]
             self.n_ego_states = self._ego[0].shape[0]
@@ -106,11 +107,20 @@ class Shield:
         e, o = divmod(state, self.n_other_states)
         es = self._ego[action][e]
         es = es[es >= 0]
-        os_ = np.array([o], dtype=np.int64)
-        for _ in range(delay + 1):
-            nxt = self._other[os_].reshape(-1)
-            os_ = np.unique(nxt[nxt >= 0])
+        os_ = self._reach(o, delay + 1)
         return (es[:, None].astype(np.int64) * self.n_other_states + os_[None, :]).reshape(-1)
+
+    def _reach(self, o: int, rounds: int) -> NDArray[np.int64]:
+        """The other's states ``rounds`` moves after ``o`` (cached)."""
+        key = (o, rounds)
+        found = self._reach_cache.get(key)
+        if found is None:
+            found = np.array([o], dtype=np.int64)
+            for _ in range(rounds):
+                nxt = self._other[found].reshape(-1)
+                found = np.unique(nxt[nxt >= 0]).astype(np.int64)
+            self._reach_cache[key] = found
+        return found
 
     def decide(self, delay: int, state: int, history: Sequence[int], proposed: int) -> Decision:
         """Keep the proposed action if allowed, else the best-scoring allowed one."""

@@ -49,15 +49,18 @@ def default_max_memory_bytes() -> int:
     return physical_memory_bytes() * 3 // 4
 
 
-def estimate_full_state_bytes(n_ctrl: int, n_states: int, n_labels: int, max_delay: int) -> int:
+def estimate_full_state_bytes(
+    n_ctrl: int, n_states: int, n_labels: int, max_delay: int, round_width: int
+) -> int:
     """Peak memory of a full-state synthesis up to ``max_delay`` (an over-estimate).
 
-    The game and its round structure, every kept allowed-mask table, the
-    candidate booleans and mask table of the last delay, and one chunk of the
-    solver's working arrays.
+    The game and its round structure (``round_width`` successors per label, with
+    the temporaries that build it), every kept allowed-mask table, the candidate
+    booleans and mask table of the last delay, and one chunk of the solver's
+    working arrays.
     """
     isz = mask_dtype(n_labels).itemsize
-    game = 400 * n_states
+    game = 400 * n_states + 4 * 8 * n_ctrl * n_labels * round_width
     kept = sum(n_ctrl * n_labels**d * isz for d in range(max_delay + 1))
     last = n_ctrl * n_labels**max_delay
     work = last + (last // n_labels) * isz + CHUNK_ENTRIES * (2 + 4 * isz)
@@ -139,11 +142,24 @@ def _full_state(
     limit: int,
     progress: Callable[[DelayedStrategy], None] | None,
 ) -> tuple[dict[str, np.ndarray], _GameReport]:
+    what = f"Full-state synthesis of {spec.game} up to delay {solve_to}"
+    built = spec.build()
+    if isinstance(built, FactoredGame):
+        # Check before building the product, which may itself not fit.
+        n_ctrl = (built.n_ego + 1) * (built.n_other + 1)
+        ego_deg = max(int(r.degree.max()) for r in built.ego)
+        width = ego_deg * int(built.other.degree.max())
+        _check_memory(
+            estimate_full_state_bytes(n_ctrl, 2 * n_ctrl, len(built.labels), solve_to, width),
+            limit,
+            what,
+        )
     game = spec.build_flat()
+    width = max(int(r.degree.max()) for r in game.ego) * int(game.env.degree.max())
     _check_memory(
-        estimate_full_state_bytes(game.n_ctrl, game.n_states, game.n_labels, solve_to),
+        estimate_full_state_bytes(game.n_ctrl, game.n_states, game.n_labels, solve_to, width),
         limit,
-        f"Full-state synthesis of {spec.game} up to delay {solve_to}",
+        what,
     )
     solver = FullStateSolver(game, chunk_entries=CHUNK_ENTRIES)
     strategies = []

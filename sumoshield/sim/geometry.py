@@ -279,8 +279,8 @@ def _near_interval(path: LanePath, polyline: FloatArray, radius_m: float) -> Int
 
 
 def _polyline(path: LanePath) -> FloatArray:
-    _, points = path.samples(step_m=1.0)
-    return points
+    """The path's centre line: its lanes' shape vertices in order (exact segments)."""
+    return np.array([pt for shape in path.shapes for pt in shape], dtype=np.float64)
 
 
 def vehicle_conflict(

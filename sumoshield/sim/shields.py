@@ -87,12 +87,18 @@ def derive(
         raise ConfigError(
             f"Scenario {scenario.source.name} has no {kind.value} flows to derive a shield from."
         )
-    if kind is RoadUserKind.VEHICLE:
-        zones = [geometry.ego_zone]
-    else:
-        zones = [c.ego_zone for c in geometry.crossings]
+    if p.speed_step_mps > ego.decel_mps2 * scenario.decision_period_s:
+        # Braking from the lowest moving speed cell must reach the stopped cell in
+        # one period, or the abstract ego could creep forward forever.
+        raise ConfigError(
+            f"The 'speed_step_mps' parameter of the shield spec for scenario "
+            f"{scenario.source.name} must be a float in (0, "
+            f"{ego.decel_mps2 * scenario.decision_period_s:g}] (ego braking over one "
+            f"decision period). Got {p.speed_step_mps!r} instead."
+        )
+    # The ego's distance is measured to the hull of all its zones (as snapshots do).
     ego_axis = VehicleAxis(
-        extent_m=_up(max(z.length_m for z in zones) + ego.length_m),
+        extent_m=_up(geometry.ego_zone.length_m + ego.length_m),
         max_distance_m=p.max_distance_m,
         distance_step_m=p.distance_step_m,
         max_speed_mps=ego.max_speed_mps,
@@ -195,7 +201,11 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def pedestrian_distance(
-    crossing: CrossingConflict, width_m: float, size_m: float, x: np.ndarray, y: np.ndarray
+    crossing: CrossingConflict,
+    width_m: float,
+    size_m: float | np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
 ) -> np.ndarray:
     """Planar distance from pedestrians' centres to the conflict region.
 

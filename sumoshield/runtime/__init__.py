@@ -1,0 +1,1 @@
+"""The runtime loop: observe → delay → shield → actuate → record."""

@@ -1,0 +1,210 @@
+"""Traffic-level shielding: one game per kind of road user, many road users at once.
+
+Each decision step the ego's allowed set is the intersection, over every
+relevant road user, of what the shield of that road user's kind allows; the
+corrective action maximises the *minimum* heuristic score over them. Road users
+that may exist but are not in the view are covered by *phantoms*:
+
+* during the first ``k`` steps nothing has been delivered yet, so every other
+  cell is possible: the allowed set is the intersection over all of them;
+* after that, a road user first seen within the last ``k`` steps entered the
+  network at its departure point at most ``k`` steps ago: a phantom there (for
+  vehicles the open cell beyond the range, at any speed) with delay ``k``.
+
+An empty intersection is an event: it is counted and the ego brakes as hard as
+it can. A shield never allows everything by default.
+
+Information models:
+
+* ego-exact: the knowledge is ``(ego cell now, other's cell when observed)``;
+* full state: the knowledge is ``((ego cell, other's cell) when observed, the
+  ego's actions since)``; the harness keeps the ego's own history.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sumoshield.games.game import IntArray
+from sumoshield.games.longitudinal import LongitudinalParams
+from sumoshield.games.solve import InfoModel
+from sumoshield.runtime.delay import DelayedObservation
+from sumoshield.shield.shield import Shield
+from sumoshield.sim.scenario import RoadUserKind
+from sumoshield.sim.shields import SumoGame, pedestrian_distance
+from sumoshield.sim.snapshot import RoadUser
+
+
+@dataclass(frozen=True, slots=True)
+class Verdict:
+    """The shield's verdict at one decision step."""
+
+    proposed: int
+    action: int  # -1: empty allowed set, brake as hard as possible
+    allowed: int
+    scores: tuple[float, ...] | None
+    stale: int
+    decide_ns: int
+
+    @property
+    def intervened(self) -> bool:
+        return self.action != self.proposed
+
+    @property
+    def empty(self) -> bool:
+        return self.allowed == 0
+
+
+@dataclass
+class KindShield:
+    """The shield of one kind of road user, bound to a scenario."""
+
+    kind: RoadUserKind
+    shield: Shield
+    game: SumoGame
+    phantom_cells: tuple[int, ...]
+    n_other: int = field(init=False)
+    passed: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        p = self.params
+        axis = p.vehicle if p.vehicle is not None else p.pedestrian
+        assert axis is not None
+        self.n_other = axis.n_states + 1
+        self.passed = axis.n_states
+
+    @property
+    def params(self) -> LongitudinalParams:
+        return self.game.params
+
+    def ego_cell(self, ego: RoadUser) -> int:
+        return int(self.params.ego.cell(ego.dist_to_zone_m, ego.speed_mps))
+
+    def other_cells(self, users: list[RoadUser]) -> IntArray:
+        """Cells of many road users of this kind at once."""
+        p = self.params
+        if not users:
+            return np.zeros(0, dtype=np.int64)
+        if p.vehicle is not None:
+            d = np.array([u.dist_to_zone_m for u in users])
+            v = np.array([u.speed_mps for u in users])
+            return p.vehicle.cell(d, v)
+        assert p.pedestrian is not None
+        q = pedestrian_distance(
+            self.game.geometry.crossings[0],
+            self.game.crossing_width_m,
+            np.array([u.length_m for u in users]),
+            np.array([u.x_m for u in users]),
+            np.array([u.y_m for u in users]),
+        )
+        return p.pedestrian.cell(q)
+
+    def allowed_many(
+        self, delay: int, ego_state: int, history: tuple[int, ...], cells: IntArray
+    ) -> int:
+        """Bitwise AND of the allowed masks of ``(ego, other cell)`` over ``cells``."""
+        if len(cells) == 0:
+            return (1 << len(self.shield.labels)) - 1
+        table = self.shield.artifact.arrays[f"allowed_{delay}"]
+        if self.shield.info_model is InfoModel.EGO_EXACT:
+            return int(np.bitwise_and.reduce(table[ego_state, cells]))
+        idx = 0
+        for a in history:
+            idx = idx * len(self.shield.labels) + a
+        return int(np.bitwise_and.reduce(table[ego_state * self.n_other + cells, idx]))
+
+    def any_other(self, delay: int, ego_state: int, history: tuple[int, ...]) -> int:
+        """Actions allowed whatever cell the other road user is in."""
+        idx = 0
+        for a in history:
+            idx = idx * len(self.shield.labels) + a
+        table = self.shield.artifact.arrays[f"allowed_{delay}"]
+        if self.shield.info_model is InfoModel.EGO_EXACT:
+            row = table[ego_state, :]
+        else:
+            row = table[ego_state * self.n_other : (ego_state + 1) * self.n_other, idx]
+        return int(np.bitwise_and.reduce(row))
+
+
+class TrafficShield:
+    """Decides the ego's action from the delayed view of every road user."""
+
+    def __init__(self, kinds: list[KindShield], delay_steps: int, info_model: InfoModel) -> None:
+        self.kinds = {k.kind: k for k in kinds}
+        self.k = delay_steps
+        self.info_model = info_model
+        self.labels = kinds[0].shield.labels
+        self.full_mask = (1 << len(self.labels)) - 1
+        # Full state: the ego's cells (per kind) and actions of the last k+extra steps.
+        self._ego_cells: deque[dict[RoadUserKind, int]] = deque(maxlen=64)
+        self._actions: deque[int] = deque(maxlen=64)
+
+    def decide(
+        self, ego: RoadUser, view: tuple[DelayedObservation, ...] | None, proposed: int
+    ) -> Verdict:
+        start = time.perf_counter_ns()
+        self._ego_cells.append({kind: ks.ego_cell(ego) for kind, ks in self.kinds.items()})
+        mask = self.full_mask
+        stale = 0
+        queries: list[tuple[KindShield, int, IntArray]] = []  # (kind, delay, other cells)
+        for kind, ks in self.kinds.items():
+            if view is None:  # nothing delivered yet: the other may be anywhere
+                d = min(self.k, len(self._ego_cells) - 1)
+                state, hist = self._knowledge(ks, d)
+                mask &= ks.any_other(d, state, hist)
+                continue
+            users = [obs for obs in view if obs.user.kind is kind]
+            stale += sum(obs.stale for obs in users)
+            limit = ks.shield.max_delay
+            if self.info_model is InfoModel.FULL_STATE:
+                limit = min(limit, len(self._ego_cells) - 1)
+            ages = np.array([obs.age for obs in users], dtype=np.int64)
+            if np.any(ages > limit):
+                mask = 0  # no sound strategy for an observation this old: fail closed
+            cells = ks.other_cells([obs.user for obs in users])
+            keep = (cells != ks.passed) & (ages <= limit)
+            for age in np.unique(ages[keep]):
+                queries.append((ks, int(age), np.unique(cells[keep & (ages == age)])))
+            queries.append((ks, self.k, np.asarray(ks.phantom_cells, dtype=np.int64)))
+        for ks, delay, cells in queries:
+            state, hist = self._knowledge(ks, delay)
+            mask &= ks.allowed_many(delay, state, hist, cells)
+        action, scores = proposed, None
+        if not mask >> proposed & 1:
+            if mask == 0:
+                action = -1
+            else:
+                scores = self._min_scores(queries)
+                best, best_score = -1, -np.inf
+                for a, score in enumerate(scores):
+                    if mask >> a & 1 and score > best_score:
+                        best, best_score = a, score
+                action = best
+        self._actions.append(max(action, 0))
+        return Verdict(proposed, action, mask, scores, stale, time.perf_counter_ns() - start)
+
+    def _knowledge(self, ks: KindShield, delay: int) -> tuple[int, tuple[int, ...]]:
+        """The ego part of a knowledge state ``delay`` steps old, and the pending actions.
+
+        Ego-exact: the ego's current cell. Full state: its cell ``delay`` steps ago
+        and the actions applied since.
+        """
+        if self.info_model is InfoModel.EGO_EXACT:
+            return self._ego_cells[-1][ks.kind], ()
+        e_old = self._ego_cells[-1 - delay][ks.kind]
+        hist = tuple(self._actions)[len(self._actions) - delay :] if delay else ()
+        return e_old, hist
+
+    def _min_scores(self, queries: list[tuple[KindShield, int, IntArray]]) -> tuple[float, ...]:
+        """Per action, the minimum over road users of its forward-set mean."""
+        worst = [np.inf] * len(self.labels)
+        for ks, delay, cells in queries:
+            e, hist = self._knowledge(ks, delay)
+            for cell in cells:
+                for a, score in enumerate(ks.shield.scores(delay, e * ks.n_other + int(cell), hist)):
+                    worst[a] = min(worst[a], score)
+        return tuple(worst)
