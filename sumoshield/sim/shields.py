@@ -8,6 +8,8 @@ everything physical comes from the scenario and the network geometry:
   speed (the harness clamps to ``ego.max_speed_mps``), the three actions'
   accelerations (``D = -decel``, ``S = 0``, ``A = +accel``), applied exactly;
 * other vehicles: the largest zone extent (zone plus length) over the flows,
+  tracked up to ``other_max_distance_m`` (as far as they are inserted, so that
+  a road user not seen yet is beyond the range, not at its edge),
   their top speed (``max_speed * speed_factor_max``, written as SUMO's hard
   ``maxSpeed``), their largest acceleration and their emergency deceleration
   (the most any SUMO driver, or the stress driver, can brake);
@@ -51,6 +53,7 @@ class SumoShieldParams:
 
     scenario: str = "../scenarios/intersection.toml"
     max_distance_m: float = 100.0
+    other_max_distance_m: float = 250.0
     distance_step_m: float = 2.0
     speed_step_mps: float = 1.0
     pedestrian_max_distance_m: float = 30.0
@@ -60,6 +63,7 @@ class SumoShieldParams:
 
 SUMO_BOUNDS = {
     "max_distance_m": (10.0, 500.0),
+    "other_max_distance_m": (10.0, 1000.0),
     "distance_step_m": (0.1, 20.0),
     "speed_step_mps": (0.1, 10.0),
     "pedestrian_max_distance_m": (1.0, 200.0),
@@ -115,7 +119,7 @@ def derive(
                 extents.append(conflict.other_zone.length_m + f.length_m)
         vehicle = VehicleAxis(
             extent_m=_up(max(extents)),
-            max_distance_m=p.max_distance_m,
+            max_distance_m=p.other_max_distance_m,
             distance_step_m=p.distance_step_m,
             max_speed_mps=_up(max(f.top_speed_mps for f in flows)),
             speed_step_mps=p.speed_step_mps,
