@@ -1,4 +1,4 @@
-"""Shared fixtures: every test gets its own shield cache."""
+"""Shared fixtures: the test session gets its own shield cache (never the user's)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,11 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.fixture(scope="session")
+def shield_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("shield-cache")
+
+
 @pytest.fixture(autouse=True)
-def _isolated_cache(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("SUMOSHIELD_CACHE", str(tmp_path_factory.mktemp("shield-cache")))
+def _isolated_cache(shield_cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("SUMOSHIELD_CACHE", str(shield_cache))

@@ -143,7 +143,9 @@ class VehicleAxis:
         # A road user that cannot move stays where it is: no slack below then, or
         # a stopped vehicle would creep into the next cell in the abstraction.
         k_lo = np.floor((nd_lo + self.extent_m) / self.distance_step_m - EPS * (far > 0))
-        k_hi = np.floor((np.minimum(nd_hi, 1e9) + self.extent_m) / self.distance_step_m + EPS)
+        x_hi = (np.minimum(nd_hi, 1e9) + self.extent_m) / self.distance_step_m
+        # The upper end is exclusive; where the road user surely moves, allow slack.
+        k_hi = np.where(near > 0, np.floor(x_hi + EPS), np.ceil(x_hi - EPS) - 1)
         k_lo = np.clip(k_lo, -1, self.n_d - 1).astype(np.int64)  # -1: passed
         k_hi = np.clip(k_hi, -1, self.n_d - 1).astype(np.int64)
         j_lo = self.speed_cell(np.maximum(v_bot - EPS, 0.0))

@@ -28,12 +28,15 @@ from sumoshield.runtime.traffic import KindShield, TrafficShield, Verdict
 from sumoshield.shield.artifact import cache_dir, cache_name, find_cached, save_artifact
 from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import synthesize
-from sumoshield.sim.scenario import RoadUserKind, Scenario
+from sumoshield.sim.scenario import DelayMode, RoadUserKind, Scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.shields import SumoGame, SumoShieldParams, bind, check_matches, pedestrian_distance
 from sumoshield.sim.snapshot import CollisionRecord, Snapshot
 
 EGO_ID = "ego"
+
+DROP_MARGIN_STEPS = 3
+"""Extra delays a shield is solved for when messages may be lost."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -236,7 +239,10 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
             )
         kinds = {f.kind for f in sc.flows}
         spec_path = shield_spec_for(config)
-        ks = [_kind_shield(spec_path, sc, config.info_model, shield_delay, quiet)]
+        # With lossy delivery an older observation stands in for a lost one; strategies
+        # for a few more rounds of delay keep that sound instead of failing closed.
+        solve_to = shield_delay + (DROP_MARGIN_STEPS if sc.delay_mode is DelayMode.DROP else 0)
+        ks = [_kind_shield(spec_path, sc, config.info_model, solve_to, quiet)]
         if {s.kind for s in ks} != kinds:
             raise ConfigError(
                 f"Shield spec {spec_path.name} covers {ks[0].kind.value}s, but scenario "

@@ -4,7 +4,8 @@ Instead of SUMO's polite drivers and walkers, each road user picks, at every
 decision period and uniformly at random (seeded), one of the bang-bang choices of
 its :class:`StressBounds` and holds it for the period:
 
-* vehicles: full acceleration, keep speed, normal braking or emergency braking;
+* vehicles: full acceleration, keep speed, normal braking or emergency braking
+  (weighted by :data:`VEHICLE_CHOICE_WEIGHTS`, so that they stay fast);
   each SUMO step ``v <- clamp(v + a * dt, 0, top_speed_mps)`` is applied with
   ``setSpeed`` and :data:`~sumoshield.sim.session.STRESS_SPEED_MODE` (no SUMO
   check alters it, so they also ignore the ego and each other);
@@ -61,6 +62,13 @@ class StressBounds:
         return (0.0, min(nominal_mps, self.top_speed_mps), self.top_speed_mps)
 
 
+VEHICLE_CHOICE_WEIGHTS = (0.45, 0.35, 0.15, 0.05)
+"""Probabilities of accelerate, keep, brake and emergency brake. Uniform choices
+drift to standstill (braking is stronger than accelerating, and speeds clip at
+0), which would make the stress test toothless; these keep vehicles near their
+top speed while every bound is still exercised."""
+
+
 def stress_bounds(flow: FlowSpec) -> StressBounds:
     """The bounds of a flow's road users, from the scenario's numbers."""
     is_person = flow.kind is RoadUserKind.PERSON
@@ -111,7 +119,8 @@ class StressDriver:
             if flow.kind is RoadUserKind.VEHICLE:
                 if new_period or uid not in self._choice:
                     options = bounds.accelerations
-                    self._choice[uid] = options[int(self._rng.integers(len(options)))]
+                    pick = int(self._rng.choice(len(options), p=VEHICLE_CHOICE_WEIGHTS))
+                    self._choice[uid] = options[pick]
                 v = self._speed.get(uid, 0.0) + self._choice[uid] * self._dt
                 v = min(max(v, bounds.min_speed_mps), bounds.top_speed_mps)
                 self._speed[uid] = v

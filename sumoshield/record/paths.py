@@ -1,0 +1,61 @@
+"""Entity paths and timelines of a recording, named in one place.
+
+Tests and the blueprint refer to these names; the recording layout is::
+
+    map/                      top-down scene (screen coordinates: SUMO's y flipped)
+      roads, walkways, crossings, ego_path, conflict_zones   (static)
+      ego                     oriented box, green / orange (intervened) / red (emergency)
+      others                  true bodies of the other road users
+      ghosts                  their delayed observations, as the shield has them
+      forward_sets            where each may be now according to the shield
+      collisions              SUMO's collision points
+    plots/                    time series
+      speed/ego, acceleration/ego, distance/{ego_to_zone,nearest_other},
+      shield/actions (proposed, applied), shield/verdict (intervened, allowed),
+      scores (D, S, A), decide_us
+    shield/decision           the decision of each step, as a document
+    events/                   text events
+      intervention, empty_allowed, stale, collision
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+STEP: Final = "step"
+SIM_TIME: Final = "sim_time"
+
+MAP: Final = "map"
+MAP_ROADS: Final = "map/roads"
+MAP_WALKWAYS: Final = "map/walkways"
+MAP_CROSSINGS: Final = "map/crossings"
+MAP_EGO_PATH: Final = "map/ego_path"
+MAP_ZONES: Final = "map/conflict_zones"
+MAP_EGO: Final = "map/ego"
+MAP_OTHERS: Final = "map/others"
+MAP_GHOSTS: Final = "map/ghosts"
+MAP_FORWARD: Final = "map/forward_sets"
+MAP_COLLISIONS: Final = "map/collisions"
+
+PLOTS: Final = "plots"
+PLOT_SPEED: Final = "plots/speed"
+PLOT_ACCEL: Final = "plots/acceleration"
+PLOT_DISTANCE: Final = "plots/distance"
+PLOT_SHIELD: Final = "plots/shield"
+PLOT_SCORES: Final = "plots/scores"
+PLOT_DECIDE: Final = "plots/decide_us"
+SPEED_EGO: Final = "plots/speed/ego"
+ACCEL_EGO: Final = "plots/acceleration/ego"
+DIST_EGO_ZONE: Final = "plots/distance/ego_to_zone"
+DIST_NEAREST: Final = "plots/distance/nearest_other"
+SHIELD_ACTIONS: Final = "plots/shield/actions"
+SHIELD_VERDICT: Final = "plots/shield/verdict"
+DECIDE_US: Final = "plots/decide_us"
+
+DECISION: Final = "shield/decision"
+
+EVENTS: Final = "events"
+EV_INTERVENTION: Final = "events/intervention"
+EV_EMPTY: Final = "events/empty_allowed"
+EV_STALE: Final = "events/stale"
+EV_COLLISION: Final = "events/collision"

@@ -1,0 +1,636 @@
+"""The rerun sink: a run's steps, buffered and sent to an ``.rrd`` file in columns.
+
+Per step the sink only keeps the :class:`~sumoshield.runtime.loop.StepRecord`;
+every :attr:`RerunSink.flush_every` steps it turns the buffer into arrays and
+sends one ``send_columns`` call per entity, then flushes the file, so a run that
+is killed leaves a readable recording up to its last flush.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Final
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from sumoshield.record import paths as P
+from sumoshield.record.scene import (
+    STRIP_POINTS,
+    Scene,
+    geometry_of,
+    lane_point,
+    oriented_boxes,
+    scene_of,
+)
+from sumoshield.record.view import RecordingError
+from sumoshield.runtime.agent import LABELS
+from sumoshield.sim.scenario import RoadUserKind, Scenario
+
+if TYPE_CHECKING:
+    from sumoshield.runtime.loop import RunConfig, RunResult, StepRecord
+    from sumoshield.sim.snapshot import CollisionRecord
+
+APPLICATION_ID: Final = "sumoshield"
+
+GREEN: Final = (60, 190, 90, 255)
+ORANGE: Final = (255, 140, 0, 255)
+RED: Final = (230, 30, 30, 255)
+BLUE: Final = (70, 130, 230, 255)
+GHOST: Final = (170, 170, 170, 140)
+FORWARD: Final = (250, 210, 40, 70)
+ZONE: Final = (230, 60, 60, 90)
+ROAD: Final = (75, 75, 80, 255)
+WALK: Final = (140, 140, 140, 255)
+CROSSING: Final = (235, 235, 235, 255)
+EGO_PATH: Final = (60, 190, 90, 160)
+
+
+def recording_path(arg: str, config: RunConfig) -> Path:
+    """Where ``--record`` writes: the given path, or a name under ``runs/``.
+
+    The default name says scenario, delay and seed (and unshielded / full state
+    when they apply), e.g. ``runs/intersection-delay2-seed0.rrd``.
+    """
+    if arg:
+        return Path(arg)
+    sc = config.scenario
+    name = f"{sc.name}-delay{sc.delay_steps}-seed{sc.seed}"
+    if not config.shielded:
+        name += "-unshielded"
+    if config.info_model.value != "ego-exact":
+        name += f"-{config.info_model.value}"
+    return Path("runs") / f"{name}.rrd"
+
+
+def blueprint(centre: tuple[float, float], half_extent_m: float = 70.0) -> rrb.Blueprint:
+    """The default layout: map, time series and event log side by side."""
+    cx, cy = centre
+    bounds = rrb.VisualBounds2D(
+        x_range=[cx - half_extent_m, cx + half_extent_m],
+        y_range=[cy - half_extent_m, cy + half_extent_m],
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(
+                name="Map", origin=P.MAP, visual_bounds=bounds, background=(30, 34, 30)
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(name="Ego speed [m/s]", origin=P.PLOT_SPEED),
+                rrb.TimeSeriesView(name="Ego acceleration [m/s²]", origin=P.PLOT_ACCEL),
+                rrb.TimeSeriesView(name="Distances [m]", origin=P.PLOT_DISTANCE),
+                rrb.TimeSeriesView(name="Shield decision", origin=P.PLOT_SHIELD),
+                rrb.TimeSeriesView(name="Candidate scores", origin=P.PLOT_SCORES),
+                rrb.TimeSeriesView(name="Decision time [µs]", origin=P.PLOT_DECIDE),
+            ),
+            rrb.Vertical(
+                rrb.TextLogView(name="Events", origin=P.EVENTS),
+                rrb.TextDocumentView(name="Decision", origin=P.DECISION),
+                row_shares=[3, 2],
+            ),
+            column_shares=[5, 3, 3],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="expanded", timeline=P.STEP),
+    )
+
+
+def _allowed_text(mask: int) -> str:
+    names = [label for i, label in enumerate(LABELS) if mask >> i & 1]
+    return "{" + ", ".join(names) + "}" if names else "∅"
+
+
+def _action_text(a: int) -> str:
+    return LABELS[a] if a >= 0 else "emergency brake"
+
+
+@dataclass
+class _Events:
+    """Text events of one flush: (step, time, entity, level, text)."""
+
+    rows: list[tuple[int, float, str, str, str]] = field(default_factory=list)
+
+    def add(self, step: int, time_s: float, entity: str, level: str, text: str) -> None:
+        self.rows.append((step, time_s, entity, level, text))
+
+
+class RerunSink:
+    """A :class:`~sumoshield.runtime.loop.Sink` that writes a rerun recording.
+
+    Args:
+        path: The ``.rrd`` file to write (its folder is created).
+        flush_every: Steps buffered between two sends (and file flushes).
+    """
+
+    def __init__(self, path: Path, flush_every: int = 20) -> None:
+        self.path = Path(path)
+        self.flush_every = flush_every
+        self._rec: rr.RecordingStream | None = None
+        self._buffer: list[StepRecord] = []
+        self._scene: Scene | None = None
+        self._scenario: Scenario | None = None
+        self._step_length_s = 0.1
+        self._intervening_since: int | None = None
+        self._intervention_steps = 0
+        self._last: tuple[int, float] = (0, 0.0)
+        self._pairs: set[frozenset[str]] = set()
+        self._collision_points: list[tuple[float, float]] = []
+        self._collision_labels: list[str] = []
+
+    # -- Sink protocol -----------------------------------------------------
+
+    def start(self, config: RunConfig, meta: dict[str, Any]) -> None:
+        """Open the file, send the blueprint, metadata and the static map."""
+        sc = config.scenario
+        self._scenario = sc
+        self._scene = scene_of(sc, _shield_top_speeds(config))
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RecordingError(
+                f"Cannot create the folder of recording {self.path}: {exc}."
+            ) from None
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id=None)
+        rec.save(self.path, default_blueprint=blueprint(self._scene.static_map.centre))
+        self._rec = rec
+        state = "shielded" if config.shielded else "unshielded"
+        rec.send_recording_name(f"{sc.name} · delay {sc.delay_steps} · seed {sc.seed} · {state}")
+        props = {k: v for k, v in meta.items() if v is not None}
+        props.update(
+            sumo_version=_sumo_version(),
+            delay_mode=sc.delay_mode.value,
+            step_length_s=sc.step_length_s,
+            decision_period_s=sc.decision_period_s,
+            duration_s=sc.duration_s,
+        )
+        rec.send_property("run", rr.AnyValues(**props))
+        self._send_static()
+
+    def record(self, step: StepRecord) -> None:
+        """Buffer one step; send the buffer every ``flush_every`` steps."""
+        self._buffer.append(step)
+        if len(self._buffer) >= self.flush_every:
+            self.flush()
+
+    def close(self, result: RunResult) -> None:
+        """Send what is buffered, end an open intervention, store the summary."""
+        rec = self._require()
+        events = _Events()
+        self._send(self._buffer, events)
+        self._buffer = []
+        if self._intervening_since is not None:
+            step, t = self._last
+            events.add(
+                step,
+                t,
+                P.EV_INTERVENTION,
+                "INFO",
+                f"intervention end after {step - self._intervening_since + 1} steps (run ended)",
+            )
+            self._intervening_since = None
+        self._send_events(events)
+        summary = {
+            k: v for k, v in result.as_json().items() if v is not None and k != "collision_records"
+        }
+        summary["collision_records"] = [" ".join(map(str, r)) for r in result.collision_records]
+        rec.send_property("result", rr.AnyValues(**summary))
+        rec.flush()
+        rec.disconnect()
+        self._rec = None
+
+    # -- sending -------------------------------------------------------------
+
+    def flush(self) -> None:
+        """Send the buffered steps and flush the file."""
+        rec = self._require()
+        events = _Events()
+        self._send(self._buffer, events)
+        self._send_events(events)
+        self._buffer = []
+        rec.flush()
+
+    def _require(self) -> rr.RecordingStream:
+        if self._rec is None:
+            raise RecordingError(
+                f"Recording {self.path} is not open (start() not called, or closed)."
+            )
+        return self._rec
+
+    def _send_static(self) -> None:
+        rec = self._require()
+        assert self._scene is not None
+        m = self._scene.static_map
+        rec.log(
+            P.MAP_ROADS,
+            rr.LineStrips2D(m.roads, radii=m.road_radii_m, colors=ROAD, draw_order=1.0),
+            static=True,
+        )
+        if m.walkways:
+            rec.log(
+                P.MAP_WALKWAYS,
+                rr.LineStrips2D(m.walkways, radii=m.walkway_radii_m, colors=WALK, draw_order=2.0),
+                static=True,
+            )
+        if m.crossings:
+            rec.log(
+                P.MAP_CROSSINGS,
+                rr.LineStrips2D(
+                    m.crossings, radii=m.crossing_radii_m, colors=CROSSING, draw_order=3.0
+                ),
+                static=True,
+            )
+        rec.log(
+            P.MAP_EGO_PATH,
+            rr.LineStrips2D([m.ego_path], radii=0.15, colors=EGO_PATH, draw_order=4.0),
+            static=True,
+        )
+        rec.log(
+            P.MAP_ZONES,
+            rr.LineStrips2D(
+                m.zones, radii=m.zone_radii_m, colors=ZONE, labels=m.zone_labels, draw_order=5.0
+            ),
+            static=True,
+        )
+        rec.log(
+            P.MAP_OTHERS,
+            rr.LineStrips2D.from_fields(colors=BLUE, radii=0.12, draw_order=20.0),
+            static=True,
+        )
+        rec.log(
+            P.MAP_GHOSTS,
+            rr.LineStrips2D.from_fields(colors=GHOST, radii=0.1, draw_order=15.0),
+            static=True,
+        )
+        rec.log(
+            P.MAP_FORWARD, rr.LineStrips2D.from_fields(colors=FORWARD, draw_order=10.0), static=True
+        )
+        rec.log(
+            P.MAP_FORWARD, rr.Points2D.from_fields(colors=FORWARD, draw_order=10.0), static=True
+        )
+        rec.log(
+            P.MAP_COLLISIONS,
+            rr.Points2D.from_fields(colors=RED, radii=1.5, draw_order=30.0),
+            static=True,
+        )
+        series = {
+            P.SPEED_EGO: ("ego speed", GREEN),
+            P.ACCEL_EGO: ("ego acceleration", GREEN),
+            P.DIST_EGO_ZONE: ("ego to conflict zone", GREEN),
+            P.DIST_NEAREST: ("nearest road user", BLUE),
+            P.DECIDE_US: ("shield decision time", BLUE),
+        }
+        multi = {
+            P.SHIELD_ACTIONS: (["proposed (0 D, 1 S, 2 A)", "applied (-1 emergency)"], [BLUE, ORANGE]),
+            P.SHIELD_VERDICT: (["intervened (1)", "allowed actions"], [RED, GREEN]),
+            P.PLOT_SCORES: ([f"score {label}" for label in LABELS], [RED, BLUE, GREEN][: len(LABELS)]),
+        }
+        for path, (names, cols) in multi.items():
+            rec.log(path, rr.SeriesLines(names=names, colors=cols), static=True)
+        for path, (name, color) in series.items():
+            rec.log(path, rr.SeriesLines(names=name, colors=color), static=True)
+
+    def _send(self, buf: list[StepRecord], events: _Events) -> None:
+        if not buf:
+            return
+        rec = self._require()
+        scene = self._scene
+        assert scene is not None and self._scenario is not None
+        steps = np.array([s.step for s in buf], dtype=np.int64)
+        times = np.array([s.time_s for s in buf], dtype=np.float64)
+        index = [rr.TimeColumn(P.STEP, sequence=steps), rr.TimeColumn(P.SIM_TIME, duration=times)]
+        self._last = (int(steps[-1]), float(times[-1]))
+
+        # The ego: an oriented box coloured by the decision.
+        egos = [s.snapshot.ego for s in buf]
+        ex = np.array([e.x_m for e in egos])
+        ey = np.array([e.y_m for e in egos])
+        speed = np.array([e.speed_mps for e in egos])
+        dist = np.array([e.dist_to_zone_m for e in egos])
+        n = len(buf)
+        ego_w = np.full(n, self._scenario.ego.width_m)
+        boxes = oriented_boxes(
+            ex,
+            ey,
+            np.array([e.angle_deg for e in egos]),
+            np.array([e.length_m for e in egos]),
+            ego_w,
+            np.ones(n),
+        )
+        intervened = np.array([s.verdict is not None and s.verdict.intervened for s in buf])
+        applied = np.array([s.applied for s in buf], dtype=np.int64)
+        colors = np.where(
+            (applied < 0)[:, None],
+            np.array(RED),
+            np.where(intervened[:, None], np.array(ORANGE), np.array(GREEN)),
+        ).astype(np.uint8)
+        labels = [
+            f"ego {v:.1f} m/s, {d:.1f} m to zone"
+            + (
+                f" · {_action_text(s.proposed)}→{_action_text(s.applied)}"
+                if s.verdict is not None and s.verdict.intervened
+                else ""
+            )
+            for v, d, s in zip(speed, dist, buf, strict=True)
+        ]
+        rec.send_columns(
+            P.MAP_EGO,
+            indexes=index,
+            columns=rr.LineStrips2D.columns(
+                strips=boxes.astype(np.float32), colors=colors, labels=labels, radii=np.full(n, 0.2)
+            ),
+        )
+
+        # Other road users: true bodies, ghosts (delayed observations), forward sets.
+        self._send_others(buf, index)
+
+        # Time series.
+        others_dist = np.array(
+            [
+                min(
+                    (
+                        math.hypot(u.x_m - s.snapshot.ego.x_m, u.y_m - s.snapshot.ego.y_m)
+                        for u in s.snapshot.others
+                    ),
+                    default=math.nan,
+                )
+                for s in buf
+            ]
+        )
+        self._scalars(P.SPEED_EGO, steps, times, speed)
+        self._scalars(P.ACCEL_EGO, steps, times, np.array([s.acceleration_mps2 for s in buf]))
+        self._scalars(P.DIST_EGO_ZONE, steps, times, dist)
+        self._scalars(P.DIST_NEAREST, steps, times, others_dist)
+        proposed = np.array([s.proposed for s in buf], dtype=np.float64)
+        self._scalars(P.SHIELD_ACTIONS, steps, times, np.column_stack([proposed, applied]))
+        shielded = np.array([s.verdict is not None for s in buf])
+        allowed = np.array([0 if s.verdict is None else s.verdict.allowed.bit_count() for s in buf])
+        verdict = np.column_stack([intervened, allowed]).astype(np.float64)
+        self._scalars(P.SHIELD_VERDICT, steps, times, np.where(shielded[:, None], verdict, np.nan))
+        self._scalars(
+            P.DECIDE_US,
+            steps,
+            times,
+            np.array([np.nan if s.verdict is None else s.verdict.decide_ns / 1e3 for s in buf]),
+        )
+        nan_scores = [math.nan] * len(LABELS)
+        scores = np.array(
+            [
+                s.verdict.scores
+                if s.verdict is not None and s.verdict.scores is not None
+                else nan_scores
+                for s in buf
+            ],
+            dtype=np.float64,
+        )
+        self._scalars(P.PLOT_SCORES, steps, times, np.where(np.isinf(scores), np.nan, scores))
+
+        # The decision as a document, and the text events.
+        rec.send_columns(
+            P.DECISION,
+            indexes=index,
+            columns=rr.TextDocument.columns(
+                text=[self._decision_text(s) for s in buf], media_type=["text/markdown"] * n
+            ),
+        )
+        for s in buf:
+            self._step_events(s, events)
+
+    def _send_others(self, buf: list[StepRecord], index: list[rr.TimeColumn]) -> None:
+        """True bodies, ghosts and forward sets of every step of ``buf``, vectorised."""
+        rec = self._require()
+        scene = self._scene
+        assert scene is not None and self._scenario is not None
+        true_users = [s.snapshot.others for s in buf]
+        rec.send_columns(P.MAP_OTHERS, indexes=index, columns=self._boxes_columns(true_users))
+        views = [s.view or () for s in buf]
+        ghosts = [tuple(o.user for o in view) for view in views]
+        rec.send_columns(P.MAP_GHOSTS, indexes=index, columns=self._boxes_columns(ghosts))
+
+        # Forward sets: vehicles along their path from the ghost's rear to its front
+        # plus the largest travel since, pedestrians a disc around the ghost.
+        period = self._scenario.decision_period_s
+        obs = [o for view in views for o in view]
+        if not obs:
+            return
+        step_of = np.repeat(np.arange(len(buf)), [len(view) for view in views])
+        users = [o.user for o in obs]
+        reach = (
+            np.array([o.age for o in obs], dtype=np.float64)
+            * period
+            * np.array([scene.top_speed_mps.get(u.stream_id, u.speed_mps) for u in users])
+        )
+        length = np.array([u.length_m for u in users])
+        person = np.array([u.kind is RoadUserKind.PERSON for u in users])
+        stream = np.array([u.stream_id for u in users])
+        on_path = np.isin(stream, list(scene.streams)) & ~person
+        if on_path.any():
+            dist = np.array([u.dist_to_zone_m for u in users])
+            strips = np.zeros((int(on_path.sum()), STRIP_POINTS, 2), dtype=np.float32)
+            radii = np.zeros(len(strips), dtype=np.float32)
+            sub = stream[on_path]
+            for stream_id, path in scene.streams.items():
+                rows = sub == stream_id
+                if not rows.any():
+                    continue
+                sel = np.flatnonzero(on_path)[rows]
+                front = path.zone_entry_m - dist[sel]
+                strips[rows] = path.strips(front - length[sel], front + reach[sel])
+                radii[rows] = path.radius_m
+            counts = np.bincount(step_of[on_path], minlength=len(buf))
+            rec.send_columns(
+                P.MAP_FORWARD,
+                indexes=index,
+                columns=rr.LineStrips2D.columns(strips=strips, radii=radii).partition(counts),
+            )
+        if person.any():
+            centres = np.array([(u.x_m, -u.y_m) for u, p in zip(users, person, strict=True) if p])
+            counts = np.bincount(step_of[person], minlength=len(buf))
+            rec.send_columns(
+                P.MAP_FORWARD,
+                indexes=index,
+                columns=rr.Points2D.columns(
+                    positions=centres.astype(np.float32),
+                    radii=(reach[person] + length[person] / 2).astype(np.float32),
+                ).partition(counts),
+            )
+
+    def _boxes_columns(self, per_step: list[tuple[Any, ...]]) -> rr.ComponentColumnList:
+        """Oriented-box strips of many road users over many steps, partitioned per step."""
+        scene = self._scene
+        assert scene is not None
+        counts = [len(users) for users in per_step]
+        users = [u for step_users in per_step for u in step_users]
+        if not users:
+            empty = np.zeros((0, 5, 2), dtype=np.float32)
+            return rr.LineStrips2D.columns(strips=empty).partition(counts)
+        boxes = oriented_boxes(
+            np.array([u.x_m for u in users]),
+            np.array([u.y_m for u in users]),
+            np.array([u.angle_deg for u in users]),
+            np.array([u.length_m for u in users]),
+            np.array([scene.widths_m.get(u.stream_id, u.length_m) for u in users]),
+            np.array([u.kind is RoadUserKind.VEHICLE for u in users], dtype=np.float64),
+        )
+        return rr.LineStrips2D.columns(strips=boxes.astype(np.float32)).partition(counts)
+
+    def _scalars(self, path: str, steps: np.ndarray, times: np.ndarray, values: np.ndarray) -> None:
+        """A time series column (one or several series); steps with a NaN are left out."""
+        keep = ~np.isnan(values) if values.ndim == 1 else ~np.isnan(values).any(axis=1)
+        if not keep.any():
+            return
+        kept = values[keep]
+        self._require().send_columns(
+            path,
+            indexes=[
+                rr.TimeColumn(P.STEP, sequence=steps[keep]),
+                rr.TimeColumn(P.SIM_TIME, duration=times[keep]),
+            ],
+            columns=rr.Scalars.columns(scalars=kept),
+        )
+
+    def _decision_text(self, s: StepRecord) -> str:
+        ego = s.snapshot.ego
+        head = (
+            f"**step {s.step}**, t = {s.time_s:.1f} s — ego {ego.speed_mps:.1f} m/s, "
+            f"{ego.dist_to_zone_m:.1f} m to the conflict zone, "
+            f"{len(s.snapshot.others)} road users\n\n"
+        )
+        v = s.verdict
+        if v is None:
+            return head + f"unshielded: the agent applies **{_action_text(s.applied)}**"
+        verdict = "**intervened**" if v.intervened else "kept"
+        text = (
+            head
+            + f"proposed **{_action_text(s.proposed)}** → "
+            + f"applied **{_action_text(s.applied)}** ({verdict})\n\n"
+            + f"allowed {_allowed_text(v.allowed)}"
+        )
+        if v.scores is not None:
+            text += "\n\nscores (min forward-set mean): " + ", ".join(
+                f"{label} {score:.3f}" for label, score in zip(LABELS, v.scores, strict=False)
+            )
+        if v.stale:
+            text += f"\n\n{v.stale} stale observations"
+        return text + f"\n\ndecided in {v.decide_ns / 1e3:.0f} µs"
+
+    def _step_events(self, s: StepRecord, events: _Events) -> None:
+        v = s.verdict
+        t = s.time_s
+        if v is not None:
+            if v.intervened and self._intervening_since is None:
+                self._intervening_since = s.step
+                events.add(
+                    s.step,
+                    t,
+                    P.EV_INTERVENTION,
+                    "WARN",
+                    f"intervention start: proposed {_action_text(s.proposed)}, applied "
+                    f"{_action_text(s.applied)} (allowed {_allowed_text(v.allowed)})",
+                )
+            elif not v.intervened and self._intervening_since is not None:
+                length = s.step - self._intervening_since
+                events.add(
+                    s.step, t, P.EV_INTERVENTION, "INFO", f"intervention end after {length} steps"
+                )
+                self._intervening_since = None
+            if v.empty:
+                events.add(
+                    s.step,
+                    t,
+                    P.EV_EMPTY,
+                    "ERROR",
+                    f"empty allowed set: emergency braking ({s.acceleration_mps2:.1f} m/s²)",
+                )
+            if v.stale:
+                events.add(
+                    s.step, t, P.EV_STALE, "WARN", f"stale observation of {v.stale} road users"
+                )
+        for c in s.collisions:
+            if c.pair in self._pairs:
+                continue
+            self._pairs.add(c.pair)
+            events.add(s.step, t, P.EV_COLLISION, "CRITICAL", _collision_text(c))
+            assert self._scenario is not None
+            point = lane_point(self._scenario, c.lane_id, c.pos_m)
+            if point is None:
+                point = (s.snapshot.ego.x_m, -s.snapshot.ego.y_m)
+            self._collision_points.append(point)
+            self._collision_labels.append(f"{c.collider} / {c.victim}")
+            self._require().send_columns(
+                P.MAP_COLLISIONS,
+                indexes=[
+                    rr.TimeColumn(P.STEP, sequence=[s.step]),
+                    rr.TimeColumn(P.SIM_TIME, duration=[t]),
+                ],
+                columns=rr.Points2D.columns(
+                    positions=np.array(self._collision_points), labels=self._collision_labels
+                ).partition([len(self._collision_points)]),
+            )
+
+    def _send_events(self, events: _Events) -> None:
+        rec = self._require()
+        by_entity: dict[str, list[tuple[int, float, str, str, str]]] = {}
+        for row in events.rows:
+            by_entity.setdefault(row[2], []).append(row)
+        for entity, rows in by_entity.items():
+            rec.send_columns(
+                entity,
+                indexes=[
+                    rr.TimeColumn(P.STEP, sequence=[r[0] for r in rows]),
+                    rr.TimeColumn(P.SIM_TIME, duration=[r[1] for r in rows]),
+                ],
+                columns=rr.TextLog.columns(text=[r[4] for r in rows], level=[r[3] for r in rows]),
+            )
+
+
+def _collision_text(c: CollisionRecord) -> str:
+    who = "the ego" if "ego" in c.pair else "two road users"
+    return (
+        f"collision ({who}): {c.collider} hit {c.victim}, SUMO type {c.kind!r}, lane {c.lane_id} "
+        f"at {c.pos_m:.1f} m, t = {c.time_s:.1f} s"
+    )
+
+
+def _sumo_version() -> str:
+    for dist in ("libsumo", "eclipse-sumo", "sumolib"):
+        try:
+            return importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            continue
+    return "unknown"
+
+
+def _shield_top_speeds(config: RunConfig) -> tuple[tuple[RoadUserKind, float], ...]:
+    """The shield's top speed per kind (its game's axes), for the forward sets.
+
+    Shielded runs have loaded their spec already (cached in the loop); unshielded
+    runs fall back to the flows' own top speeds.
+    """
+    if not config.shielded:
+        return ()
+    from sumoshield.errors import ConfigError
+    from sumoshield.runtime.loop import _spec, shield_spec_for
+    from sumoshield.sim.shields import SumoShieldParams, derive
+
+    try:
+        spec = _spec(shield_spec_for(config))
+    except ConfigError:
+        return ()
+    if not isinstance(spec.parameters, SumoShieldParams):
+        return ()
+    geometry = geometry_of(config.scenario)
+    out = []
+    for kind in sorted({f.kind for f in config.scenario.flows}, key=lambda k: k.value):
+        try:
+            p = derive(kind, config.scenario, geometry, spec.parameters)
+        except ConfigError:
+            continue
+        axis = p.vehicle if p.vehicle is not None else p.pedestrian
+        if axis is not None:
+            out.append((kind, float(axis.max_speed_mps)))
+    return tuple(out)

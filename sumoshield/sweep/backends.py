@@ -1,0 +1,189 @@
+"""Where the runs of a sweep execute: a local process pool, or Dask.
+
+Both backends call the same task function on the same :class:`RunTask` objects
+and yield ``(task, row)`` as runs finish, in completion order. libsumo holds one
+simulation per process and is not thread-safe, so every worker is a process
+running one task at a time.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Protocol
+
+from sumoshield.errors import SumoShieldError
+from sumoshield.sweep.task import RunTask, failed_row, ignore_sigint, run_task
+
+TaskFn = Callable[[RunTask], dict[str, Any]]
+
+
+class Backend(Protocol):
+    """Runs tasks and yields each one's row as it finishes."""
+
+    def run(self, tasks: Sequence[RunTask]) -> Iterator[tuple[RunTask, dict[str, Any]]]: ...
+
+
+class LocalBackend:
+    """A process pool with the spawn start method (one libsumo per process).
+
+    At most ``workers`` tasks are in flight, so when a worker dies (SUMO crash,
+    out-of-memory kill: :class:`BrokenProcessPool`) the suspects are exactly the
+    runs that were running. The pool is recreated and each suspect is rerun alone;
+    one that kills its worker again is recorded as failed, the others finish.
+
+    Args:
+        workers: Worker processes.
+        task_fn: The function each worker calls (a top-level function).
+    """
+
+    def __init__(self, workers: int, task_fn: TaskFn = run_task) -> None:
+        if workers < 1:
+            raise SumoShieldError(f"--workers must be at least 1, got {workers}.")
+        self.workers = workers
+        self.task_fn = task_fn
+        self.pools_created = 0
+
+    def _pool(self) -> ProcessPoolExecutor:
+        self.pools_created += 1
+        return ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=ignore_sigint,
+        )
+
+    def run(self, tasks: Sequence[RunTask]) -> Iterator[tuple[RunTask, dict[str, Any]]]:
+        pending = deque(tasks)
+        suspects: deque[RunTask] = deque()
+        inflight: dict[Future[dict[str, Any]], RunTask] = {}
+        pool = self._pool()
+        try:
+            while pending or inflight or suspects:
+                if suspects:
+                    task = suspects.popleft()
+                    try:
+                        row = pool.submit(self.task_fn, task).result()
+                    except BrokenProcessPool as exc:
+                        _kill(pool)
+                        pool = self._pool()
+                        row = failed_row(task, f"worker process died: {exc}")
+                    except Exception as exc:
+                        row = failed_row(task, f"{type(exc).__name__}: {exc}")
+                    yield task, row
+                    continue
+                while pending and len(inflight) < self.workers:
+                    task = pending.popleft()
+                    inflight[pool.submit(self.task_fn, task)] = task
+                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                broken = False
+                for fut in done:
+                    task = inflight.pop(fut)
+                    try:
+                        row = fut.result()
+                    except BrokenProcessPool:
+                        suspects.append(task)
+                        broken = True
+                        continue
+                    except Exception as exc:  # e.g. a task that cannot be pickled
+                        row = failed_row(task, f"{type(exc).__name__}: {exc}")
+                    yield task, row
+                if broken:
+                    suspects.extend(inflight.values())
+                    inflight.clear()
+                    _kill(pool)
+                    pool = self._pool()
+        finally:
+            _kill(pool)
+
+
+def _kill(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool now: cancel what is queued, terminate what runs.
+
+    ``shutdown`` alone would wait for running simulations; on Ctrl-C or a
+    broken pool there is nothing to wait for (finished runs are already stored).
+    """
+    # ``_processes`` is private, but the only handle on the workers there is.
+    procs = getattr(pool, "_processes", None)
+    processes = list(procs.values()) if isinstance(procs, dict) else []
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(timeout=5)
+
+
+class DaskBackend:
+    """A ``dask.distributed`` client: a local cluster on loopback, or a scheduler.
+
+    Without ``scheduler``, a :class:`distributed.LocalCluster` of ``workers``
+    single-threaded worker processes bound to 127.0.0.1 (no dashboard) lives as
+    long as the sweep. With ``scheduler`` (e.g. ``tcp://10.0.0.5:8786``, a
+    dask-jobqueue cluster's address), the runs go to its workers, which must have
+    sumoshield installed and see the same shield cache.
+
+    A run whose worker dies is retried by Dask on another worker; one that kills
+    workers repeatedly ends as :class:`distributed.KilledWorker`, recorded as failed.
+
+    Args:
+        workers: Local worker processes (ignored with ``scheduler``).
+        scheduler: Address of an existing scheduler, or None.
+        task_fn: The function each worker calls.
+    """
+
+    def __init__(self, workers: int, scheduler: str | None = None, task_fn: TaskFn = run_task) -> None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise SumoShieldError(
+                "--backend dask needs the dask extra: uv sync --extra dask "
+                "(or pip install 'sumoshield[dask]')."
+            ) from None
+        if workers < 1:
+            raise SumoShieldError(f"--workers must be at least 1, got {workers}.")
+        self.workers = workers
+        self.scheduler = scheduler
+        self.task_fn = task_fn
+
+    def run(self, tasks: Sequence[RunTask]) -> Iterator[tuple[RunTask, dict[str, Any]]]:
+        from distributed import Client, LocalCluster, as_completed
+
+        cluster = None
+        if self.scheduler is None:
+            cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+            )
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(self.scheduler, timeout=30)
+            except (OSError, TimeoutError) as exc:
+                raise SumoShieldError(
+                    f"Cannot reach the Dask scheduler at {self.scheduler}: {exc}"
+                ) from None
+        try:
+            by_key: dict[str, RunTask] = {}
+            futures = []
+            for task in tasks:
+                key = f"sumoshield-run-{task.point.key}"
+                by_key[key] = task
+                futures.append(client.submit(self.task_fn, task, key=key, pure=False))
+            for fut in as_completed(futures):
+                task = by_key[fut.key]
+                try:
+                    row = fut.result()
+                except Exception as exc:  # KilledWorker, lost scheduler, ...
+                    row = failed_row(task, f"{type(exc).__name__}: {exc}")
+                fut.release()
+                yield task, row
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()

@@ -1,0 +1,102 @@
+"""The sweep's results: a Parquet dataset with one part file per finished run.
+
+Each finished run is written at once to ``DIR/runs/<key>.parquet`` through a
+temporary file and an atomic rename, so a sweep killed at any moment leaves only
+whole rows behind, and a rerun knows what is done from the file names and
+statuses. A failed run that is rerun replaces its own part.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any, Final
+
+import pyarrow as pa
+
+from sumoshield.sweep.task import STATUS_OK
+
+SCHEMA: Final[pa.Schema] = pa.schema(
+    [
+        ("key", pa.string()),
+        ("status", pa.string()),
+        ("error", pa.string()),
+        ("scenario", pa.string()),
+        ("delay", pa.int64()),
+        ("density_per_h", pa.float64()),
+        ("seed", pa.int64()),
+        ("shielded", pa.bool_()),
+        ("info_model", pa.string()),
+        ("others", pa.string()),
+        ("decision_period_s", pa.float64()),
+        ("shield_delay", pa.int64()),
+        ("steps", pa.int64()),
+        ("collisions", pa.int64()),
+        ("interventions", pa.int64()),
+        ("empty_allowed_steps", pa.int64()),
+        ("stale_observation_steps", pa.int64()),
+        ("ego_travel_time_s", pa.float64()),
+        ("min_distance_m", pa.float64()),
+        ("wall_s", pa.float64()),
+        ("shield_decide_us_mean", pa.float64()),
+        ("road_users_mean", pa.float64()),
+        ("collision_records", pa.string()),
+        ("recording", pa.string()),
+    ]
+)
+"""Every part has exactly this schema (a failed run's result columns are null)."""
+
+
+class ResultStore:
+    """The Parquet dataset of one sweep output folder.
+
+    Args:
+        out_dir: The sweep's output folder (``DIR``); parts go to ``DIR/runs/``.
+    """
+
+    def __init__(self, out_dir: Path) -> None:
+        self.out_dir = Path(out_dir)
+        self.runs_dir = self.out_dir / "runs"
+
+    def open(self) -> None:
+        """Create the folders and remove temporary files a killed sweep left."""
+        self.runs_dir.mkdir(parents=True, exist_ok=True)
+        for tmp in self.runs_dir.glob(".*.tmp"):
+            tmp.unlink(missing_ok=True)
+
+    def append(self, row: dict[str, Any]) -> Path:
+        """Write one run's row as its own part, atomically; returns the part's path."""
+        import pyarrow.parquet as pq
+
+        final = self.runs_dir / f"{row['key']}.parquet"
+        tmp = self.runs_dir / f".{row['key']}.{os.getpid()}.tmp"
+        table = pa.Table.from_pylist([{name: row.get(name) for name in SCHEMA.names}], SCHEMA)
+        try:
+            pq.write_table(table, tmp)
+            os.replace(tmp, final)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        return final
+
+    def read(self, keys: Iterable[str] | None = None) -> pa.Table:
+        """All rows (or those of ``keys``), as one table with :data:`SCHEMA`."""
+        import pyarrow.dataset as ds
+
+        if not self.runs_dir.is_dir() or not any(self.runs_dir.glob("*.parquet")):
+            return SCHEMA.empty_table()
+        table = ds.dataset(self.runs_dir, format="parquet", schema=SCHEMA).to_table()
+        if keys is not None:
+            import pyarrow.compute as pc
+
+            table = table.filter(pc.is_in(table["key"], pa.array(sorted(set(keys)), pa.string())))
+        return table.sort_by("key")
+
+    def done_keys(self) -> set[str]:
+        """Keys of the runs that finished (status ok); failed runs are tried again."""
+        table = self.read()
+        return {
+            k for k, s in zip(table["key"].to_pylist(), table["status"].to_pylist(), strict=True)
+            if s == STATUS_OK
+        }

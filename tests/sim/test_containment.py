@@ -1,0 +1,111 @@
+"""The SUMO abstraction over-approximates SUMO itself.
+
+Drive real SUMO runs (the ego with random actions, the others by SUMO or by the
+stress driver), map every decision step's continuous state to cells, and check:
+
+* every observed successor cell lies in the game's successor set (the ego's
+  under the action it was given, the other's under any move);
+* every collision SUMO reports involves a pair whose cells at the start of that
+  decision period are unsafe in the game.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sumoshield.games.spec import load_spec
+from sumoshield.sim.scenario import RoadUserKind, load_scenario
+from sumoshield.sim.session import OthersMode, SumoSession
+from sumoshield.sim.shields import SumoGame, bind, pedestrian_distance
+from sumoshield.sim.snapshot import RoadUser
+from tests.conftest import REPO
+
+ACCEL_LABELS = ("D", "S", "A")
+
+
+def _cells(sg: SumoGame, users: tuple[RoadUser, ...]) -> dict[str, int]:
+    p = sg.params
+    if not users:
+        return {}
+    if p.vehicle is not None:
+        d = np.array([u.dist_to_zone_m for u in users])
+        v = np.array([u.speed_mps for u in users])
+        cells = p.vehicle.cell(d, v)
+    else:
+        assert p.pedestrian is not None
+        q = pedestrian_distance(
+            sg.geometry.crossings[0],
+            sg.crossing_width_m,
+            np.array([u.length_m for u in users]),
+            np.array([u.x_m for u in users]),
+            np.array([u.y_m for u in users]),
+        )
+        cells = p.pedestrian.cell(q)
+    return {u.id: int(c) for u, c in zip(users, cells, strict=True)}
+
+
+def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple[int, int, int]:
+    spec = load_spec(REPO / "shields" / spec_file)
+    base = load_scenario(name)
+    base = dataclasses.replace(base, duration_s=min(base.duration_s, 90.0))
+    transitions = collisions = 0
+    checked_pairs = 0
+    for seed in seeds:
+        scenario = base.with_overrides(seed=seed)
+        sg = bind(spec.game, spec.parameters, scenario)
+        game = sg.game(spec.game)
+        ego_moves, other_moves = game.ego_with_sink(), game.other_with_sink()
+        unsafe = game.unsafe_with_sinks()
+        rng = np.random.default_rng(seed)
+        accel = sg.params.ego_accel_mps2
+        with SumoSession(scenario, others, geometry=sg.geometry) as sim:
+            prev = None
+            while sim.time_s < scenario.duration_s and not sim.ego_arrived:
+                snap = sim.observe()
+                if snap is None:
+                    sim.step()
+                    continue
+                e = int(sg.params.ego.cell(snap.ego.dist_to_zone_m, snap.ego.speed_mps))
+                others_now = _cells(sg, snap.others)
+                if prev is not None:
+                    e0, a0, o0 = prev
+                    assert e in set(ego_moves[a0].row(e0)), (seed, snap.time_s, e0, a0, e)
+                    for uid, c in others_now.items():
+                        if uid in o0:
+                            assert c in set(other_moves.row(o0[uid])), (seed, uid, o0[uid], c)
+                            transitions += 1
+                action = int(rng.integers(0, 3))
+                sim.set_ego_speed_profile(accel[ACCEL_LABELS[action]])
+                hit: set[str] = set()
+                for _ in range(scenario.steps_per_decision):
+                    for c in sim.step():
+                        if "ego" in c.pair:
+                            hit |= set(c.pair) - {"ego"}
+                    if sim.ego_arrived:
+                        break
+                for uid in hit:
+                    if uid in others_now:
+                        assert unsafe[e, others_now[uid]], (seed, snap.time_s, uid)
+                        collisions += 1
+                checked_pairs += len(others_now)
+                prev = (e, action, others_now)
+    return transitions, collisions, checked_pairs
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_intersection_abstraction_contains_sumo(others: OthersMode) -> None:
+    transitions, collisions, _ = _check(
+        "intersection", "sumo-intersection.toml", others, range(4)
+    )
+    assert transitions > 2000
+    if others is OthersMode.SUMO:
+        assert collisions > 0  # the random ego does collide, and each one was unsafe
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_crosswalk_abstraction_contains_sumo(others: OthersMode) -> None:
+    transitions, collisions, _ = _check("crosswalk", "sumo-crosswalk.toml", others, range(4))
+    assert transitions > 500
