@@ -107,5 +107,9 @@ def register(sub: Any) -> None:
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     run.set_defaults(func=cmd_run)
 
+    from sumoshield.sweep.command import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub)
+
 
 __all__ = ["ConfigError", "register"]

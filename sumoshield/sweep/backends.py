@@ -8,6 +8,7 @@ running one task at a time.
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -134,9 +135,11 @@ class DaskBackend:
         task_fn: The function each worker calls.
     """
 
-    def __init__(self, workers: int, scheduler: str | None = None, task_fn: TaskFn = run_task) -> None:
+    def __init__(
+        self, workers: int, scheduler: str | None = None, task_fn: TaskFn = run_task
+    ) -> None:
         try:
-            import distributed  # noqa: F401
+            importlib.import_module("distributed")
         except ImportError:
             raise SumoShieldError(
                 "--backend dask needs the dask extra: uv sync --extra dask "
@@ -149,8 +152,10 @@ class DaskBackend:
         self.task_fn = task_fn
 
     def run(self, tasks: Sequence[RunTask]) -> Iterator[tuple[RunTask, dict[str, Any]]]:
-        from distributed import Client, LocalCluster, as_completed
-
+        # Through Any: distributed is an optional extra, typed only in part.
+        distributed: Any = importlib.import_module("distributed")
+        Client, LocalCluster = distributed.Client, distributed.LocalCluster
+        as_completed = distributed.as_completed
         cluster = None
         if self.scheduler is None:
             cluster = LocalCluster(

@@ -284,8 +284,6 @@ def _densities(
                     f"The 'density_per_h.{name}' parameter of {label} is unknown. "
                     f"Allowed parameters here: {', '.join(names)}."
                 )
-        return {
-            n: numbers(f"density_per_h.{n}", raw[n]) if n in raw else (None,) for n in names
-        }
+        return {n: numbers(f"density_per_h.{n}", raw[n]) if n in raw else (None,) for n in names}
     same = numbers("density_per_h", raw)
     return {n: same for n in names}

@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, Final
 
-import pyarrow as pa
+import pyarrow as pa  # type: ignore[import-untyped]
 
 from sumoshield.sweep.task import STATUS_OK
 
@@ -67,7 +67,7 @@ class ResultStore:
 
     def append(self, row: dict[str, Any]) -> Path:
         """Write one run's row as its own part, atomically; returns the part's path."""
-        import pyarrow.parquet as pq
+        import pyarrow.parquet as pq  # type: ignore[import-untyped]
 
         final = self.runs_dir / f"{row['key']}.parquet"
         tmp = self.runs_dir / f".{row['key']}.{os.getpid()}.tmp"
@@ -82,13 +82,13 @@ class ResultStore:
 
     def read(self, keys: Iterable[str] | None = None) -> pa.Table:
         """All rows (or those of ``keys``), as one table with :data:`SCHEMA`."""
-        import pyarrow.dataset as ds
+        import pyarrow.dataset as ds  # type: ignore[import-untyped]
 
         if not self.runs_dir.is_dir() or not any(self.runs_dir.glob("*.parquet")):
             return SCHEMA.empty_table()
         table = ds.dataset(self.runs_dir, format="parquet", schema=SCHEMA).to_table()
         if keys is not None:
-            import pyarrow.compute as pc
+            import pyarrow.compute as pc  # type: ignore[import-untyped]
 
             table = table.filter(pc.is_in(table["key"], pa.array(sorted(set(keys)), pa.string())))
         return table.sort_by("key")
@@ -97,6 +97,7 @@ class ResultStore:
         """Keys of the runs that finished (status ok); failed runs are tried again."""
         table = self.read()
         return {
-            k for k, s in zip(table["key"].to_pylist(), table["status"].to_pylist(), strict=True)
+            k
+            for k, s in zip(table["key"].to_pylist(), table["status"].to_pylist(), strict=True)
             if s == STATUS_OK
         }

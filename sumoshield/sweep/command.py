@@ -1,0 +1,80 @@
+"""The ``sumoshield sweep`` subcommand (registered by :mod:`sumoshield.commands`)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive int, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive int, got {text!r}")
+    return value
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run a sweep; exit status 0 if every run finished, 1 if any failed."""
+    from sumoshield.errors import SumoShieldError
+    from sumoshield.sweep.backends import Backend, DaskBackend, LocalBackend
+    from sumoshield.sweep.config import load_sweep
+    from sumoshield.sweep.driver import run_sweep
+    from sumoshield.sweep.summary import format_table
+
+    config = load_sweep(args.sweep)
+    workers = args.workers or os.cpu_count() or 1
+    if args.scheduler and args.backend != "dask":
+        raise SumoShieldError("--scheduler needs --backend dask.")
+    backend: Backend
+    if args.backend == "dask":
+        backend = DaskBackend(workers, args.scheduler)
+    else:
+        backend = LocalBackend(workers)
+    out = Path(args.out) if args.out else Path("sweeps") / Path(args.sweep).stem
+    outcome = run_sweep(
+        config,
+        out,
+        backend,
+        record_interventions=args.record_interventions,
+        progress=not args.no_progress,
+    )
+    print(format_table(outcome.summary))
+    print(
+        f"\n{outcome.total} runs in the sweep: {outcome.ran} run now in {outcome.wall_s:.1f} s, "
+        f"{outcome.skipped} already done, {outcome.failed} failed; results in {out}/runs, "
+        f"summary in {out}/summary.csv, plots in {out}/summary.rrd"
+    )
+    sys.stdout.flush()
+    return 1 if outcome.failed else 0
+
+
+def add_parser(sub: Any) -> None:
+    """Add ``sweep`` to the CLI's subparsers."""
+    p = sub.add_parser("sweep", help="run a grid of scenarios x delays x densities x seeds")
+    p.add_argument("sweep", help="sweep TOML (e.g. scenarios/sweep-smoke.toml)")
+    p.add_argument("--workers", type=_workers, help="worker processes (default: the CPU count)")
+    p.add_argument(
+        "--backend",
+        choices=["local", "dask"],
+        default="local",
+        help="a local process pool (default) or dask.distributed",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="an existing Dask scheduler (default: a local cluster on 127.0.0.1)",
+    )
+    p.add_argument("--out", metavar="DIR", help="output folder (default: sweeps/<sweep name>)")
+    p.add_argument(
+        "--record-interventions",
+        action="store_true",
+        help="keep rerun recordings of runs that intervened or collided",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=cmd_sweep)
