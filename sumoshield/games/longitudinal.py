@@ -101,6 +101,17 @@ class VehicleAxis:
     def n_states(self) -> int:
         return self.n_d * self.n_v
 
+    def cell_of(self, d: float, v: float) -> int:
+        """:meth:`cell` of one road user, without numpy's per-call overhead."""
+        if d < -self.extent_m:
+            return self.n_states
+        k = min(math.floor((d + self.extent_m) / self.distance_step_m), self.n_d - 1)
+        if v <= STOP_MPS:
+            j = 0
+        else:
+            j = min(max(math.ceil(v / self.speed_step_mps - 1e-12), 1), self.n_v - 1)
+        return k * self.n_v + j
+
     def cell(self, d: np.ndarray, v: np.ndarray) -> IntArray:
         """Part states of continuous ``(d, v)``; ``n_states`` means passed."""
         d = np.asarray(d, dtype=np.float64)

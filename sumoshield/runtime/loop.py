@@ -30,7 +30,14 @@ from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import synthesize
 from sumoshield.sim.scenario import DelayMode, RoadUserKind, Scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from sumoshield.sim.shields import SumoGame, SumoShieldParams, bind, check_matches, pedestrian_distance
+from sumoshield.sim.shields import (
+    SumoGame,
+    SumoShieldParams,
+    bind,
+    check_matches,
+    pedestrian_distance,
+    scenario_geometry,
+)
 from sumoshield.sim.snapshot import CollisionRecord, Snapshot
 
 EGO_ID = "ego"
@@ -176,16 +183,43 @@ def _kind_shield(
     spec_path: Path, scenario: Scenario, info_model: InfoModel, delay: int, quiet: bool
 ) -> KindShield:
     spec = _spec(spec_path)
+    if spec.game in REFERENCE_GAMES:
+        return _reference_kind(spec, scenario, info_model, delay, quiet)
     if not isinstance(spec.parameters, SumoShieldParams):
         raise ConfigError(
             f"Shield spec {spec_path.name} is a {spec.game} game, not a SUMO shield; "
             "use shields/sumo-intersection.toml or shields/sumo-crosswalk.toml."
         )
     game = bind(spec.game, spec.parameters, scenario)
-    built_for = bind(spec.game, spec.parameters, _spec_scenario(spec))
+    built_for = _built_for(spec)
     check_matches(spec_path.name, built_for.params, game.params)
     shield = load_shield(spec.path, info_model, delay, quiet)
     return KindShield(game.kind, shield, game, _phantoms(game))
+
+
+REFERENCE_GAMES = {"paper-intersection": "sumo-intersection", "paper-crosswalk": "sumo-crosswalk"}
+"""The paper's games that can shield a SUMO run, and the SUMO game giving their geometry."""
+
+
+def _reference_kind(
+    spec: ShieldSpec, scenario: Scenario, info_model: InfoModel, delay: int, quiet: bool
+) -> KindShield:
+    from sumoshield.runtime.reference import reference_kind
+
+    if info_model is not InfoModel.FULL_STATE:
+        raise ConfigError(
+            f"The reference game of shield spec {spec.path.name} has the full-state model "
+            "only; pass --info-model full-state."
+        )
+    game = bind(REFERENCE_GAMES[spec.game], SumoShieldParams(), scenario)
+    shield = load_shield(spec.path, info_model, delay, quiet)
+    return reference_kind(shield, game, spec.parameters)
+
+
+@functools.lru_cache(maxsize=8)
+def _built_for(spec: ShieldSpec) -> SumoGame:
+    """The game a spec was derived for (from the scenario it names)."""
+    return bind(spec.game, spec.parameters, _spec_scenario(spec))
 
 
 def _spec_scenario(spec: ShieldSpec) -> Scenario:
@@ -194,8 +228,26 @@ def _spec_scenario(spec: ShieldSpec) -> Scenario:
     return load_scenario((spec.path.parent / spec.parameters.scenario).resolve())
 
 
+_PHANTOMS: dict[tuple[Any, ...], tuple[int, ...]] = {}
+
+
 def _phantoms(game: SumoGame) -> tuple[int, ...]:
-    """Cells where a road user not seen yet may be (see :mod:`sumoshield.runtime.traffic`)."""
+    """Cells where a road user not seen yet may be (see :mod:`sumoshield.runtime.traffic`).
+
+    Computed once per game and departure points (the network is read for them).
+    """
+    departures = tuple(
+        (f.route[0], f.depart_pos_m, f.length_m, f.width_m)
+        for f in game.scenario.flows
+        if f.kind is RoadUserKind.PERSON
+    )
+    key = (repr(game.params), game.scenario.network, departures)
+    if key not in _PHANTOMS:
+        _PHANTOMS[key] = _phantom_cells(game)
+    return _PHANTOMS[key]
+
+
+def _phantom_cells(game: SumoGame) -> tuple[int, ...]:
     p = game.params
     if p.vehicle is not None:
         top = (p.vehicle.n_d - 1) * p.vehicle.n_v
@@ -272,12 +324,16 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
     records: list[tuple[float, str, str, str]] = []
     depart_t: float | None = None
     arrive_t: float | None = None
-    with SumoSession(sc, config.others) as sim:
+    geometry = scenario_geometry(sc)[0]
+    with SumoSession(sc, config.others, geometry=geometry) as sim:
         sink.start(config, meta)
         n_steps = sc.steps_per_decision
         while sim.time_s < sc.duration_s and not sim.ego_arrived:
+            if not sim.ego_departed:
+                sim.step()
+                continue
             snap = sim.observe()
-            if snap is None:  # the ego is not in the network yet
+            if snap is None:
                 sim.step()
                 continue
             if depart_t is None:

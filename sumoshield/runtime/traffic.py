@@ -82,7 +82,7 @@ class KindShield:
         return self.game.params
 
     def ego_cell(self, ego: RoadUser) -> int:
-        return int(self.params.ego.cell(ego.dist_to_zone_m, ego.speed_mps))
+        return self.params.ego.cell_of(ego.dist_to_zone_m, ego.speed_mps)
 
     def other_cells(self, users: list[RoadUser]) -> IntArray:
         """Cells of many road users of this kind at once."""
@@ -115,7 +115,11 @@ class KindShield:
         idx = 0
         for a in history:
             idx = idx * len(self.shield.labels) + a
-        return int(np.bitwise_and.reduce(table[ego_state * self.n_other + cells, idx]))
+        return int(np.bitwise_and.reduce(table[self.state_index(ego_state, cells), idx]))
+
+    def state_index(self, ego_state: int, cells: IntArray) -> IntArray:
+        """Controller states of the solved game for an ego cell and other cells."""
+        return ego_state * self.n_other + cells
 
     def any_other(self, delay: int, ego_state: int, history: tuple[int, ...]) -> int:
         """Actions allowed whatever cell the other road user is in."""
@@ -126,7 +130,7 @@ class KindShield:
         if self.shield.info_model is InfoModel.EGO_EXACT:
             row = table[ego_state, :]
         else:
-            row = table[ego_state * self.n_other : (ego_state + 1) * self.n_other, idx]
+            row = table[self.state_index(ego_state, np.arange(self.n_other)), idx]
         return int(np.bitwise_and.reduce(row))
 
 
@@ -177,6 +181,8 @@ class TrafficShield:
         if not mask >> proposed & 1:
             if mask == 0:
                 action = -1
+            elif mask & (mask - 1) == 0:  # a single allowed action: nothing to choose
+                action = mask.bit_length() - 1
             else:
                 scores = self._min_scores(queries)
                 best, best_score = -1, -np.inf
@@ -204,7 +210,7 @@ class TrafficShield:
         worst = [np.inf] * len(self.labels)
         for ks, delay, cells in queries:
             e, hist = self._knowledge(ks, delay)
-            for cell in cells:
-                for a, score in enumerate(ks.shield.scores(delay, e * ks.n_other + int(cell), hist)):
+            for state in ks.state_index(e, cells):
+                for a, score in enumerate(ks.shield.scores(delay, int(state), hist)):
                     worst[a] = min(worst[a], score)
         return tuple(worst)

@@ -168,9 +168,31 @@ def resolve(game: str, p: SumoShieldParams, spec_dir: Path) -> SumoGame:
 def bind(game: str, p: SumoShieldParams, scenario: Scenario) -> SumoGame:
     """Derive the game of a spec's kind and grid for the given scenario."""
     kind = spec_kind(game)
-    geometry = conflict_geometry(scenario)
-    width = crossing_width_m(scenario, geometry.crossings[0]) if geometry.crossings else 0.0
+    geometry, width = scenario_geometry(scenario)
     return SumoGame(kind, derive(kind, scenario, geometry, p), scenario, geometry, width)
+
+
+def scenario_geometry(scenario: Scenario) -> tuple[ConflictGeometry, float]:
+    """Conflict geometry and crossing width; computed once per network and routes."""
+    key = (
+        scenario.network,
+        scenario.ego.route,
+        scenario.ego.width_m,
+        tuple((f.id, f.kind, f.route, f.width_m, f.length_m) for f in scenario.flows),
+    )
+    return _geometry(key, scenario)
+
+
+_GEOMETRY: dict[tuple[Any, ...], tuple[ConflictGeometry, float]] = {}
+
+
+def _geometry(key: tuple[Any, ...], scenario: Scenario) -> tuple[ConflictGeometry, float]:
+    found = _GEOMETRY.get(key)
+    if found is None:
+        geometry = conflict_geometry(scenario)
+        width = crossing_width_m(scenario, geometry.crossings[0]) if geometry.crossings else 0.0
+        found = _GEOMETRY[key] = (geometry, width)
+    return found
 
 
 def build(game: str, p: SumoShieldParams, spec_dir: Path) -> FactoredGame:

@@ -92,3 +92,11 @@ def test_game_shape() -> None:
     g = longitudinal_game("t", p)
     assert g.unsafe.shape == (AXIS.n_states, AXIS.n_states)
     assert g.labels == ("D", "S", "A")
+
+
+def test_scalar_cell_matches_vectorised() -> None:
+    rng = np.random.default_rng(3)
+    d = rng.uniform(-30, 150, 5000)
+    v = np.where(rng.random(5000) < 0.2, 0.0, rng.uniform(0, 17, 5000))
+    v[:50] = np.arange(50) * 0.5  # exact cell boundaries
+    assert [AXIS.cell_of(a, b) for a, b in zip(d, v, strict=True)] == list(AXIS.cell(d, v))

@@ -1,0 +1,68 @@
+"""Shielded runs against the same scenario stepped bare; shield decision times.
+
+For each seed, the shielded run (the full loop: observe, delay, shield, actuate)
+is timed, then SUMO is stepped bare (no observation, no shield, the ego at a
+constant speed) for exactly as many SUMO steps. The ratio is the loop's cost over
+SUMO's own. The shield's decision time is reported per step and per road user.
+
+    uv run python tools/bench_runtime.py [SCENARIO] [--seeds N] [--info-model M] [--others O]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from sumoshield.games.solve import InfoModel
+from sumoshield.runtime.loop import RunConfig, run
+from sumoshield.sim.scenario import load_scenario
+from sumoshield.sim.session import OthersMode, SumoSession
+
+
+def bare(scenario_name: str, seed: int, sumo_steps: int) -> float:
+    sc = load_scenario(scenario_name).with_overrides(seed=seed)
+    start = time.perf_counter()
+    with SumoSession(sc) as sim:
+        for _ in range(sumo_steps):
+            sim.step()
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", nargs="?", default="intersection")
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--info-model", default="ego-exact")
+    parser.add_argument("--others", default="sumo")
+    args = parser.parse_args()
+    base = load_scenario(args.scenario)
+    model, others = InfoModel(args.info_model), OthersMode(args.others)
+    run(RunConfig(base, info_model=model), quiet=True)  # load (or synthesise) the shield once
+    shielded, bare_s, per_step, per_user = [], [], [], []
+    for seed in range(args.seeds):
+        sc = base.with_overrides(seed=seed)
+        start = time.perf_counter()
+        r = run(RunConfig(sc, info_model=model, others=others), quiet=True)
+        shielded.append(time.perf_counter() - start)
+        # SUMO steps the run made: waiting for the ego, then its decision steps.
+        sumo_steps = round((sc.ego.depart_s + r.steps * sc.decision_period_s) / sc.step_length_s)
+        bare_s.append(bare(args.scenario, seed, sumo_steps))
+        assert r.shield_decide_us_mean is not None
+        per_step.append(r.shield_decide_us_mean)
+        per_user.append(r.shield_decide_us_mean / max(r.road_users_mean, 1.0))
+    ratio = np.sum(shielded) / np.sum(bare_s)
+    print(
+        f"{args.scenario} ({model.value}, others {others.value}), {args.seeds} seeds: "
+        f"shielded {np.sum(shielded):.2f} s, bare {np.sum(bare_s):.2f} s, ratio {ratio:.2f}x "
+        "(target <= 1.3x)"
+    )
+    print(
+        f"  shield decision: {np.mean(per_step):.0f} us per step, "
+        f"{np.mean(per_user):.1f} us per road user (target < 50 us)"
+    )
+
+
+if __name__ == "__main__":
+    main()
