@@ -88,6 +88,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from sumoshield.record import view
+
+    return view(Path(args.recording))
+
+
 def register(sub: Any) -> None:
     run = sub.add_parser("run", help="a shielded SUMO run (default: intersection, delay 2)")
     run.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
@@ -106,6 +112,10 @@ def register(sub: Any) -> None:
                      help="write a rerun recording (default name under runs/)")
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     run.set_defaults(func=cmd_run)
+
+    view = sub.add_parser("view", help="open a rerun recording (or say how, without a display)")
+    view.add_argument("recording", metavar="PATH.rrd", help="a recording written by run --record")
+    view.set_defaults(func=cmd_view)
 
     from sumoshield.sweep.command import add_parser as add_sweep_parser
 

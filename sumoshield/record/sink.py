@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
+import pyarrow as pa  # type: ignore[import-untyped]
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -100,6 +101,20 @@ def blueprint(centre: tuple[float, float], half_extent_m: float = 70.0) -> rrb.B
     )
 
 
+def _strips(points: np.ndarray) -> Any:
+    """Equal-length polylines ``(n, k, 2)`` as rerun's LineStrip2D arrow array.
+
+    Built directly: rerun's own conversion walks the strips one by one in Python.
+    """
+    n, k = points.shape[0], points.shape[1] if points.ndim == 3 else 0
+    dtype = rr.components.LineStrip2DBatch._ARROW_DATATYPE
+    assert dtype is not None
+    flat = pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1))
+    inner = pa.FixedSizeListArray.from_arrays(flat, type=dtype.value_type)
+    offsets = pa.array(np.arange(0, n * k + 1, max(k, 1), dtype=np.int32)[: n + 1])
+    return pa.ListArray.from_arrays(offsets, inner, type=dtype)
+
+
 def _allowed_text(mask: int) -> str:
     names = [label for i, label in enumerate(LABELS) if mask >> i & 1]
     return "{" + ", ".join(names) + "}" if names else "∅"
@@ -138,6 +153,7 @@ class RerunSink:
         self._intervening_since: int | None = None
         self._intervention_steps = 0
         self._last: tuple[int, float] = (0, 0.0)
+        self._index_values: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
         self._pairs: set[frozenset[str]] = set()
         self._collision_points: list[tuple[float, float]] = []
         self._collision_labels: list[str] = []
@@ -285,9 +301,15 @@ class RerunSink:
             P.DECIDE_US: ("shield decision time", BLUE),
         }
         multi = {
-            P.SHIELD_ACTIONS: (["proposed (0 D, 1 S, 2 A)", "applied (-1 emergency)"], [BLUE, ORANGE]),
+            P.SHIELD_ACTIONS: (
+                ["proposed (0 D, 1 S, 2 A)", "applied (-1 emergency)"],
+                [BLUE, ORANGE],
+            ),
             P.SHIELD_VERDICT: (["intervened (1)", "allowed actions"], [RED, GREEN]),
-            P.PLOT_SCORES: ([f"score {label}" for label in LABELS], [RED, BLUE, GREEN][: len(LABELS)]),
+            P.PLOT_SCORES: (
+                [f"score {label}" for label in LABELS],
+                [RED, BLUE, GREEN][: len(LABELS)],
+            ),
         }
         for path, (names, cols) in multi.items():
             rec.log(path, rr.SeriesLines(names=names, colors=cols), static=True)
@@ -304,6 +326,7 @@ class RerunSink:
         times = np.array([s.time_s for s in buf], dtype=np.float64)
         index = [rr.TimeColumn(P.STEP, sequence=steps), rr.TimeColumn(P.SIM_TIME, duration=times)]
         self._last = (int(steps[-1]), float(times[-1]))
+        self._index_values = (steps, times)
 
         # The ego: an oriented box coloured by the decision.
         egos = [s.snapshot.ego for s in buf]
@@ -341,7 +364,7 @@ class RerunSink:
             P.MAP_EGO,
             indexes=index,
             columns=rr.LineStrips2D.columns(
-                strips=boxes.astype(np.float32), colors=colors, labels=labels, radii=np.full(n, 0.2)
+                strips=_strips(boxes), colors=colors, labels=labels, radii=np.full(n, 0.2)
             ),
         )
 
@@ -361,20 +384,19 @@ class RerunSink:
                 for s in buf
             ]
         )
-        self._scalars(P.SPEED_EGO, steps, times, speed)
-        self._scalars(P.ACCEL_EGO, steps, times, np.array([s.acceleration_mps2 for s in buf]))
-        self._scalars(P.DIST_EGO_ZONE, steps, times, dist)
-        self._scalars(P.DIST_NEAREST, steps, times, others_dist)
+        self._scalars(P.SPEED_EGO, index, speed)
+        self._scalars(P.ACCEL_EGO, index, np.array([s.acceleration_mps2 for s in buf]))
+        self._scalars(P.DIST_EGO_ZONE, index, dist)
+        self._scalars(P.DIST_NEAREST, index, others_dist)
         proposed = np.array([s.proposed for s in buf], dtype=np.float64)
-        self._scalars(P.SHIELD_ACTIONS, steps, times, np.column_stack([proposed, applied]))
+        self._scalars(P.SHIELD_ACTIONS, index, np.column_stack([proposed, applied]))
         shielded = np.array([s.verdict is not None for s in buf])
         allowed = np.array([0 if s.verdict is None else s.verdict.allowed.bit_count() for s in buf])
         verdict = np.column_stack([intervened, allowed]).astype(np.float64)
-        self._scalars(P.SHIELD_VERDICT, steps, times, np.where(shielded[:, None], verdict, np.nan))
+        self._scalars(P.SHIELD_VERDICT, index, np.where(shielded[:, None], verdict, np.nan))
         self._scalars(
             P.DECIDE_US,
-            steps,
-            times,
+            index,
             np.array([np.nan if s.verdict is None else s.verdict.decide_ns / 1e3 for s in buf]),
         )
         nan_scores = [math.nan] * len(LABELS)
@@ -387,7 +409,7 @@ class RerunSink:
             ],
             dtype=np.float64,
         )
-        self._scalars(P.PLOT_SCORES, steps, times, np.where(np.isinf(scores), np.nan, scores))
+        self._scalars(P.PLOT_SCORES, index, np.where(np.isinf(scores), np.nan, scores))
 
         # The decision as a document, and the text events.
         rec.send_columns(
@@ -445,7 +467,9 @@ class RerunSink:
             rec.send_columns(
                 P.MAP_FORWARD,
                 indexes=index,
-                columns=rr.LineStrips2D.columns(strips=strips, radii=radii).partition(counts),
+                columns=rr.LineStrips2D.columns(strips=_strips(strips), radii=radii).partition(
+                    counts
+                ),
             )
         if person.any():
             centres = np.array([(u.x_m, -u.y_m) for u, p in zip(users, person, strict=True) if p])
@@ -467,7 +491,7 @@ class RerunSink:
         users = [u for step_users in per_step for u in step_users]
         if not users:
             empty = np.zeros((0, 5, 2), dtype=np.float32)
-            return rr.LineStrips2D.columns(strips=empty).partition(counts)
+            return rr.LineStrips2D.columns(strips=_strips(empty)).partition(counts)
         boxes = oriented_boxes(
             np.array([u.x_m for u in users]),
             np.array([u.y_m for u in users]),
@@ -476,21 +500,21 @@ class RerunSink:
             np.array([scene.widths_m.get(u.stream_id, u.length_m) for u in users]),
             np.array([u.kind is RoadUserKind.VEHICLE for u in users], dtype=np.float64),
         )
-        return rr.LineStrips2D.columns(strips=boxes.astype(np.float32)).partition(counts)
+        return rr.LineStrips2D.columns(strips=_strips(boxes)).partition(counts)
 
-    def _scalars(self, path: str, steps: np.ndarray, times: np.ndarray, values: np.ndarray) -> None:
+    def _scalars(self, path: str, index: list[rr.TimeColumn], values: np.ndarray) -> None:
         """A time series column (one or several series); steps with a NaN are left out."""
         keep = ~np.isnan(values) if values.ndim == 1 else ~np.isnan(values).any(axis=1)
         if not keep.any():
             return
-        kept = values[keep]
-        self._require().send_columns(
-            path,
-            indexes=[
+        if not keep.all():
+            steps, times = self._index_values
+            index = [
                 rr.TimeColumn(P.STEP, sequence=steps[keep]),
                 rr.TimeColumn(P.SIM_TIME, duration=times[keep]),
-            ],
-            columns=rr.Scalars.columns(scalars=kept),
+            ]
+        self._require().send_columns(
+            path, indexes=index, columns=rr.Scalars.columns(scalars=values[keep])
         )
 
     def _decision_text(self, s: StepRecord) -> str:

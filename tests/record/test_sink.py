@@ -1,0 +1,202 @@
+"""Real runs recorded to real ``.rrd`` files, read back with rerun's own reader."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import subprocess
+import sys
+import textwrap
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+from rerun.chunk import RrdReader
+
+from sumoshield.record import RerunSink, recording_path
+from sumoshield.record import paths as P
+from sumoshield.runtime.loop import RunConfig, RunResult, run
+from sumoshield.sim.scenario import Scenario, load_scenario
+from tests.conftest import REPO
+
+
+def short(name: str, seconds: float = 25.0, seed: int | None = None) -> Scenario:
+    """A bundled scenario cut to ``seconds`` after the ego departs."""
+    sc = load_scenario(name)
+    if seed is not None:
+        sc = sc.with_overrides(seed=seed)
+    return dataclasses.replace(sc, duration_s=sc.ego.depart_s + seconds)
+
+
+class Recording:
+    """The chunks of an ``.rrd`` file, grouped by entity path."""
+
+    def __init__(self, path: Path) -> None:
+        reader = RrdReader(path)
+        self.blueprints = reader.blueprints()
+        self.temporal: dict[str, list[dict[str, Any]]] = defaultdict(list)
+        self.static: dict[str, dict[str, Any]] = defaultdict(dict)
+        for chunk in reader.stream():
+            rows = chunk.to_record_batch().to_pylist()
+            if chunk.is_static:
+                for row in rows:
+                    self.static[chunk.entity_path].update(row)
+            else:
+                self.temporal[chunk.entity_path].extend(rows)
+
+    def steps(self, entity: str) -> list[int]:
+        return sorted(row[P.STEP] for row in self.temporal[f"/{entity}"])
+
+    def texts(self, entity: str) -> list[str]:
+        rows = sorted(self.temporal[f"/{entity}"], key=lambda r: r[P.STEP])
+        return [t for row in rows for t in row["TextLog:text"]]
+
+    @property
+    def entities(self) -> set[str]:
+        return {p.lstrip("/") for p in [*self.temporal, *self.static]}
+
+
+Recorder = Callable[..., tuple[RunResult, Recording]]
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorder:
+    """Record a short run once per module and configuration."""
+    done: dict[tuple[str, bool, int | None], tuple[RunResult, Recording]] = {}
+
+    def record(
+        name: str, shielded: bool = True, seed: int | None = None
+    ) -> tuple[RunResult, Recording]:
+        key = (name, shielded, seed)
+        if key not in done:
+            out = tmp_path_factory.mktemp("rec") / f"{name}-{shielded}-{seed}.rrd"
+            sc = short(name, seed=seed)
+            result = run(RunConfig(sc, shielded=shielded), RerunSink(out), quiet=True)
+            done[key] = (result, Recording(out))
+        return done[key]
+
+    return record
+
+
+MAP_ENTITIES = {P.MAP_ROADS, P.MAP_EGO_PATH, P.MAP_ZONES, P.MAP_EGO, P.MAP_OTHERS, P.MAP_GHOSTS}
+PLOT_ENTITIES = {
+    P.SPEED_EGO,
+    P.ACCEL_EGO,
+    P.DIST_EGO_ZONE,
+    P.SHIELD_ACTIONS,
+    P.SHIELD_VERDICT,
+    P.DECIDE_US,
+}
+
+
+@pytest.mark.parametrize("name", ["intersection", "crosswalk"])
+def test_entities_steps_and_metadata(recorded: Recorder, name: str) -> None:
+    result, rec = recorded(name)
+    assert result.steps > 0
+    assert MAP_ENTITIES | PLOT_ENTITIES | {P.MAP_FORWARD, P.DECISION} <= rec.entities
+    # One row per decision step on the step timeline, for every per-step entity.
+    for entity in (P.MAP_EGO, P.MAP_OTHERS, P.MAP_GHOSTS, P.SPEED_EGO, P.DECISION):
+        assert rec.steps(entity) == list(range(result.steps)), entity
+    run_meta = rec.static["/__properties/run"]
+    assert run_meta["scenario"] == [name]
+    assert run_meta["seed"] == [result.seed]
+    assert run_meta["delay"] == [result.delay]
+    assert run_meta["info_model"] == ["ego-exact"]
+    assert len(run_meta["shield_artifact_hash"][0]) == 64
+    assert run_meta["sumo_version"][0][0].isdigit()
+    assert rec.static["/__properties/result"]["interventions"] == [result.interventions]
+
+
+def test_blueprint_is_present(recorded: Recorder) -> None:
+    _, rec = recorded("intersection")
+    assert len(rec.blueprints) == 1
+
+
+@pytest.mark.parametrize("name", ["intersection", "crosswalk"])
+def test_intervention_events_match_the_summary(recorded: Recorder, name: str) -> None:
+    result, rec = recorded(name)
+    texts = rec.texts(P.EV_INTERVENTION)
+    starts = [t for t in texts if t.startswith("intervention start")]
+    ends = [
+        int(m.group(1)) for t in texts if (m := re.match(r"intervention end after (\d+) steps", t))
+    ]
+    assert len(starts) == len(ends)
+    assert sum(ends) == result.interventions
+    verdict = [row["Scalars:scalars"][0] for row in rec.temporal[f"/{P.SHIELD_VERDICT}"]]
+    assert sum(verdict) == result.interventions
+    assert len(rec.texts(P.EV_EMPTY)) == result.empty_allowed_steps
+
+
+def test_forward_sets_by_kind(recorded: Recorder) -> None:
+    _, cars = recorded("intersection")
+    _, walkers = recorded("crosswalk")
+    assert any(row.get("LineStrips2D:strips") for row in cars.temporal[f"/{P.MAP_FORWARD}"])
+    assert any(row.get("Points2D:positions") for row in walkers.temporal[f"/{P.MAP_FORWARD}"])
+
+
+def _colliding() -> tuple[str, int]:
+    """An unshielded short run that collides (the reckless agent ignores everyone)."""
+    for seed in range(12):
+        for name in ("intersection", "crosswalk"):
+            r = run(RunConfig(short(name, seed=seed), shielded=False), quiet=True)
+            if r.collisions:
+                return name, seed
+    pytest.fail("no unshielded short run collides in seeds 0..11")
+
+
+def test_collision_appears_as_an_event(recorded: Recorder) -> None:
+    name, seed = _colliding()
+    result, rec = recorded(name, shielded=False, seed=seed)
+    texts = rec.texts(P.EV_COLLISION)
+    ego_texts = [t for t in texts if "(the ego)" in t]
+    assert len(ego_texts) == result.collisions
+    for _, collider, victim, kind in result.collision_records:
+        assert any(f"{collider} hit {victim}, SUMO type {kind!r}" in t for t in ego_texts)
+    assert rec.temporal[f"/{P.MAP_COLLISIONS}"]
+    # Unshielded: no shield rows, but the agent's actions are there.
+    assert rec.steps(P.SHIELD_ACTIONS) == list(range(result.steps))
+    assert not rec.temporal[f"/{P.SHIELD_VERDICT}"]
+
+
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")
+def test_killed_run_still_opens(tmp_path: Path) -> None:
+    out = tmp_path / "killed.rrd"
+    script = textwrap.dedent(
+        f"""
+        import dataclasses, os
+        from pathlib import Path
+        from sumoshield.record import RerunSink
+        from sumoshield.runtime.loop import RunConfig, run
+        from sumoshield.sim.scenario import load_scenario
+
+        class Killed(RerunSink):
+            def record(self, step):
+                super().record(step)
+                if step.step == 24:
+                    os._exit(0)  # no close(), no atexit: as if killed
+
+        sc = load_scenario("intersection")
+        sc = dataclasses.replace(sc, duration_s=sc.ego.depart_s + 40.0)
+        run(RunConfig(sc), Killed(Path({str(out)!r}), flush_every=10), quiet=True)
+        raise SystemExit("the run was not killed")
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 0, proc.stderr
+    rec = Recording(out)
+    # Steps 0..19 were flushed; 20..24 were still buffered when the process died.
+    assert rec.steps(P.MAP_EGO) == list(range(20))
+    assert "/__properties/result" not in rec.static
+
+
+def test_default_recording_path() -> None:
+    sc = load_scenario("intersection").with_overrides(delay=3, seed=7)
+    assert recording_path("", RunConfig(sc)) == Path("runs/intersection-delay3-seed7.rrd")
+    assert recording_path("", RunConfig(sc, shielded=False)) == Path(
+        "runs/intersection-delay3-seed7-unshielded.rrd"
+    )
+    assert recording_path("x/y.rrd", RunConfig(sc)) == Path("x/y.rrd")

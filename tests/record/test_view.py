@@ -1,0 +1,42 @@
+"""``sumoshield view`` and ``run --record`` through the real command line."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from sumoshield.cli import main
+from sumoshield.record import RecordingError, view
+
+
+def test_missing_recording_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    missing = tmp_path / "none.rrd"
+    assert main(["view", str(missing)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"sumoshield: error: No recording at {missing}.\n"
+
+
+def test_not_a_recording_is_refused(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.rrd"
+    bad.write_text("hello")
+    with pytest.raises(RecordingError, match=re.escape(f"{bad} is not a rerun recording")):
+        view(bad, env={})
+
+
+def test_record_then_view_without_display(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["run", "crosswalk", "--seed", "3", "--record", "--json"]) == 0
+    written = Path("runs/crosswalk-delay2-seed3.rrd")
+    assert written.is_file()
+    capsys.readouterr()
+    assert main(["view", str(written)]) == 0
+    out = capsys.readouterr().out
+    assert f"rerun {written}" in out
