@@ -216,10 +216,11 @@ class FullStateSolver:
     def _pack(self, x: BoolArray) -> MaskArray:
         """Booleans over ``idx(h)`` to masks over the last action: (m, A^k) -> (m, A^(k-1))."""
         m = x.shape[0]
-        if self.dtype == np.uint8:
-            return np.packbits(x.reshape(m, -1, self.A), axis=2, bitorder="little")[:, :, 0]
-        y = x.reshape(m, -1, self.A).astype(self.dtype) * self.bits
-        return np.bitwise_or.reduce(y, axis=2)
+        y = x.reshape(m, -1, self.A).view(np.uint8)
+        out = y[:, :, 0].astype(self.dtype)
+        for a in range(1, self.A):
+            out |= y[:, :, a].astype(self.dtype) << self.dtype.type(a)
+        return out
 
     def _unpack(self, masks: MaskArray) -> BoolArray:
         m = masks.shape[0]

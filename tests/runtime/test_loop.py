@@ -119,3 +119,14 @@ def test_bad_run_input_is_one_line_and_exit_2(args: tuple[str, ...], needle: str
     assert proc.stdout == ""
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
+
+
+def test_reference_shields_run_in_sumo_for_comparison() -> None:
+    spec = REPO / "shields" / "paper-intersection.toml"
+    with pytest.raises(ConfigError, match="full-state model only"):
+        run(RunConfig(short("intersection"), shield_spec=spec), quiet=True)
+    r = run(
+        RunConfig(short("intersection", seed=1), shield_spec=spec, info_model=InfoModel.FULL_STATE),
+        quiet=True,
+    )
+    assert r.shielded and r.steps > 0 and r.shield_decide_us_mean is not None
