@@ -78,13 +78,19 @@ def prepare_shields(
     sweep asks of it; an artifact for delays 0..K serves every delay up to K.
     Returns the (spec, model, largest delay) triples prepared.
     """
-    from sumoshield.runtime.loop import load_shield, shield_spec_for
+    from sumoshield.runtime.loop import DROP_MARGIN_STEPS, load_shield, shield_spec_for
+    from sumoshield.sim.scenario import DelayMode
 
     need: dict[tuple[Path, InfoModel], int] = {}
     for t in tasks:
         if t.config.shielded:
+            sc = t.config.scenario
+            # The delays run() solves to (lossy delivery solves a few more).
+            solve_to = sc.delay_steps + (
+                DROP_MARGIN_STEPS if sc.delay_mode is DelayMode.DROP else 0
+            )
             key = (shield_spec_for(t.config), t.config.info_model)
-            need[key] = max(need.get(key, 0), t.config.scenario.delay_steps)
+            need[key] = max(need.get(key, 0), solve_to)
     prepared = []
     for (spec, model), delay in sorted(
         need.items(), key=lambda kv: (str(kv[0][0]), kv[0][1].value)

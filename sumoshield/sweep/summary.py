@@ -53,6 +53,8 @@ def summarise(rows: pd.DataFrame) -> pd.DataFrame:
     df = rows.copy()
     df["ok"] = df["status"] == "ok"
     df["not_ok"] = ~df["ok"]
+    for col in ("collisions", "interventions", "ego_travel_time_s", "empty_allowed_steps"):
+        df[col] = df[col].where(df["ok"])  # rates and means are over finished runs
     df["collided"] = (df["collisions"] > 0).where(df["ok"])
     df["ego_min"] = (df["steps"] * df["decision_period_s"] / 60.0).where(df["ok"])
     df["arrived"] = df["ego_travel_time_s"].notna().where(df["ok"])

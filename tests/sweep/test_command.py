@@ -1,0 +1,128 @@
+"""``sumoshield sweep``: exit status, interruption and resume, recordings."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from sumoshield.cli import main
+from sumoshield.sweep.driver import SweepOutcome
+from sumoshield.sweep.store import ResultStore
+from tests.conftest import REPO
+from tests.sweep.conftest import SMOKE, comparable
+
+
+def test_config_error_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('scenarios = ["crosswalk"]\ndelay_steps = [0]\nseed = 3\n', encoding="utf-8")
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "sumoshield: error: The 'seed' parameter of sweep bad.toml is unknown. Allowed "
+        "parameters here: scenarios, delay_steps, density_per_h, seeds, shielded, "
+        "info_models, others.\n"
+    )
+
+
+def test_failed_run_exit_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = (REPO / "scenarios" / "crosswalk.toml").read_text(encoding="utf-8")
+    (tmp_path / "fast-ego.toml").write_text(
+        text.replace("max_speed_mps = 20.0", "max_speed_mps = 25.0", 1), encoding="utf-8"
+    )
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(
+        'scenarios = ["fast-ego.toml"]\ndelay_steps = 0\nshielded = true\n', encoding="utf-8"
+    )
+    code = main(
+        ["sweep", str(sweep), "--workers", "1", "--out", str(tmp_path / "o"), "--no-progress"]
+    )
+    assert code == 1
+    captured = capsys.readouterr()
+    assert "1 failed" in captured.out
+    assert re.search(r"run fast-ego_d0_\S+ failed: ConfigError: ", captured.err)
+
+
+def test_interrupt_then_rerun_finishes_the_rest(
+    smoke_one_worker: tuple[Path, SweepOutcome], tmp_path: Path, shield_cache: Path
+) -> None:
+    out = tmp_path / "out"
+    cmd = [
+        sys.executable,
+        "-m",
+        "sumoshield.cli",
+        "sweep",
+        str(SMOKE),
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    ]
+    env = {**os.environ, "SUMOSHIELD_CACHE": str(shield_cache)}
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
+    )
+    store = ResultStore(out)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if store.runs_dir.is_dir() and len(list(store.runs_dir.glob("*.parquet"))) >= 2:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)  # Ctrl-C
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "run the same command again" in err
+    first = store.read().num_rows
+    assert 2 <= first < 8
+    assert not list(store.runs_dir.glob(".*"))
+
+    rerun = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert rerun.returncode == 0, rerun.stderr
+    assert f"{8 - first} run now" in rerun.stdout
+    assert f"{first} already done" in rerun.stdout
+    rows = store.read().to_pandas()
+    assert len(rows) == 8
+    pd.testing.assert_frame_equal(comparable(rows), comparable(smoke_one_worker[1].rows))
+    # A third time: nothing left to do.
+    again = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert again.returncode == 0
+    assert "0 run now" in again.stdout
+
+
+def test_record_interventions_keeps_recordings_by_coordinates(tmp_path: Path) -> None:
+    pytest.importorskip("sumoshield.record")
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(
+        'scenarios = ["crosswalk"]\ndelay_steps = 1\ndensity_per_h = [900]\n', encoding="utf-8"
+    )
+    out = tmp_path / "out"
+    code = main(
+        [
+            "sweep",
+            str(sweep),
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+            "--no-progress",
+            "--record-interventions",
+        ]
+    )
+    assert code == 0
+    rows = ResultStore(out).read().to_pandas().set_index("key")
+    kept = {p.stem for p in (out / "recordings").glob("*.rrd")}
+    wanted = {k for k, r in rows.iterrows() if r["interventions"] > 0 or r["collisions"] > 0}
+    assert kept == wanted
+    assert "crosswalk_d1_rho900_s0_shielded_ego-exact_sumo" in kept
+    for key in kept:
+        assert rows.loc[key, "recording"] == str((out / "recordings" / f"{key}.rrd").resolve())
+    assert not list((out / "recordings" / ".partial").glob("*"))
