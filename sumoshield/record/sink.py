@@ -38,6 +38,12 @@ if TYPE_CHECKING:
 
 APPLICATION_ID: Final = "sumoshield"
 
+FLUSH_EVERY: Final = 50
+"""Decision steps buffered between two sends. Every flush costs about a dozen
+``send_columns`` calls and a file flush (~2 ms); at 50 steps recording costs
+~1.3x the bare run (``tools/bench_recording.py``), and a killed run loses at
+most the last 50 steps (25 s of simulated time, a few tens of ms of wall time)."""
+
 GREEN: Final = (60, 190, 90, 255)
 ORANGE: Final = (255, 140, 0, 255)
 RED: Final = (230, 30, 30, 255)
@@ -142,7 +148,7 @@ class RerunSink:
         flush_every: Steps buffered between two sends (and file flushes).
     """
 
-    def __init__(self, path: Path, flush_every: int = 20) -> None:
+    def __init__(self, path: Path, flush_every: int = FLUSH_EVERY) -> None:
         self.path = Path(path)
         self.flush_every = flush_every
         self._rec: rr.RecordingStream | None = None
