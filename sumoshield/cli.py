@@ -53,8 +53,11 @@ def cmd_synth(args: argparse.Namespace) -> int:
         print(f"delay {s.delay}: {s.winning:,} winning in {s.seconds:.3f} s", file=sys.stderr)
 
     artifact, report = synthesize(spec, args.delay, model, args.max_memory, progress)
-    out = Path(args.out) if args.out else cache_dir() / cache_name(
-        spec.game, spec.spec_hash, report.info_model.value, args.delay
+    out = (
+        Path(args.out)
+        if args.out
+        else cache_dir()
+        / cache_name(spec.game, spec.spec_hash, report.info_model.value, args.delay)
     )
     save_artifact(artifact, out)
     summary = {
@@ -72,10 +75,14 @@ def cmd_synth(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        print(f"{spec.game}: {report.states:,} states, {report.unsafe:,} unsafe, "
-              f"{report.info_model.value} model")
+        print(
+            f"{spec.game}: {report.states:,} states, {report.unsafe:,} unsafe, "
+            f"{report.info_model.value} model"
+        )
         for d in summary["delays"]:  # type: ignore[attr-defined]
-            print(f"  delay {d['delay']}: {d['winning']:,} winning knowledge states, {d['seconds']} s")
+            print(
+                f"  delay {d['delay']}: {d['winning']:,} winning knowledge states, {d['seconds']} s"
+            )
         print(f"  peak memory {summary['peak_rss_mb']} MB; artifact {out}")
     return 0
 
@@ -93,7 +100,10 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument("--out", help="artifact path (default: the shield cache)")
     synth.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     synth.add_argument(
-        "--max-memory", type=_memory_bytes, default=None, metavar="GIB",
+        "--max-memory",
+        type=_memory_bytes,
+        default=None,
+        metavar="GIB",
         help="refuse requests estimated to need more (default: 3/4 of RAM)",
     )
     synth.set_defaults(func=cmd_synth)

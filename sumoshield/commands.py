@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +28,9 @@ def _density(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number (per hour per direction), got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"must be a number (per hour per direction), got {text!r}"
+        ) from None
     if not 0 <= value <= 20000:
         raise argparse.ArgumentTypeError(f"must be in [0, 20000] per hour, got {text!r}")
     return value
@@ -63,7 +64,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     config = build_config(args)
     sink = None
     if args.record is not None:
-        from sumoshield.record import recording_path, RerunSink
+        from sumoshield.record import RerunSink, recording_path
 
         sink = RerunSink(recording_path(args.record, config))
     result = run(config, sink, quiet=args.json)
@@ -73,12 +74,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         r = result
         state = "shielded" if r.shielded else "UNSHIELDED"
         print(
-            f"{r.scenario}: {state}, {r.info_model}, delay {r.delay}, seed {r.seed}, others {r.others}"
+            f"{r.scenario}: {state}, {r.info_model}, delay {r.delay}, seed {r.seed}, "
+            f"others {r.others}"
         )
         travel = "did not arrive" if r.ego_travel_time_s is None else f"{r.ego_travel_time_s:.1f} s"
         print(
-            f"  {r.steps} decision steps, {r.collisions} collisions, {r.interventions} interventions, "
-            f"{r.empty_allowed_steps} empty allowed sets, {r.stale_observation_steps} stale steps"
+            f"  {r.steps} decision steps, {r.collisions} collisions, "
+            f"{r.interventions} interventions, {r.empty_allowed_steps} empty allowed sets, "
+            f"{r.stale_observation_steps} stale steps"
         )
         decide = "-" if r.shield_decide_us_mean is None else f"{r.shield_decide_us_mean:.0f} us"
         print(
@@ -96,8 +99,12 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     run = sub.add_parser("run", help="a shielded SUMO run (default: intersection, delay 2)")
-    run.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
-                     help="bundled scenario name (intersection, crosswalk) or TOML path")
+    run.add_argument(
+        "scenario",
+        nargs="?",
+        default=DEFAULT_SCENARIO,
+        help="bundled scenario name (intersection, crosswalk) or TOML path",
+    )
     run.add_argument("--delay", type=_nonneg_int, help="injected observation delay, decision steps")
     run.add_argument("--seed", type=_nonneg_int)
     run.add_argument("--density", type=_density, help="road users per hour per direction")
@@ -105,11 +112,22 @@ def register(sub: Any) -> None:
     run.add_argument("--info-model", choices=[m.value for m in InfoModel], default="ego-exact")
     run.add_argument("--others", choices=["sumo", "stress"], default="sumo")
     run.add_argument("--shield", help="shield spec (default: the scenario's)")
-    run.add_argument("--shield-delay", type=_nonneg_int, help="the shield's delay bound (default: --delay)")
-    run.add_argument("--allow-unsound", action="store_true",
-                     help="allow an injected delay above the shield's bound")
-    run.add_argument("--record", nargs="?", const="", default=None, metavar="PATH.rrd",
-                     help="write a rerun recording (default name under runs/)")
+    run.add_argument(
+        "--shield-delay", type=_nonneg_int, help="the shield's delay bound (default: --delay)"
+    )
+    run.add_argument(
+        "--allow-unsound",
+        action="store_true",
+        help="allow an injected delay above the shield's bound",
+    )
+    run.add_argument(
+        "--record",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="PATH.rrd",
+        help="write a rerun recording (default name under runs/)",
+    )
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     run.set_defaults(func=cmd_run)
 

@@ -16,13 +16,18 @@ from tests.conftest import REPO
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "sumoshield.cli", *args],
-        capture_output=True, text=True, cwd=REPO, check=False,
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=False,
     )
 
 
 def test_synth_json_is_the_only_stdout(tmp_path: Path) -> None:
     out = tmp_path / "g.npz"
-    proc = run_cli("synth", "shields/paper-gridworld.toml", "--delay", "1", "--json", "--out", str(out))
+    proc = run_cli(
+        "synth", "shields/paper-gridworld.toml", "--delay", "1", "--json", "--out", str(out)
+    )
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
     assert result["game"] == "paper-gridworld"

@@ -60,9 +60,18 @@ CASES = [
 
 def run(case: Case, out_dir: Path) -> dict[str, object]:
     cmd = [
-        sys.executable, "-m", "sumoshield.cli", "synth", f"shields/{case.spec}.toml",
-        "--delay", str(case.delay), "--info-model", case.info_model, "--json",
-        "--out", str(out_dir / f"{case.spec}-{case.info_model}-{case.delay}.npz"),
+        sys.executable,
+        "-m",
+        "sumoshield.cli",
+        "synth",
+        f"shields/{case.spec}.toml",
+        "--delay",
+        str(case.delay),
+        "--info-model",
+        case.info_model,
+        "--json",
+        "--out",
+        str(out_dir / f"{case.spec}-{case.info_model}-{case.delay}.npz"),
     ]
     start = time.perf_counter()
     proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, check=True)
@@ -166,17 +175,26 @@ def main() -> None:
             wall, peak = float(r["wall_s"]), float(r["peak_rss_mb"])  # type: ignore[arg-type]
             verdict = ""
             if case.target_s is not None:
-                ok = wall <= case.target_s and (case.target_gb is None or peak / 1024 <= case.target_gb)
-                verdict = f"target <= {case.target_s} s" + (
-                    f", <= {case.target_gb} GB" if case.target_gb else ""
-                ) + (": met" if ok else ": MISSED")
+                ok = wall <= case.target_s and (
+                    case.target_gb is None or peak / 1024 <= case.target_gb
+                )
+                verdict = (
+                    f"target <= {case.target_s} s"
+                    + (f", <= {case.target_gb} GB" if case.target_gb else "")
+                    + (": met" if ok else ": MISSED")
+                )
             print(f"{case.label}: {r['states']:,} states; {per}")
-            print(f"    solve {solve:.2f} s, whole process {wall:.2f} s, peak {peak:.0f} MB; {verdict}")
+            print(
+                f"    solve {solve:.2f} s, whole process {wall:.2f} s, "
+                f"peak {peak:.0f} MB; {verdict}"
+            )
             print(f"    winning {[d['winning'] for d in delays]}")
             if case.info_model == "full-state" and case.spec in PAPER_TABLE1 and case.delay == 3:
                 paper = PAPER_TABLE1[case.spec]
                 cum = [sum(float(d["seconds"]) for d in delays[: i + 1]) for i in range(4)]
-                ratios = ", ".join(f"k{i} {paper[i] / max(c, 1e-9):.0f}x" for i, c in enumerate(cum))
+                ratios = ", ".join(
+                    f"k{i} {paper[i] / max(c, 1e-9):.0f}x" for i, c in enumerate(cum)
+                )
                 ref_solve, ref_whole, ref_gb = REFERENCE_O2[case.spec]
                 print(f"    paper Table 1 / ours (cumulative): {ratios}")
                 print(

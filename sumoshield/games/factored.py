@@ -43,11 +43,11 @@ class FactoredGame:
 
     @property
     def n_ego(self) -> int:
-        return self.unsafe.shape[0]
+        return int(self.unsafe.shape[0])
 
     @property
     def n_other(self) -> int:
-        return self.unsafe.shape[1]
+        return int(self.unsafe.shape[1])
 
     def ego_with_sink(self) -> tuple[Csr, ...]:
         """Ego moves over ``n_ego + 1`` states, the passed state absorbing."""

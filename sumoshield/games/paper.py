@@ -69,7 +69,7 @@ class CarPart:
 
 def _car_part(p: CarParams, with_flag: bool) -> CarPart:
     n_d = p.max_distance_m // p.distance_step_m + 1
-    rows = []
+    rows: list[tuple[int, int, int]] = []
     for di in range(n_d):
         for v in range(p.max_speed_mps + 1):
             flags = (0, 1) if with_flag and v <= p.flag_max_speed_mps else (0,)
@@ -174,7 +174,9 @@ def pedestrian_game(p: PedestrianParams | None = None) -> Game:
     unsafe = np.append((v >= p.unsafe_min_speed_mps) & (d1 <= p.zone_m) & (d1 >= d2), False)
     top = int(car.index[p.max_distance_m, 0, 0])
     initial = top * n_ped + p.max_pedestrian
-    return Game("paper-crosswalk", TRAFFIC_LABELS, tuple(ego_rels), env, unsafe, unsafe.copy(), initial)
+    return Game(
+        "paper-crosswalk", TRAFFIC_LABELS, tuple(ego_rels), env, unsafe, unsafe.copy(), initial
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -217,9 +219,9 @@ class Layout:
 _STEP = {"U": (0, 1), "D": (0, -1), "L": (-1, 0), "R": (1, 0), "S": (0, 0)}
 
 
-def _apply(layout: Layout, at: tuple[int, int], other: tuple[int, int], move: str) -> (
-    tuple[int, int] | None
-):
+def _apply(
+    layout: Layout, at: tuple[int, int], other: tuple[int, int], move: str
+) -> tuple[int, int] | None:
     """Where ``move`` from ``at`` ends, or None if it is illegal there."""
     x, y = at
     for i, ch in enumerate(move):

@@ -95,7 +95,7 @@ def gather_rows(rel: Csr, rows: IntArray) -> IntArray:
         return np.zeros(0, dtype=np.int64)
     starts = np.repeat(rel.indptr[rows], deg)
     offsets = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(deg) - deg, deg)
-    return rel.indices[starts + offsets]
+    return np.asarray(rel.indices[starts + offsets], dtype=np.int64)
 
 
 def sorted_unique(x: IntArray) -> IntArray:
@@ -191,7 +191,9 @@ class FullStateSolver:
                 new = self._pack(alive.reshape(len(rows), A * H1))
                 changed.append(rows[(new != masks[rows]).any(axis=1)])
                 masks[rows] = new
-            dirty = self._dirty(np.concatenate(changed), lambda rows: masks[rows].any(axis=1))
+            dirty = self._dirty(
+                np.concatenate(changed), lambda rows: np.asarray(masks[rows].any(axis=1))
+            )
         return allowed
 
     def _evaluate(self, k: int, masks: MaskArray, rows: IntArray) -> tuple[BoolArray, MaskArray]:
@@ -224,7 +226,7 @@ class FullStateSolver:
 
     def _unpack(self, masks: MaskArray) -> BoolArray:
         m = masks.shape[0]
-        return ((masks[:, :, None] & self.bits) != 0).reshape(m, -1)
+        return np.asarray((masks[:, :, None] & self.bits) != 0).reshape(m, -1)
 
     def _dirty(self, changed: IntArray, alive: Callable[[IntArray], BoolArray]) -> IntArray:
         """Rows with a round into a changed row that can still change."""
@@ -263,7 +265,7 @@ def inflate_unsafe(game: FactoredGame, delay: int) -> BoolArray:
     safe_col = np.zeros((unsafe.shape[0], 1), dtype=bool)
     for _ in range(delay):
         ext = np.hstack([unsafe, safe_col])  # column -1 -> padding, never unsafe
-        unsafe = ext[:, np.where(valid, succ, -1)].any(axis=2)
+        unsafe = np.asarray(ext[:, np.where(valid, succ, -1)].any(axis=2))
     return unsafe
 
 
@@ -280,11 +282,11 @@ def _factored_delay0(game: FactoredGame, unsafe: BoolArray) -> MaskArray:
     def allowed_masks() -> MaskArray:
         ext = np.hstack([win, np.ones((n_e, 1), dtype=bool)])
         # Environment state (e', o): safe, and every move of the other stays winning.
-        env_win = ~unsafe & ext[:, o_idx].all(axis=2)
+        env_win = np.asarray(~unsafe & ext[:, o_idx].all(axis=2))
         env_ext = np.vstack([env_win, np.ones((1, n_o), dtype=bool)])
         out = np.zeros((n_e, n_o), dtype=dtype)
         for a, succ in enumerate(ego):
-            legal = (succ >= 0).any(axis=1)
+            legal = np.asarray((succ >= 0).any(axis=1))
             e_idx = np.where(succ >= 0, succ, n_e)  # row n_e: padding, always winning
             ok = env_ext[e_idx].all(axis=1) & legal[:, None]
             out |= ok.astype(dtype) << dtype.type(a)

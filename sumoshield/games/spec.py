@@ -207,7 +207,7 @@ def _parameters(path: Path, kind: GameKind, table: Mapping[str, Any]) -> Any:
         if isinstance(value, bool) or not isinstance(value, want):
             raise _fail(path, key, f"a {type(default).__name__}", value)
         lo, hi = kind.bounds.get(key, (float("-inf"), float("inf")))
-        if not isinstance(value, str) and not lo <= value <= hi:
+        if isinstance(value, (int, float)) and not lo <= value <= hi:
             raise _fail(path, key, f"a {type(default).__name__} in [{lo}, {hi}]", value)
         values[key] = type(default)(value)
     return dataclasses.replace(defaults, **values)

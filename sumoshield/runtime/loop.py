@@ -22,7 +22,7 @@ from sumoshield import __version__
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec, load_spec
-from sumoshield.runtime.agent import LABELS, RecklessAgent
+from sumoshield.runtime.agent import RecklessAgent
 from sumoshield.runtime.delay import DelayedObservation, DelayInjector
 from sumoshield.runtime.traffic import KindShield, TrafficShield, Verdict
 from sumoshield.shield.artifact import cache_dir, cache_name, find_cached, save_artifact
@@ -175,7 +175,9 @@ def load_shield(spec_path: Path, info_model: InfoModel, delay: int, quiet: bool 
             file=sys.stderr,
         )
     artifact, _ = synthesize(spec, delay, info_model)
-    save_artifact(artifact, cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, delay))
+    save_artifact(
+        artifact, cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, delay)
+    )
     return Shield(artifact)
 
 
@@ -267,11 +269,11 @@ def _phantom_cells(game: SumoGame) -> tuple[int, ...]:
         x, y = positionAtShapeOffset(lane.getShape(), min(pos, lane.getLength()))
         size = max(flow.length_m, flow.width_m)
         # Anywhere across the sidewalk's width: take the nearest point to the region.
-        q = pedestrian_distance(
+        centre = pedestrian_distance(
             game.geometry.crossings[0], game.crossing_width_m, size, np.array(x), np.array(y)
         )
-        q = max(0.0, float(q) - lane.getWidth() / 2)
-        cells.add(int(p.pedestrian.cell(q)))
+        nearest = max(0.0, float(centre) - lane.getWidth() / 2)
+        cells.add(int(p.pedestrian.cell(np.array(nearest))))
     return tuple(sorted(cells))
 
 
@@ -373,7 +375,15 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
             # record
             sink.record(
                 StepRecord(
-                    steps, snap.time_s, snap, view, verdict, proposed, applied, a, tuple(step_collisions)
+                    steps,
+                    snap.time_s,
+                    snap,
+                    view,
+                    verdict,
+                    proposed,
+                    applied,
+                    a,
+                    tuple(step_collisions),
                 )
             )
             steps += 1

@@ -50,7 +50,9 @@ class ReferenceKind(KindShield):
         else:
             q = self.reference
             cp = CarParams(
-                max_distance_m=q.max_distance_m, distance_step_m=1, max_speed_mps=q.max_speed_mps,
+                max_distance_m=q.max_distance_m,
+                distance_step_m=1,
+                max_speed_mps=q.max_speed_mps,
                 flag_max_speed_mps=q.flag_max_speed_mps,
             )
             self._ego_index = _car_part(cp, with_flag=True).index
@@ -101,7 +103,9 @@ class ReferenceKind(KindShield):
         return np.where(cells == PASSED, self.sink, ego_state * self.n_other + cells)
 
 
-def reference_kind(shield: Shield, game: SumoGame, params: CarParams | PedestrianParams) -> ReferenceKind:
+def reference_kind(
+    shield: Shield, game: SumoGame, params: CarParams | PedestrianParams
+) -> ReferenceKind:
     """Bind a paper game's shield to a SUMO scenario."""
     p = game.params
     if p.vehicle is not None:
@@ -109,13 +113,24 @@ def reference_kind(shield: Shield, game: SumoGame, params: CarParams | Pedestria
         top = params.max_distance_m // params.distance_step_m
         phantoms = tuple(range(0))  # filled below, needs the index
         kind = ReferenceKind(
-            RoadUserKind.VEHICLE, shield, game, phantoms, reference=params,
-            extent_ego_m=p.ego.extent_m, extent_other_m=p.vehicle.extent_m,
+            RoadUserKind.VEHICLE,
+            shield,
+            game,
+            phantoms,
+            reference=params,
+            extent_ego_m=p.ego.extent_m,
+            extent_other_m=p.vehicle.extent_m,
         )
-        kind.phantom_cells = tuple(int(kind._adv_index[top, v, 0]) for v in range(params.max_speed_mps + 1))
+        kind.phantom_cells = tuple(
+            int(kind._adv_index[top, v, 0]) for v in range(params.max_speed_mps + 1)
+        )
         return kind
     assert isinstance(params, PedestrianParams)
     return ReferenceKind(
-        RoadUserKind.PERSON, shield, game, (params.max_pedestrian,), reference=params,
+        RoadUserKind.PERSON,
+        shield,
+        game,
+        (params.max_pedestrian,),
+        reference=params,
         extent_ego_m=p.ego.extent_m,
     )

@@ -67,7 +67,7 @@ def save_artifact(artifact: ShieldArtifact, path: Path) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, meta=blob, **artifact.arrays)
+            np.savez(fh, meta=blob, **artifact.arrays)  # type: ignore[arg-type]
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
@@ -90,7 +90,14 @@ def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArt
         with np.load(path, allow_pickle=False) as npz:
             meta = json.loads(bytes(npz["meta"]).decode())
             arrays = {name: npz[name] for name in npz.files if name != "meta"}
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as exc:
+    except (
+        OSError,
+        ValueError,
+        KeyError,
+        zipfile.BadZipFile,
+        EOFError,
+        json.JSONDecodeError,
+    ) as exc:
         raise ArtifactError(f"Shield artifact {path} is corrupt or truncated ({exc}).") from None
     if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
         raise ArtifactError(
@@ -103,7 +110,9 @@ def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArt
     for name, info in listed.items():
         arr = arrays[name]
         if list(arr.shape) != info["shape"] or arr.dtype.str != info["dtype"]:
-            raise ArtifactError(f"Shield artifact {path}: array '{name}' has the wrong shape or type.")
+            raise ArtifactError(
+                f"Shield artifact {path}: array '{name}' has the wrong shape or type."
+            )
         if _digest(arr) != info["sha256"]:
             raise ArtifactError(f"Shield artifact {path}: array '{name}' fails its checksum.")
     for key, want in (expect or {}).items():

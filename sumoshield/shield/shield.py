@@ -94,13 +94,17 @@ class Shield:
         cached = self._cache.get(key)
         if cached is None:
             cached = tuple(
-                float(self._value[fs].mean()) if len(fs := self.forward(delay, state, history, a)) else -np.inf
+                float(self._value[fs].mean())
+                if len(fs := self.forward(delay, state, history, a))
+                else -np.inf
                 for a in range(len(self.labels))
             )
             self._cache[key] = cached
         return cached
 
-    def forward(self, delay: int, state: int, history: Sequence[int], action: int) -> NDArray[np.int64]:
+    def forward(
+        self, delay: int, state: int, history: Sequence[int], action: int
+    ) -> NDArray[np.int64]:
         """The states the game may be in one round after ``action`` is applied."""
         if self.info_model is InfoModel.FULL_STATE:
             return forward_set(self._rounds, state, [*history, action])
@@ -108,12 +112,13 @@ class Shield:
         es = self._ego[action][e]
         es = es[es >= 0]
         os_ = self._reach(o, delay + 1)
-        return (es[:, None].astype(np.int64) * self.n_other_states + os_[None, :]).reshape(-1)
+        states = es[:, None].astype(np.int64) * self.n_other_states + os_[None, :]
+        return np.asarray(states.reshape(-1), dtype=np.int64)
 
     def _reach(self, o: int, rounds: int) -> NDArray[np.int64]:
         """The other's states ``rounds`` moves after ``o`` (cached)."""
         key = (o, rounds)
-        found = self._reach_cache.get(key)
+        found: NDArray[np.int64] | None = self._reach_cache.get(key)
         if found is None:
             found = np.array([o], dtype=np.int64)
             for _ in range(rounds):

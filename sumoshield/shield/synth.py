@@ -41,7 +41,9 @@ class SynthesisReport:
 
 
 def physical_memory_bytes() -> int:
-    return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    pages: int = os.sysconf("SC_PHYS_PAGES")
+    size: int = os.sysconf("SC_PAGE_SIZE")
+    return pages * size
 
 
 def default_max_memory_bytes() -> int:
@@ -59,12 +61,12 @@ def estimate_full_state_bytes(
     booleans and mask table of the last delay, and one chunk of the solver's
     working arrays.
     """
-    isz = mask_dtype(n_labels).itemsize
+    isz = int(mask_dtype(n_labels).itemsize)
     game = 400 * n_states + 4 * 8 * n_ctrl * n_labels * round_width
     kept = sum(n_ctrl * n_labels**d * isz for d in range(max_delay + 1))
     last = n_ctrl * n_labels**max_delay
     work = last + (last // n_labels) * isz + CHUNK_ENTRIES * (2 + 4 * isz)
-    return game + kept + work
+    return int(game + kept + work)
 
 
 def estimate_ego_exact_bytes(n_pairs: int, n_labels: int, max_delay: int, width: int) -> int:

@@ -76,7 +76,9 @@ def crossing_width_m(scenario: Scenario, crossing: CrossingConflict) -> float:
     """Width of the crossing lane, read from the network."""
     import sumolib
 
-    net = sumolib.net.readNet(str(scenario.network), withInternal=True, withPedestrianConnections=True)
+    net = sumolib.net.readNet(
+        str(scenario.network), withInternal=True, withPedestrianConnections=True
+    )
     return float(net.getLane(crossing.crossing_lane_id).getWidth())
 
 
@@ -204,7 +206,9 @@ def fingerprint(game: str, p: SumoShieldParams, spec_dir: Path) -> dict[str, Any
     return dataclasses.asdict(resolve(game, p, spec_dir).params)
 
 
-def check_matches(spec_name: str, built_for: LongitudinalParams, needed: LongitudinalParams) -> None:
+def check_matches(
+    spec_name: str, built_for: LongitudinalParams, needed: LongitudinalParams
+) -> None:
     """Fail if a shield was derived for other physical parameters than a scenario's."""
     a, b = _flatten(dataclasses.asdict(built_for)), _flatten(dataclasses.asdict(needed))
     for key in sorted(set(a) | set(b)):

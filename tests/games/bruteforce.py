@@ -53,10 +53,7 @@ def full_state(game: Game, k: int) -> dict[Knowledge, frozenset[int]]:
         )
 
     region = {
-        (s, h)
-        for s in range(game.n_ctrl)
-        for h in product(labels, repeat=k)
-        if safe[(s, h[0])]
+        (s, h) for s in range(game.n_ctrl) for h in product(labels, repeat=k) if safe[(s, h[0])]
     }
     while True:
         new = {q for q in region if allowed(q, region)}

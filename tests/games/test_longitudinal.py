@@ -16,12 +16,19 @@ from sumoshield.games.longitudinal import (
 
 TIMING = Timing(0.1, 0.5)
 AXIS = VehicleAxis(
-    extent_m=15.7, max_distance_m=60.0, distance_step_m=2.0, max_speed_mps=16.7,
-    speed_step_mps=1.0, accel_mps2=2.6, decel_mps2=9.0,
+    extent_m=15.7,
+    max_distance_m=60.0,
+    distance_step_m=2.0,
+    max_speed_mps=16.7,
+    speed_step_mps=1.0,
+    accel_mps2=2.6,
+    decel_mps2=9.0,
 )
 
 
-def _simulate(d: np.ndarray, v: np.ndarray, accels: np.ndarray, axis: VehicleAxis) -> tuple[np.ndarray, np.ndarray]:
+def _simulate(
+    d: np.ndarray, v: np.ndarray, accels: np.ndarray, axis: VehicleAxis
+) -> tuple[np.ndarray, np.ndarray]:
     """SUMO's Euler update with a per-step acceleration, speeds clipped."""
     for a in accels.T:
         v = np.clip(v + a * TIMING.step_s, 0.0, axis.max_speed_mps)
@@ -55,7 +62,7 @@ def test_braking_from_standstill_stays_put() -> None:
     for k in range(AXIS.n_d):
         stopped = k * AXIS.n_v
         assert list(moves.row(stopped)) == [stopped]
-    assert STOP_MPS < 4.5 * TIMING.step_s
+    assert 4.5 * TIMING.step_s > STOP_MPS
 
 
 def test_occupancy_covers_collisions_between_decisions() -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from itertools import product
+from itertools import pairwise, product
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +20,9 @@ from tests.games.strategies import factored_games, games
 LAYOUTS = Path(__file__).resolve().parents[2] / "shields" / "layouts"
 
 
-def as_dict(game: Game, strategy: DelayedStrategy) -> dict[tuple[int, tuple[int, ...]], frozenset[int]]:
+def as_dict(
+    game: Game, strategy: DelayedStrategy
+) -> dict[tuple[int, tuple[int, ...]], frozenset[int]]:
     """The fast solver's allowed sets, keyed like the brute-force solver's."""
     A, k = game.n_labels, strategy.delay
     out = {}
@@ -132,7 +134,7 @@ def test_allowed_actions_keep_the_play_winning(build: object) -> None:
 
 def test_ego_exact_car_shrinks_with_delay() -> None:
     counts = [s.winning for s in solve_ego_exact(car_factored(), 4)]
-    assert all(a > b for a, b in zip(counts, counts[1:], strict=False))
+    assert all(a > b for a, b in pairwise(counts))
 
 
 @settings(max_examples=60, deadline=None)

@@ -51,7 +51,10 @@ def test_unshielded_reckless_ego_collides() -> None:
 
 def test_full_state_model_is_safe_too() -> None:
     for seed in range(2):
-        r = run(RunConfig(short("crosswalk", 90.0, seed=seed), info_model=InfoModel.FULL_STATE), quiet=True)
+        r = run(
+            RunConfig(short("crosswalk", 90.0, seed=seed), info_model=InfoModel.FULL_STATE),
+            quiet=True,
+        )
         assert (r.collisions, r.empty_allowed_steps) == (0, 0)
 
 
@@ -66,7 +69,9 @@ def test_lost_messages_are_counted_and_stay_safe() -> None:
 
 def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
     sc = short("intersection", delay=3)
-    with pytest.raises(ConfigError, match=re.escape("above the shield's bound 1; pass --allow-unsound")):
+    with pytest.raises(
+        ConfigError, match=re.escape("above the shield's bound 1; pass --allow-unsound")
+    ):
         run(RunConfig(sc, shield_delay=1), quiet=True)
     r = run(RunConfig(sc, shield_delay=1, allow_unsound=True), quiet=True)
     assert r.shield_delay == 1 and r.delay == 3
@@ -75,7 +80,9 @@ def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
 def test_shield_built_for_other_parameters_is_refused() -> None:
     sc = short("intersection")
     faster = tuple(dataclasses.replace(f, speed_factor_max=1.5) for f in sc.flows)
-    with pytest.raises(ConfigError, match=re.escape("'vehicle.max_speed_mps' parameter of shield spec")):
+    with pytest.raises(
+        ConfigError, match=re.escape("'vehicle.max_speed_mps' parameter of shield spec")
+    ):
         run(RunConfig(dataclasses.replace(sc, flows=faster)), quiet=True)
 
 
@@ -88,7 +95,10 @@ def test_a_game_spec_that_is_not_a_sumo_shield_is_refused() -> None:
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "sumoshield.cli", *args],
-        capture_output=True, text=True, cwd=REPO, check=False,
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=False,
     )
 
 
@@ -97,9 +107,20 @@ def test_run_json_is_the_only_stdout() -> None:
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
     for key in (
-        "scenario", "delay", "seed", "shielded", "info_model", "steps", "collisions",
-        "interventions", "empty_allowed_steps", "stale_observation_steps",
-        "ego_travel_time_s", "min_distance_m", "wall_s", "shield_decide_us_mean",
+        "scenario",
+        "delay",
+        "seed",
+        "shielded",
+        "info_model",
+        "steps",
+        "collisions",
+        "interventions",
+        "empty_allowed_steps",
+        "stale_observation_steps",
+        "ego_travel_time_s",
+        "min_distance_m",
+        "wall_s",
+        "shield_decide_us_mean",
     ):
         assert key in result
     assert (result["scenario"], result["delay"], result["seed"]) == ("crosswalk", 2, 1)
@@ -113,7 +134,9 @@ def test_run_json_is_the_only_stdout() -> None:
         (("run", "--delay", "3", "--shield-delay", "1"), "--allow-unsound"),
     ],
 )
-def test_bad_run_input_is_one_line_and_exit_2(args: tuple[str, ...], needle: str, tmp_path: Path) -> None:
+def test_bad_run_input_is_one_line_and_exit_2(
+    args: tuple[str, ...], needle: str, tmp_path: Path
+) -> None:
     proc = cli(*args)
     assert proc.returncode == 2
     assert proc.stdout == ""

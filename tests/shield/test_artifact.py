@@ -75,5 +75,7 @@ def test_cache_lookup_picks_smallest_cover(tmp_path: Path, monkeypatch: pytest.M
     monkeypatch.setenv("SUMOSHIELD_CACHE", str(tmp_path))
     for k in (1, 3, 5):
         (tmp_path / f"g-{'a' * 16}-full-state-k{k}.npz").touch()
-    assert find_cached("g", "a" * 64, "full-state", 2) == tmp_path / f"g-{'a' * 16}-full-state-k3.npz"
+    assert (
+        find_cached("g", "a" * 64, "full-state", 2) == tmp_path / f"g-{'a' * 16}-full-state-k3.npz"
+    )
     assert find_cached("g", "a" * 64, "full-state", 6) is None

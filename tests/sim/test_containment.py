@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from sumoshield.games.spec import load_spec
-from sumoshield.sim.scenario import RoadUserKind, load_scenario
+from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.shields import SumoGame, bind, pedestrian_distance
 from sumoshield.sim.snapshot import RoadUser
@@ -97,9 +97,7 @@ def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple
 
 @pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
 def test_intersection_abstraction_contains_sumo(others: OthersMode) -> None:
-    transitions, collisions, _ = _check(
-        "intersection", "sumo-intersection.toml", others, range(4)
-    )
+    transitions, collisions, _ = _check("intersection", "sumo-intersection.toml", others, range(4))
     assert transitions > 2000
     if others is OthersMode.SUMO:
         assert collisions > 0  # the random ego does collide, and each one was unsafe
@@ -107,5 +105,5 @@ def test_intersection_abstraction_contains_sumo(others: OthersMode) -> None:
 
 @pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
 def test_crosswalk_abstraction_contains_sumo(others: OthersMode) -> None:
-    transitions, collisions, _ = _check("crosswalk", "sumo-crosswalk.toml", others, range(4))
+    transitions, _, _ = _check("crosswalk", "sumo-crosswalk.toml", others, range(4))
     assert transitions > 500
