@@ -233,7 +233,7 @@ class FullStateSolver:
         if len(changed) == 0:
             return changed
         self._dirty_calls += 1
-        if self._pred is None and self._dirty_calls <= 8:
+        if self._pred is None and self._dirty_calls <= 32:
             # Few iterations are the rule (the bound from delay k-1 is tight), and
             # one scan of the successor matrix is cheaper than building predecessors.
             flag = np.zeros(self.n + 1, dtype=bool)

@@ -164,7 +164,10 @@ class ShieldSpec:
         The paper's intersection keeps the reference's joint sink here, so that
         its counts are the reference's; other factored games get a sink per part.
         """
-        game = self.build()
+        return self.flatten(self.build())
+
+    def flatten(self, game: Game | FactoredGame) -> Game:
+        """:meth:`build_flat` for an already built game."""
         if isinstance(game, FactoredGame):
             return game.product(joint_sink=self.game == "paper-intersection")
         return game

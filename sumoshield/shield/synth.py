@@ -156,7 +156,7 @@ def _full_state(
             limit,
             what,
         )
-    game = spec.build_flat()
+    game = spec.flatten(built)
     width = max(int(r.degree.max()) for r in game.ego) * int(game.env.degree.max())
     _check_memory(
         estimate_full_state_bytes(game.n_ctrl, game.n_states, game.n_labels, solve_to, width),
