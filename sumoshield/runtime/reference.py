@@ -26,7 +26,7 @@ from sumoshield.games.paper import CarParams, PedestrianParams, _car_part
 from sumoshield.runtime.traffic import KindShield
 from sumoshield.shield.shield import Shield
 from sumoshield.sim.scenario import RoadUserKind
-from sumoshield.sim.shields import SumoGame, pedestrian_distance
+from sumoshield.sim.shields import SumoGame
 from sumoshield.sim.snapshot import RoadUser
 
 PASSED = -1
@@ -88,13 +88,7 @@ class ReferenceKind(KindShield):
             vv = np.clip(np.round(v), 0, p.max_speed_mps).astype(np.int64)
             cells = self._adv_index[dd // p.distance_step_m, vv, 0]
             return np.where(d < -self.extent_other_m, PASSED, cells)
-        q = pedestrian_distance(
-            self.game.geometry.crossings[0],
-            self.game.crossing_width_m,
-            np.array([u.length_m for u in users]),
-            np.array([u.x_m for u in users]),
-            np.array([u.y_m for u in users]),
-        )
+        q = self.game.pedestrian_q(users)
         return np.clip(np.round(q), 0, self.reference.max_pedestrian).astype(np.int64)
 
     def state_index(self, ego_state: int, cells: IntArray) -> IntArray:

@@ -35,7 +35,7 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.delay import DelayedObservation
 from sumoshield.shield.shield import Shield
 from sumoshield.sim.scenario import RoadUserKind
-from sumoshield.sim.shields import SumoGame, pedestrian_distance
+from sumoshield.sim.shields import SumoGame
 from sumoshield.sim.snapshot import RoadUser
 
 
@@ -86,22 +86,7 @@ class KindShield:
 
     def other_cells(self, users: list[RoadUser]) -> IntArray:
         """Cells of many road users of this kind at once."""
-        p = self.params
-        if not users:
-            return np.zeros(0, dtype=np.int64)
-        if p.vehicle is not None:
-            d = np.array([u.dist_to_zone_m for u in users])
-            v = np.array([u.speed_mps for u in users])
-            return p.vehicle.cell(d, v)
-        assert p.pedestrian is not None
-        q = pedestrian_distance(
-            self.game.geometry.crossings[0],
-            self.game.crossing_width_m,
-            np.array([u.length_m for u in users]),
-            np.array([u.x_m for u in users]),
-            np.array([u.y_m for u in users]),
-        )
-        return p.pedestrian.cell(q)
+        return self.game.other_cells(users)
 
     def allowed_many(
         self, delay: int, ego_state: int, history: tuple[int, ...], cells: IntArray

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,7 @@ import numpy as np
 
 from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
+from sumoshield.games.game import IntArray
 from sumoshield.games.longitudinal import (
     LongitudinalParams,
     PedestrianAxis,
@@ -42,6 +44,7 @@ from sumoshield.games.longitudinal import (
 )
 from sumoshield.sim.geometry import ConflictGeometry, CrossingConflict, conflict_geometry
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
+from sumoshield.sim.snapshot import RoadUser
 
 EGO_LABELS = ("D", "S", "A")
 """Brake, keep, accelerate; also the tie-break order of corrective actions."""
@@ -158,6 +161,28 @@ class SumoGame:
 
     def game(self, name: str) -> FactoredGame:
         return longitudinal_game(name, self.params)
+
+    def pedestrian_q(self, users: Sequence[RoadUser]) -> np.ndarray:
+        """Pedestrians' planar distances to the conflict region."""
+        return pedestrian_distance(
+            self.geometry.crossings[0],
+            self.crossing_width_m,
+            np.array([u.length_m for u in users]),
+            np.array([u.x_m for u in users]),
+            np.array([u.y_m for u in users]),
+        )
+
+    def other_cells(self, users: Sequence[RoadUser]) -> IntArray:
+        """The other part's cells of many road users of this game's kind."""
+        if not users:
+            return np.zeros(0, dtype=np.int64)
+        p = self.params
+        if p.vehicle is not None:
+            d = np.array([u.dist_to_zone_m for u in users])
+            v = np.array([u.speed_mps for u in users])
+            return p.vehicle.cell(d, v)
+        assert p.pedestrian is not None
+        return p.pedestrian.cell(self.pedestrian_q(users))
 
 
 def resolve(game: str, p: SumoShieldParams, spec_dir: Path) -> SumoGame:

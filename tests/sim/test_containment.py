@@ -19,7 +19,7 @@ import pytest
 from sumoshield.games.spec import load_spec
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from sumoshield.sim.shields import SumoGame, bind, pedestrian_distance
+from sumoshield.sim.shields import SumoGame, bind
 from sumoshield.sim.snapshot import RoadUser
 from tests.conftest import REPO
 
@@ -27,24 +27,7 @@ ACCEL_LABELS = ("D", "S", "A")
 
 
 def _cells(sg: SumoGame, users: tuple[RoadUser, ...]) -> dict[str, int]:
-    p = sg.params
-    if not users:
-        return {}
-    if p.vehicle is not None:
-        d = np.array([u.dist_to_zone_m for u in users])
-        v = np.array([u.speed_mps for u in users])
-        cells = p.vehicle.cell(d, v)
-    else:
-        assert p.pedestrian is not None
-        q = pedestrian_distance(
-            sg.geometry.crossings[0],
-            sg.crossing_width_m,
-            np.array([u.length_m for u in users]),
-            np.array([u.x_m for u in users]),
-            np.array([u.y_m for u in users]),
-        )
-        cells = p.pedestrian.cell(q)
-    return {u.id: int(c) for u, c in zip(users, cells, strict=True)}
+    return {u.id: int(c) for u, c in zip(users, sg.other_cells(users), strict=True)}
 
 
 def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple[int, int, int]:
