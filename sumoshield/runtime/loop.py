@@ -302,7 +302,7 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
                 f"Shield spec {spec_path.name} covers {ks[0].kind.value}s, but scenario "
                 f"{sc.source.name} has {', '.join(sorted(x.value for x in kinds))} flows."
             )
-        traffic = TrafficShield(ks, shield_delay, config.info_model)
+        traffic = TrafficShield(ks, shield_delay, config.info_model, trust_stale=k > shield_delay)
     agent = RecklessAgent(sc.ego.target_speed_mps)
     injector = DelayInjector(k, sc.delay_mode, sc.drop_probability, seed=sc.seed + 7919)
     accel = {0: -sc.ego.decel_mps2, 1: 0.0, 2: sc.ego.accel_mps2}

@@ -122,9 +122,25 @@ class KindShield:
 class TrafficShield:
     """Decides the ego's action from the delayed view of every road user."""
 
-    def __init__(self, kinds: list[KindShield], delay_steps: int, info_model: InfoModel) -> None:
+    def __init__(
+        self,
+        kinds: list[KindShield],
+        delay_steps: int,
+        info_model: InfoModel,
+        trust_stale: bool = False,
+    ) -> None:
+        """
+        Args:
+            kinds: One shield per kind of road user.
+            delay_steps: The shield's delay bound ``k``.
+            info_model: Ego-exact or full state.
+            trust_stale: Treat observations older than the bound as if they were
+                ``k`` steps old (what an unsound shield under a larger delay does;
+                only with ``--allow-unsound``). Otherwise they fail closed.
+        """
         self.kinds = {k.kind: k for k in kinds}
         self.k = delay_steps
+        self.trust_stale = trust_stale
         self.info_model = info_model
         self.labels = kinds[0].shield.labels
         self.full_mask = (1 << len(self.labels)) - 1
@@ -152,6 +168,8 @@ class TrafficShield:
             if self.info_model is InfoModel.FULL_STATE:
                 limit = min(limit, len(self._ego_cells) - 1)
             ages = np.array([obs.age for obs in users], dtype=np.int64)
+            if self.trust_stale:
+                ages = np.minimum(ages, self.k)
             if np.any(ages > limit):
                 mask = 0  # no sound strategy for an observation this old: fail closed
             cells = ks.other_cells([obs.user for obs in users])
