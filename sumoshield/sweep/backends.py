@@ -31,10 +31,10 @@ class Backend(Protocol):
 class LocalBackend:
     """A process pool with the spawn start method (one libsumo per process).
 
-    At most ``workers`` tasks are in flight, so when a worker dies (SUMO crash,
-    out-of-memory kill: :class:`BrokenProcessPool`) the suspects are exactly the
-    runs that were running. The pool is recreated and each suspect is rerun alone;
-    one that kills its worker again is recorded as failed, the others finish.
+    At most two tasks per worker are in flight. When a worker dies (SUMO crash,
+    out-of-memory kill: :class:`BrokenProcessPool`), every in-flight task is a
+    suspect: the pool is recreated and each suspect is rerun alone; one that kills
+    its worker again is recorded as failed, the others finish normally.
 
     Args:
         workers: Worker processes.
@@ -46,6 +46,9 @@ class LocalBackend:
             raise SumoShieldError(f"--workers must be at least 1, got {workers}.")
         self.workers = workers
         self.task_fn = task_fn
+        # A second task per worker waits in the pool's queue, so a worker never
+        # idles while the parent stores a row (runs can take well under 0.1 s).
+        self.prefetch = 2 * workers
         self.pools_created = 0
 
     def _pool(self) -> ProcessPoolExecutor:
@@ -75,7 +78,7 @@ class LocalBackend:
                         row = failed_row(task, f"{type(exc).__name__}: {exc}")
                     yield task, row
                     continue
-                while pending and len(inflight) < self.workers:
+                while pending and len(inflight) < self.prefetch:
                     task = pending.popleft()
                     inflight[pool.submit(self.task_fn, task)] = task
                 done, _ = wait(inflight, return_when=FIRST_COMPLETED)

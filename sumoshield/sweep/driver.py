@@ -8,7 +8,7 @@ stores each row the moment its run finishes, and writes the summary at the end.
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
@@ -119,6 +119,7 @@ def run_sweep(
     record_interventions: bool = False,
     progress: bool = True,
     stream: TextIO | None = None,
+    points: Sequence[GridPoint] | None = None,
 ) -> SweepOutcome:
     """Run every grid point not yet done in ``out_dir`` and summarise the sweep.
 
@@ -134,6 +135,7 @@ def run_sweep(
             intervened or collided, named by its grid coordinates.
         progress: Draw the progress bar.
         stream: Where progress and notes go (stderr).
+        points: Run only these grid points (default: the whole grid).
     """
     import time
 
@@ -144,7 +146,7 @@ def run_sweep(
     err = stream or sys.stderr
     store = ResultStore(out_dir)
     store.open()
-    points = config.points()
+    points = list(config.points() if points is None else points)
     done = store.done_keys()
     todo = [p for p in points if p.key not in done]
     recording_dir = None

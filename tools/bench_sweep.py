@@ -1,0 +1,114 @@
+"""Time a sweep on the local pool (1 and 2 workers) and on Dask (2 local workers).
+
+Usage::
+
+    uv run python tools/bench_sweep.py [SWEEP.toml] [--subset N] [--cold-cache]
+        [--workers 1,2] [--no-dask]
+
+Prints, per backend and worker count, the wall time of the runs (from starting
+the pool to the last stored row, so pool and cluster start-up are included) and
+runs per second; the speed-up of 2 workers over 1 and of Dask against the local
+pool at the same worker count; whether every backend gave the same per-run
+results (all fields except wall_s and shield_decide_us_mean); the time to
+prepare the shields (synthesis with ``--cold-cache``, else loading from the
+cache) and the summary table. ``--subset N`` runs every k-th grid point only
+(N of them), keeping the grid's order.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd  # type: ignore[import-untyped]
+
+from sumoshield.sweep.backends import Backend, DaskBackend, LocalBackend
+from sumoshield.sweep.config import GridPoint, load_sweep
+from sumoshield.sweep.driver import SweepOutcome, build_tasks, prepare_shields, run_sweep
+from sumoshield.sweep.summary import format_table
+
+REPO = Path(__file__).resolve().parents[1]
+VOLATILE = ["wall_s", "shield_decide_us_mean", "recording"]
+
+
+def subset(points: list[GridPoint], n: int) -> list[GridPoint]:
+    """Every k-th grid point, n of them, in the grid's order."""
+    return points[:: max(1, len(points) // n)][:n]
+
+
+def _comparable(rows: pd.DataFrame) -> pd.DataFrame:
+    out = rows.drop(columns=VOLATILE).sort_values("key").reset_index(drop=True)
+    numeric = out.select_dtypes("number").columns
+    return out.astype(dict.fromkeys(numeric, "float64"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print what it measured."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    default = REPO / "scenarios" / "sweep-delay-density.toml"
+    parser.add_argument("sweep", nargs="?", default=str(default))
+    parser.add_argument("--subset", type=int, help="run only N grid points (every k-th)")
+    parser.add_argument("--workers", default="1,2", help="local worker counts (default 1,2)")
+    parser.add_argument("--no-dask", action="store_true", help="skip the Dask backend")
+    parser.add_argument(
+        "--cold-cache",
+        action="store_true",
+        help="synthesise every shield into a fresh cache first (timed)",
+    )
+    args = parser.parse_args(argv)
+
+    config = load_sweep(args.sweep)
+    points = subset(config.points(), args.subset) if args.subset else config.points()
+    n = len(points)
+    tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
+    if args.cold_cache:
+        os.environ["SUMOSHIELD_CACHE"] = str(tmp / "shield-cache")
+    print(
+        f"sweep {Path(args.sweep).name}: {n} runs"
+        + (f" (subset of {len(config.points())})" if args.subset else "")
+        + f", {os.cpu_count()} CPUs"
+    )
+    t = time.perf_counter()
+    prepared = prepare_shields(build_tasks(config, points, None))
+    what = "synthesised" if args.cold_cache else "found in the cache and loaded"
+    print(f"shields ({len(prepared)}) {what} in {time.perf_counter() - t:.1f} s")
+
+    backends: list[tuple[str, int, Backend]] = [
+        ("local", int(w), LocalBackend(int(w))) for w in args.workers.split(",")
+    ]
+    if not args.no_dask:
+        try:
+            backends.append(("dask", 2, DaskBackend(2)))
+        except Exception as exc:
+            print(f"dask: skipped ({exc})")
+    results: dict[tuple[str, int], SweepOutcome] = {}
+    for name, workers, backend in backends:
+        out = tmp / f"{name}-{workers}"
+        outcome = run_sweep(config, out, backend, progress=sys.stderr.isatty(), points=points)
+        results[(name, workers)] = outcome
+        print(
+            f"{name:5s} {workers} worker(s): {outcome.ran} runs in {outcome.wall_s:7.1f} s = "
+            f"{outcome.ran / outcome.wall_s:6.2f} runs/s, {outcome.failed} failed"
+        )
+
+    rate = {k: o.ran / o.wall_s for k, o in results.items()}
+    if ("local", 1) in rate and ("local", 2) in rate:
+        print(f"2 workers / 1 worker (local): {rate[('local', 2)] / rate[('local', 1)]:.2f}x")
+    if ("dask", 2) in rate and ("local", 2) in rate:
+        print(f"dask / local at 2 workers: {rate[('dask', 2)] / rate[('local', 2)]:.2f}x")
+    ref_key = next(iter(results))
+    ref = _comparable(results[ref_key].rows)
+    same = all(_comparable(o.rows).equals(ref) for o in results.values())
+    print(f"identical per-run results on every backend and worker count: {'yes' if same else 'NO'}")
+    print()
+    print(format_table(results[ref_key].summary))
+    print(f"\n(outputs in {tmp})")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
