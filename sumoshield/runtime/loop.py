@@ -165,9 +165,8 @@ def load_shield(spec_path: Path, info_model: InfoModel, delay: int, quiet: bool 
 
     spec = _spec(spec_path)
     found = find_cached(spec.game, spec.spec_hash, info_model.value, delay)
-    expect = {"spec_hash": spec.spec_hash, "info_model": info_model.value}
     if found is not None:
-        return Shield.load(found, expect)
+        return _load_file(found, spec.spec_hash, info_model)
     if not quiet:
         print(
             f"sumoshield: synthesising {spec.path.name} ({info_model.value}, delays 0..{delay}) "
@@ -179,6 +178,12 @@ def load_shield(spec_path: Path, info_model: InfoModel, delay: int, quiet: bool 
         artifact, cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, delay)
     )
     return Shield(artifact)
+
+
+@functools.lru_cache(maxsize=2)
+def _load_file(path: Path, spec_hash: str, info_model: InfoModel) -> Shield:
+    """One artifact file loaded once, whatever delay the runs using it need."""
+    return Shield.load(path, {"spec_hash": spec_hash, "info_model": info_model.value})
 
 
 def _kind_shield(
