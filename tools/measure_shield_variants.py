@@ -27,7 +27,7 @@ from sumoshield.runtime.loop import RunConfig, load_shield, run
 from sumoshield.sim.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
-DENSITIES = {"intersection": (600.0, 900.0), "crosswalk": (150.0, 300.0)}
+DENSITIES = {"intersection": (450.0, 900.0), "crosswalk": (150.0, 450.0)}
 REFERENCE = {
     "intersection": REPO / "shields" / "paper-intersection.toml",
     "crosswalk": REPO / "shields" / "paper-crosswalk.toml",

@@ -36,9 +36,14 @@ excludes collisions at every instant, not just at the samples.
 **Pedestrians.** A pedestrian's state is ``q``, its planar distance to the
 conflict region (where it would overlap the ego's lane on the crossing). It
 can stop, turn and run at any moment, so only its top speed ``u`` matters:
-``q`` changes by at most ``u·T`` per period (distance to a set is 1-Lipschitz).
+``q`` changes by at most ``u·T`` per period (distance to a set is 1-Lipschitz),
+plus ``jump_m`` within ``jump_within_m`` of the region: SUMO's striping model
+repositions a pedestrian when it passes between a walking area and the crossing
+(``tools/measure_pedestrian_jumps.py``: at most 1.78 m of change in ``q`` per
+period over 100 seeds, against 1.13 m of walking at the top speed, and only
+within 3 m of the region).
 Cells are a grid in ``q`` from 0, the last open above. A pedestrian cell is
-occupying when ``q_lo <= u·T``.
+occupying when ``q_lo <= u·T + jump_m``.
 """
 
 from __future__ import annotations
@@ -50,6 +55,10 @@ import numpy as np
 
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import BoolArray, Csr, IntArray
+
+ABSTRACTION_VERSION = 4
+"""Bumped whenever the abstraction below changes: it is part of every SUMO shield's
+spec hash, so that cached artifacts built by an older abstraction are not reused."""
 
 EPS = 1e-6
 """Slack on every cell boundary test: a value on a boundary counts for both cells."""
@@ -127,7 +136,7 @@ class VehicleAxis:
         j = np.tile(np.arange(self.n_v), self.n_d)
         d_lo = -self.extent_m + k * self.distance_step_m
         d_hi = np.where(k == self.n_d - 1, np.inf, d_lo + self.distance_step_m)
-        v_lo = np.where(j <= 1, 0.0, (j - 1) * self.speed_step_mps)
+        v_lo = np.where(j == 0, 0.0, np.where(j == 1, STOP_MPS, (j - 1) * self.speed_step_mps))
         v_hi = np.where(j == 0, STOP_MPS, np.minimum(j * self.speed_step_mps, self.max_speed_mps))
         return d_lo, d_hi, v_lo.astype(np.float64), v_hi
 
@@ -172,6 +181,23 @@ class PedestrianAxis:
     max_distance_m: float
     distance_step_m: float
     max_speed_mps: float
+    jump_m: float = 0.0
+    jump_within_m: float = math.inf
+
+    def reach(self, timing: Timing) -> float:
+        """The farthest a pedestrian's ``q`` changes in one period (near the region)."""
+        return self.max_speed_mps * timing.period_s + self.jump_m
+
+    def steps(self, timing: Timing) -> np.ndarray:
+        """Per cell, the largest change of ``q`` in one period.
+
+        Jumps happen only within ``jump_within_m`` of the region; a cell gets the
+        jump allowance if a pedestrian in it can be there at either end of the period.
+        """
+        lo, _ = self.bounds()
+        walk = self.max_speed_mps * timing.period_s
+        near = lo < self.jump_within_m + self.reach(timing)
+        return np.where(near, self.reach(timing), walk)
 
     @property
     def n_states(self) -> int:
@@ -190,11 +216,11 @@ class PedestrianAxis:
 
     def occupying(self, timing: Timing) -> BoolArray:
         lo, _ = self.bounds()
-        return lo <= self.max_speed_mps * timing.period_s + EPS
+        return lo <= self.reach(timing) + EPS
 
     def moves(self, timing: Timing) -> Csr:
         lo, hi = self.bounds()
-        step = self.max_speed_mps * timing.period_s
+        step = self.steps(timing)
         k_lo = np.floor(np.maximum(lo - step, 0.0) / self.distance_step_m - EPS)
         k_hi = np.floor(np.minimum(hi + step, 1e9) / self.distance_step_m + EPS)
         k_lo = np.clip(k_lo, 0, self.n_states - 1).astype(np.int64)

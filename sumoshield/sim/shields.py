@@ -14,7 +14,10 @@ everything physical comes from the scenario and the network geometry:
   ``maxSpeed``), their largest acceleration and their emergency deceleration
   (the most any SUMO driver, or the stress driver, can brake);
 * pedestrians: their top speed times ``pedestrian_speed_margin`` (SUMO's striping
-  model adds lateral moves between stripes and around walking areas), and the
+  model adds lateral moves between stripes and around walking areas) plus a
+  repositioning of up to ``pedestrian_jump_m`` per period (SUMO moves a pedestrian
+  abruptly between a walking area and the crossing; the stress-mode containment
+  test caught it, ``tools/measure_pedestrian_jumps.py`` measures it), and the
   planar distance to the conflict region on the crossing.
 
 :mod:`sumoshield.games.longitudinal` states why the resulting game is an
@@ -36,6 +39,7 @@ from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import IntArray
 from sumoshield.games.longitudinal import (
+    ABSTRACTION_VERSION,
     LongitudinalParams,
     PedestrianAxis,
     Timing,
@@ -62,6 +66,8 @@ class SumoShieldParams:
     pedestrian_max_distance_m: float = 30.0
     pedestrian_distance_step_m: float = 0.5
     pedestrian_speed_margin: float = 1.25
+    pedestrian_jump_m: float = 1.0
+    pedestrian_jump_within_m: float = 6.0
 
 
 SUMO_BOUNDS = {
@@ -72,6 +78,8 @@ SUMO_BOUNDS = {
     "pedestrian_max_distance_m": (1.0, 200.0),
     "pedestrian_distance_step_m": (0.05, 10.0),
     "pedestrian_speed_margin": (1.0, 3.0),
+    "pedestrian_jump_m": (0.0, 10.0),
+    "pedestrian_jump_within_m": (0.0, 1000.0),
 }
 
 
@@ -96,14 +104,16 @@ def derive(
         raise ConfigError(
             f"Scenario {scenario.source.name} has no {kind.value} flows to derive a shield from."
         )
-    if p.speed_step_mps > ego.decel_mps2 * scenario.decision_period_s:
-        # Braking from the lowest moving speed cell must reach the stopped cell in
-        # one period, or the abstract ego could creep forward forever.
+    step_max = min(ego.decel_mps2, ego.accel_mps2) * scenario.decision_period_s
+    if p.speed_step_mps > step_max:
+        # Braking from the lowest moving speed cell must reach the stopped cell, and
+        # accelerating must leave a speed cell, within one period: otherwise the
+        # abstract ego may creep forward or crawl forever, and the shield, planning
+        # for that, would hardly ever let it pass. (Not a soundness condition.)
         raise ConfigError(
             f"The 'speed_step_mps' parameter of the shield spec for scenario "
-            f"{scenario.source.name} must be a float in (0, "
-            f"{ego.decel_mps2 * scenario.decision_period_s:g}] (ego braking over one "
-            f"decision period). Got {p.speed_step_mps!r} instead."
+            f"{scenario.source.name} must be a float in (0, {step_max:g}] (the ego's "
+            f"speed change over one decision period). Got {p.speed_step_mps!r} instead."
         )
     # The ego's distance is measured to the hull of all its zones (as snapshots do).
     ego_axis = VehicleAxis(
@@ -136,6 +146,8 @@ def derive(
         max_distance_m=p.pedestrian_max_distance_m,
         distance_step_m=p.pedestrian_distance_step_m,
         max_speed_mps=_up(max(f.top_speed_mps for f in flows) * p.pedestrian_speed_margin),
+        jump_m=p.pedestrian_jump_m,
+        jump_within_m=p.pedestrian_jump_within_m,
     )
     return LongitudinalParams(timing, ego_axis, accel, pedestrian=pedestrian)
 
@@ -227,8 +239,10 @@ def build(game: str, p: SumoShieldParams, spec_dir: Path) -> FactoredGame:
 
 
 def fingerprint(game: str, p: SumoShieldParams, spec_dir: Path) -> dict[str, Any]:
-    """The derived physical parameters: part of the spec hash."""
-    return dataclasses.asdict(resolve(game, p, spec_dir).params)
+    """The derived physical parameters and the abstraction's version: part of the spec hash."""
+    derived = dataclasses.asdict(resolve(game, p, spec_dir).params)
+    derived["abstraction_version"] = ABSTRACTION_VERSION
+    return derived
 
 
 def check_matches(

@@ -90,3 +90,14 @@ def test_intersection_abstraction_contains_sumo(others: OthersMode) -> None:
 def test_crosswalk_abstraction_contains_sumo(others: OthersMode) -> None:
     transitions, _, _ = _check("crosswalk", "sumo-crosswalk.toml", others, range(4))
     assert transitions > 500
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+@pytest.mark.parametrize(
+    ("name", "spec"),
+    [("intersection", "sumo-intersection.toml"), ("crosswalk", "sumo-crosswalk.toml")],
+)
+def test_containment_many_seeds(name: str, spec: str, others: OthersMode) -> None:
+    transitions, _, _ = _check(name, spec, others, range(4, 40))
+    assert transitions > 0
