@@ -91,6 +91,9 @@ class ReferenceKind(KindShield):
         q = self.game.pedestrian_q(users)
         return np.clip(np.round(q), 0, self.reference.max_pedestrian).astype(np.int64)
 
+    def other_cell(self, user: RoadUser) -> int:
+        return int(self.other_cells([user])[0])
+
     def state_index(self, ego_state: int, cells: IntArray) -> IntArray:
         if ego_state == PASSED:
             return np.full(len(cells), self.sink, dtype=np.int64)

@@ -88,6 +88,10 @@ class KindShield:
         """Cells of many road users of this kind at once."""
         return self.game.other_cells(users)
 
+    def other_cell(self, user: RoadUser) -> int:
+        """The cell of one road user."""
+        return self.game.other_cell(user)
+
     def allowed_many(
         self, delay: int, ego_state: int, history: tuple[int, ...], cells: IntArray
     ) -> int:
@@ -162,21 +166,24 @@ class TrafficShield:
                 state, hist = self._knowledge(ks, d)
                 mask &= ks.any_other(d, state, hist)
                 continue
-            users = [obs for obs in view if obs.user.kind is kind]
-            stale += sum(obs.stale for obs in users)
             limit = ks.shield.max_delay
             if self.info_model is InfoModel.FULL_STATE:
                 limit = min(limit, len(self._ego_cells) - 1)
-            ages = np.array([obs.age for obs in users], dtype=np.int64)
-            if self.trust_stale:
-                ages = np.minimum(ages, self.k)
-            if np.any(ages > limit):
-                mask = 0  # no sound strategy for an observation this old: fail closed
-            cells = ks.other_cells([obs.user for obs in users])
-            keep = (cells != ks.passed) & (ages <= limit)
-            for age in np.unique(ages[keep]):
-                queries.append((ks, int(age), np.unique(cells[keep & (ages == age)])))
-            queries.append((ks, self.k, np.asarray(ks.phantom_cells, dtype=np.int64)))
+            # A plain loop: a few dozen road users, where numpy's per-call cost dominates.
+            by_age: dict[int, set[int]] = {self.k: set(ks.phantom_cells)}
+            for obs in view:
+                if obs.user.kind is not kind:
+                    continue
+                stale += obs.stale
+                age = min(obs.age, self.k) if self.trust_stale else obs.age
+                if age > limit:
+                    mask = 0  # no sound strategy for an observation this old: fail closed
+                    continue
+                cell = ks.other_cell(obs.user)
+                if cell != ks.passed:
+                    by_age.setdefault(age, set()).add(cell)
+            for age, cells in by_age.items():
+                queries.append((ks, age, np.fromiter(cells, dtype=np.int64, count=len(cells))))
         for ks, delay, cells in queries:
             state, hist = self._knowledge(ks, delay)
             mask &= ks.allowed_many(delay, state, hist, cells)

@@ -35,6 +35,8 @@ only overlap where the centre lines come closer than the sum of these radii plus
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -175,8 +177,8 @@ class CrossingConflict:
 
     def axial_direction(self, angle_deg: float) -> int:
         """+1 if a SUMO heading (degrees, 0 = north, clockwise) points along the axis."""
-        rad = np.deg2rad(angle_deg)
-        dx, dy = float(np.sin(rad)), float(np.cos(rad))
+        rad = math.radians(angle_deg)
+        dx, dy = math.sin(rad), math.cos(rad)
         return 1 if dx * self.axis[0] + dy * self.axis[1] >= 0.0 else -1
 
 

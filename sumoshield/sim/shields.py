@@ -184,6 +184,22 @@ class SumoGame:
             np.array([u.y_m for u in users]),
         )
 
+    def other_cell(self, user: RoadUser) -> int:
+        """:meth:`other_cells` of one road user, without numpy's per-call overhead."""
+        p = self.params
+        if p.vehicle is not None:
+            return p.vehicle.cell_of(user.dist_to_zone_m, user.speed_mps)
+        assert p.pedestrian is not None
+        crossing = self.geometry.crossings[0]
+        dx, dy = user.x_m - crossing.origin[0], user.y_m - crossing.origin[1]
+        ax, ay = crossing.axis
+        along, across = dx * ax + dy * ay, -dx * ay + dy * ax
+        lo = crossing.pedestrian_zone.entry_m - user.length_m / 2
+        hi = crossing.pedestrian_zone.exit_m + user.length_m / 2
+        half = self.crossing_width_m / 2 + user.length_m / 2
+        q = math.hypot(max(lo - along, along - hi, 0.0), max(abs(across) - half, 0.0))
+        return min(int(q // p.pedestrian.distance_step_m), p.pedestrian.n_states - 1)
+
     def other_cells(self, users: Sequence[RoadUser]) -> IntArray:
         """The other part's cells of many road users of this game's kind."""
         if not users:

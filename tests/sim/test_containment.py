@@ -101,3 +101,18 @@ def test_crosswalk_abstraction_contains_sumo(others: OthersMode) -> None:
 def test_containment_many_seeds(name: str, spec: str, others: OthersMode) -> None:
     transitions, _, _ = _check(name, spec, others, range(4, 40))
     assert transitions > 0
+
+
+def test_scalar_and_vectorised_cells_agree() -> None:
+    spec = load_spec(REPO / "shields" / "sumo-crosswalk.toml")
+    scenario = dataclasses.replace(load_scenario("crosswalk"), duration_s=70.0)
+    sg = bind(spec.game, spec.parameters, scenario)
+    seen = 0
+    with SumoSession(scenario, geometry=sg.geometry) as sim:
+        while sim.time_s < scenario.duration_s:
+            snap = sim.observe()
+            if snap is not None and snap.others:
+                assert [sg.other_cell(u) for u in snap.others] == list(sg.other_cells(snap.others))
+                seen += len(snap.others)
+            sim.step()
+    assert seen > 100
