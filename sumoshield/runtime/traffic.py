@@ -182,11 +182,11 @@ class TrafficShield:
                 cell = ks.other_cell(obs.user)
                 if cell != ks.passed:
                     by_age.setdefault(age, set()).add(cell)
-            for age, cells in by_age.items():
-                queries.append((ks, age, np.fromiter(cells, dtype=np.int64, count=len(cells))))
-        for ks, delay, cells in queries:
+            for age, found in by_age.items():
+                queries.append((ks, age, np.fromiter(found, dtype=np.int64, count=len(found))))
+        for ks, delay, other in queries:
             state, hist = self._knowledge(ks, delay)
-            mask &= ks.allowed_many(delay, state, hist, cells)
+            mask &= ks.allowed_many(delay, state, hist, other)
         action, scores = proposed, None
         if not mask >> proposed & 1:
             if mask == 0:

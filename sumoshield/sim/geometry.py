@@ -36,7 +36,6 @@ only overlap where the centre lines come closer than the sum of these radii plus
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
