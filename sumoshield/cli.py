@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from sumoshield.errors import ConfigError, SumoShieldError
+from sumoshield.errors import SumoShieldError
 from sumoshield.games.solve import DelayedStrategy, InfoModel
 from sumoshield.games.spec import load_spec
 from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
@@ -130,6 +130,3 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-
-
-__all__ = ["ConfigError", "main"]

@@ -8,7 +8,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 
 DEFAULT_SCENARIO = "intersection"
@@ -138,6 +137,3 @@ def register(sub: Any) -> None:
     from sumoshield.sweep.command import add_parser as add_sweep_parser
 
     add_sweep_parser(sub)
-
-
-__all__ = ["ConfigError", "register"]

@@ -108,8 +108,9 @@ def reference_kind(
     if p.vehicle is not None:
         assert isinstance(params, CarParams)
         top = params.max_distance_m // params.distance_step_m
-        phantoms = tuple(range(0))  # filled below, needs the index
-        kind = ReferenceKind(
+        adv_index = _car_part(params, with_flag=False).index
+        phantoms = tuple(int(adv_index[top, v, 0]) for v in range(params.max_speed_mps + 1))
+        return ReferenceKind(
             RoadUserKind.VEHICLE,
             shield,
             game,
@@ -118,10 +119,6 @@ def reference_kind(
             extent_ego_m=p.ego.extent_m,
             extent_other_m=p.vehicle.extent_m,
         )
-        kind.phantom_cells = tuple(
-            int(kind._adv_index[top, v, 0]) for v in range(params.max_speed_mps + 1)
-        )
-        return kind
     assert isinstance(params, PedestrianParams)
     return ReferenceKind(
         RoadUserKind.PERSON,
