@@ -120,6 +120,14 @@ def _kill(pool: ProcessPoolExecutor) -> None:
         p.join(timeout=5)
 
 
+DASK_BATCH = 8
+"""Runs per Dask task."""
+
+
+def _run_batch(task_fn: TaskFn, batch: list[RunTask]) -> list[dict[str, Any]]:
+    return [task_fn(task) for task in batch]
+
+
 class DaskBackend:
     """A ``dask.distributed`` client: a local cluster on loopback, or a scheduler.
 
@@ -177,20 +185,27 @@ class DaskBackend:
                     f"Cannot reach the Dask scheduler at {self.scheduler}: {exc}"
                 ) from None
         try:
-            by_key: dict[str, RunTask] = {}
+            # Runs last tens of milliseconds; one Dask task per run would be mostly
+            # scheduling. A task runs a small batch (at most DASK_BATCH runs), so a
+            # worker that dies loses at most the unreported rest of its batch, which
+            # the next invocation reruns.
+            by_key: dict[str, list[RunTask]] = {}
             futures = []
-            for task in tasks:
-                key = f"sumoshield-run-{task.point.key}"
-                by_key[key] = task
-                futures.append(client.submit(self.task_fn, task, key=key, pure=False))
+            for i in range(0, len(tasks), DASK_BATCH):
+                batch = list(tasks[i : i + DASK_BATCH])
+                key = f"sumoshield-runs-{batch[0].point.key}"
+                by_key[key] = batch
+                futures.append(
+                    client.submit(_run_batch, self.task_fn, batch, key=key, pure=False)
+                )
             for fut in as_completed(futures):
-                task = by_key[fut.key]
+                batch = by_key[fut.key]
                 try:
-                    row = fut.result()
+                    rows = fut.result()
                 except Exception as exc:  # KilledWorker, lost scheduler, ...
-                    row = failed_row(task, f"{type(exc).__name__}: {exc}")
+                    rows = [failed_row(t, f"{type(exc).__name__}: {exc}") for t in batch]
                 fut.release()
-                yield task, row
+                yield from zip(batch, rows, strict=True)
         finally:
             client.close()
             if cluster is not None:
