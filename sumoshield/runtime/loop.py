@@ -180,7 +180,7 @@ def load_shield(spec_path: Path, info_model: InfoModel, delay: int, quiet: bool 
     return Shield(artifact)
 
 
-@functools.lru_cache(maxsize=2)
+@functools.lru_cache(maxsize=4)
 def _load_file(path: Path, spec_hash: str, info_model: InfoModel) -> Shield:
     """One artifact file loaded once, whatever delay the runs using it need."""
     return Shield.load(path, {"spec_hash": spec_hash, "info_model": info_model.value})
