@@ -124,12 +124,17 @@ def forward_set(round_succ: Sequence[IntArray], state: int, actions: Sequence[in
     ``round_succ`` are the padded round matrices of
     :class:`~sumoshield.games.game.Rounds` (padding index ``n_ctrl``).
     """
-    n = round_succ[0].shape[0]
     current = np.array([state], dtype=np.int64)
     for a in actions:
-        nxt = round_succ[a][current].reshape(-1)
-        current = sorted_unique(nxt[nxt < n])
+        current = forward_from(round_succ, current, a)
     return current
+
+
+def forward_from(round_succ: Sequence[IntArray], states: IntArray, action: int) -> IntArray:
+    """Controller states one round of ``action`` after any of ``states``."""
+    n = round_succ[0].shape[0]
+    nxt = round_succ[action][states].reshape(-1)
+    return sorted_unique(nxt[nxt < n])
 
 
 def best_action(allowed: int, scores: Sequence[float]) -> int:

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sumoshield.errors import ArtifactError
-from sumoshield.games.heuristics import best_action, forward_set
+from sumoshield.games.heuristics import best_action, forward_from, forward_set
 from sumoshield.games.solve import InfoModel
 from sumoshield.shield.artifact import ShieldArtifact, load_artifact
 
@@ -93,12 +93,13 @@ class Shield:
         key = (delay, state, tuple(history))
         cached = self._cache.get(key)
         if cached is None:
-            cached = tuple(
-                float(self._value[fs].mean())
-                if len(fs := self.forward(delay, state, history, a))
-                else -np.inf
-                for a in range(len(self.labels))
-            )
+            if self.info_model is InfoModel.FULL_STATE:
+                # The pending actions' part of the forward set is shared by all actions.
+                now = forward_set(self._rounds, state, history)
+                sets = [forward_from(self._rounds, now, a) for a in range(len(self.labels))]
+            else:
+                sets = [self.forward(delay, state, history, a) for a in range(len(self.labels))]
+            cached = tuple(float(self._value[fs].mean()) if len(fs) else -np.inf for fs in sets)
             self._cache[key] = cached
         return cached
 

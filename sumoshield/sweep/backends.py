@@ -195,9 +195,7 @@ class DaskBackend:
                 batch = list(tasks[i : i + DASK_BATCH])
                 key = f"sumoshield-runs-{batch[0].point.key}"
                 by_key[key] = batch
-                futures.append(
-                    client.submit(_run_batch, self.task_fn, batch, key=key, pure=False)
-                )
+                futures.append(client.submit(_run_batch, self.task_fn, batch, key=key, pure=False))
             for fut in as_completed(futures):
                 batch = by_key[fut.key]
                 try:
