@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import Any
 
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.loop import RunConfig, load_shield, run
+from sumoshield.runtime.binding import load_shield
+from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]

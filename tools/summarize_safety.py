@@ -1,8 +1,8 @@
 """Tabulate the SUMO issue's acceptance sweeps (sweep-safety and sweep-unshielded).
 
-    uv run sumoshield sweep scenarios/sweep-safety.toml --out sweeps/safety
-    uv run sumoshield sweep scenarios/sweep-unshielded.toml --out sweeps/unshielded
-    uv run python tools/summarize_safety.py sweeps/safety sweeps/unshielded
+uv run sumoshield sweep scenarios/sweep-safety.toml --out sweeps/safety
+uv run sumoshield sweep scenarios/sweep-unshielded.toml --out sweeps/unshielded
+uv run python tools/summarize_safety.py sweeps/safety sweeps/unshielded
 """
 
 from __future__ import annotations

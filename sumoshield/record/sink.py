@@ -644,11 +644,11 @@ def _shield_top_speeds(config: RunConfig) -> tuple[tuple[RoadUserKind, float], .
     if not config.shielded:
         return ()
     from sumoshield.errors import ConfigError
-    from sumoshield.runtime.loop import _spec, shield_spec_for
+    from sumoshield.runtime.binding import shield_spec_for, spec_at
     from sumoshield.sim.shields import SumoShieldParams, derive
 
     try:
-        spec = _spec(shield_spec_for(config))
+        spec = spec_at(shield_spec_for(config.scenario, config.info_model, config.shield_spec))
     except ConfigError:
         return ()
     if not isinstance(spec.parameters, SumoShieldParams):

@@ -78,7 +78,7 @@ def prepare_shields(
     sweep asks of it; an artifact for delays 0..K serves every delay up to K.
     Returns the (spec, model, largest delay) triples prepared.
     """
-    from sumoshield.runtime.loop import DROP_MARGIN_STEPS, load_shield, shield_spec_for
+    from sumoshield.runtime.binding import DROP_MARGIN_STEPS, load_shield, shield_spec_for
     from sumoshield.sim.scenario import DelayMode
 
     need: dict[tuple[Path, InfoModel], int] = {}
@@ -89,7 +89,11 @@ def prepare_shields(
             solve_to = sc.delay_steps + (
                 DROP_MARGIN_STEPS if sc.delay_mode is DelayMode.DROP else 0
             )
-            key = (shield_spec_for(t.config), t.config.info_model)
+            config = t.config
+            key = (
+                shield_spec_for(config.scenario, config.info_model, config.shield_spec),
+                config.info_model,
+            )
             need[key] = max(need.get(key, 0), solve_to)
     prepared = []
     for (spec, model), delay in sorted(

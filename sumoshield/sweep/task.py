@@ -98,7 +98,7 @@ def _keep_one_shield(task: RunTask) -> None:
     global _loaded_shield
     want = (task.point.scenario, task.point.info_model, task.point.delay, task.config.shield_spec)
     if task.config.shielded and want != _loaded_shield:
-        from sumoshield.runtime.loop import load_shield
+        from sumoshield.runtime.binding import load_shield
 
         load_shield.cache_clear()
         _loaded_shield = want
