@@ -5,8 +5,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -16,7 +14,7 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.scenario import DelayMode, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
-from tests.conftest import REPO
+from tests.conftest import REPO, run_cli
 
 
 def short(name: str, duration_s: float = 60.0, **overrides: object) -> Scenario:
@@ -92,18 +90,8 @@ def test_a_game_spec_that_is_not_a_sumo_shield_is_refused() -> None:
         run(RunConfig(short("intersection"), shield_spec=spec), quiet=True)
 
 
-def cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "sumoshield.cli", *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        check=False,
-    )
-
-
 def test_run_json_is_the_only_stdout() -> None:
-    proc = cli("run", "crosswalk", "--seed", "1", "--json")
+    proc = run_cli("run", "crosswalk", "--seed", "1", "--json")
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
     for key in (
@@ -137,7 +125,7 @@ def test_run_json_is_the_only_stdout() -> None:
 def test_bad_run_input_is_one_line_and_exit_2(
     args: tuple[str, ...], needle: str, tmp_path: Path
 ) -> None:
-    proc = cli(*args)
+    proc = run_cli(*args)
     assert proc.returncode == 2
     assert proc.stdout == ""
     lines = proc.stderr.strip().splitlines()
