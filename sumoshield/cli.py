@@ -16,7 +16,6 @@ from pathlib import Path
 
 from sumoshield.errors import SumoShieldError
 from sumoshield.games.solve import DelayedStrategy, InfoModel
-from sumoshield.games.spec import load_spec
 from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
 from sumoshield.shield.synth import synthesize
 
@@ -46,7 +45,9 @@ def _delay(text: str) -> int:
 
 
 def cmd_synth(args: argparse.Namespace) -> int:
-    spec = load_spec(Path(args.spec))
+    from sumoshield.abstraction.kinds import load_any_spec  # reads networks for SUMO specs
+
+    spec = load_any_spec(Path(args.spec))
     model = InfoModel(args.info_model) if args.info_model else None
 
     def progress(s: DelayedStrategy) -> None:

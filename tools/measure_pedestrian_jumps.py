@@ -13,10 +13,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from sumoshield.games.spec import load_spec
+from sumoshield.abstraction.kinds import load_any_spec, scenario_game
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from sumoshield.sim.shields import bind
 from tests.conftest import REPO
 
 
@@ -24,7 +23,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=100)
     args = parser.parse_args()
-    spec = load_spec(REPO / "shields" / "sumo-crosswalk.toml")
+    spec = load_any_spec(REPO / "shields" / "sumo-crosswalk.toml")
     for mode in (OthersMode.SUMO, OthersMode.STRESS):
         approach = retreat = 0.0
         samples = 0
@@ -34,7 +33,7 @@ def main() -> None:
         for seed in range(args.seeds):
             sc = dataclasses.replace(load_scenario("crosswalk"), duration_s=100.0)
             sc = sc.with_overrides(seed=seed)
-            sg = bind(spec.game, spec.parameters, sc)
+            sg = scenario_game(spec.game, spec.parameters, sc)
             assert sg.params.pedestrian is not None
             bound = sg.params.pedestrian.reach(sg.params.timing)
             walk = sg.params.pedestrian.max_speed_mps * sg.params.timing.period_s

@@ -22,8 +22,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.binding import load_shield
 from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.scenario import load_scenario
 
@@ -69,12 +69,13 @@ def main() -> None:
                 for bound in (0, 1):
                     jobs.append(("unsound", name, 3, density, seed, bound))
     # Synthesise every shield once, before the workers start.
+    cache = ShieldCache()
     for name, spec in REFERENCE.items():
-        load_shield(spec, InfoModel.FULL_STATE, 3)
+        cache.shield(cache.spec(spec), InfoModel.FULL_STATE, 3)
         sc = load_scenario(name)
         assert sc.shield is not None
         for bound in (0, 1):
-            load_shield(sc.shield, InfoModel.EGO_EXACT, bound)
+            cache.shield(cache.spec(sc.shield), InfoModel.EGO_EXACT, bound)
     start = time.perf_counter()
     rows: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
     ctx = multiprocessing.get_context("spawn")

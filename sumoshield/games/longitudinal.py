@@ -3,7 +3,7 @@
 This is the game core's side of the SUMO shields: it knows nothing of SUMO, only
 the numbers a scenario implies (step length, decision period, speed ranges,
 acceleration bounds, the extent of the conflict zone). The SUMO side derives
-those numbers (``sumoshield/sim/shields.py``) and maps observations onto cells
+those numbers (``sumoshield/abstraction/derive.py``) and maps observations onto cells
 with :meth:`VehicleAxis.cell` and :meth:`PedestrianAxis.cell`.
 
 **Vehicles.** A vehicle's state is ``d``, the distance from its front bumper to

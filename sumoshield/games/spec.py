@@ -122,22 +122,6 @@ KINDS: dict[str, GameKind] = {
 """Every game kind a spec can name."""
 
 
-def _sumo_kind(game: str) -> GameKind:
-    """A SUMO game kind; the SUMO side is imported only when such a spec is used."""
-    from sumoshield.sim import shields
-
-    return GameKind(
-        shields.SumoShieldParams,
-        lambda p, d: shields.build(game, p, d),
-        (InfoModel.EGO_EXACT, InfoModel.FULL_STATE),
-        shields.SUMO_BOUNDS,
-        lambda p, d: shields.fingerprint(game, p, d),
-    )
-
-
-SUMO_KINDS = ("sumo-intersection", "sumo-crosswalk")
-
-
 @dataclass(frozen=True, slots=True)
 class ShieldSpec:
     """A parsed, validated shield spec."""
@@ -149,10 +133,7 @@ class ShieldSpec:
     heuristic: Heuristic
     controllability_max_delay: int
     spec_hash: str
-
-    @property
-    def kind(self) -> GameKind:
-        return kind_of(self.game)
+    kind: GameKind
 
     def build(self) -> Game | FactoredGame:
         """The game, factored where the kind is factored."""
@@ -171,10 +152,6 @@ class ShieldSpec:
         if isinstance(game, FactoredGame):
             return game.product(joint_sink=self.game == "paper-intersection")
         return game
-
-
-def kind_of(game: str) -> GameKind:
-    return _sumo_kind(game) if game in SUMO_KINDS else KINDS[game]
 
 
 def _fail(path: Path, key: str, allowed: str, got: object) -> ConfigError:
@@ -216,8 +193,15 @@ def _parameters(path: Path, kind: GameKind, table: Mapping[str, Any]) -> Any:
     return dataclasses.replace(defaults, **values)
 
 
-def load_spec(path: Path) -> ShieldSpec:
-    """Read and validate a shield spec."""
+def load_spec(path: Path, kinds: Mapping[str, GameKind] = KINDS) -> ShieldSpec:
+    """Read and validate a shield spec.
+
+    Args:
+        path: The spec's TOML file.
+        kinds: The game kinds it may name: the paper's games by default; the
+            SUMO abstraction (:func:`sumoshield.abstraction.kinds.load_any_spec`)
+            adds its own, so that this core module knows nothing of SUMO.
+    """
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"Shield spec {path} does not exist.")
@@ -227,9 +211,9 @@ def load_spec(path: Path) -> ShieldSpec:
         raise ConfigError(f"Shield spec {path.name} is not valid TOML: {exc}.") from None
     _check_keys(path, raw, {"game", "description", "shield", "parameters"}, "")
     game = raw.get("game")
-    if game not in KINDS and game not in SUMO_KINDS:
-        raise _fail(path, "game", f"one of {', '.join(sorted([*KINDS, *SUMO_KINDS]))}", game)
-    kind = kind_of(game)
+    if not isinstance(game, str) or game not in kinds:
+        raise _fail(path, "game", f"one of {', '.join(sorted(kinds))}", game)
+    kind = kinds[game]
     shield = raw.get("shield", {})
     _check_keys(path, shield, {"info_model", "heuristic", "controllability_max_delay"}, "shield.")
     info = shield.get("info_model", kind.info_models[0].value)
@@ -251,6 +235,7 @@ def load_spec(path: Path) -> ShieldSpec:
         heuristic=Heuristic(heuristic),
         controllability_max_delay=d_max,
         spec_hash=spec_hash(game, kind, params, path.parent),
+        kind=kind,
     )
 
 

@@ -23,7 +23,6 @@ from sumoshield.record import paths as P
 from sumoshield.record.scene import (
     STRIP_POINTS,
     Scene,
-    geometry_of,
     lane_point,
     oriented_boxes,
     scene_of,
@@ -33,6 +32,7 @@ from sumoshield.runtime.agent import LABELS
 from sumoshield.sim.scenario import RoadUserKind, Scenario
 
 if TYPE_CHECKING:
+    from sumoshield.abstraction.binding import BoundShield
     from sumoshield.runtime.loop import RunConfig, RunResult, StepRecord
     from sumoshield.sim.snapshot import CollisionRecord
 
@@ -166,11 +166,13 @@ class RerunSink:
 
     # -- Sink protocol -----------------------------------------------------
 
-    def start(self, config: RunConfig, meta: dict[str, Any]) -> None:
+    def start(
+        self, config: RunConfig, meta: dict[str, Any], shield: BoundShield | None = None
+    ) -> None:
         """Open the file, send the blueprint, metadata and the static map."""
         sc = config.scenario
         self._scenario = sc
-        self._scene = scene_of(sc, _shield_top_speeds(config))
+        self._scene = scene_of(sc, _shield_top_speeds(shield))
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -635,32 +637,16 @@ def _sumo_version() -> str:
     return "unknown"
 
 
-def _shield_top_speeds(config: RunConfig) -> tuple[tuple[RoadUserKind, float], ...]:
+def _shield_top_speeds(shield: BoundShield | None) -> tuple[tuple[RoadUserKind, float], ...]:
     """The shield's top speed per kind (its game's axes), for the forward sets.
 
-    Shielded runs have loaded their spec already (cached in the loop); unshielded
-    runs fall back to the flows' own top speeds.
+    Unshielded runs fall back to the flows' own top speeds.
     """
-    if not config.shielded:
+    if shield is None:
         return ()
-    from sumoshield.errors import ConfigError
-    from sumoshield.runtime.binding import shield_spec_for, spec_at
-    from sumoshield.sim.shields import SumoShieldParams, derive
-
-    try:
-        spec = spec_at(shield_spec_for(config.scenario, config.info_model, config.shield_spec))
-    except ConfigError:
-        return ()
-    if not isinstance(spec.parameters, SumoShieldParams):
-        return ()
-    geometry = geometry_of(config.scenario)
     out = []
-    for kind in sorted({f.kind for f in config.scenario.flows}, key=lambda k: k.value):
-        try:
-            p = derive(kind, config.scenario, geometry, spec.parameters)
-        except ConfigError:
-            continue
-        axis = p.vehicle if p.vehicle is not None else p.pedestrian
+    for ks in shield.kinds:
+        axis = ks.params.vehicle if ks.params.vehicle is not None else ks.params.pedestrian
         if axis is not None:
-            out.append((kind, float(axis.max_speed_mps)))
-    return tuple(out)
+            out.append((ks.kind, float(axis.max_speed_mps)))
+    return tuple(sorted(out, key=lambda kv: kv[0].value))

@@ -106,3 +106,12 @@ class DelayInjector:
             if entry is not None and entry[1] is not None and entry[1] <= step:
                 return DelayedObservation(entry[0], step - s, stale=True)
         return None
+
+
+DROP_MARGIN_STEPS = 3
+"""Extra delays a shield is solved for when messages may be lost."""
+
+
+def history_horizon(bound: int, mode: DelayMode) -> int:
+    """The largest observation age a run can ask the shield about (solved for 0 .. this)."""
+    return bound + (DROP_MARGIN_STEPS if mode is DelayMode.DROP else 0)

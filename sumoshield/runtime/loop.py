@@ -18,16 +18,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from sumoshield import __version__
+from sumoshield.abstraction.binding import BoundShield, ShieldCache, bind_shield
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import RecklessAgent
-from sumoshield.runtime.binding import traffic_shield
-from sumoshield.runtime.delay import DelayedObservation, DelayInjector
-from sumoshield.runtime.traffic import Verdict
+from sumoshield.runtime.delay import DelayedObservation, DelayInjector, history_horizon
+from sumoshield.runtime.traffic import TrafficShield, Verdict
 from sumoshield.sim.scenario import Scenario
-from sumoshield.sim.session import OthersMode, SumoSession
-from sumoshield.sim.shields import (
-    scenario_geometry,
-)
+from sumoshield.sim.session import OthersMode, Simulator, SumoSession
 from sumoshield.sim.snapshot import CollisionRecord, Snapshot
 
 EGO_ID = "ego"
@@ -103,7 +100,9 @@ class StepRecord:
 class Sink(Protocol):
     """Where a run's steps go (the rerun recording is one)."""
 
-    def start(self, config: RunConfig, meta: dict[str, Any]) -> None: ...
+    def start(
+        self, config: RunConfig, meta: dict[str, Any], shield: BoundShield | None = None
+    ) -> None: ...
 
     def record(self, step: StepRecord) -> None: ...
 
@@ -113,7 +112,9 @@ class Sink(Protocol):
 class NullSink:
     """Records nothing."""
 
-    def start(self, config: RunConfig, meta: dict[str, Any]) -> None:
+    def start(
+        self, config: RunConfig, meta: dict[str, Any], shield: BoundShield | None = None
+    ) -> None:
         pass
 
     def record(self, step: StepRecord) -> None:
@@ -123,20 +124,60 @@ class NullSink:
         pass
 
 
-def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> RunResult:
-    """Run one scenario to the ego's arrival or the scenario's duration."""
+def bind(config: RunConfig, cache: ShieldCache, quiet: bool = False) -> BoundShield | None:
+    """The shield of a run (None for an unshielded one)."""
+    if not config.shielded:
+        return None
+    sc = config.scenario
+    bound = config.shield_delay if config.shield_delay is not None else sc.delay_steps
+    return bind_shield(
+        sc,
+        config.info_model,
+        config.shield_spec,
+        bound,
+        history_horizon(bound, sc.delay_mode),
+        config.allow_unsound,
+        cache,
+        quiet,
+    )
+
+
+def run(
+    config: RunConfig,
+    sink: Sink | None = None,
+    quiet: bool = False,
+    cache: ShieldCache | None = None,
+) -> RunResult:
+    """Run one scenario to the ego's arrival or the scenario's duration.
+
+    Args:
+        config: What to run.
+        sink: Where the steps go (a recording), or nowhere.
+        quiet: No progress messages on stderr (synthesis).
+        cache: Specs, shields and geometry to reuse (a sweep worker's); a fresh
+            one otherwise.
+    """
     start_wall = time.perf_counter()
-    sink = sink or NullSink()
+    cache = cache if cache is not None else ShieldCache()
+    shield = bind(config, cache, quiet)
+    geometry = cache.geometry(config.scenario)[0]
+    with SumoSession(config.scenario, config.others, geometry=geometry) as sim:
+        return drive(config, shield, sim, sink or NullSink(), start_wall)
+
+
+def drive(
+    config: RunConfig,
+    shield: BoundShield | None,
+    sim: Simulator,
+    sink: Sink,
+    start_wall: float | None = None,
+) -> RunResult:
+    """The loop of one run over any :class:`Simulator` (a fake one in unit tests)."""
+    start_wall = time.perf_counter() if start_wall is None else start_wall
     sc = config.scenario
     k = sc.delay_steps
-    shield_delay = config.shield_delay if config.shield_delay is not None else k
-    traffic = (
-        traffic_shield(
-            sc, config.info_model, config.shield_spec, shield_delay, config.allow_unsound, quiet
-        )
-        if config.shielded
-        else None
-    )
+    shield_delay = None if shield is None else shield.bound
+    traffic = None if shield is None else TrafficShield(shield)
     agent = RecklessAgent(sc.ego.target_speed_mps)
     injector = DelayInjector(k, sc.delay_mode, sc.drop_probability, seed=sc.seed + 7919)
     accel = {0: -sc.ego.decel_mps2, 1: 0.0, 2: sc.ego.accel_mps2}
@@ -147,9 +188,7 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
         "info_model": config.info_model.value,
         "shielded": config.shielded,
         "others": config.others.value,
-        "shield_artifact_hash": None
-        if traffic is None
-        else next(iter(traffic.kinds.values())).shield.artifact.meta["spec_hash"],
+        "shield_artifact_hash": None if shield is None else shield.spec_hash,
         "sumoshield_version": __version__,
     }
     steps = interventions = empty = stale = 0
@@ -160,86 +199,84 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
     records: list[tuple[float, str, str, str]] = []
     depart_t: float | None = None
     arrive_t: float | None = None
-    geometry = scenario_geometry(sc)[0]
-    with SumoSession(sc, config.others, geometry=geometry) as sim:
-        sink.start(config, meta)
-        n_steps = sc.steps_per_decision
-        while sim.time_s < sc.duration_s and not sim.ego_arrived:
-            if not sim.ego_departed:
-                sim.step()
-                continue
-            snap = sim.observe()
-            if snap is None:
-                sim.step()
-                continue
-            if depart_t is None:
-                depart_t = snap.time_s
-            # observe -> delay
-            injector.send(steps, snap.others)
-            view = injector.view(steps)
-            # shield
-            proposed = agent.propose(snap.ego.speed_mps)
-            verdict = None
-            applied = proposed
-            if traffic is not None:
-                verdict = traffic.decide(snap.ego, view, proposed)
-                applied = verdict.action
-                decide_ns.append(verdict.decide_ns)
-                interventions += verdict.intervened
-                empty += verdict.empty
-                stale += verdict.stale > 0
-            # actuate
-            a = accel[applied] if applied >= 0 else -sc.ego.emergency_decel_mps2
-            sim.set_ego_speed_profile(a)
-            step_collisions: list[CollisionRecord] = []
-            for _ in range(n_steps):
-                step_collisions.extend(sim.step())
-                if sim.ego_arrived:
-                    arrive_t = sim.time_s
-                    break
-            for c in step_collisions:
-                if EGO_ID in c.pair and c.pair not in pairs:
-                    pairs.add(c.pair)
-                    records.append((c.time_s, c.collider, c.victim, c.kind))
-            if snap.others:
-                ex, ey = snap.ego.x_m, snap.ego.y_m
-                d = min(math.hypot(u.x_m - ex, u.y_m - ey) for u in snap.others)
-                min_dist = min(min_dist, d)
-            users_seen.append(len(snap.others))
-            # record
-            sink.record(
-                StepRecord(
-                    steps,
-                    snap.time_s,
-                    snap,
-                    view,
-                    verdict,
-                    proposed,
-                    applied,
-                    a,
-                    tuple(step_collisions),
-                )
+    sink.start(config, meta, shield)
+    n_steps = sc.steps_per_decision
+    while sim.time_s < sc.duration_s and not sim.ego_arrived:
+        if not sim.ego_departed:
+            sim.step()
+            continue
+        snap = sim.observe()
+        if snap is None:
+            sim.step()
+            continue
+        if depart_t is None:
+            depart_t = snap.time_s
+        # observe -> delay
+        injector.send(steps, snap.others)
+        view = injector.view(steps)
+        # shield
+        proposed = agent.propose(snap.ego.speed_mps)
+        verdict = None
+        applied = proposed
+        if traffic is not None:
+            verdict = traffic.decide(snap.ego, view, proposed)
+            applied = verdict.action
+            decide_ns.append(verdict.decide_ns)
+            interventions += verdict.intervened
+            empty += verdict.empty
+            stale += verdict.stale > 0
+        # actuate
+        a = accel[applied] if applied >= 0 else -sc.ego.emergency_decel_mps2
+        sim.set_ego_speed_profile(a)
+        step_collisions: list[CollisionRecord] = []
+        for _ in range(n_steps):
+            step_collisions.extend(sim.step())
+            if sim.ego_arrived:
+                arrive_t = sim.time_s
+                break
+        for c in step_collisions:
+            if EGO_ID in c.pair and c.pair not in pairs:
+                pairs.add(c.pair)
+                records.append((c.time_s, c.collider, c.victim, c.kind))
+        if snap.others:
+            ex, ey = snap.ego.x_m, snap.ego.y_m
+            d = min(math.hypot(u.x_m - ex, u.y_m - ey) for u in snap.others)
+            min_dist = min(min_dist, d)
+        users_seen.append(len(snap.others))
+        # record
+        sink.record(
+            StepRecord(
+                steps,
+                snap.time_s,
+                snap,
+                view,
+                verdict,
+                proposed,
+                applied,
+                a,
+                tuple(step_collisions),
             )
-            steps += 1
-        result = RunResult(
-            scenario=sc.name,
-            delay=k,
-            seed=sc.seed,
-            shielded=config.shielded,
-            info_model=config.info_model.value,
-            others=config.others.value,
-            shield_delay=shield_delay if config.shielded else None,
-            steps=steps,
-            collisions=len(pairs),
-            interventions=interventions,
-            empty_allowed_steps=empty,
-            stale_observation_steps=stale,
-            ego_travel_time_s=None if arrive_t is None or depart_t is None else arrive_t - depart_t,
-            min_distance_m=None if math.isinf(min_dist) else round(min_dist, 3),
-            wall_s=round(time.perf_counter() - start_wall, 4),
-            shield_decide_us_mean=round(float(np.mean(decide_ns)) / 1000, 2) if decide_ns else None,
-            road_users_mean=round(float(np.mean(users_seen)), 2) if users_seen else 0.0,
-            collision_records=tuple(records),
         )
-        sink.close(result)
+        steps += 1
+    result = RunResult(
+        scenario=sc.name,
+        delay=k,
+        seed=sc.seed,
+        shielded=config.shielded,
+        info_model=config.info_model.value,
+        others=config.others.value,
+        shield_delay=shield_delay,
+        steps=steps,
+        collisions=len(pairs),
+        interventions=interventions,
+        empty_allowed_steps=empty,
+        stale_observation_steps=stale,
+        ego_travel_time_s=None if arrive_t is None or depart_t is None else arrive_t - depart_t,
+        min_distance_m=None if math.isinf(min_dist) else round(min_dist, 3),
+        wall_s=round(time.perf_counter() - start_wall, 4),
+        shield_decide_us_mean=round(float(np.mean(decide_ns)) / 1000, 2) if decide_ns else None,
+        road_users_mean=round(float(np.mean(users_seen)), 2) if users_seen else 0.0,
+        collision_records=tuple(records),
+    )
+    sink.close(result)
     return result

@@ -25,17 +25,16 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from sumoshield.abstraction.binding import BoundShield
+from sumoshield.abstraction.cells import KindShield
 from sumoshield.games.game import IntArray
-from sumoshield.games.longitudinal import LongitudinalParams
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.delay import DelayedObservation
-from sumoshield.shield.shield import Shield
 from sumoshield.sim.scenario import RoadUserKind
-from sumoshield.sim.shields import SumoGame
 from sumoshield.sim.snapshot import RoadUser
 
 
@@ -59,94 +58,24 @@ class Verdict:
         return self.allowed == 0
 
 
-@dataclass
-class KindShield:
-    """The shield of one kind of road user, bound to a scenario."""
-
-    kind: RoadUserKind
-    shield: Shield
-    game: SumoGame
-    phantom_cells: tuple[int, ...]
-    n_other: int = field(init=False)
-    passed: int = field(init=False)
-
-    def __post_init__(self) -> None:
-        p = self.params
-        axis = p.vehicle if p.vehicle is not None else p.pedestrian
-        assert axis is not None
-        self.n_other = axis.n_states + 1
-        self.passed = axis.n_states
-
-    @property
-    def params(self) -> LongitudinalParams:
-        return self.game.params
-
-    def ego_cell(self, ego: RoadUser) -> int:
-        return self.params.ego.cell_of(ego.dist_to_zone_m, ego.speed_mps)
-
-    def other_cells(self, users: list[RoadUser]) -> IntArray:
-        """Cells of many road users of this kind at once."""
-        return self.game.other_cells(users)
-
-    def other_cell(self, user: RoadUser) -> int:
-        """The cell of one road user."""
-        return self.game.other_cell(user)
-
-    def allowed_many(
-        self, delay: int, ego_state: int, history: tuple[int, ...], cells: IntArray
-    ) -> int:
-        """Bitwise AND of the allowed masks of ``(ego, other cell)`` over ``cells``."""
-        if len(cells) == 0:
-            return (1 << len(self.shield.labels)) - 1
-        table = self.shield.artifact.arrays[f"allowed_{delay}"]
-        if self.shield.info_model is InfoModel.EGO_EXACT:
-            return int(np.bitwise_and.reduce(table[ego_state, cells]))
-        idx = 0
-        for a in history:
-            idx = idx * len(self.shield.labels) + a
-        return int(np.bitwise_and.reduce(table[self.state_index(ego_state, cells), idx]))
-
-    def state_index(self, ego_state: int, cells: IntArray) -> IntArray:
-        """Controller states of the solved game for an ego cell and other cells."""
-        return ego_state * self.n_other + cells
-
-    def any_other(self, delay: int, ego_state: int, history: tuple[int, ...]) -> int:
-        """Actions allowed whatever cell the other road user is in."""
-        idx = 0
-        for a in history:
-            idx = idx * len(self.shield.labels) + a
-        table = self.shield.artifact.arrays[f"allowed_{delay}"]
-        if self.shield.info_model is InfoModel.EGO_EXACT:
-            row = table[ego_state, :]
-        else:
-            row = table[self.state_index(ego_state, np.arange(self.n_other)), idx]
-        return int(np.bitwise_and.reduce(row))
-
-
 class TrafficShield:
     """Decides the ego's action from the delayed view of every road user."""
 
-    def __init__(
-        self,
-        kinds: list[KindShield],
-        delay_steps: int,
-        info_model: InfoModel,
-        trust_stale: bool = False,
-    ) -> None:
+    def __init__(self, bound: BoundShield) -> None:
         """
         Args:
-            kinds: One shield per kind of road user.
-            delay_steps: The shield's delay bound ``k``.
-            info_model: Ego-exact or full state.
-            trust_stale: Treat observations older than the bound as if they were
-                ``k`` steps old (what an unsound shield under a larger delay does;
-                only with ``--allow-unsound``). Otherwise they fail closed.
+            bound: The shield bound to the run. When it is unsound (the injected
+                delay exceeds its bound ``k``, only with ``--allow-unsound``),
+                observations older than ``k`` are treated as if they were ``k``
+                steps old (what an unsound shield under a larger delay does);
+                otherwise they fail closed.
         """
-        self.kinds = {k.kind: k for k in kinds}
-        self.k = delay_steps
-        self.trust_stale = trust_stale
-        self.info_model = info_model
-        self.labels = kinds[0].shield.labels
+        self.bound = bound
+        self.kinds = {k.kind: k for k in bound.kinds}
+        self.k = bound.bound
+        self.trust_stale = bound.unsound
+        self.info_model = bound.info_model
+        self.labels = bound.labels
         self.full_mask = (1 << len(self.labels)) - 1
         # Full state: the ego's cells (per kind) and actions of the last k+extra steps.
         self._ego_cells: deque[dict[RoadUserKind, int]] = deque(maxlen=64)
@@ -169,8 +98,12 @@ class TrafficShield:
             limit = ks.shield.max_delay
             if self.info_model is InfoModel.FULL_STATE:
                 limit = min(limit, len(self._ego_cells) - 1)
+            # Phantoms: a road user not in the view entered less than k steps ago,
+            # so it was at a phantom cell some j <= k steps ago.
+            by_age: dict[int, set[int]] = {
+                j: set(ks.phantom_cells) for j in range(min(self.k, limit) + 1)
+            }
             # A plain loop: a few dozen road users, where numpy's per-call cost dominates.
-            by_age: dict[int, set[int]] = {self.k: set(ks.phantom_cells)}
             for obs in view:
                 if obs.user.kind is not kind:
                     continue

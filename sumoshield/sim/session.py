@@ -10,7 +10,6 @@ batched subscription read), sets the ego's acceleration with
 
 from __future__ import annotations
 
-import enum
 import os
 import sys
 import tempfile
@@ -23,54 +22,11 @@ from typing import Any, Protocol
 
 from sumoshield.errors import SimulationError
 from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry
+from sumoshield.sim.modes import EGO_SPEED_MODE, STRESS_SPEED_MODE, OthersMode, SpeedMode
 from sumoshield.sim.routes import EGO_ID, write_routes
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
-
-
-class SpeedMode(enum.IntFlag):
-    """SUMO's speed-mode bits (``vehicle.setSpeedMode``).
-
-    A set bit makes SUMO *check* the named constraint and possibly alter the
-    commanded speed, except :attr:`DISREGARD_JUNCTION_FOES`, which is inverted.
-    """
-
-    SAFE_SPEED = 1
-    """Regard the car-following safe speed (keep a safe gap to the leader)."""
-    MAX_ACCEL = 2
-    """Do not accelerate more than ``accel``."""
-    MAX_DECEL = 4
-    """Do not decelerate more than ``decel``."""
-    RIGHT_OF_WAY = 8
-    """Yield to foes at intersections (right of way, incl. pedestrians)."""
-    RED_LIGHT = 16
-    """Brake hard rather than pass a red light."""
-    DISREGARD_JUNCTION_FOES = 32
-    """Ignore foes that are already inside the intersection."""
-    SPEED_LIMIT = 64
-    """Do not exceed the lane's speed limit times the speed factor."""
-
-
-EGO_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES
-"""The reckless ego: no check at all, so SUMO applies exactly the commanded speed.
-
-No safe speed, no acceleration/deceleration limits (the harness already stays
-within the action's), no right of way, no red lights, ignore foes inside the
-junction and pedestrians, and no lane speed limit (the harness clamps at the
-ego's ``max_speed_mps``; SUMO's vType ``maxSpeed`` is the same value).
-"""
-
-STRESS_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES
-"""Other vehicles in stress mode: SUMO applies the stress driver's speed as is."""
-
-
-class OthersMode(enum.Enum):
-    """Who drives the other road users."""
-
-    SUMO = "sumo"
-    """SUMO's own (polite) drivers and walkers."""
-    STRESS = "stress"
-    """Random bang-bang driving within the game's bounds (:mod:`.stress`)."""
+from sumoshield.sim.stress import StressDriver
 
 
 class Simulator(Protocol):
@@ -224,8 +180,6 @@ class SumoSession:
                 ]
             )
             if self.others is OthersMode.STRESS:
-                from sumoshield.sim.stress import StressDriver
-
                 self._stress = StressDriver(self.scenario, self.geometry)
         except BaseException:
             self._close()
@@ -521,3 +475,16 @@ def scripted_snapshots(snapshots: Sequence[Snapshot]) -> Callable[[float], Snaps
         return current
 
     return script
+
+
+__all__ = [
+    "EGO_SPEED_MODE",
+    "STRESS_SPEED_MODE",
+    "FakeSession",
+    "OthersMode",
+    "Simulator",
+    "SpeedMode",
+    "SumoSession",
+    "person_road_user",
+    "scripted_snapshots",
+]

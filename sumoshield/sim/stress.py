@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from sumoshield.sim.geometry import ConflictGeometry
+from sumoshield.sim.modes import STRESS_SPEED_MODE
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 
 
@@ -103,8 +104,6 @@ class StressDriver:
 
     def on_depart(self, ls: Any, uid: str, flow: FlowSpec) -> None:
         """Take over a road user that just entered the network."""
-        from sumoshield.sim.session import STRESS_SPEED_MODE
-
         if flow.kind is RoadUserKind.VEHICLE:
             ls.vehicle.setSpeedMode(uid, int(STRESS_SPEED_MODE))
             self._speed[uid] = float(ls.vehicle.getSpeed(uid))

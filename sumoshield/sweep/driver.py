@@ -78,30 +78,29 @@ def prepare_shields(
     sweep asks of it; an artifact for delays 0..K serves every delay up to K.
     Returns the (spec, model, largest delay) triples prepared.
     """
-    from sumoshield.runtime.binding import DROP_MARGIN_STEPS, load_shield, shield_spec_for
-    from sumoshield.sim.scenario import DelayMode
+    from sumoshield.abstraction.binding import ShieldCache, shield_spec_for
+    from sumoshield.runtime.delay import history_horizon
 
     need: dict[tuple[Path, InfoModel], int] = {}
     for t in tasks:
         if t.config.shielded:
             sc = t.config.scenario
-            # The delays run() solves to (lossy delivery solves a few more).
-            solve_to = sc.delay_steps + (
-                DROP_MARGIN_STEPS if sc.delay_mode is DelayMode.DROP else 0
-            )
             config = t.config
+            bound = config.shield_delay if config.shield_delay is not None else sc.delay_steps
+            solve_to = history_horizon(bound, sc.delay_mode)  # what run() solves to
             key = (
                 shield_spec_for(config.scenario, config.info_model, config.shield_spec),
                 config.info_model,
             )
             need[key] = max(need.get(key, 0), solve_to)
     prepared = []
+    cache = ShieldCache()  # the parent does not run simulations: dropped at the end
     for (spec, model), delay in sorted(
         need.items(), key=lambda kv: (str(kv[0][0]), kv[0][1].value)
     ):
-        load_shield(spec, model, delay, quiet)
+        cache.shield(cache.spec(spec), model, delay, quiet)
+        cache.drop_shields()
         prepared.append((spec, model, delay))
-    load_shield.cache_clear()  # the parent does not run simulations: free the memory
     return prepared
 
 

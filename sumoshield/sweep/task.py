@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
+from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.runtime.loop import RunConfig, RunResult
 from sumoshield.sweep.config import GridPoint
 
@@ -88,27 +89,34 @@ def ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+_WORKER_CACHE: ShieldCache | None = None
+"""This worker process's shield cache: its lifetime is the worker's."""
+
 _loaded_shield: tuple[Any, ...] | None = None
 
 
-def _keep_one_shield(task: RunTask) -> None:
-    # load_shield caches per (spec, model, delay); a full-state shield is
-    # ~0.5 GB in memory, so a worker keeps only the one its current runs use
-    # (the grid is ordered so that runs sharing a shield are adjacent).
-    global _loaded_shield
+def worker_cache(task: RunTask) -> ShieldCache:
+    """The worker's cache, keeping only the shield its current runs use.
+
+    A full-state shield is ~0.5 GB in memory, so a worker drops the loaded
+    files when its runs move to another (the grid is ordered so that runs
+    sharing a shield are adjacent).
+    """
+    global _WORKER_CACHE, _loaded_shield
+    if _WORKER_CACHE is None:
+        _WORKER_CACHE = ShieldCache()
     want = (task.point.scenario, task.point.info_model, task.point.delay, task.config.shield_spec)
     if task.config.shielded and want != _loaded_shield:
-        from sumoshield.runtime.binding import load_shield
-
-        load_shield.cache_clear()
+        _WORKER_CACHE.drop_shields()
         _loaded_shield = want
+    return _WORKER_CACHE
 
 
 def run_task(task: RunTask) -> dict[str, Any]:
     """Run one grid point; a failing run becomes a ``failed`` row, never an exception."""
     from sumoshield.runtime.loop import run
 
-    _keep_one_shield(task)
+    cache = worker_cache(task)
     sink = None
     partial: Path | None = None
     try:
@@ -118,7 +126,7 @@ def run_task(task: RunTask) -> dict[str, Any]:
             partial = task.recording_dir / ".partial" / f"{task.point.key}.{os.getpid()}.rrd"
             partial.parent.mkdir(parents=True, exist_ok=True)
             sink = RerunSink(partial)
-        result = run(task.config, sink, quiet=True)
+        result = run(task.config, sink, quiet=True, cache=cache)
     except Exception as exc:
         if partial is not None:
             partial.unlink(missing_ok=True)

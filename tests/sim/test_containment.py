@@ -16,10 +16,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sumoshield.games.spec import load_spec
+from sumoshield.abstraction.derive import SumoGame
+from sumoshield.abstraction.kinds import load_any_spec, scenario_game
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from sumoshield.sim.shields import SumoGame, bind
 from sumoshield.sim.snapshot import RoadUser
 from tests.conftest import REPO
 
@@ -31,14 +31,14 @@ def _cells(sg: SumoGame, users: tuple[RoadUser, ...]) -> dict[str, int]:
 
 
 def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple[int, int, int]:
-    spec = load_spec(REPO / "shields" / spec_file)
+    spec = load_any_spec(REPO / "shields" / spec_file)
     base = load_scenario(name)
     base = dataclasses.replace(base, duration_s=min(base.duration_s, 90.0))
     transitions = collisions = 0
     checked_pairs = 0
     for seed in seeds:
         scenario = base.with_overrides(seed=seed)
-        sg = bind(spec.game, spec.parameters, scenario)
+        sg = scenario_game(spec.game, spec.parameters, scenario)
         game = sg.game(spec.game)
         ego_moves, other_moves = game.ego_with_sink(), game.other_with_sink()
         unsafe = game.unsafe_with_sinks()
@@ -104,9 +104,9 @@ def test_containment_many_seeds(name: str, spec: str, others: OthersMode) -> Non
 
 
 def test_scalar_and_vectorised_cells_agree() -> None:
-    spec = load_spec(REPO / "shields" / "sumo-crosswalk.toml")
+    spec = load_any_spec(REPO / "shields" / "sumo-crosswalk.toml")
     scenario = dataclasses.replace(load_scenario("crosswalk"), duration_s=70.0)
-    sg = bind(spec.game, spec.parameters, scenario)
+    sg = scenario_game(spec.game, spec.parameters, scenario)
     seen = 0
     with SumoSession(scenario, geometry=sg.geometry) as sim:
         while sim.time_s < scenario.duration_s:

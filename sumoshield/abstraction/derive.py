@@ -1,4 +1,4 @@
-"""Sound SUMO shield games, derived from a scenario and its network.
+"""Sound SUMO shield games, derived from a scenario and its network geometry.
 
 A spec such as ``shields/sumo-intersection.toml`` names a scenario and the grid;
 everything physical comes from the scenario and the network geometry:
@@ -30,7 +30,6 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -39,15 +38,14 @@ from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import IntArray
 from sumoshield.games.longitudinal import (
-    ABSTRACTION_VERSION,
     LongitudinalParams,
     PedestrianAxis,
     Timing,
     VehicleAxis,
     longitudinal_game,
 )
-from sumoshield.sim.geometry import ConflictGeometry, CrossingConflict, conflict_geometry
-from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
+from sumoshield.sim.geometry import ConflictGeometry, CrossingConflict
+from sumoshield.sim.scenario import RoadUserKind, Scenario
 from sumoshield.sim.snapshot import RoadUser
 
 EGO_LABELS = ("D", "S", "A")
@@ -174,6 +172,13 @@ class SumoGame:
     def game(self, name: str) -> FactoredGame:
         return longitudinal_game(name, self.params)
 
+    @property
+    def n_other_states(self) -> int:
+        """The other part's cells (without its passed state)."""
+        axis = self.params.vehicle if self.params.vehicle is not None else self.params.pedestrian
+        assert axis is not None
+        return axis.n_states
+
     def pedestrian_q(self, users: Sequence[RoadUser]) -> np.ndarray:
         """Pedestrians' planar distances to the conflict region."""
         return pedestrian_distance(
@@ -213,52 +218,17 @@ class SumoGame:
         return p.pedestrian.cell(self.pedestrian_q(users))
 
 
-def resolve(game: str, p: SumoShieldParams, spec_dir: Path) -> SumoGame:
-    """Load the spec's scenario and derive its game."""
-    path = (spec_dir / p.scenario).resolve()
-    scenario = load_scenario(path)
-    return bind(game, p, scenario)
-
-
-def bind(game: str, p: SumoShieldParams, scenario: Scenario) -> SumoGame:
+def bind(
+    game: str,
+    p: SumoShieldParams,
+    scenario: Scenario,
+    geometry: ConflictGeometry,
+    crossing_width: float,
+) -> SumoGame:
     """Derive the game of a spec's kind and grid for the given scenario."""
     kind = spec_kind(game)
-    geometry, width = scenario_geometry(scenario)
-    return SumoGame(kind, derive(kind, scenario, geometry, p), scenario, geometry, width)
-
-
-def scenario_geometry(scenario: Scenario) -> tuple[ConflictGeometry, float]:
-    """Conflict geometry and crossing width; computed once per network and routes."""
-    key = (
-        scenario.network,
-        scenario.ego.route,
-        scenario.ego.width_m,
-        tuple((f.id, f.kind, f.route, f.width_m, f.length_m) for f in scenario.flows),
-    )
-    return _geometry(key, scenario)
-
-
-_GEOMETRY: dict[tuple[Any, ...], tuple[ConflictGeometry, float]] = {}
-
-
-def _geometry(key: tuple[Any, ...], scenario: Scenario) -> tuple[ConflictGeometry, float]:
-    found = _GEOMETRY.get(key)
-    if found is None:
-        geometry = conflict_geometry(scenario)
-        width = crossing_width_m(scenario, geometry.crossings[0]) if geometry.crossings else 0.0
-        found = _GEOMETRY[key] = (geometry, width)
-    return found
-
-
-def build(game: str, p: SumoShieldParams, spec_dir: Path) -> FactoredGame:
-    return resolve(game, p, spec_dir).game(game)
-
-
-def fingerprint(game: str, p: SumoShieldParams, spec_dir: Path) -> dict[str, Any]:
-    """The derived physical parameters and the abstraction's version: part of the spec hash."""
-    derived = dataclasses.asdict(resolve(game, p, spec_dir).params)
-    derived["abstraction_version"] = ABSTRACTION_VERSION
-    return derived
+    params = derive(kind, scenario, geometry, p)
+    return SumoGame(kind, params, scenario, geometry, crossing_width)
 
 
 def check_matches(

@@ -18,21 +18,22 @@ Both games have the full-state model only.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
+from sumoshield.abstraction.cells import KindShield
+from sumoshield.abstraction.derive import SumoGame
 from sumoshield.games.game import IntArray
 from sumoshield.games.paper import CarParams, PedestrianParams, _car_part
-from sumoshield.runtime.traffic import KindShield
 from sumoshield.shield.shield import Shield
 from sumoshield.sim.scenario import RoadUserKind
-from sumoshield.sim.shields import SumoGame
 from sumoshield.sim.snapshot import RoadUser
 
 PASSED = -1
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class ReferenceKind(KindShield):
     """A :class:`KindShield` over one of the paper's games (full state)."""
 
@@ -40,25 +41,43 @@ class ReferenceKind(KindShield):
     extent_ego_m: float = 0.0
     extent_other_m: float = 0.0
 
-    def __post_init__(self) -> None:
+    @cached_property
+    def _indexes(self) -> tuple[IntArray, IntArray | None]:
         if isinstance(self.reference, CarParams):
             p = self.reference
-            self._ego_index = _car_part(p, with_flag=True).index
-            self._adv_index = _car_part(p, with_flag=False).index
-            self.n_ego_states = int(self._ego_index.max()) + 1
-            self.n_other = int(self._adv_index.max()) + 1
-        else:
-            q = self.reference
-            cp = CarParams(
-                max_distance_m=q.max_distance_m,
-                distance_step_m=1,
-                max_speed_mps=q.max_speed_mps,
-                flag_max_speed_mps=q.flag_max_speed_mps,
-            )
-            self._ego_index = _car_part(cp, with_flag=True).index
-            self.n_ego_states = int(self._ego_index.max()) + 1
-            self.n_other = q.max_pedestrian + 1
-        self.passed = PASSED
+            return _car_part(p, with_flag=True).index, _car_part(p, with_flag=False).index
+        q = self.reference
+        cp = CarParams(
+            max_distance_m=q.max_distance_m,
+            distance_step_m=1,
+            max_speed_mps=q.max_speed_mps,
+            flag_max_speed_mps=q.flag_max_speed_mps,
+        )
+        return _car_part(cp, with_flag=True).index, None
+
+    @property
+    def _ego_index(self) -> IntArray:
+        return self._indexes[0]
+
+    @property
+    def _adv_index(self) -> IntArray:
+        adv = self._indexes[1]
+        assert adv is not None
+        return adv
+
+    @property
+    def n_ego_states(self) -> int:
+        return int(self._ego_index.max()) + 1
+
+    @property
+    def n_other(self) -> int:
+        if isinstance(self.reference, CarParams):
+            return int(self._adv_index.max()) + 1
+        return self.reference.max_pedestrian + 1
+
+    @property
+    def passed(self) -> int:
+        return PASSED
 
     @property
     def sink(self) -> int:

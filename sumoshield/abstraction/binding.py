@@ -1,0 +1,249 @@
+"""From a scenario and a shield spec to one immutable :class:`BoundShield`.
+
+:func:`bind_shield` finds the spec (``--shield`` or the scenario's), checks that
+it was derived for this scenario's physical parameters, loads the shield from
+the cache or synthesises it once, and places the phantoms for road users not
+seen yet. Everything a run, a recording or a sweep needs to know about the
+shield is on the returned object; nothing works those values out again.
+
+What a process reuses between runs (parsed specs, loaded shield files, network
+geometry, derived games, phantoms) lives in one explicit :class:`ShieldCache`,
+owned by whoever decides its lifetime: a run makes its own unless given one; a
+sweep worker keeps one for all its runs.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from sumoshield.abstraction.cells import KindShield
+from sumoshield.abstraction.derive import (
+    SumoGame,
+    SumoShieldParams,
+    bind,
+    check_matches,
+    crossing_width_m,
+)
+from sumoshield.abstraction.kinds import load_any_spec, scenario_game
+from sumoshield.abstraction.phantoms import phantom_cells
+from sumoshield.errors import ConfigError
+from sumoshield.games.solve import InfoModel
+from sumoshield.games.spec import ShieldSpec
+from sumoshield.shield.artifact import cache_dir, cache_name, find_cached, save_artifact
+from sumoshield.shield.shield import Shield
+from sumoshield.shield.synth import synthesize
+from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry
+from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
+
+REFERENCE_GAMES = {"paper-intersection": "sumo-intersection", "paper-crosswalk": "sumo-crosswalk"}
+"""The paper's games that can shield a SUMO run, and the SUMO game giving their geometry."""
+
+
+@dataclass(frozen=True, eq=False)
+class BoundShield:
+    """A shield bound to one run: everything the loop, the recorder and a sweep read.
+
+    Attributes:
+        kinds: One shield per kind of road user in the scenario.
+        spec_path: The shield spec used.
+        spec_hash: Its hash (also in the artifact's metadata).
+        info_model: Ego-exact or full state.
+        injected_delay: The delay the run injects (``delay_steps``).
+        bound: The shield's delay bound ``k`` (``--shield-delay``, default the injected delay).
+        horizon: Delays the shield is solved for: ``0 .. horizon`` (more than
+            ``bound`` when lost messages make observations older).
+    """
+
+    kinds: tuple[KindShield, ...]
+    spec_path: Path
+    spec_hash: str
+    info_model: InfoModel
+    injected_delay: int
+    bound: int
+    horizon: int
+
+    @property
+    def unsound(self) -> bool:
+        """The injected delay exceeds the bound (only with ``--allow-unsound``)."""
+        return self.injected_delay > self.bound
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return self.kinds[0].shield.labels
+
+
+@dataclass
+class ShieldCache:
+    """What a process reuses between runs; one object, owned by its user.
+
+    Args:
+        max_shields: Shield files kept loaded at once (a full-state shield is
+            about 0.5 GB in memory; the least recently used is dropped).
+    """
+
+    max_shields: int = 4
+    _specs: dict[Path, ShieldSpec] = field(default_factory=dict)
+    _shields: OrderedDict[tuple[Path, str], Shield] = field(default_factory=OrderedDict)
+    _geometry: dict[tuple[Any, ...], tuple[ConflictGeometry, float]] = field(default_factory=dict)
+    _built_for: dict[Path, SumoGame] = field(default_factory=dict)
+    _phantoms: dict[tuple[Any, ...], tuple[int, ...]] = field(default_factory=dict)
+
+    def spec(self, path: Path) -> ShieldSpec:
+        """A shield spec, parsed once."""
+        path = Path(path).resolve()
+        if path not in self._specs:
+            self._specs[path] = load_any_spec(path)
+        return self._specs[path]
+
+    def geometry(self, scenario: Scenario) -> tuple[ConflictGeometry, float]:
+        """Conflict geometry and crossing width, computed once per network and routes."""
+        key = (
+            scenario.network,
+            scenario.ego.route,
+            scenario.ego.width_m,
+            tuple((f.id, f.kind, f.route, f.width_m, f.length_m) for f in scenario.flows),
+        )
+        if key not in self._geometry:
+            geometry = conflict_geometry(scenario)
+            width = crossing_width_m(scenario, geometry.crossings[0]) if geometry.crossings else 0.0
+            self._geometry[key] = (geometry, width)
+        return self._geometry[key]
+
+    def built_for(self, spec: ShieldSpec) -> SumoGame:
+        """The game a SUMO spec was derived for (from the scenario it names)."""
+        if spec.path not in self._built_for:
+            params = spec.parameters
+            assert isinstance(params, SumoShieldParams)
+            scenario = load_scenario((spec.path.parent / params.scenario).resolve())
+            self._built_for[spec.path] = scenario_game(spec.game, params, scenario)
+        return self._built_for[spec.path]
+
+    def shield(
+        self, spec: ShieldSpec, info_model: InfoModel, delay: int, quiet: bool = False
+    ) -> Shield:
+        """The cached shield for a spec covering ``0 .. delay``, synthesised once if missing."""
+        found = find_cached(spec.game, spec.spec_hash, info_model.value, delay)
+        if found is None:
+            if not quiet:
+                print(
+                    f"sumoshield: synthesising {spec.path.name} ({info_model.value}, "
+                    f"delays 0..{delay}) into {cache_dir()} ...",
+                    file=sys.stderr,
+                )
+            artifact, _ = synthesize(spec, delay, info_model)
+            found = cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, delay)
+            save_artifact(artifact, found)
+        key = (found, info_model.value)
+        if key in self._shields:
+            self._shields.move_to_end(key)
+            return self._shields[key]
+        shield = Shield.load(found, {"spec_hash": spec.spec_hash, "info_model": info_model.value})
+        self._shields[key] = shield
+        while len(self._shields) > self.max_shields:
+            self._shields.popitem(last=False)
+        return shield
+
+    def drop_shields(self) -> None:
+        """Forget the loaded shield files (they are the large part)."""
+        self._shields.clear()
+
+    def phantoms(self, game: SumoGame) -> tuple[int, ...]:
+        """Phantom cells of a game (the network is read for them), computed once."""
+        key = (
+            repr(game.params),
+            game.scenario.network,
+            tuple(
+                (f.id, f.route, f.depart_pos_m, f.length_m, f.width_m) for f in game.scenario.flows
+            ),
+        )
+        if key not in self._phantoms:
+            self._phantoms[key] = phantom_cells(game)
+        return self._phantoms[key]
+
+
+def shield_spec_for(scenario: Scenario, info_model: InfoModel, override: Path | None) -> Path:
+    """The spec to use: ``--shield``, else the scenario's (its ``-full`` sibling
+    for the full-state model, whose knowledge states need a coarser grid)."""
+    if override is not None:
+        return override
+    spec = scenario.shield
+    if spec is None:
+        raise ConfigError(
+            f"Scenario {scenario.source.name} names no shield; set its 'shield' key "
+            "or pass --shield."
+        )
+    full = spec.with_name(f"{spec.stem}-full{spec.suffix}")
+    if info_model is InfoModel.FULL_STATE and full.is_file():
+        return full
+    return spec
+
+
+def bind_shield(
+    scenario: Scenario,
+    info_model: InfoModel,
+    spec_override: Path | None,
+    bound: int,
+    horizon: int,
+    allow_unsound: bool,
+    cache: ShieldCache,
+    quiet: bool = False,
+) -> BoundShield:
+    """The shield for a run of ``scenario`` with delay bound ``bound``, solved to ``horizon``.
+
+    Raises:
+        ConfigError: If the injected delay exceeds the bound (without
+            ``allow_unsound``), the spec does not match the scenario, or does
+            not cover its kinds of road users.
+    """
+    k = scenario.delay_steps
+    if k > bound and not allow_unsound:
+        raise ConfigError(
+            f"The 'delay_steps' parameter of scenario {scenario.source.name} is {k}, above the "
+            f"shield's bound {bound}; pass --allow-unsound to run it anyway."
+        )
+    kinds = {f.kind for f in scenario.flows}
+    spec = cache.spec(shield_spec_for(scenario, info_model, spec_override))
+    ks = _kind_shield(spec, scenario, info_model, horizon, cache, quiet)
+    if {ks.kind} != kinds:
+        raise ConfigError(
+            f"Shield spec {spec.path.name} covers {ks.kind.value}s, but scenario "
+            f"{scenario.source.name} has {', '.join(sorted(x.value for x in kinds))} flows."
+        )
+    return BoundShield((ks,), spec.path, spec.spec_hash, info_model, k, bound, horizon)
+
+
+def _kind_shield(
+    spec: ShieldSpec,
+    scenario: Scenario,
+    info_model: InfoModel,
+    delay: int,
+    cache: ShieldCache,
+    quiet: bool,
+) -> KindShield:
+    geometry, width = cache.geometry(scenario)
+    if spec.game in REFERENCE_GAMES:
+        from sumoshield.abstraction.reference import reference_kind
+
+        if info_model is not InfoModel.FULL_STATE:
+            raise ConfigError(
+                f"The reference game of shield spec {spec.path.name} has the full-state model "
+                "only; pass --info-model full-state."
+            )
+        game = bind(REFERENCE_GAMES[spec.game], SumoShieldParams(), scenario, geometry, width)
+        return reference_kind(cache.shield(spec, info_model, delay, quiet), game, spec.parameters)
+    if not isinstance(spec.parameters, SumoShieldParams):
+        raise ConfigError(
+            f"Shield spec {spec.path.name} is a {spec.game} game, not a SUMO shield; "
+            "use shields/sumo-intersection.toml or shields/sumo-crosswalk.toml."
+        )
+    game = bind(spec.game, spec.parameters, scenario, geometry, width)
+    check_matches(spec.path.name, cache.built_for(spec).params, game.params)
+    shield = cache.shield(spec, info_model, delay, quiet)
+    return KindShield(game.kind, shield, game, cache.phantoms(game))
+
+
+__all__ = ["REFERENCE_GAMES", "BoundShield", "RoadUserKind", "ShieldCache", "bind_shield"]

@@ -1,0 +1,32 @@
+"""The loop over a scripted fake simulator: no SUMO, no shield files."""
+
+from __future__ import annotations
+
+from sumoshield.runtime.loop import NullSink, RunConfig, drive
+from sumoshield.sim.scenario import RoadUserKind, load_scenario
+from sumoshield.sim.session import FakeSession, scripted_snapshots
+from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
+
+
+def _user(uid: str, t: float, speed: float = 10.0) -> RoadUser:
+    return RoadUser(uid, RoadUserKind.VEHICLE, uid, 0.0, -50.0 + speed * t, 0.0, speed, 5.0,
+                    50.0 - speed * t, 10.0)  # fmt: skip
+
+
+def test_unshielded_loop_counts_steps_and_collisions_once() -> None:
+    scenario = load_scenario("intersection")
+    snaps = [
+        Snapshot(round(0.5 * i, 6), _user("ego", 0.5 * i), (_user("west_east.0", 0.5 * i),))
+        for i in range(20)
+    ]
+    hit = CollisionRecord(3.1, "ego", "west_east.0", "junction", ":C_0_0", 1.0)
+    sim = FakeSession(
+        scripted_snapshots(snaps), collisions_at={3.1: (hit,), 3.2: (hit,)}, arrive_at_s=6.0
+    )
+    result = drive(RunConfig(scenario, shielded=False), None, sim, NullSink())
+    assert result.steps == 12  # decisions at 0.0, 0.5, ..., 5.5; arrived at 6.0
+    assert result.collisions == 1  # SUMO repeats a collision every step: one pair
+    assert result.interventions == 0
+    assert result.ego_travel_time_s == 6.0
+    # The reckless agent accelerates towards its target speed.
+    assert sim.accelerations[0] == (0.0, scenario.ego.accel_mps2)
