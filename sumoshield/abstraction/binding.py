@@ -26,7 +26,6 @@ from sumoshield.abstraction.derive import (
     SumoShieldParams,
     bind,
     check_matches,
-    crossing_width_m,
 )
 from sumoshield.abstraction.kinds import load_any_spec, scenario_game
 from sumoshield.abstraction.phantoms import phantom_cells
@@ -88,7 +87,7 @@ class ShieldCache:
     max_shields: int = 4
     _specs: dict[Path, ShieldSpec] = field(default_factory=dict)
     _shields: OrderedDict[tuple[Path, str], Shield] = field(default_factory=OrderedDict)
-    _geometry: dict[tuple[Any, ...], tuple[ConflictGeometry, float]] = field(default_factory=dict)
+    _geometry: dict[tuple[Any, ...], ConflictGeometry] = field(default_factory=dict)
     _built_for: dict[Path, SumoGame] = field(default_factory=dict)
     _phantoms: dict[tuple[Any, ...], tuple[int, ...]] = field(default_factory=dict)
 
@@ -99,8 +98,8 @@ class ShieldCache:
             self._specs[path] = load_any_spec(path)
         return self._specs[path]
 
-    def geometry(self, scenario: Scenario) -> tuple[ConflictGeometry, float]:
-        """Conflict geometry and crossing width, computed once per network and routes."""
+    def geometry(self, scenario: Scenario) -> ConflictGeometry:
+        """Conflict geometry, computed once per network and routes."""
         key = (
             scenario.network,
             scenario.ego.route,
@@ -108,9 +107,7 @@ class ShieldCache:
             tuple((f.id, f.kind, f.route, f.width_m, f.length_m) for f in scenario.flows),
         )
         if key not in self._geometry:
-            geometry = conflict_geometry(scenario)
-            width = crossing_width_m(scenario, geometry.crossings[0]) if geometry.crossings else 0.0
-            self._geometry[key] = (geometry, width)
+            self._geometry[key] = conflict_geometry(scenario)
         return self._geometry[key]
 
     def built_for(self, spec: ShieldSpec) -> SumoGame:
@@ -224,7 +221,7 @@ def _kind_shield(
     cache: ShieldCache,
     quiet: bool,
 ) -> KindShield:
-    geometry, width = cache.geometry(scenario)
+    geometry = cache.geometry(scenario)
     if spec.game in REFERENCE_GAMES:
         from sumoshield.abstraction.reference import reference_kind
 
@@ -233,14 +230,14 @@ def _kind_shield(
                 f"The reference game of shield spec {spec.path.name} has the full-state model "
                 "only; pass --info-model full-state."
             )
-        game = bind(REFERENCE_GAMES[spec.game], SumoShieldParams(), scenario, geometry, width)
+        game = bind(REFERENCE_GAMES[spec.game], SumoShieldParams(), scenario, geometry)
         return reference_kind(cache.shield(spec, info_model, delay, quiet), game, spec.parameters)
     if not isinstance(spec.parameters, SumoShieldParams):
         raise ConfigError(
             f"Shield spec {spec.path.name} is a {spec.game} game, not a SUMO shield; "
             "use shields/sumo-intersection.toml or shields/sumo-crosswalk.toml."
         )
-    game = bind(spec.game, spec.parameters, scenario, geometry, width)
+    game = bind(spec.game, spec.parameters, scenario, geometry)
     check_matches(spec.path.name, cache.built_for(spec).params, game.params)
     shield = cache.shield(spec, info_model, delay, quiet)
     return KindShield(game.kind, shield, game, cache.phantoms(game))

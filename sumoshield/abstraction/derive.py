@@ -81,16 +81,6 @@ SUMO_BOUNDS = {
 }
 
 
-def crossing_width_m(scenario: Scenario, crossing: CrossingConflict) -> float:
-    """Width of the crossing lane, read from the network."""
-    import sumolib
-
-    net = sumolib.net.readNet(
-        str(scenario.network), withInternal=True, withPedestrianConnections=True
-    )
-    return float(net.getLane(crossing.crossing_lane_id).getWidth())
-
-
 def derive(
     kind: RoadUserKind, scenario: Scenario, geometry: ConflictGeometry, p: SumoShieldParams
 ) -> LongitudinalParams:
@@ -125,11 +115,16 @@ def derive(
     )
     accel = {"D": -ego.decel_mps2, "S": 0.0, "A": ego.accel_mps2}
     if kind is RoadUserKind.VEHICLE:
-        extents = []
+        extents, jumps = [], [0.0]
         for f in flows:
             conflict = geometry.vehicle_conflict(f.id)
             if conflict is not None:
-                extents.append(conflict.other_zone.length_m + f.length_m)
+                extents.append(conflict.zone_length_m + f.length_m)
+                jumps.append(conflict.jump_m)
+        if not extents:
+            raise ConfigError(
+                f"No vehicle flow of scenario {scenario.source.name} meets the ego's route."
+            )
         vehicle = VehicleAxis(
             extent_m=_up(max(extents)),
             max_distance_m=p.other_max_distance_m,
@@ -138,6 +133,7 @@ def derive(
             speed_step_mps=p.speed_step_mps,
             accel_mps2=_up(max(f.accel_mps2 for f in flows)),
             decel_mps2=_up(max(max(f.decel_mps2, f.emergency_decel_mps2) for f in flows)),
+            jump_m=_up(max(jumps)),
         )
         return LongitudinalParams(timing, ego_axis, accel, vehicle=vehicle)
     pedestrian = PedestrianAxis(
@@ -167,7 +163,6 @@ class SumoGame:
     params: LongitudinalParams
     scenario: Scenario
     geometry: ConflictGeometry
-    crossing_width_m: float
 
     def game(self, name: str) -> FactoredGame:
         return longitudinal_game(name, self.params)
@@ -180,13 +175,15 @@ class SumoGame:
         return axis.n_states
 
     def pedestrian_q(self, users: Sequence[RoadUser]) -> np.ndarray:
-        """Pedestrians' planar distances to the conflict region."""
-        return pedestrian_distance(
-            self.geometry.crossings[0],
-            self.crossing_width_m,
-            np.array([u.length_m for u in users]),
-            np.array([u.x_m for u in users]),
-            np.array([u.y_m for u in users]),
+        """Pedestrians' planar distances to the nearest conflict region (over crossings)."""
+        size = np.array([u.length_m for u in users])
+        x = np.array([u.x_m for u in users])
+        y = np.array([u.y_m for u in users])
+        return np.asarray(
+            np.min(
+                [pedestrian_distance(c, c.width_m, size, x, y) for c in self.geometry.crossings],
+                axis=0,
+            )
         )
 
     def other_cell(self, user: RoadUser) -> int:
@@ -195,14 +192,15 @@ class SumoGame:
         if p.vehicle is not None:
             return p.vehicle.cell_of(user.dist_to_zone_m, user.speed_mps)
         assert p.pedestrian is not None
-        crossing = self.geometry.crossings[0]
-        dx, dy = user.x_m - crossing.origin[0], user.y_m - crossing.origin[1]
-        ax, ay = crossing.axis
-        along, across = dx * ax + dy * ay, -dx * ay + dy * ax
-        lo = crossing.pedestrian_zone.entry_m - user.length_m / 2
-        hi = crossing.pedestrian_zone.exit_m + user.length_m / 2
-        half = self.crossing_width_m / 2 + user.length_m / 2
-        q = math.hypot(max(lo - along, along - hi, 0.0), max(abs(across) - half, 0.0))
+        q = math.inf
+        for crossing in self.geometry.crossings:
+            dx, dy = user.x_m - crossing.origin[0], user.y_m - crossing.origin[1]
+            ax, ay = crossing.axis
+            along, across = dx * ax + dy * ay, -dx * ay + dy * ax
+            lo = crossing.pedestrian_zone.entry_m - user.length_m / 2
+            hi = crossing.pedestrian_zone.exit_m + user.length_m / 2
+            half = crossing.width_m / 2 + user.length_m / 2
+            q = min(q, math.hypot(max(lo - along, along - hi, 0.0), max(abs(across) - half, 0.0)))
         return min(int(q // p.pedestrian.distance_step_m), p.pedestrian.n_states - 1)
 
     def other_cells(self, users: Sequence[RoadUser]) -> IntArray:
@@ -223,12 +221,11 @@ def bind(
     p: SumoShieldParams,
     scenario: Scenario,
     geometry: ConflictGeometry,
-    crossing_width: float,
 ) -> SumoGame:
     """Derive the game of a spec's kind and grid for the given scenario."""
     kind = spec_kind(game)
     params = derive(kind, scenario, geometry, p)
-    return SumoGame(kind, params, scenario, geometry, crossing_width)
+    return SumoGame(kind, params, scenario, geometry)
 
 
 def check_matches(

@@ -16,7 +16,6 @@ from sumoshield.abstraction.derive import (
     SumoGame,
     SumoShieldParams,
     bind,
-    crossing_width_m,
 )
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.longitudinal import ABSTRACTION_VERSION
@@ -30,9 +29,7 @@ SUMO_GAMES = ("sumo-intersection", "sumo-crosswalk")
 
 def scenario_game(game: str, p: SumoShieldParams, scenario: Scenario) -> SumoGame:
     """The SUMO game of a spec's kind and grid for a scenario (reads its network)."""
-    geometry = conflict_geometry(scenario)
-    width = crossing_width_m(scenario, geometry.crossings[0]) if geometry.crossings else 0.0
-    return bind(game, p, scenario, geometry, width)
+    return bind(game, p, scenario, conflict_geometry(scenario))
 
 
 def spec_game(game: str, p: SumoShieldParams, spec_dir: Path) -> SumoGame:

@@ -35,7 +35,11 @@ def phantom_cells(game: SumoGame) -> tuple[int, ...]:
         size = max(flow.length_m, flow.width_m)
         # Anywhere across the sidewalk's width: take the nearest point to the region.
         centre = pedestrian_distance(
-            game.geometry.crossings[0], game.crossing_width_m, size, np.array(x), np.array(y)
+            game.geometry.crossings[0],
+            game.geometry.crossings[0].width_m,
+            size,
+            np.array(x),
+            np.array(y),
         )
         nearest = max(0.0, float(centre) - lane.getWidth() / 2)
         cells.add(int(p.pedestrian.cell(np.array(nearest))))

@@ -91,6 +91,9 @@ class VehicleAxis:
     speed_step_mps: float
     accel_mps2: float
     decel_mps2: float
+    jump_m: float = 0.0
+    """Largest change of ``d`` per period besides driving (a vehicle switching lane
+    chains on a multi-lane road; see :class:`~sumoshield.sim.geometry.VehicleConflict`)."""
 
     @property
     def n_d(self) -> int:
@@ -152,20 +155,24 @@ class VehicleAxis:
     def occupying(self, timing: Timing) -> BoolArray:
         d_lo, d_hi, _, v_hi = self.bounds()
         reach, _ = self.travel(v_hi, self.accel_mps2, timing)
-        return (d_lo <= reach + EPS) & (d_hi >= -self.extent_m - EPS)
+        slack = self.jump_m + EPS
+        return (d_lo <= reach + slack) & (d_hi >= -self.extent_m - slack)
 
     def moves(self, accel_lo: float, accel_hi: float, timing: Timing) -> Csr:
         """Successor cells under per-step accelerations in ``[accel_lo, accel_hi]``."""
         d_lo, d_hi, v_lo, v_hi = self.bounds()
         far, v_top = self.travel(v_hi, accel_hi, timing)
         near, v_bot = self.travel(v_lo, accel_lo, timing)
-        nd_lo, nd_hi = d_lo - far, d_hi - near
+        nd_lo, nd_hi = d_lo - far - self.jump_m, d_hi - near + self.jump_m
         # A road user that cannot move stays where it is: no slack below then, or
         # a stopped vehicle would creep into the next cell in the abstraction.
-        k_lo = np.floor((nd_lo + self.extent_m) / self.distance_step_m - EPS * (far > 0))
+        moving = (far > 0) | (self.jump_m > 0)
+        k_lo = np.floor((nd_lo + self.extent_m) / self.distance_step_m - EPS * moving)
         x_hi = (np.minimum(nd_hi, 1e9) + self.extent_m) / self.distance_step_m
         # The upper end is exclusive; where the road user surely moves, allow slack.
-        k_hi = np.where(near > 0, np.floor(x_hi + EPS), np.ceil(x_hi - EPS) - 1)
+        k_hi = np.where(
+            (near > 0) | (self.jump_m > 0), np.floor(x_hi + EPS), np.ceil(x_hi - EPS) - 1
+        )
         k_lo = np.clip(k_lo, -1, self.n_d - 1).astype(np.int64)  # -1: passed
         k_hi = np.clip(k_hi, -1, self.n_d - 1).astype(np.int64)
         j_lo = self.speed_cell(np.maximum(v_bot - EPS, 0.0))

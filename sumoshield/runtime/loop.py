@@ -160,7 +160,7 @@ def run(
     start_wall = time.perf_counter()
     cache = cache if cache is not None else ShieldCache()
     shield = bind(config, cache, quiet)
-    geometry = cache.geometry(config.scenario)[0]
+    geometry = cache.geometry(config.scenario)
     with SumoSession(config.scenario, config.others, geometry=geometry) as sim:
         return drive(config, shield, sim, sink or NullSink(), start_wall)
 

@@ -135,17 +135,41 @@ class LanePath:
 class VehicleConflict:
     """The conflict between the ego's route and one crossing vehicle stream.
 
+    A stream's vehicles may drive any lane of its route's edges (and change
+    lanes on an edge), so its route is a set of lane *chains*. A vehicle on lane
+    ``l`` at lane position ``p`` is mapped to one distance ``d = lane_rem[l] - p``
+    to the stream's zone: ``lane_rem[l]`` is the least distance from the start of
+    ``l``'s edge to a zone entry over every chain it may still follow, so ``d``
+    is never farther than the truth, and ``zone_length_m`` covers the farthest
+    zone exit over those chains. Switching chains (a lane change, or entering the
+    junction on one of several internal lanes) moves ``d`` by at most ``jump_m``.
+
     Attributes:
         stream_id: The flow id of the stream.
-        path: The stream's lane path.
-        ego_zone: Interval on the ego's path coordinate.
-        other_zone: Interval on the stream's path coordinate.
+        path: The stream's first conflicting lane chain (for drawing).
+        ego_zone: Interval on the ego's path coordinate (hull over chains).
+        other_zone: The zone on ``path``.
+        lane_rem: Per edge (any of its lanes) and internal lane of any chain:
+            distance from its start to the zone entry.
+        zone_length_m: Length of the zone in ``d`` (covers every chain).
+        jump_m: Largest change of ``d`` when a vehicle switches chains.
     """
 
     stream_id: str
     path: LanePath
     ego_zone: Interval
     other_zone: Interval
+    lane_rem: tuple[tuple[str, float], ...] = ()
+    zone_length_m: float = 0.0
+    jump_m: float = 0.0
+
+    def dist_to_zone(self, lane_id: str, lane_pos_m: float) -> float | None:
+        """``d`` of a vehicle's front on a lane, or None if the lane is on no chain."""
+        key = lane_id if lane_id.startswith(":") else _edge_of(lane_id)
+        for where, rem in self.lane_rem:
+            if where == key:
+                return rem - lane_pos_m
+        return None
 
 
 @dataclass(frozen=True, slots=True)
@@ -161,6 +185,7 @@ class CrossingConflict:
             overlap the crossing (crossing width plus a pedestrian's size).
         pedestrian_zone: Interval on the crossing coordinate where a pedestrian's
             body can overlap the ego's lane (lane width plus margin).
+        width_m: Width of the crossing lane.
     """
 
     crossing_lane_id: str
@@ -169,6 +194,7 @@ class CrossingConflict:
     crossing_length_m: float
     ego_zone: Interval
     pedestrian_zone: Interval
+    width_m: float = 0.0
 
     def crossing_coordinate(self, x_m: float, y_m: float) -> float:
         """Project a point onto the crossing axis (see the module docstring)."""
@@ -251,6 +277,66 @@ def route_path(net: Any, edges: tuple[str, ...], vclass: str = "passenger") -> L
     )
 
 
+MAX_CHAINS: Final[int] = 256
+"""Most lane chains a route may have (beyond: refused, it would be slow to map)."""
+
+
+def route_chains(
+    net: Any, edges: tuple[str, ...], vclass: str = "passenger"
+) -> tuple[LanePath, ...]:
+    """Every chain of lanes a vehicle of ``vclass`` may drive along ``edges``.
+
+    Raises:
+        ConfigError: If an edge is unknown or has no lane for ``vclass``, two
+            consecutive edges are not connected, or there are too many chains.
+    """
+    try:
+        edge_objs = [net.getEdge(e) for e in edges]
+    except KeyError as err:
+        raise ConfigError(f"Route {list(edges)} names an unknown edge {err}.") from None
+    starts = [lane for lane in edge_objs[0].getLanes() if lane.allows(vclass)]
+    if not starts:
+        raise ConfigError(f"Edge {edges[0]} has no lane for vehicle class {vclass!r}.")
+    chains: list[list[Any]] = [[lane] for lane in starts]
+    for nxt in edge_objs[1:]:
+        grown: list[list[Any]] = []
+        for chain in chains:
+            current = chain[-1]
+            for conn in current.getEdge().getConnections(nxt):
+                if conn.getFromLane() is not current or not conn.getToLane().allows(vclass):
+                    continue
+                lanes = list(chain)
+                via_id = conn.getViaLaneID()
+                while via_id:
+                    via = net.getLane(via_id)
+                    lanes.append(via)
+                    outs = via.getOutgoing()
+                    via_id = outs[0].getViaLaneID() if outs else ""
+                lanes.append(conn.getToLane())
+                grown.append(lanes)
+        if not grown:
+            raise ConfigError(
+                f"Route {list(edges)}: no connection for {vclass!r} to edge {nxt.getID()}."
+            )
+        if len(grown) > MAX_CHAINS:
+            raise ConfigError(
+                f"Route {list(edges)} has more than {MAX_CHAINS} lane chains; use a shorter route."
+            )
+        chains = grown
+    return tuple(_lane_path(lanes) for lanes in chains)
+
+
+def _lane_path(lanes: list[Any]) -> LanePath:
+    offsets = np.concatenate([[0.0], np.cumsum([lane.getLength() for lane in lanes])])
+    return LanePath(
+        lane_ids=tuple(lane.getID() for lane in lanes),
+        offsets_m=tuple(float(o) for o in offsets[:-1]),
+        lengths_m=tuple(float(lane.getLength()) for lane in lanes),
+        widths_m=tuple(float(lane.getWidth()) for lane in lanes),
+        shapes=tuple(tuple((float(x), float(y)) for x, y in lane.getShape()) for lane in lanes),
+    )
+
+
 def _lane_for(edge: Any, vclass: str) -> Any:
     for lane in edge.getLanes():
         if lane.allows(vclass):
@@ -303,6 +389,77 @@ def vehicle_conflict(
     if ego_zone is None or other_zone is None:
         return None
     return VehicleConflict(stream_id, other_path, ego_zone, other_zone)
+
+
+def _edge_of(lane_id: str) -> str:
+    return lane_id.rsplit("_", 1)[0]
+
+
+def stream_conflict(
+    stream_id: str,
+    ego_path: LanePath,
+    ego_width_m: float,
+    chains: tuple[LanePath, ...],
+    other_width_m: float,
+    margin_m: float = DEFAULT_MARGIN_M,
+) -> VehicleConflict | None:
+    """The conflict of a stream over every lane chain of its route, or None.
+
+    Raises:
+        ConfigError: If the stream drives on an edge of the ego's route: following
+            and adjacent traffic is not modelled (only crossing conflicts are).
+    """
+    ego_edges = {_edge_of(lid) for lid in ego_path.lane_ids if not lid.startswith(":")}
+    per_chain = []
+    for chain in chains:
+        shared = ego_edges & {_edge_of(lid) for lid in chain.lane_ids if not lid.startswith(":")}
+        if shared:
+            raise ConfigError(
+                f"Flow {stream_id!r} drives on edge {sorted(shared)[0]} of the ego's route: "
+                "following and adjacent traffic is not modelled, only crossing conflicts."
+            )
+        c = vehicle_conflict(stream_id, ego_path, ego_width_m, chain, other_width_m, margin_m)
+        if c is not None:
+            per_chain.append(c)
+    if not per_chain:
+        return None
+    # Chains a vehicle on a lane may still follow: on an edge, every chain through
+    # any lane of that edge (lane changes); on an internal lane, those through it.
+    rem: dict[str, float] = {}
+    top: dict[str, float] = {}
+    spread = 0.0
+    for c in per_chain:
+        for lid, off in zip(c.path.lane_ids, c.path.offsets_m, strict=True):
+            key = lid if lid.startswith(":") else _edge_of(lid)
+            r, t = c.other_zone.entry_m - off, c.other_zone.exit_m - off
+            rem[key] = min(rem.get(key, r), r)
+            top[key] = max(top.get(key, t), t)
+    for c in per_chain:
+        for lid, off in zip(c.path.lane_ids, c.path.offsets_m, strict=True):
+            key = lid if lid.startswith(":") else _edge_of(lid)
+            spread = max(spread, c.other_zone.entry_m - off - rem[key])
+    length = max(top[k] - rem[k] for k in rem)
+    # Lanes of an edge may differ in length (curved edges): a lane change keeps the
+    # position, so add the difference to the jump.
+    lengths: dict[str, list[float]] = {}
+    for c in per_chain:
+        for lid, ln in zip(c.path.lane_ids, c.path.lengths_m, strict=True):
+            if not lid.startswith(":"):
+                lengths.setdefault(_edge_of(lid), []).append(ln)
+    lane_slack = max((max(v) - min(v) for v in lengths.values()), default=0.0)
+    first = per_chain[0]
+    hull = first.ego_zone
+    for c in per_chain[1:]:
+        hull = hull.hull(c.ego_zone)
+    return VehicleConflict(
+        stream_id,
+        first.path,
+        hull,
+        first.other_zone,
+        lane_rem=tuple(sorted(rem.items())),
+        zone_length_m=length,
+        jump_m=spread + lane_slack,
+    )
 
 
 def crossing_conflicts(
@@ -359,6 +516,7 @@ def crossing_conflicts(
                 crossing_length_m=length,
                 ego_zone=ego_zone,
                 pedestrian_zone=ped_zone,
+                width_m=float(lane.getWidth()),
             )
         )
     return tuple(result)
@@ -378,9 +536,9 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
     for flow in scenario.flows:
         if flow.kind is not RoadUserKind.VEHICLE:
             continue
-        other = route_path(net, flow.route)
-        conflict = vehicle_conflict(
-            flow.id, ego_path, scenario.ego.width_m, other, flow.width_m, margin_m
+        chains = route_chains(net, flow.route)
+        conflict = stream_conflict(
+            flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m
         )
         if conflict is not None:
             vehicles.append(conflict)

@@ -44,8 +44,8 @@ def _speed_factor(dev: float, top: float) -> str:
     return f"normc(1,{dev},0.2,{top})"
 
 
-def routes_xml(scenario: Scenario) -> str:
-    """The route file's text."""
+def routes_xml(scenario: Scenario, ego_lane: int = 0) -> str:
+    """The route file's text; the ego departs on lane ``ego_lane`` of its first edge."""
     ego = scenario.ego
     lines = ["<routes>"]
     lines.append(
@@ -75,8 +75,8 @@ def routes_xml(scenario: Scenario) -> str:
         (
             ego.depart_s,
             f'  <vehicle id="{EGO_ID}" type="{EGO_TYPE}" depart="{ego.depart_s}" '
-            f'departSpeed="{ego.depart_speed_mps}"><route edges={quoteattr(" ".join(ego.route))}'
-            "/></vehicle>",
+            f'departSpeed="{ego.depart_speed_mps}" departLane="{ego_lane}">'
+            f'<route edges={quoteattr(" ".join(ego.route))}/></vehicle>',
         )
     ]
     flows = {f.id: f for f in scenario.flows}
@@ -90,7 +90,8 @@ def routes_xml(scenario: Scenario) -> str:
                 (
                     t,
                     f'  <vehicle id="{fid}.{n}" type="{fid}_type" depart="{t}"{pos}{arr} '
-                    f'departSpeed="max"><route edges={edges}/></vehicle>',
+                    f'departSpeed="max" departLane="random"><route edges={edges}/>'
+                    "</vehicle>",
                 )
             )
         else:
@@ -107,7 +108,7 @@ def routes_xml(scenario: Scenario) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_routes(scenario: Scenario, path: Path) -> Path:
+def write_routes(scenario: Scenario, path: Path, ego_lane: int = 0) -> Path:
     """Write the route file to ``path`` and return it."""
-    path.write_text(routes_xml(scenario), encoding="utf-8")
+    path.write_text(routes_xml(scenario, ego_lane), encoding="utf-8")
     return path

@@ -162,7 +162,8 @@ class SumoSession:
     def __enter__(self) -> SumoSession:
         self._tmp = tempfile.TemporaryDirectory(prefix="sumoshield-")
         try:
-            routes = write_routes(self.scenario, Path(self._tmp.name) / "routes.rou.xml")
+            ego_lane = int(self.geometry.ego_path.lane_ids[0].rsplit("_", 1)[1])
+            routes = write_routes(self.scenario, Path(self._tmp.name) / "routes.rou.xml", ego_lane)
             ls = import_libsumo()
             try:
                 with _stdout_silenced():
@@ -283,6 +284,7 @@ class SumoSession:
                 self._ego_departed = True
                 self._ego_speed = self.scenario.ego.depart_speed_mps
                 ls.vehicle.setSpeedMode(EGO_ID, int(EGO_SPEED_MODE))
+                ls.vehicle.setLaneChangeMode(EGO_ID, 0)  # it keeps the lane chain of its path
                 ls.vehicle.setSpeed(EGO_ID, self._ego_speed)
                 ls.vehicle.subscribe(EGO_ID, vvars)
                 continue
@@ -347,15 +349,24 @@ class SumoSession:
     def _vehicle_user(
         self, uid: str, stream: str, length: float, values: dict[int, Any], c: Any
     ) -> RoadUser | None:
+        lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
         if stream == "ego":
-            path, zone = self.geometry.ego_path, self.geometry.ego_zone
+            zone = self.geometry.ego_zone
+            s = self.geometry.ego_path.coordinate(lane, pos)
+            dist = None if s is None else zone.entry_m - s
+            zone_length = zone.length_m
         else:
             conflict = self.geometry.vehicle_conflict(stream)
             if conflict is None:
                 return None
-            path, zone = conflict.path, conflict.other_zone
-        s = path.coordinate(values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION]))
-        if s is None:
+            dist = conflict.dist_to_zone(lane, pos)
+            zone_length = conflict.zone_length_m
+            if dist is None:
+                raise SimulationError(
+                    f"Vehicle {uid} of flow {stream!r} is on lane {lane}, which is on none "
+                    "of its route's lane chains."
+                )
+        if dist is None:
             return None
         x, y = values[c.VAR_POSITION]
         return RoadUser(
@@ -367,8 +378,8 @@ class SumoSession:
             angle_deg=float(values[c.VAR_ANGLE]),
             speed_mps=float(values[c.VAR_SPEED]),
             length_m=length,
-            dist_to_zone_m=zone.entry_m - s,
-            zone_length_m=zone.length_m,
+            dist_to_zone_m=dist,
+            zone_length_m=zone_length,
         )
 
     def _person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:
