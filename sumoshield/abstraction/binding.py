@@ -28,7 +28,7 @@ from sumoshield.abstraction.derive import (
     check_matches,
 )
 from sumoshield.abstraction.kinds import load_any_spec, scenario_game
-from sumoshield.abstraction.phantoms import phantom_cells
+from sumoshield.abstraction.phantoms import Phantoms, phantom_cells
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec
@@ -89,7 +89,7 @@ class ShieldCache:
     _shields: OrderedDict[tuple[Path, str], Shield] = field(default_factory=OrderedDict)
     _geometry: dict[tuple[Any, ...], ConflictGeometry] = field(default_factory=dict)
     _built_for: dict[Path, SumoGame] = field(default_factory=dict)
-    _phantoms: dict[tuple[Any, ...], tuple[int, ...]] = field(default_factory=dict)
+    _phantoms: dict[tuple[Any, ...], Phantoms] = field(default_factory=dict)
 
     def spec(self, path: Path) -> ShieldSpec:
         """A shield spec, parsed once."""
@@ -148,7 +148,7 @@ class ShieldCache:
         """Forget the loaded shield files (they are the large part)."""
         self._shields.clear()
 
-    def phantoms(self, game: SumoGame) -> tuple[int, ...]:
+    def phantoms(self, game: SumoGame) -> Phantoms:
         """Phantom cells of a game (the network is read for them), computed once."""
         key = (
             repr(game.params),

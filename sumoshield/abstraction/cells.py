@@ -8,10 +8,12 @@ geometry) and reads the allowed-action tables of the shield solved for it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from sumoshield.abstraction.derive import SumoGame
+from sumoshield.abstraction.phantoms import Phantoms
 from sumoshield.games.game import IntArray
 from sumoshield.games.longitudinal import LongitudinalParams
 from sumoshield.games.solve import InfoModel
@@ -28,25 +30,25 @@ class KindShield:
         kind: Vehicles or pedestrians.
         shield: The solved shield.
         game: The game it was solved for, with the scenario's geometry.
-        phantom_cells: Cells where a road user not seen yet may be (see
+        phantoms: Cells where a road user not seen yet may be (see
             :mod:`sumoshield.abstraction.phantoms`).
     """
 
     kind: RoadUserKind
     shield: Shield
     game: SumoGame
-    phantom_cells: tuple[int, ...]
+    phantoms: Phantoms
 
     @property
     def params(self) -> LongitudinalParams:
         return self.game.params
 
-    @property
+    @cached_property
     def n_other(self) -> int:
         """The other part's states, its passed state included."""
         return self.game.n_other_states + 1
 
-    @property
+    @cached_property
     def passed(self) -> int:
         """The other part's passed state: no longer a threat."""
         return self.game.n_other_states

@@ -44,7 +44,7 @@ from sumoshield.games.longitudinal import (
     VehicleAxis,
     longitudinal_game,
 )
-from sumoshield.sim.geometry import ConflictGeometry, CrossingConflict
+from sumoshield.sim.geometry import ConflictGeometry, pedestrian_distance
 from sumoshield.sim.scenario import RoadUserKind, Scenario
 from sumoshield.sim.snapshot import RoadUser
 
@@ -102,6 +102,20 @@ def derive(
             f"The 'speed_step_mps' parameter of the shield spec for scenario "
             f"{scenario.source.name} must be a float in (0, {step_max:g}] (the ego's "
             f"speed change over one decision period). Got {p.speed_step_mps!r} instead."
+        )
+    tracked = (
+        p.other_max_distance_m if kind is RoadUserKind.VEHICLE else p.pedestrian_max_distance_m
+    )
+    if tracked > scenario.sensing_range_m:
+        key = (
+            "other_max_distance_m" if kind is RoadUserKind.VEHICLE else "pedestrian_max_distance_m"
+        )
+        # A road user entering the sensed range must land in the open cell beyond
+        # the tracked distance, where the phantoms for unseen road users are.
+        raise ConfigError(
+            f"The '{key}' parameter of the shield spec for scenario {scenario.source.name} "
+            f"must be at most its sensing_range_m={scenario.sensing_range_m:g}. "
+            f"Got {tracked:g} instead."
         )
     # The ego's distance is measured to the hull of all its zones (as snapshots do).
     ego_axis = VehicleAxis(
@@ -250,29 +264,3 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[f"{prefix}{k}"] = v
     return out
-
-
-def pedestrian_distance(
-    crossing: CrossingConflict,
-    width_m: float,
-    size_m: float | np.ndarray,
-    x: np.ndarray,
-    y: np.ndarray,
-) -> np.ndarray:
-    """Planar distance from pedestrians' centres to the conflict region.
-
-    The region is the part of the crossing where a pedestrian's body can overlap
-    the ego's lane: along the crossing axis the pedestrian zone widened by half a
-    body, across it the crossing's width widened by half a body.
-    """
-    ox, oy = crossing.origin
-    ax, ay = crossing.axis
-    dx, dy = np.asarray(x) - ox, np.asarray(y) - oy
-    along = dx * ax + dy * ay
-    across = -dx * ay + dy * ax
-    lo = crossing.pedestrian_zone.entry_m - size_m / 2
-    hi = crossing.pedestrian_zone.exit_m + size_m / 2
-    half = width_m / 2 + size_m / 2
-    da = np.maximum(np.maximum(lo - along, along - hi), 0.0)
-    dc = np.maximum(np.abs(across) - half, 0.0)
-    return np.hypot(da, dc)

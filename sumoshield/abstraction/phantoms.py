@@ -1,46 +1,118 @@
 """Phantoms: the cells where a road user not seen yet may be.
 
-A road user that is not in the shield's view may still exist: it entered the
-network (or the sensing range) after the observation the shield has. The
-traffic shield covers it with phantoms at these cells.
+A road user that is not in the shield's view may still exist: it appeared
+after the observation the shield has. It can appear in two ways, and the
+traffic shield covers both with phantoms (at every age up to the delay):
+
+* **at the edge of the sensing range**: it drives or walks in from beyond the
+  scenario's ``sensing_range_m``. The game's tracked distance is at most the
+  sensing range (:func:`sumoshield.abstraction.derive.derive` checks it), so it
+  is then in the game's open cell beyond the tracked distance, at any speed;
+* **where SUMO inserts it**: every insertion position of the demand inside the
+  sensing range (a flow's ``depart_pos_m`` on its first edge, or SUMO's default
+  insertion at the start of it), at any speed SUMO may insert it with
+  (``departSpeed="max"``: anything up to the top speed). A flow inserted inside
+  its conflict zone cannot be covered and is refused.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from sumoshield.abstraction.derive import SumoGame, pedestrian_distance
-from sumoshield.sim.scenario import RoadUserKind
+from sumoshield.abstraction.derive import SumoGame
+from sumoshield.errors import ConfigError
+from sumoshield.sim.geometry import nearest_crossing_distance
+from sumoshield.sim.scenario import FlowSpec, RoadUserKind
 
 
-def phantom_cells(game: SumoGame) -> tuple[int, ...]:
+@dataclass(frozen=True, slots=True)
+class Phantoms:
+    """Where a road user not seen yet may have been, ``j <= k`` steps ago.
+
+    Attributes:
+        edge: The open cells beyond the tracked distance. Every state there has a
+            predecessor there (farther away), so what it reaches in ``j`` steps it
+            reaches in ``k``: querying them at age ``k`` covers every ``j <= k``.
+        inserted: Insertion cells inside the tracked distance: queried at every age.
+    """
+
+    edge: tuple[int, ...]
+    inserted: tuple[int, ...]
+
+
+def phantom_cells(game: SumoGame) -> Phantoms:
     """Cells where a road user of the game's kind not seen yet may be."""
-    p = game.params
-    if p.vehicle is not None:
-        top = (p.vehicle.n_d - 1) * p.vehicle.n_v
-        return tuple(range(top, top + p.vehicle.n_v))
-    assert p.pedestrian is not None
+    if game.params.vehicle is not None:
+        edge, inserted = _vehicle_phantoms(game)
+    else:
+        edge, inserted = _pedestrian_phantoms(game)
+    return Phantoms(tuple(sorted(edge)), tuple(sorted(inserted - edge)))
+
+
+def insertion_front_m(flow: FlowSpec) -> float:
+    """Where a flow's road users' fronts are at insertion, on the first edge.
+
+    SUMO's default ``departPos="base"`` puts a vehicle's back at the start of the
+    lane (its front at its length); the larger of the two is the nearer to the zone.
+    """
+    if flow.depart_pos_m is not None:
+        return max(flow.depart_pos_m, 0.0)
+    return flow.length_m
+
+
+def _vehicle_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
+    axis = game.params.vehicle
+    assert axis is not None
+    top = (axis.n_d - 1) * axis.n_v
+    edge = set(range(top, top + axis.n_v))  # entering from beyond the tracked distance
+    cells: set[int] = set()
+    sensing = game.scenario.sensing_range_m
+    for flow in game.scenario.flows:
+        if flow.kind is not RoadUserKind.VEHICLE:
+            continue
+        conflict = game.geometry.vehicle_conflict(flow.id)
+        if conflict is None:
+            continue
+        d = conflict.dist_to_zone(f"{flow.route[0]}_0", insertion_front_m(flow))
+        if d is None or d > sensing:
+            continue  # not seen where it is inserted: it enters through the range's edge
+        if d < -(conflict.zone_length_m + flow.length_m):
+            continue  # inserted past its zone: never a threat
+        if d <= 0.0:
+            raise ConfigError(
+                f"The 'flows.depart_pos_m' parameter of scenario {game.scenario.source.name} "
+                f"puts flow {flow.id!r} inside its conflict zone ({d:.1f} m to its entry); "
+                "the shield cannot cover a road user that appears there. Insert it before "
+                "the zone."
+            )
+        row = int(axis.cell(np.array(d), np.array(0.0))) // axis.n_v
+        cells.update(range(row * axis.n_v, (row + 1) * axis.n_v))
+    return edge, cells
+
+
+def _pedestrian_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
+    axis = game.params.pedestrian
+    assert axis is not None
     import sumolib
     from sumolib.geomhelper import positionAtShapeOffset
 
     net = sumolib.net.readNet(str(game.scenario.network), withPedestrianConnections=True)
-    cells = set()
+    edge = {axis.n_states - 1}  # walking in from beyond the tracked distance
+    cells: set[int] = set()
     for flow in game.scenario.flows:
         if flow.kind is not RoadUserKind.PERSON:
             continue
-        edge = net.getEdge(flow.route[0])
-        lane = next(la for la in edge.getLanes() if la.allows("pedestrian"))
+        first = net.getEdge(flow.route[0])
+        lane = next(la for la in first.getLanes() if la.allows("pedestrian"))
         pos = flow.depart_pos_m if flow.depart_pos_m is not None else 0.0
         x, y = positionAtShapeOffset(lane.getShape(), min(pos, lane.getLength()))
         size = max(flow.length_m, flow.width_m)
+        centre = nearest_crossing_distance(game.geometry.crossings, size, x, y)
+        if centre > game.scenario.sensing_range_m:
+            continue
         # Anywhere across the sidewalk's width: take the nearest point to the region.
-        centre = pedestrian_distance(
-            game.geometry.crossings[0],
-            game.geometry.crossings[0].width_m,
-            size,
-            np.array(x),
-            np.array(y),
-        )
-        nearest = max(0.0, float(centre) - lane.getWidth() / 2)
-        cells.add(int(p.pedestrian.cell(np.array(nearest))))
-    return tuple(sorted(cells))
+        nearest = max(0.0, centre - lane.getWidth() / 2)
+        cells.add(int(axis.cell(np.array(nearest))))
+    return edge, cells

@@ -24,6 +24,7 @@ import numpy as np
 
 from sumoshield.abstraction.cells import KindShield
 from sumoshield.abstraction.derive import SumoGame
+from sumoshield.abstraction.phantoms import Phantoms
 from sumoshield.games.game import IntArray
 from sumoshield.games.paper import CarParams, PedestrianParams, _car_part
 from sumoshield.shield.shield import Shield
@@ -69,13 +70,13 @@ class ReferenceKind(KindShield):
     def n_ego_states(self) -> int:
         return int(self._ego_index.max()) + 1
 
-    @property
+    @cached_property
     def n_other(self) -> int:
         if isinstance(self.reference, CarParams):
             return int(self._adv_index.max()) + 1
         return self.reference.max_pedestrian + 1
 
-    @property
+    @cached_property
     def passed(self) -> int:
         return PASSED
 
@@ -128,12 +129,12 @@ def reference_kind(
         assert isinstance(params, CarParams)
         top = params.max_distance_m // params.distance_step_m
         adv_index = _car_part(params, with_flag=False).index
-        phantoms = tuple(int(adv_index[top, v, 0]) for v in range(params.max_speed_mps + 1))
+        edge = tuple(int(adv_index[top, v, 0]) for v in range(params.max_speed_mps + 1))
         return ReferenceKind(
             RoadUserKind.VEHICLE,
             shield,
             game,
-            phantoms,
+            Phantoms(edge, ()),
             reference=params,
             extent_ego_m=p.ego.extent_m,
             extent_other_m=p.vehicle.extent_m,
@@ -143,7 +144,7 @@ def reference_kind(
         RoadUserKind.PERSON,
         shield,
         game,
-        (params.max_pedestrian,),
+        Phantoms((params.max_pedestrian,), ()),
         reference=params,
         extent_ego_m=p.ego.extent_m,
     )

@@ -98,11 +98,12 @@ class TrafficShield:
             limit = ks.shield.max_delay
             if self.info_model is InfoModel.FULL_STATE:
                 limit = min(limit, len(self._ego_cells) - 1)
-            # Phantoms: a road user not in the view entered less than k steps ago,
+            # Phantoms: a road user not in the view appeared less than k steps ago,
             # so it was at a phantom cell some j <= k steps ago.
             by_age: dict[int, set[int]] = {
-                j: set(ks.phantom_cells) for j in range(min(self.k, limit) + 1)
+                j: set(ks.phantoms.inserted) for j in range(min(self.k, limit) + 1)
             }
+            by_age[self.k].update(ks.phantoms.edge)
             # A plain loop: a few dozen road users, where numpy's per-call cost dominates.
             for obs in view:
                 if obs.user.kind is not kind:

@@ -556,3 +556,37 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
     for z in zones[1:]:
         hull = hull.hull(z)
     return ConflictGeometry(ego_path, hull, tuple(vehicles), crossings)
+
+
+def pedestrian_distance(
+    crossing: CrossingConflict,
+    width_m: float,
+    size_m: float | np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+) -> np.ndarray:
+    """Planar distance from pedestrians' centres to the conflict region.
+
+    The region is the part of the crossing where a pedestrian's body can overlap
+    the ego's lane: along the crossing axis the pedestrian zone widened by half a
+    body, across it the crossing's width widened by half a body.
+    """
+    ox, oy = crossing.origin
+    ax, ay = crossing.axis
+    dx, dy = np.asarray(x) - ox, np.asarray(y) - oy
+    along = dx * ax + dy * ay
+    across = -dx * ay + dy * ax
+    lo = crossing.pedestrian_zone.entry_m - size_m / 2
+    hi = crossing.pedestrian_zone.exit_m + size_m / 2
+    half = width_m / 2 + size_m / 2
+    da = np.maximum(np.maximum(lo - along, along - hi), 0.0)
+    dc = np.maximum(np.abs(across) - half, 0.0)
+    return np.hypot(da, dc)
+
+
+def nearest_crossing_distance(
+    crossings: tuple[CrossingConflict, ...], size_m: float, x_m: float, y_m: float
+) -> float:
+    """A pedestrian's planar distance to the nearest conflict region of several crossings."""
+    x, y = np.array([x_m]), np.array([y_m])
+    return min(float(pedestrian_distance(c, c.width_m, size_m, x, y)[0]) for c in crossings)

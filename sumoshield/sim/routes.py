@@ -76,7 +76,7 @@ def routes_xml(scenario: Scenario, ego_lane: int = 0) -> str:
             ego.depart_s,
             f'  <vehicle id="{EGO_ID}" type="{EGO_TYPE}" depart="{ego.depart_s}" '
             f'departSpeed="{ego.depart_speed_mps}" departLane="{ego_lane}">'
-            f'<route edges={quoteattr(" ".join(ego.route))}/></vehicle>',
+            f"<route edges={quoteattr(' '.join(ego.route))}/></vehicle>",
         )
     ]
     flows = {f.id: f for f in scenario.flows}

@@ -25,6 +25,9 @@ from typing import Any, Final, NoReturn, TypeVar
 from sumoshield.errors import ConfigError
 from sumoshield.sim import files
 
+DEFAULT_SENSING_RANGE_M: Final[float] = 250.0
+"""The sensing range of a scenario that names none (the bundled ones see this far)."""
+
 MAX_DELAY_STEPS: Final[int] = 8
 """Largest observation delay (in decision steps) a scenario may ask for."""
 
@@ -153,6 +156,9 @@ class Scenario:
         delay_mode: How observations are delayed.
         drop_probability: Probability to drop an observation (``drop`` mode).
         shield: Path of the shield spec, or None.
+        sensing_range_m: How far from its conflict zone a road user is seen (vehicles:
+            along its path; pedestrians: planar distance to the conflict region).
+            Beyond it a road user is not observed at all.
     """
 
     name: str
@@ -168,6 +174,7 @@ class Scenario:
     delay_mode: DelayMode
     drop_probability: float
     shield: Path | None
+    sensing_range_m: float = DEFAULT_SENSING_RANGE_M
 
     @property
     def steps_per_decision(self) -> int:
@@ -256,6 +263,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     drop = top.get_float("drop_probability", 0.0, 1.0, default=0.0, lo_open=False)
     shield_raw = top.get_str("shield", default="")
     shield = (files.REPO_ROOT / shield_raw) if shield_raw else None
+    sensing = top.get_float("sensing_range_m", 1.0, 10000.0, default=DEFAULT_SENSING_RANGE_M)
     ego = _parse_ego(label, top.get_table("ego"))
     flows_raw = top.get_array_of_tables("flows")
     flows = tuple(_parse_flow(label, i, t) for i, t in enumerate(flows_raw))
@@ -281,6 +289,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         delay_mode=delay_mode,
         drop_probability=drop,
         shield=shield,
+        sensing_range_m=sensing,
     )
 
 

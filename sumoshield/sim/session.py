@@ -21,7 +21,7 @@ from types import ModuleType, TracebackType
 from typing import Any, Protocol
 
 from sumoshield.errors import SimulationError
-from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry
+from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry, nearest_crossing_distance
 from sumoshield.sim.modes import EGO_SPEED_MODE, STRESS_SPEED_MODE, OthersMode, SpeedMode
 from sumoshield.sim.routes import EGO_ID, write_routes
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
@@ -342,9 +342,17 @@ class SumoSession:
             else:
                 values = persons.get(uid)
                 user = None if values is None else self._person_user(uid, flow, values, c)
-            if user is not None:
+            if user is not None and self._sensed(user, flow):
                 others.append(user)
         return Snapshot(self._time, ego, tuple(others))
+
+    def _sensed(self, user: RoadUser, flow: FlowSpec) -> bool:
+        """Within the scenario's sensing range of its conflict zone."""
+        limit = self.scenario.sensing_range_m
+        if user.kind is RoadUserKind.VEHICLE:
+            return user.dist_to_zone_m <= limit
+        size = max(flow.length_m, flow.width_m)
+        return nearest_crossing_distance(self.geometry.crossings, size, user.x_m, user.y_m) <= limit
 
     def _vehicle_user(
         self, uid: str, stream: str, length: float, values: dict[int, Any], c: Any
