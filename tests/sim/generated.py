@@ -1,0 +1,147 @@
+"""Networks generated at test time with eclipse-sumo's netgenerate, and scenarios on them.
+
+Written the way a user would: a ``.net.xml``, a scenario TOML naming it with the
+ego's route and the crossing flows, and a shield spec naming the scenario.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from sumoshield.sim.geometry import conflict_geometry
+from sumoshield.sim.scenario import Scenario
+from sumoshield.sim.session import SumoSession
+
+NETGENERATE = Path(sys.executable).parent / "netgenerate"
+NETCONVERT = Path(sys.executable).parent / "netconvert"
+
+NETWORKS: dict[str, list[str]] = {
+    # A 3x3 grid of 150 m blocks, two lanes per direction, traffic lights guessed.
+    "grid2": [
+        "--grid", "--grid.number", "3", "--grid.length", "150",
+        "--default.lanenumber", "2", "--tls.guess", "true", "--default.speed", "13.89",
+    ],
+    # A five-arm junction, two lanes per direction; netgenerate leaves the centre
+    # unregulated (where SUMO detects no junction collisions), so it is made a
+    # priority junction afterwards (CENTRE_PATCH).
+    "spider": [
+        "--spider", "--spider.arm-number", "5", "--spider.circle-number", "1",
+        "--spider.space-radius", "120", "--default.lanenumber", "2",
+        "--default.speed", "13.89",
+    ],
+}  # fmt: skip
+
+ROUTES: dict[str, tuple[list[str], list[tuple[str, list[str]]]]] = {
+    # The ego crosses the centre south to north; crossing traffic both ways.
+    "grid2": (
+        ["B0B1", "B1B2"],
+        [("west_east", ["A1B1", "B1C1"]), ("east_west", ["C1B1", "B1A1"])],
+    ),
+    # The ego crosses the centre from the south arm to the north-east arm; one stream
+    # crosses it, one turns across it.
+    "spider": (
+        ["B5A1", "A1B2"],
+        [("west_east", ["B4A1", "A1B1"]), ("turning", ["B1A1", "A1B3"])],
+    ),
+}
+
+VEHICLE = """kind = "vehicle"
+veh_per_h = {density}
+length_m = 5.0
+width_m = 1.8
+max_speed_mps = 13.89
+speed_factor_max = 1.2
+speed_dev = 0.1
+accel_mps2 = 2.6
+decel_mps2 = 4.5
+emergency_decel_mps2 = 9.0
+sigma = 0.5
+ignore_foe_prob = 1.0
+"""
+
+
+CENTRE_PATCH = {"spider": '<nodes><node id="A1" type="priority"/></nodes>'}
+
+
+def generate(
+    name: str, folder: Path, density: float = 600.0, ego_depart_s: float = 45.0
+) -> tuple[Path, Path]:
+    """Generate network ``name`` in ``folder``; return (scenario, shield spec) paths."""
+    folder.mkdir(parents=True, exist_ok=True)
+    net = folder / f"{name}.net.xml"
+    if not net.is_file():
+        subprocess.run(
+            [str(NETGENERATE), *NETWORKS[name], "-o", str(net)],
+            check=True,
+            capture_output=True,
+        )
+        if name in CENTRE_PATCH:
+            patch = folder / f"{name}-patch.nod.xml"
+            patch.write_text(CENTRE_PATCH[name], encoding="utf-8")
+            subprocess.run(
+                [str(NETCONVERT), "-s", str(net), "-n", str(patch), "-o", str(net)],
+                check=True,
+                capture_output=True,
+            )
+    ego, flows = ROUTES[name]
+    scenario = folder / f"{name}.toml"
+    spec = folder / f"{name}-shield.toml"
+    duration = ego_depart_s + 75.0
+    text = f'''network = "{net}"
+duration_s = {duration}
+delay_steps = 1
+shield = "{spec}"
+sensing_range_m = 150.0
+
+[ego]
+route = {ego!r}
+depart_s = {ego_depart_s}
+depart_speed_mps = 10.0
+max_speed_mps = 20.0
+accel_mps2 = 3.0
+decel_mps2 = 4.5
+emergency_decel_mps2 = 9.0
+target_speed_mps = 13.9
+'''.replace("'", '"')
+    for fid, route in flows:
+        text += f'\n[[flows]]\nid = "{fid}"\nroute = {route!r}\n'.replace("'", '"')
+        text += VEHICLE.format(density=density)
+    scenario.write_text(text, encoding="utf-8")
+    spec.write_text(
+        f'game = "sumo-intersection"\n\n[parameters]\nscenario = "{scenario.name}"\n'
+        "max_distance_m = 80.0\nother_max_distance_m = 150.0\n",
+        encoding="utf-8",
+    )
+    return scenario, spec
+
+
+def observation_share(scenario: Scenario) -> tuple[int, int]:
+    """(observed, present): crossing vehicles in the sensing range, per decision step.
+
+    ``present`` counts every vehicle of a flow whose path meets the ego's that SUMO
+    has in the network within the sensing range (measured on any lane chain of
+    its route, whatever lane it is on); ``observed`` those of them in the snapshot.
+    """
+    geometry = conflict_geometry(scenario)
+    seen = present = 0
+    with SumoSession(scenario, geometry=geometry) as sim:
+        ls = sim.libsumo
+        while sim.time_s < scenario.duration_s and not sim.ego_arrived:
+            snap = sim.observe()
+            if snap is not None:
+                ids = {u.id for u in snap.others}
+                for vid in ls.vehicle.getIDList():
+                    conflict = geometry.vehicle_conflict(vid.rpartition(".")[0])
+                    if conflict is None:
+                        continue
+                    lane, pos = ls.vehicle.getLaneID(vid), ls.vehicle.getLanePosition(vid)
+                    rem = min(r for _, r in conflict.lane_rem)
+                    d = conflict.dist_to_zone(lane, pos)
+                    if (d if d is not None else rem - pos) <= scenario.sensing_range_m:
+                        present += 1
+                        seen += vid in ids
+            for _ in range(scenario.steps_per_decision):
+                sim.step()
+    return seen, present
