@@ -13,12 +13,20 @@ everything physical comes from the scenario and the network geometry:
   their top speed (``max_speed * speed_factor_max``, written as SUMO's hard
   ``maxSpeed``), their largest acceleration and their emergency deceleration
   (the most any SUMO driver, or the stress driver, can brake);
-* pedestrians: their top speed times ``pedestrian_speed_margin`` (SUMO's striping
-  model adds lateral moves between stripes and around walking areas) plus a
-  repositioning of up to ``pedestrian_jump_m`` per period (SUMO moves a pedestrian
-  abruptly between a walking area and the crossing; the stress-mode containment
-  test caught it, ``tools/measure_pedestrian_jumps.py`` measures it), and the
-  planar distance to the conflict region on the crossing.
+* pedestrians: their top speed times ``pedestrian_speed_margin``, the planar
+  distance to the nearest conflict region on a crossing, and a displacement
+  allowance ``pedestrian_displacement_m`` between what SUMO reports and a smooth
+  walk (its striping model moves pedestrians between stripes and repositions
+  them between walking areas and the crossing;
+  ``tools/measure_pedestrian_displacement.py`` measures what is needed).
+
+The environment assumptions a shield is sound under are named in its spec's
+``[assumptions]`` table (:data:`ASSUMPTIONS`): for pedestrians ``planar`` (they
+may turn and walk anywhere at any moment) or ``route-following`` (their progress
+along their walking route never decreases, beyond the displacement allowance:
+once past the conflict region they stay past it; they may stop and wait
+anywhere); for vehicles ``route-following`` (they follow their route's lanes
+within their speed and acceleration bounds).
 
 :mod:`sumoshield.games.longitudinal` states why the resulting game is an
 over-approximation; ``tests/sim/test_containment.py`` checks it against SUMO.
@@ -63,9 +71,23 @@ class SumoShieldParams:
     speed_step_mps: float = 1.0
     pedestrian_max_distance_m: float = 30.0
     pedestrian_distance_step_m: float = 0.5
-    pedestrian_speed_margin: float = 1.25
-    pedestrian_jump_m: float = 1.0
-    pedestrian_jump_within_m: float = 6.0
+    pedestrian_speed_margin: float = 1.0
+    pedestrian_displacement_m: float = 1.0
+    pedestrians: str = "route-following"
+    """The pedestrian assumption (the spec's ``[assumptions]`` table)."""
+    vehicles: str = "route-following"
+    """The vehicle assumption (the spec's ``[assumptions]`` table)."""
+
+    @property
+    def assumptions(self) -> dict[str, str]:
+        return {"pedestrians": self.pedestrians, "vehicles": self.vehicles}
+
+
+ASSUMPTIONS: dict[str, tuple[str, ...]] = {
+    "pedestrians": ("route-following", "planar"),
+    "vehicles": ("route-following",),
+}
+"""The ``[assumptions]`` a SUMO spec may declare; the first value is the default."""
 
 
 SUMO_BOUNDS = {
@@ -76,8 +98,7 @@ SUMO_BOUNDS = {
     "pedestrian_max_distance_m": (1.0, 200.0),
     "pedestrian_distance_step_m": (0.05, 10.0),
     "pedestrian_speed_margin": (1.0, 3.0),
-    "pedestrian_jump_m": (0.0, 10.0),
-    "pedestrian_jump_within_m": (0.0, 1000.0),
+    "pedestrian_displacement_m": (0.0, 10.0),
 }
 
 
@@ -154,9 +175,10 @@ def derive(
         max_distance_m=p.pedestrian_max_distance_m,
         distance_step_m=p.pedestrian_distance_step_m,
         max_speed_mps=_up(max(f.top_speed_mps for f in flows) * p.pedestrian_speed_margin),
-        jump_m=p.pedestrian_jump_m,
-        jump_within_m=p.pedestrian_jump_within_m,
+        displacement_m=p.pedestrian_displacement_m,
+        route_following=p.pedestrians == "route-following",
     )
+
     return LongitudinalParams(timing, ego_axis, accel, pedestrian=pedestrian)
 
 
@@ -201,11 +223,14 @@ class SumoGame:
         )
 
     def other_cell(self, user: RoadUser) -> int:
-        """:meth:`other_cells` of one road user, without numpy's per-call overhead."""
+        """The cell of one road user (scalar maths: a few dozen per step)."""
         p = self.params
         if p.vehicle is not None:
             return p.vehicle.cell_of(user.dist_to_zone_m, user.speed_mps)
-        assert p.pedestrian is not None
+        axis = p.pedestrian
+        assert axis is not None
+        if axis.route_following and self.walked_past(user):
+            return axis.n_states
         q = math.inf
         for crossing in self.geometry.crossings:
             dx, dy = user.x_m - crossing.origin[0], user.y_m - crossing.origin[1]
@@ -215,7 +240,28 @@ class SumoGame:
             hi = crossing.pedestrian_zone.exit_m + user.length_m / 2
             half = crossing.width_m / 2 + user.length_m / 2
             q = min(q, math.hypot(max(lo - along, along - hi, 0.0), max(abs(across) - half, 0.0)))
-        return min(int(q // p.pedestrian.distance_step_m), p.pedestrian.n_states - 1)
+        # The nearest cell the smooth coordinate may be in: the tables are monotone
+        # in it (a farther pedestrian allows at least as much; tested), so it
+        # stands for every cell of [q - J, q + J].
+        return axis.cells_of(q)[0]
+
+    def walked_past(self, user: RoadUser) -> bool:
+        """Route-following: the rest of its route keeps it out of every conflict region.
+
+        It is on an edge of its route after the first, and from ``2 J`` behind
+        where it is (SUMO may report it that far back) the rest of the route
+        stays more than ``J`` away from every region: its progress never
+        decreases, so it never comes back.
+        """
+        axis = self.params.pedestrian
+        assert axis is not None
+        if user.edge_id is None or user.edge_pos_m is None:
+            return False
+        back = user.edge_pos_m - 2 * axis.displacement_m
+        if back < 0:
+            return False
+        clear = self.geometry.clearance(user.stream_id, user.edge_id, back)
+        return clear is not None and clear > axis.displacement_m
 
     def other_cells(self, users: Sequence[RoadUser]) -> IntArray:
         """The other part's cells of many road users of this game's kind."""
@@ -226,8 +272,7 @@ class SumoGame:
             d = np.array([u.dist_to_zone_m for u in users])
             v = np.array([u.speed_mps for u in users])
             return p.vehicle.cell(d, v)
-        assert p.pedestrian is not None
-        return p.pedestrian.cell(self.pedestrian_q(users))
+        return np.array([self.other_cell(u) for u in users], dtype=np.int64)
 
 
 def bind(

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from sumoshield.abstraction.derive import (
+    ASSUMPTIONS,
     SUMO_BOUNDS,
     SumoGame,
     SumoShieldParams,
@@ -55,6 +56,7 @@ def _sumo_kind(game: str) -> GameKind:
         (InfoModel.EGO_EXACT, InfoModel.FULL_STATE),
         SUMO_BOUNDS,
         lambda p, d: _fingerprint(game, p, d),
+        ASSUMPTIONS,
     )
 
 

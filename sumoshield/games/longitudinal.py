@@ -35,15 +35,17 @@ excludes collisions at every instant, not just at the samples.
 
 **Pedestrians.** A pedestrian's state is ``q``, its planar distance to the
 conflict region (where it would overlap the ego's lane on the crossing). It
-can stop, turn and run at any moment, so only its top speed ``u`` matters:
-``q`` changes by at most ``u·T`` per period (distance to a set is 1-Lipschitz),
-plus ``jump_m`` within ``jump_within_m`` of the region: SUMO's striping model
-repositions a pedestrian when it passes between a walking area and the crossing
-(``tools/measure_pedestrian_jumps.py``: at most 1.78 m of change in ``q`` per
-period over 100 seeds, against 1.13 m of walking at the top speed, and only
-within 3 m of the region).
-Cells are a grid in ``q`` from 0, the last open above. A pedestrian cell is
-occupying when ``q_lo <= u·T + jump_m``.
+can stop, turn and run at any moment, so only its top speed ``u`` matters, and
+distance to a set is 1-Lipschitz. SUMO's striping model moves pedestrians
+sideways between stripes and repositions them between a walking area and the
+crossing, so the observed ``q`` is not ``u``-Lipschitz itself; the abstraction
+assumes it stays within ``J`` (``displacement_m``) of a coordinate ``s`` that is
+(``tools/measure_pedestrian_displacement.py``: 0.68 m needed at the top speed
+over 30 seeds, SUMO's pedestrians and stress mode alike). Cells are a grid in
+``s`` from 0, the last open above; ``s`` changes by at most ``u·T`` per period,
+and a cell is occupying when ``s_lo <= u·T + J``. Under the route-following
+assumption a pedestrian whose progress along the crossing is more than ``2 J``
+past the region (in its walking direction) is passed for good.
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ import numpy as np
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import BoolArray, Csr, IntArray
 
-ABSTRACTION_VERSION = 4
+ABSTRACTION_VERSION = 5
 """Bumped whenever the abstraction below changes: it is part of every SUMO shield's
 spec hash, so that cached artifacts built by an older abstraction are not reused."""
 
@@ -183,28 +185,39 @@ class VehicleAxis:
 
 @dataclass(frozen=True, slots=True)
 class PedestrianAxis:
-    """A pedestrian's abstraction: distance to the conflict region, top speed."""
+    """A pedestrian's abstraction: a smooth distance to the conflict region, top speed.
+
+    The cells are over a *smooth* coordinate ``s`` that changes by at most
+    ``max_speed_mps`` per second; an observed distance ``q`` lies within
+    ``displacement_m`` of it (:meth:`cells_of` maps an observation to every cell
+    of ``[q - J, q + J]``). The body can overlap the region in a period only if
+    ``s`` at its start is at most ``u·T + J``.
+    """
 
     max_distance_m: float
     distance_step_m: float
     max_speed_mps: float
-    jump_m: float = 0.0
-    jump_within_m: float = math.inf
+    displacement_m: float = 0.0
+    route_following: bool = False
+    """Progress along the walking route never decreases (beyond ``2 J``): a
+    pedestrian past the region is in the passed state for good. (The game is the
+    same; the mapping of observations differs.)"""
 
     def reach(self, timing: Timing) -> float:
-        """The farthest a pedestrian's ``q`` changes in one period (near the region)."""
-        return self.max_speed_mps * timing.period_s + self.jump_m
+        """How close ``s`` must be for the body to reach the region within a period."""
+        return self.max_speed_mps * timing.period_s + self.displacement_m
 
     def steps(self, timing: Timing) -> np.ndarray:
-        """Per cell, the largest change of ``q`` in one period.
-
-        Jumps happen only within ``jump_within_m`` of the region; a cell gets the
-        jump allowance if a pedestrian in it can be there at either end of the period.
-        """
+        """Per cell, the largest change of ``s`` in one period."""
         lo, _ = self.bounds()
-        walk = self.max_speed_mps * timing.period_s
-        near = lo < self.jump_within_m + self.reach(timing)
-        return np.where(near, self.reach(timing), walk)
+        return np.full_like(lo, self.max_speed_mps * timing.period_s)
+
+    def cells_of(self, q: float) -> range:
+        """Every cell the smooth coordinate may be in for an observed distance ``q``."""
+        step, top = self.distance_step_m, self.n_states - 1
+        lo = min(int(max(q - self.displacement_m, 0.0) // step), top)
+        hi = min(int(max(q + self.displacement_m, 0.0) // step), top)
+        return range(lo, hi + 1)
 
     @property
     def n_states(self) -> int:

@@ -12,6 +12,9 @@ A spec looks like::
     [parameters]                   # optional; the reference's values by default
     max_speed_mps = 10
 
+    [assumptions]                  # where the game declares some (SUMO games)
+    pedestrians = "route-following"
+
 Unknown keys and values of the wrong type or range are a :class:`ConfigError`
 naming the file and key. The spec's hash covers the game, every resolved
 parameter and any layout file it reads, so an artifact can be checked against
@@ -76,6 +79,10 @@ class GameKind:
     info_models: tuple[InfoModel, ...]
     bounds: Mapping[str, tuple[float, float]]
     fingerprint: Callable[[Any, Path], dict[str, Any]] | None = None
+    assumptions: Mapping[str, tuple[str, ...]] | None = None
+    """The environment assumptions a spec may declare in its ``[assumptions]``
+    table, with their allowed values (the first is the default); each is a field
+    of ``params`` that only that table sets."""
 
 
 def _layout_path(params: GridworldParams, spec_dir: Path) -> Path:
@@ -135,6 +142,11 @@ class ShieldSpec:
     spec_hash: str
     kind: GameKind
 
+    @property
+    def assumptions(self) -> dict[str, str]:
+        """The environment assumptions the shield is sound under (empty if none)."""
+        return {k: getattr(self.parameters, k) for k in self.kind.assumptions or {}}
+
     def build(self) -> Game | FactoredGame:
         """The game, factored where the kind is factored."""
         return self.kind.build(self.parameters, self.path.parent)
@@ -171,7 +183,11 @@ def _check_keys(path: Path, table: Mapping[str, Any], allowed: set[str], where: 
 
 def _parameters(path: Path, kind: GameKind, table: Mapping[str, Any]) -> Any:
     defaults = kind.params()
-    fields = {f.name: getattr(defaults, f.name) for f in dataclasses.fields(defaults)}
+    fields = {
+        f.name: getattr(defaults, f.name)
+        for f in dataclasses.fields(defaults)
+        if f.name not in (kind.assumptions or {})
+    }
     _check_keys(path, table, set(fields), "parameters.")
     values: dict[str, Any] = {}
     for key, value in table.items():
@@ -193,6 +209,24 @@ def _parameters(path: Path, kind: GameKind, table: Mapping[str, Any]) -> Any:
     return dataclasses.replace(defaults, **values)
 
 
+def _assumptions(path: Path, kind: GameKind, table: object) -> dict[str, str]:
+    allowed = kind.assumptions or {}
+    if not isinstance(table, Mapping):
+        raise _fail(path, "assumptions", "a table", table)
+    if not allowed and table:
+        raise ConfigError(
+            f"Shield spec {path.name} declares [assumptions], but its game has none to declare."
+        )
+    _check_keys(path, table, set(allowed), "assumptions.")
+    out = {}
+    for key, values in allowed.items():
+        value = table.get(key, values[0])
+        if value not in values:
+            raise _fail(path, f"assumptions.{key}", f"one of {', '.join(values)}", value)
+        out[key] = value
+    return out
+
+
 def load_spec(path: Path, kinds: Mapping[str, GameKind] = KINDS) -> ShieldSpec:
     """Read and validate a shield spec.
 
@@ -209,7 +243,7 @@ def load_spec(path: Path, kinds: Mapping[str, GameKind] = KINDS) -> ShieldSpec:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"Shield spec {path.name} is not valid TOML: {exc}.") from None
-    _check_keys(path, raw, {"game", "description", "shield", "parameters"}, "")
+    _check_keys(path, raw, {"game", "description", "shield", "parameters", "assumptions"}, "")
     game = raw.get("game")
     if not isinstance(game, str) or game not in kinds:
         raise _fail(path, "game", f"one of {', '.join(sorted(kinds))}", game)
@@ -227,6 +261,7 @@ def load_spec(path: Path, kinds: Mapping[str, GameKind] = KINDS) -> ShieldSpec:
     if isinstance(d_max, bool) or not isinstance(d_max, int) or not 0 <= d_max <= 8:
         raise _fail(path, "shield.controllability_max_delay", "an int in [0, 8]", d_max)
     params = _parameters(path, kind, raw.get("parameters", {}))
+    params = dataclasses.replace(params, **_assumptions(path, kind, raw.get("assumptions", {})))
     return ShieldSpec(
         path=path.resolve(),
         game=game,

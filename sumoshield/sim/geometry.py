@@ -25,9 +25,10 @@ horizontal dimension, so any orientation is covered) centred at ``c`` covers
 
 Over-approximation
 ------------------
-Bodies are bounded by their centre line swept by a disk: a vehicle of width ``w``
-in a lane of width ``W`` lies within ``max(w, W)/2`` of its lane's centre line
-(SUMO keeps vehicles on the lane centre without the sublane model). Two bodies can
+Bodies are bounded by their centre line swept by a disk: another vehicle of
+width ``w`` in a lane of width ``W`` lies within ``max(w, W)/2`` of its lane's
+centre line; the ego, which keeps its lane (lane changes off) and its lane's
+centre (SUMO's sublane model is off), within ``w/2``. Two bodies can
 only overlap where the centre lines come closer than the sum of these radii plus
 ``margin_m``. The zone is the hull of all such path coordinates (sampled every
 ``SAMPLE_M`` and widened by one sample), so it is generous rather than tight.
@@ -45,7 +46,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sumoshield.errors import ConfigError
-from sumoshield.sim.scenario import RoadUserKind, Scenario
+from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 
 SAMPLE_M: Final[float] = 0.05
 """Sampling step along paths when computing zones."""
@@ -217,12 +218,37 @@ class ConflictGeometry:
             for the game whenever it may touch any stream or crossing.
         vehicles: One entry per vehicle flow whose path meets the ego's.
         crossings: One entry per crossing on the ego's route.
+        walking_directions: Per pedestrian flow, the direction it crosses the first
+            crossing's conflict region in (+1 along the crossing axis, -1 against
+            it), from the side its route starts on; absent if it starts in the region.
+        walk_clearance: Per pedestrian flow and each edge of its route after the
+            first: sample positions along the edge's sidewalk and, from each, the
+            least planar distance of the rest of the route to a conflict region
+            (:meth:`clearance`).
     """
 
     ego_path: LanePath
     ego_zone: Interval
     vehicles: tuple[VehicleConflict, ...]
     crossings: tuple[CrossingConflict, ...]
+    walking_directions: tuple[tuple[str, int], ...] = ()
+    walk_clearance: tuple[tuple[str, str, tuple[float, ...], tuple[float, ...]], ...] = ()
+
+    def clearance(self, flow_id: str, edge_id: str, pos_m: float) -> float | None:
+        """How close the rest of a pedestrian's route comes to a conflict region.
+
+        None unless it is on an edge of its route after the first. Computed on
+        the sidewalk's centre line every :data:`WALK_SAMPLE_M` (less half a sample).
+        """
+        for fid, eid, positions, rest in self.walk_clearance:
+            if fid == flow_id and eid == edge_id:
+                i = min(int(np.searchsorted(positions, pos_m, side="right")) - 1, len(rest) - 1)
+                return rest[max(i, 0)] - WALK_SAMPLE_M / 2
+        return None
+
+    def walking_direction(self, flow_id: str) -> int | None:
+        """:attr:`walking_directions` of one flow."""
+        return dict(self.walking_directions).get(flow_id)
 
     def vehicle_conflict(self, stream_id: str) -> VehicleConflict | None:
         """The conflict of a stream, or None if it never meets the ego."""
@@ -379,11 +405,7 @@ def vehicle_conflict(
     margin_m: float = DEFAULT_MARGIN_M,
 ) -> VehicleConflict | None:
     """Zones where the ego's body and a stream's bodies can overlap, or None."""
-    radius = (
-        max(ego_width_m, ego_path.max_width_m) / 2
-        + max(other_width_m, other_path.max_width_m) / 2
-        + margin_m
-    )
+    radius = ego_width_m / 2 + max(other_width_m, other_path.max_width_m) / 2 + margin_m
     ego_zone = _near_interval(ego_path, _polyline(other_path), radius)
     other_zone = _near_interval(other_path, _polyline(ego_path), radius)
     if ego_zone is None or other_zone is None:
@@ -490,12 +512,7 @@ def crossing_conflicts(
         origin, end = shape[0], shape[-1]
         length = float(np.linalg.norm(end - origin))
         axis = (end - origin) / length
-        radius = (
-            max(ego_width_m, ego_path.max_width_m) / 2
-            + float(lane.getWidth()) / 2
-            + pedestrian_size_m / 2
-            + margin_m
-        )
+        radius = ego_width_m / 2 + float(lane.getWidth()) / 2 + pedestrian_size_m / 2 + margin_m
         ego_zone = _near_interval(ego_path, shape, radius)
         if ego_zone is None:
             continue
@@ -506,7 +523,7 @@ def crossing_conflicts(
         coords, points = ego_path.samples()
         inside = (coords >= ego_zone.entry_m) & (coords <= ego_zone.exit_m)
         proj = (points[inside] - origin) @ axis
-        half = max(ego_width_m, ego_path.max_width_m) / 2 + margin_m
+        half = ego_width_m / 2 + margin_m
         ped_zone = Interval(float(proj.min()) - half, float(proj.max()) + half)
         result.append(
             CrossingConflict(
@@ -555,7 +572,66 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
     hull = zones[0]
     for z in zones[1:]:
         hull = hull.hull(z)
-    return ConflictGeometry(ego_path, hull, tuple(vehicles), crossings)
+    directions = _walking_directions(net, persons, crossings[0]) if crossings else ()
+    clearance = _walk_clearance(net, persons, crossings) if crossings else ()
+    return ConflictGeometry(ego_path, hull, tuple(vehicles), crossings, directions, clearance)
+
+
+WALK_SAMPLE_M: Final[float] = 0.5
+"""Sampling step along sidewalks for :meth:`ConflictGeometry.clearance`."""
+
+
+def _walk_clearance(
+    net: Any, persons: list[FlowSpec], crossings: tuple[CrossingConflict, ...]
+) -> tuple[tuple[str, str, tuple[float, ...], tuple[float, ...]], ...]:
+    out = []
+    for flow in persons:
+        size = max(flow.length_m, flow.width_m)
+        per_edge = []
+        for eid in flow.route[1:]:
+            lane = next((la for la in net.getEdge(eid).getLanes() if la.allows("pedestrian")), None)
+            if lane is None:
+                break
+            path = LanePath((lane.getID(),), (0.0,), (lane.getLength(),), (lane.getWidth(),),
+                            (tuple(tuple(p) for p in lane.getShape()),))  # fmt: skip
+            coords, points = path.samples(WALK_SAMPLE_M)
+            dist = np.min(
+                [pedestrian_distance(c, c.width_m, size, points[:, 0], points[:, 1])
+                 for c in crossings],
+                axis=0,
+            )  # fmt: skip
+            # The centre may be anywhere across the sidewalk (striping).
+            per_edge.append((eid, coords, np.maximum(dist - lane.getWidth() / 2, 0.0)))
+        tail = np.inf
+        for eid, coords, dist in reversed(per_edge):
+            rest = np.minimum(np.minimum.accumulate(dist[::-1])[::-1], tail)
+            tail = float(rest[0])
+            out.append(
+                (flow.id, eid, tuple(float(c) for c in coords), tuple(float(r) for r in rest))
+            )
+    return tuple(out)
+
+
+def _walking_directions(
+    net: Any, persons: list[FlowSpec], crossing: CrossingConflict
+) -> tuple[tuple[str, int], ...]:
+    from sumolib.geomhelper import positionAtShapeOffset
+
+    out = []
+    for flow in persons:
+        lane = next(
+            (la for la in net.getEdge(flow.route[0]).getLanes() if la.allows("pedestrian")), None
+        )
+        if lane is None:
+            continue
+        pos = flow.depart_pos_m if flow.depart_pos_m is not None else 0.0
+        x, y = positionAtShapeOffset(lane.getShape(), min(pos, lane.getLength()))
+        along = crossing.crossing_coordinate(x, y)
+        if along < crossing.pedestrian_zone.entry_m:
+            out.append((flow.id, 1))
+        elif along > crossing.pedestrian_zone.exit_m:
+            out.append((flow.id, -1))
+    return tuple(out)
 
 
 def pedestrian_distance(

@@ -10,6 +10,7 @@ batched subscription read), sets the ego's acceleration with
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import tempfile
@@ -278,7 +279,7 @@ class SumoSession:
         c = ls.constants
         sub = ls.simulation.getSubscriptionResults()
         vvars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LANE_ID, c.VAR_LANEPOSITION]
-        pvars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED]
+        pvars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ROAD_ID, c.VAR_LANEPOSITION]
         for vid in sub.get(c.VAR_DEPARTED_VEHICLES_IDS, ()):
             if vid == EGO_ID:
                 self._ego_departed = True
@@ -394,7 +395,9 @@ class SumoSession:
         crossing = self.geometry.crossings[0]
         x, y = (float(v) for v in values[c.VAR_POSITION])
         angle = float(values[c.VAR_ANGLE])
-        return person_road_user(uid, flow, x, y, angle, float(values[c.VAR_SPEED]), crossing)
+        user = person_road_user(uid, flow, x, y, angle, float(values[c.VAR_SPEED]), crossing)
+        edge = str(values[c.VAR_ROAD_ID])
+        return dataclasses.replace(user, edge_id=edge, edge_pos_m=float(values[c.VAR_LANEPOSITION]))
 
 
 def person_road_user(

@@ -44,6 +44,9 @@ class RoadUser:
         zone_length_m: Length of its conflict zone.
         crossing_coord_m: Pedestrians: centre on the crossing axis; else None.
         direction: +1 along the path/axis, -1 against it (pedestrians only).
+        edge_id: Pedestrians: the edge SUMO has them on (walking areas and
+            crossings included); else None.
+        edge_pos_m: Pedestrians: their position along that edge; else None.
     """
 
     id: str
@@ -58,6 +61,8 @@ class RoadUser:
     zone_length_m: float
     crossing_coord_m: float | None = None
     direction: int = 1
+    edge_id: str | None = None
+    edge_pos_m: float | None = None
 
     @property
     def before_zone(self) -> bool:

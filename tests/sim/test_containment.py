@@ -4,7 +4,12 @@ Drive real SUMO runs (the ego with random actions, the others by SUMO or by the
 stress driver), map every decision step's continuous state to cells, and check:
 
 * every observed successor cell lies in the game's successor set (the ego's
-  under the action it was given, the other's under any move);
+  under the action it was given, a vehicle's under any move);
+* every pedestrian's observed distance ``q`` stays within the displacement
+  allowance ``J`` of a walk at the top speed ``u`` (pairwise: ``|q_j - q_i| <=
+  u |t_j - t_i| + 2 J``, which in one dimension is exactly what such a walk
+  needs), and under the route-following assumption a pedestrian mapped to the
+  passed state never overlaps a conflict region again;
 * every collision SUMO reports involves a pair whose cells at the start of that
   decision period are unsafe in the game.
 """
@@ -18,6 +23,7 @@ import pytest
 
 from sumoshield.abstraction.derive import SumoGame
 from sumoshield.abstraction.kinds import load_any_spec, scenario_game
+from sumoshield.games.longitudinal import PedestrianAxis
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.snapshot import RoadUser
@@ -44,6 +50,9 @@ def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple
         unsafe = game.unsafe_with_sinks()
         rng = np.random.default_rng(seed)
         accel = sg.params.ego_accel_mps2
+        walks: dict[str, list[tuple[float, float]]] = {}
+        gone: set[str] = set()
+        passed = game.n_other
         with SumoSession(scenario, others, geometry=sg.geometry) as sim:
             prev = None
             while sim.time_s < scenario.duration_s and not sim.ego_arrived:
@@ -53,11 +62,18 @@ def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple
                     continue
                 e = int(sg.params.ego.cell(snap.ego.dist_to_zone_m, snap.ego.speed_mps))
                 others_now = _cells(sg, snap.others)
+                if sg.params.pedestrian is not None:
+                    for u, q in zip(snap.others, sg.pedestrian_q(snap.others), strict=True):
+                        walks.setdefault(u.id, []).append((snap.time_s, float(q)))
+                        if u.id in gone:
+                            assert q > 0, (seed, snap.time_s, u.id, "back after passing")
+                        if others_now[u.id] == passed:
+                            gone.add(u.id)
                 if prev is not None:
                     e0, a0, o0 = prev
                     assert e in set(ego_moves[a0].row(e0)), (seed, snap.time_s, e0, a0, e)
                     for uid, c in others_now.items():
-                        if uid in o0:
+                        if uid in o0 and sg.params.vehicle is not None:
                             assert c in set(other_moves.row(o0[uid])), (seed, uid, o0[uid], c)
                             transitions += 1
                 action = int(rng.integers(0, 3))
@@ -75,7 +91,25 @@ def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple
                         collisions += 1
                 checked_pairs += len(others_now)
                 prev = (e, action, others_now)
+        if sg.params.pedestrian is not None:
+            transitions += _check_walks(sg.params.pedestrian, walks, seed)
     return transitions, collisions, checked_pairs
+
+
+def _check_walks(
+    axis: PedestrianAxis, walks: dict[str, list[tuple[float, float]]], seed: int
+) -> int:
+    """Every trace within ``J`` of a walk at speed ``u``; returns the pairs checked."""
+    pairs = 0
+    for uid, rows in walks.items():
+        t, q = np.array(rows).T
+        slack = np.abs(q[:, None] - q[None, :]) - axis.max_speed_mps * np.abs(
+            t[:, None] - t[None, :]
+        )
+        worst = float(slack.max()) / 2
+        assert worst <= axis.displacement_m + 1e-9, (seed, uid, worst)
+        pairs += len(t) - 1
+    return pairs
 
 
 @pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])

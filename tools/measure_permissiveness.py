@@ -1,0 +1,119 @@
+"""Arrival share and travel time of the shielded ego (and of the reckless one, unshielded).
+
+For each scenario, density and delay, runs seeds in a process pool (spawn) and
+prints: runs, arrival share (reached the end of its route without a collision),
+mean travel time of arrivals, collisions, empty allowed sets. ``--unshielded``
+adds the reckless ego alone (one row per density: it ignores observations);
+``--sumo-driver`` adds SUMO's own driver (if this checkout has it).
+
+    uv run python tools/measure_permissiveness.py --scenario crosswalk --density 150 450 \\
+        --delays 0 2 --seeds 100:120
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from sumoshield.games.solve import InfoModel
+from sumoshield.runtime.loop import RunConfig, run
+from sumoshield.sim.scenario import load_scenario
+from sumoshield.sim.session import OthersMode
+
+
+def one(job: tuple[str, float, int | None, int, str, str, str, str | None]) -> dict[str, Any]:
+    name, density, delay, seed, mode, info, others, shield = job
+    sc = load_scenario(name)
+    sc = replace(sc, flows=tuple(replace(f, per_h=density) for f in sc.flows))
+    sc = sc.with_overrides(delay=delay or 0, seed=seed)
+    kwargs: dict[str, Any] = {}
+    if mode == "sumo":
+        from sumoshield.runtime import loop
+
+        kwargs["ego_driver"] = loop.EgoDriver.SUMO  # type: ignore[attr-defined]
+    r = run(
+        RunConfig(
+            sc,
+            shielded=mode == "shield",
+            info_model=InfoModel(info),
+            others=OthersMode(others),
+            shield_spec=None if shield is None else Path(shield).resolve(),
+            **kwargs,
+        ),
+        quiet=True,
+    )
+    arrived = r.ego_travel_time_s is not None and r.collisions == 0
+    return {
+        "key": (name, density, mode, delay if mode == "shield" else None),
+        "arrived": arrived,
+        "time": r.ego_travel_time_s if arrived else None,
+        "collided": r.collisions > 0,
+        "empty": r.empty_allowed_steps,
+    }
+
+
+def seeds(text: str) -> range:
+    lo, _, hi = text.partition(":")
+    return range(int(lo), int(hi)) if hi else range(int(lo))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", nargs="+", default=["intersection", "crosswalk"])
+    parser.add_argument("--density", nargs="+", type=float, default=None)
+    parser.add_argument("--delays", nargs="+", type=int, default=[0, 2])
+    parser.add_argument("--seeds", type=seeds, default=range(20), help="N or LO:HI")
+    parser.add_argument("--info-model", default="ego-exact")
+    parser.add_argument("--others", default="sumo")
+    parser.add_argument("--unshielded", action="store_true")
+    parser.add_argument("--sumo-driver", action="store_true")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--shield", default=None, help="shield spec (default: the scenario's)")
+    args = parser.parse_args()
+    jobs = []
+    for name in args.scenario:
+        densities = args.density or [load_scenario(name).flows[0].per_h]
+        for density in densities:
+            for seed in args.seeds:
+                base = (name, density)
+                if args.sumo_driver:
+                    jobs.append((*base, None, seed, "sumo", args.info_model, args.others, None))
+                if args.unshielded:
+                    jobs.append((*base, None, seed, "reckless", args.info_model, args.others, None))
+                for k in args.delays:
+                    jobs.append(
+                        (*base, k, seed, "shield", args.info_model, args.others, args.shield)
+                    )
+    start = time.perf_counter()
+    rows: dict[Any, list[dict[str, Any]]] = {}
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(args.workers, mp_context=ctx) as pool:
+        for row in pool.map(one, jobs, chunksize=4):
+            rows.setdefault(row["key"], []).append(row)
+    print(
+        f"{len(jobs)} runs in {time.perf_counter() - start:.0f} s; seeds "
+        f"{args.seeds.start}..{args.seeds.stop - 1}, {args.info_model}, others {args.others}"
+    )
+    print(
+        f"{'scenario':12s} {'density':>7s} {'ego':8s} {'delay':>5s} {'runs':>4s} "
+        f"{'arrive':>6s} {'time_s':>6s} {'collide':>7s} {'empty':>5s}"
+    )
+    for key in sorted(rows, key=lambda k: (k[0], k[1], k[2], -1 if k[3] is None else k[3])):
+        rs = rows[key]
+        times = [r["time"] for r in rs if r["time"] is not None]
+        mean = f"{sum(times) / len(times):6.1f}" if times else "     -"
+        name, density, mode, delay = key
+        print(
+            f"{name:12s} {density:7.0f} {mode:8s} {'-' if delay is None else delay:>5} "
+            f"{len(rs):4d} {sum(r['arrived'] for r in rs) / len(rs):6.0%} {mean} "
+            f"{sum(r['collided'] for r in rs) / len(rs):7.0%} {sum(r['empty'] for r in rs):5d}"
+        )
+
+
+if __name__ == "__main__":
+    main()
