@@ -18,11 +18,12 @@ import numpy as np
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec, load_spec
+from sumoshield.runtime.delay import history_horizon
 from sumoshield.runtime.traffic import KindShield, TrafficShield
 from sumoshield.shield.artifact import cache_dir, cache_name, find_cached, save_artifact
 from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import synthesize
-from sumoshield.sim.scenario import DelayMode, RoadUserKind, Scenario
+from sumoshield.sim.scenario import RoadUserKind, Scenario
 from sumoshield.sim.shields import (
     SumoGame,
     SumoShieldParams,
@@ -30,9 +31,6 @@ from sumoshield.sim.shields import (
     check_matches,
     pedestrian_distance,
 )
-
-DROP_MARGIN_STEPS = 3
-"""Extra delays a shield is solved for when messages may be lost."""
 
 
 def traffic_shield(
@@ -52,16 +50,17 @@ def traffic_shield(
         )
     kinds = {f.kind for f in scenario.flows}
     spec_path = shield_spec_for(scenario, info_model, spec_override)
-    # With lossy delivery an older observation stands in for a lost one; strategies
-    # for a few more rounds of delay keep that sound instead of failing closed.
-    solve_to = shield_delay + (DROP_MARGIN_STEPS if scenario.delay_mode is DelayMode.DROP else 0)
+    # With lossy delivery an older frame stands in for lost ones: solve every age it can have.
+    solve_to = history_horizon(shield_delay, scenario.delay_mode, scenario.max_consecutive_losses)
     ks = [kind_shield(spec_path, scenario, info_model, solve_to, quiet)]
     if {s.kind for s in ks} != kinds:
         raise ConfigError(
             f"Shield spec {spec_path.name} covers {ks[0].kind.value}s, but scenario "
             f"{scenario.source.name} has {', '.join(sorted(x.value for x in kinds))} flows."
         )
-    return TrafficShield(ks, shield_delay, info_model, trust_stale=k > shield_delay)
+    return TrafficShield(
+        ks, shield_delay, info_model, trust_stale=k > shield_delay, horizon=solve_to
+    )
 
 
 def shield_spec_for(scenario: Scenario, info_model: InfoModel, override: Path | None) -> Path:

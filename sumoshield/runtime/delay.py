@@ -1,21 +1,49 @@
 """The delay injector: what the shield knows of the other road users, and when.
 
-Every decision step the true observations of the other road users are sent as
-timestamped messages, one per road user. A message arrives after a delay that
-depends on the mode: exactly ``k`` steps (fixed), a seeded random number of
-steps in ``[0, k]`` (random), or ``k`` steps unless it is lost (drop).
+Every decision step the true observations of the other road users are sent.
+How they travel depends on the mode:
 
-The shield reads, for each road user, the observation taken exactly ``k``
-steps ago: with any delay up to ``k`` it has always arrived by then. (A fresher
-one cannot enlarge a ``k``-step shield's allowed set soundly: the next messages
-may all be ``k`` steps late, and only the ``k``-step winning region guarantees
-that the ego can cope with that.) If that message was lost, the newest older
-delivered observation is used, with its true age, and the view is marked stale;
-the shield then needs a strategy for that larger delay or fails closed.
+* **fixed**: one message per road user, arriving exactly ``k`` steps later;
+* **random**: one message per road user, arriving after a seeded random number
+  of steps in ``[0, k]``;
+* **drop**: one *frame* per step (everything observed at that decision step, as
+  a perception or V2X frame with a sequence number), arriving ``k`` steps later
+  unless it is lost; a lost frame is never delivered and nothing in it is ever
+  used.
 
-Road users that were in a snapshot before but not in the one ``k`` steps ago
-have left the network by then. Road users first seen within the last ``k``
-steps are not in the view at all: the shield covers them with its phantoms.
+The shield reads the observations taken exactly ``k`` steps ago: with any delay
+up to ``k`` they have always arrived by then, so the random mode's view is the
+fixed mode's (what arrives early is not used: a fresher observation cannot
+enlarge a ``k``-step shield's allowed set soundly, since the next messages may
+all be ``k`` steps late, and only the ``k``-step winning region guarantees that
+the ego can cope with that). In drop mode, if that frame was lost, the view is
+the newest older *delivered* frame, with its true age ``a > k``; road users
+absent from that frame had not been seen yet and are covered by the traffic
+shield's phantoms at age ``a``.
+
+**Soundness under losses.** The assumption is that at most ``L =
+max_consecutive_losses`` consecutive frames are lost. Then the newest delivered
+frame at or before ``t - k`` is at most ``H = k + L`` steps old
+(:func:`history_horizon`, the one place this bound is computed: the binding
+solves the shield for every delay ``0..H`` and the injector keeps ``H + 1``
+frames). Reading a frame of age ``a`` against the table solved for delay ``a``
+is exact knowledge, not a guess: the states it allows the other road user now
+are those reachable in ``a`` rounds from its state in the frame, and every
+action of the allowed set keeps the ego safe against all of them (the winning
+region of delay ``a`` excludes every state with an outcome of the last ``a``
+rounds unsafe). What the fixed-delay tables do not promise is that the allowed
+set stays non-empty when the age jumps from ``a`` to ``a + 1`` (a game with the
+age in its state would); an empty set then fails closed (the ego brakes as hard
+as it can) and is counted.
+
+If the assumption is violated (no frame delivered within ``H`` steps, e.g.
+``drop_probability = 1``), nothing is known: :meth:`DelayInjector.view` returns
+None, exactly as before anything was delivered, and the traffic shield fails
+closed with every other cell possible; :meth:`DelayInjector.beyond_bound` tells
+such steps apart so that the run counts them.
+
+Road users that were in a snapshot before but not in the one used have left
+the network by then; road users first seen after it are covered by phantoms.
 """
 
 from __future__ import annotations
@@ -29,6 +57,17 @@ from sumoshield.sim.scenario import DelayMode
 from sumoshield.sim.snapshot import RoadUser
 
 
+def history_horizon(delay_steps: int, mode: DelayMode, max_consecutive_losses: int) -> int:
+    """``H``: the largest observation age a run can ask the shield about.
+
+    ``k`` for fixed and random delays; ``k + L`` in drop mode, where at most ``L``
+    consecutive frames are assumed lost. The shield is solved for delays ``0..H``.
+    """
+    if mode is DelayMode.DROP:
+        return delay_steps + max_consecutive_losses
+    return delay_steps
+
+
 @dataclass(frozen=True, slots=True)
 class DelayedObservation:
     """An observation as the shield has it: ``age`` decision steps old."""
@@ -38,15 +77,39 @@ class DelayedObservation:
     stale: bool
 
 
+@dataclass(frozen=True, slots=True)
+class DelayedView:
+    """What the shield knows of the other road users at one decision step.
+
+    Attributes:
+        age: Age of the observations, in decision steps (``k``, or more in drop
+            mode when newer frames were lost); phantoms for road users not seen
+            yet are placed at this age.
+        observations: The road users observed then.
+    """
+
+    age: int
+    observations: tuple[DelayedObservation, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class _Frame:
+    step: int
+    users: tuple[RoadUser, ...]
+    delivered: bool
+
+
 class DelayInjector:
-    """Per-road-user queues of timestamped observations.
+    """Timestamped observations of the other road users, delayed and possibly lost.
 
     Args:
         delay_steps: ``k``, the delay bound (fixed delay in the fixed and drop modes).
         mode: Fixed, random or drop.
-        drop_probability: Loss probability of each message (drop mode).
+        drop_probability: Loss probability of each frame (drop mode).
         seed: Seeds the random delays and losses.
-        keep_steps: How many past steps to remember (at least ``k + 1``).
+        max_consecutive_losses: ``L``, the losses in a row the shield is sound
+            under (drop mode); with :func:`history_horizon` it sets how far back
+            the view may reach.
     """
 
     def __init__(
@@ -55,54 +118,50 @@ class DelayInjector:
         mode: DelayMode = DelayMode.FIXED,
         drop_probability: float = 0.0,
         seed: int = 0,
-        keep_steps: int | None = None,
+        max_consecutive_losses: int = 0,
     ) -> None:
         self.k = delay_steps
         self.mode = mode
         self.drop_probability = drop_probability
         self.rng = np.random.default_rng(seed)
-        self.keep = max(keep_steps or 0, delay_steps + 1)
-        # step -> {uid: (user, arrival step or None if lost)}
-        self._sent: deque[tuple[int, dict[str, tuple[RoadUser, int | None]]]] = deque()
+        self.horizon = history_horizon(delay_steps, mode, max_consecutive_losses)
+        self._frames: deque[_Frame] = deque(maxlen=self.horizon + 1)
 
     def send(self, step: int, users: tuple[RoadUser, ...]) -> None:
         """The true observations of one decision step."""
-        messages: dict[str, tuple[RoadUser, int | None]] = {}
-        for user in users:
-            if self.mode is DelayMode.RANDOM:
-                arrival: int | None = step + int(self.rng.integers(0, self.k + 1))
-            else:
-                arrival = step + self.k
-            if self.mode is DelayMode.DROP and self.rng.random() < self.drop_probability:
-                arrival = None
-            messages[user.id] = (user, arrival)
-        self._sent.append((step, messages))
-        while len(self._sent) > self.keep:
-            self._sent.popleft()
+        delivered = not (self.mode is DelayMode.DROP and self.rng.random() < self.drop_probability)
+        self._frames.append(_Frame(step, users, delivered))
 
-    def view(self, step: int) -> tuple[DelayedObservation, ...] | None:
-        """The shield's view at ``step``; None before ``k`` steps have been sent."""
-        target = step - self.k
-        snapshots = {s: m for s, m in self._sent}
-        if target not in snapshots:
+    def view(self, step: int) -> DelayedView | None:
+        """The shield's view at ``step``; None when nothing is known.
+
+        Nothing is known before ``k`` steps have been sent, before the first frame
+        is delivered, and when no frame was delivered within the horizon ``H``
+        (:meth:`beyond_bound`).
+        """
+        frame = self._newest_delivered(step)
+        if frame is None:
             return None
-        out = []
-        for uid, (user, arrival) in snapshots[target].items():
-            if arrival is not None and arrival <= step:
-                out.append(DelayedObservation(user, self.k, stale=False))
-                continue
-            older = self._latest_older(uid, target, step)
-            if older is not None:
-                out.append(older)
-            else:  # nothing delivered at all: as old as our memory reaches
-                out.append(DelayedObservation(user, self.keep + self.k, stale=True))
-        return tuple(out)
+        age = step - frame.step
+        stale = age > self.k
+        return DelayedView(age, tuple(DelayedObservation(user, age, stale) for user in frame.users))
 
-    def _latest_older(self, uid: str, target: int, step: int) -> DelayedObservation | None:
-        for s, messages in reversed(self._sent):
-            if s >= target:
+    def beyond_bound(self, step: int) -> bool:
+        """More than ``L`` frames in a row were lost: the newest delivered one
+        (or the start of the run) is older than the horizon ``H``."""
+        if step < self.k:
+            return False
+        frame = self._newest_delivered(step)
+        newest = -1 if frame is None else frame.step  # the run's start counts as a frame
+        return step - newest > self.horizon
+
+    def _newest_delivered(self, step: int) -> _Frame | None:
+        target = step - self.k
+        for frame in reversed(self._frames):
+            if frame.step > target:
                 continue
-            entry = messages.get(uid)
-            if entry is not None and entry[1] is not None and entry[1] <= step:
-                return DelayedObservation(entry[0], step - s, stale=True)
+            if step - frame.step > self.horizon:
+                return None
+            if frame.delivered:
+                return frame
         return None

@@ -72,6 +72,7 @@ class RunResult:
     interventions: int
     empty_allowed_steps: int
     stale_observation_steps: int
+    beyond_bound_steps: int
     ego_travel_time_s: float | None
     min_distance_m: float | None
     wall_s: float
@@ -138,7 +139,13 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
         else None
     )
     agent = RecklessAgent(sc.ego.target_speed_mps)
-    injector = DelayInjector(k, sc.delay_mode, sc.drop_probability, seed=sc.seed + 7919)
+    injector = DelayInjector(
+        k,
+        sc.delay_mode,
+        sc.drop_probability,
+        seed=sc.seed + 7919,
+        max_consecutive_losses=sc.max_consecutive_losses,
+    )
     accel = {0: -sc.ego.decel_mps2, 1: 0.0, 2: sc.ego.accel_mps2}
     meta = {
         "scenario": sc.name,
@@ -152,7 +159,7 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
         else next(iter(traffic.kinds.values())).shield.artifact.meta["spec_hash"],
         "sumoshield_version": __version__,
     }
-    steps = interventions = empty = stale = 0
+    steps = interventions = empty = stale = beyond = 0
     decide_ns: list[int] = []
     users_seen: list[int] = []
     min_dist = math.inf
@@ -186,8 +193,13 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
                 applied = verdict.action
                 decide_ns.append(verdict.decide_ns)
                 interventions += verdict.intervened
-                empty += verdict.empty
-                stale += verdict.stale > 0
+                # Beyond the loss bound the shield knows nothing and fails closed by
+                # design: counted apart from empty sets within the bound.
+                if injector.beyond_bound(steps):
+                    beyond += 1
+                else:
+                    empty += verdict.empty
+                stale += view is not None and view.age > k
             # actuate
             a = accel[applied] if applied >= 0 else -sc.ego.emergency_decel_mps2
             sim.set_ego_speed_profile(a)
@@ -212,7 +224,7 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
                     steps,
                     snap.time_s,
                     snap,
-                    view,
+                    None if view is None else view.observations,
                     verdict,
                     proposed,
                     applied,
@@ -233,6 +245,7 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
             collisions=len(pairs),
             interventions=interventions,
             empty_allowed_steps=empty,
+            beyond_bound_steps=beyond,
             stale_observation_steps=stale,
             ego_travel_time_s=None if arrive_t is None or depart_t is None else arrive_t - depart_t,
             min_distance_m=None if math.isinf(min_dist) else round(min_dist, 3),

@@ -5,11 +5,15 @@ relevant road user, of what the shield of that road user's kind allows; the
 corrective action maximises the *minimum* heuristic score over them. Road users
 that may exist but are not in the view are covered by *phantoms*:
 
-* during the first ``k`` steps nothing has been delivered yet, so every other
-  cell is possible: the allowed set is the intersection over all of them;
-* after that, a road user first seen within the last ``k`` steps entered the
-  network at its departure point at most ``k`` steps ago: a phantom there (for
-  vehicles the open cell beyond the range, at any speed) with delay ``k``.
+* while nothing is known (during the first ``k`` steps, before the first frame
+  is delivered, and when lost frames exceed the loss assumption; see
+  :mod:`sumoshield.runtime.delay`) every other cell is possible: the allowed set
+  is the intersection over all of them, at the largest delay solved;
+* otherwise, a road user not in the view (observed ``a`` steps ago) entered the
+  network at its departure point at most ``a`` steps ago: a phantom there (for
+  vehicles the open cell beyond the range, at any speed) with delay ``a``. (Both
+  kinds of phantom cell can stay where they are for a round, so a phantom aged
+  ``a`` covers a road user that entered later as well.)
 
 An empty intersection is an event: it is counted and the ego brakes as hard as
 it can. A shield never allows everything by default.
@@ -32,7 +36,7 @@ import numpy as np
 from sumoshield.games.game import IntArray
 from sumoshield.games.longitudinal import LongitudinalParams
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.delay import DelayedObservation
+from sumoshield.runtime.delay import DelayedView
 from sumoshield.shield.shield import Shield
 from sumoshield.sim.scenario import RoadUserKind
 from sumoshield.sim.shields import SumoGame
@@ -132,6 +136,7 @@ class TrafficShield:
         delay_steps: int,
         info_model: InfoModel,
         trust_stale: bool = False,
+        horizon: int | None = None,
     ) -> None:
         """
         Args:
@@ -141,9 +146,12 @@ class TrafficShield:
             trust_stale: Treat observations older than the bound as if they were
                 ``k`` steps old (what an unsound shield under a larger delay does;
                 only with ``--allow-unsound``). Otherwise they fail closed.
+            horizon: ``H``, the largest observation age the run can bring
+                (:func:`~sumoshield.runtime.delay.history_horizon`; default ``k``).
         """
         self.kinds = {k.kind: k for k in kinds}
         self.k = delay_steps
+        self.horizon = delay_steps if horizon is None else horizon
         self.trust_stale = trust_stale
         self.info_model = info_model
         self.labels = kinds[0].shield.labels
@@ -152,38 +160,37 @@ class TrafficShield:
         self._ego_cells: deque[dict[RoadUserKind, int]] = deque(maxlen=64)
         self._actions: deque[int] = deque(maxlen=64)
 
-    def decide(
-        self, ego: RoadUser, view: tuple[DelayedObservation, ...] | None, proposed: int
-    ) -> Verdict:
+    def decide(self, ego: RoadUser, view: DelayedView | None, proposed: int) -> Verdict:
+        """The verdict on ``proposed``; ``view`` None means nothing is known."""
         start = time.perf_counter_ns()
         self._ego_cells.append({kind: ks.ego_cell(ego) for kind, ks in self.kinds.items()})
         mask = self.full_mask
         stale = 0
         queries: list[tuple[KindShield, int, IntArray]] = []  # (kind, delay, other cells)
         for kind, ks in self.kinds.items():
-            if view is None:  # nothing delivered yet: the other may be anywhere
-                d = min(self.k, len(self._ego_cells) - 1)
-                state, hist = self._knowledge(ks, d)
-                mask &= ks.any_other(d, state, hist)
-                continue
             limit = ks.shield.max_delay
             if self.info_model is InfoModel.FULL_STATE:
                 limit = min(limit, len(self._ego_cells) - 1)
+            if view is None:  # nothing known: the other may be anywhere
+                d = min(self.horizon, limit)
+                state, hist = self._knowledge(ks, d)
+                mask &= ks.any_other(d, state, hist)
+                continue
+            # Every observation of a view has the view's age (one frame, or all k old).
+            age = min(view.age, self.k) if self.trust_stale else view.age
+            if age > limit:
+                mask = 0  # no sound strategy for an observation this old: fail closed
+                continue
+            found = set(ks.phantom_cells)
             # A plain loop: a few dozen road users, where numpy's per-call cost dominates.
-            by_age: dict[int, set[int]] = {self.k: set(ks.phantom_cells)}
-            for obs in view:
+            for obs in view.observations:
                 if obs.user.kind is not kind:
                     continue
                 stale += obs.stale
-                age = min(obs.age, self.k) if self.trust_stale else obs.age
-                if age > limit:
-                    mask = 0  # no sound strategy for an observation this old: fail closed
-                    continue
                 cell = ks.other_cell(obs.user)
                 if cell != ks.passed:
-                    by_age.setdefault(age, set()).add(cell)
-            for age, found in by_age.items():
-                queries.append((ks, age, np.fromiter(found, dtype=np.int64, count=len(found))))
+                    found.add(cell)
+            queries.append((ks, age, np.fromiter(found, dtype=np.int64, count=len(found))))
         for ks, delay, other in queries:
             state, hist = self._knowledge(ks, delay)
             mask &= ks.allowed_many(delay, state, hist, other)

@@ -28,6 +28,9 @@ from sumoshield.sim import files
 MAX_DELAY_STEPS: Final[int] = 8
 """Largest observation delay (in decision steps) a scenario may ask for."""
 
+DEFAULT_MAX_CONSECUTIVE_LOSSES: Final[int] = 3
+"""Lost frames in a row that a drop-mode shield is solved for by default."""
+
 _E = TypeVar("_E", bound=enum.Enum)
 
 
@@ -39,7 +42,8 @@ class DelayMode(enum.Enum):
     RANDOM = "random"
     """Each observation arrives after a seeded random delay in [0, delay_steps]."""
     DROP = "drop"
-    """Fixed delay, and each observation is lost with ``drop_probability``."""
+    """Fixed delay, and each step's frame of observations is lost with
+    ``drop_probability``; at most ``max_consecutive_losses`` in a row are assumed."""
 
 
 class RoadUserKind(enum.Enum):
@@ -151,8 +155,10 @@ class Scenario:
         flows: The other road users.
         delay_steps: Observation delay bound, in decision steps.
         delay_mode: How observations are delayed.
-        drop_probability: Probability to drop an observation (``drop`` mode).
+        drop_probability: Probability to lose a step's frame (``drop`` mode).
         shield: Path of the shield spec, or None.
+        max_consecutive_losses: Lost frames in a row the shield is sound under
+            (``drop`` mode); it is solved for delays up to ``delay_steps`` plus this.
     """
 
     name: str
@@ -168,6 +174,7 @@ class Scenario:
     delay_mode: DelayMode
     drop_probability: float
     shield: Path | None
+    max_consecutive_losses: int = DEFAULT_MAX_CONSECUTIVE_LOSSES
 
     @property
     def steps_per_decision(self) -> int:
@@ -254,6 +261,9 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     delay_steps = top.get_int("delay_steps", 0, MAX_DELAY_STEPS, default=0)
     delay_mode = top.get_enum("delay_mode", DelayMode, default=DelayMode.FIXED)
     drop = top.get_float("drop_probability", 0.0, 1.0, default=0.0, lo_open=False)
+    losses = top.get_int(
+        "max_consecutive_losses", 0, MAX_DELAY_STEPS, default=DEFAULT_MAX_CONSECUTIVE_LOSSES
+    )
     shield_raw = top.get_str("shield", default="")
     shield = (files.REPO_ROOT / shield_raw) if shield_raw else None
     ego = _parse_ego(label, top.get_table("ego"))
@@ -281,6 +291,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         delay_mode=delay_mode,
         drop_probability=drop,
         shield=shield,
+        max_consecutive_losses=losses,
     )
 
 

@@ -78,17 +78,15 @@ def prepare_shields(
     sweep asks of it; an artifact for delays 0..K serves every delay up to K.
     Returns the (spec, model, largest delay) triples prepared.
     """
-    from sumoshield.runtime.binding import DROP_MARGIN_STEPS, load_shield, shield_spec_for
-    from sumoshield.sim.scenario import DelayMode
+    from sumoshield.runtime.binding import load_shield, shield_spec_for
+    from sumoshield.runtime.delay import history_horizon
 
     need: dict[tuple[Path, InfoModel], int] = {}
     for t in tasks:
         if t.config.shielded:
             sc = t.config.scenario
             # The delays run() solves to (lossy delivery solves a few more).
-            solve_to = sc.delay_steps + (
-                DROP_MARGIN_STEPS if sc.delay_mode is DelayMode.DROP else 0
-            )
+            solve_to = history_horizon(sc.delay_steps, sc.delay_mode, sc.max_consecutive_losses)
             config = t.config
             key = (
                 shield_spec_for(config.scenario, config.info_model, config.shield_spec),

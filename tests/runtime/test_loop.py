@@ -6,12 +6,14 @@ import dataclasses
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.loop import RunConfig, run
+from sumoshield.runtime.delay import history_horizon
+from sumoshield.runtime.loop import RunConfig, RunResult, StepRecord, run
 from sumoshield.sim.scenario import DelayMode, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
 from tests.conftest import REPO, run_cli
@@ -56,13 +58,55 @@ def test_full_state_model_is_safe_too() -> None:
         assert (r.collisions, r.empty_allowed_steps) == (0, 0)
 
 
-def test_lost_messages_are_counted_and_stay_safe() -> None:
-    sc = dataclasses.replace(
-        short("intersection", seed=3), delay_mode=DelayMode.DROP, drop_probability=0.3
+def lossy(name: str, p: float, **overrides: object) -> Scenario:
+    return dataclasses.replace(
+        short(name, 90.0, **overrides), delay_mode=DelayMode.DROP, drop_probability=p
     )
+
+
+def test_lost_messages_are_counted_and_stay_safe() -> None:
+    sc = dataclasses.replace(lossy("intersection", 0.3, seed=3), duration_s=60.0)
     r = run(RunConfig(sc), quiet=True)
     assert r.stale_observation_steps > 0
     assert r.collisions == 0
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_lost_frames_at_the_crosswalk_never_empty_the_allowed_set(seed: int) -> None:
+    r = run(RunConfig(lossy("crosswalk", 0.2, delay=3, seed=seed)), quiet=True)
+    assert r.stale_observation_steps > 0
+    assert (r.collisions, r.empty_allowed_steps, r.beyond_bound_steps) == (0, 0, 0)
+
+
+class Steps:
+    """A sink that keeps every step."""
+
+    def __init__(self) -> None:
+        self.steps: list[StepRecord] = []
+
+    def start(self, config: RunConfig, meta: dict[str, Any]) -> None:
+        pass
+
+    def record(self, step: StepRecord) -> None:
+        self.steps.append(step)
+
+    def close(self, result: RunResult) -> None:
+        pass
+
+
+def test_all_frames_lost_sees_nobody_and_fails_closed() -> None:
+    sc = lossy("crosswalk", 1.0, delay=3, seed=1)
+    horizon = history_horizon(3, DelayMode.DROP, sc.max_consecutive_losses)
+    sink = Steps()
+    r = run(RunConfig(sc), sink, quiet=True)
+    assert all(s.view is None for s in sink.steps)
+    # Nothing known from the horizon on: counted apart from empty allowed sets.
+    assert r.beyond_bound_steps == r.steps - horizon > 0
+    assert (r.collisions, r.empty_allowed_steps, r.stale_observation_steps) == (0, 0, 0)
+    # The shield braked as soon as the reckless ego's speed was no longer allowed.
+    first = next(s for s in sink.steps if s.verdict is not None and s.verdict.intervened)
+    assert first.applied == 0  # D
+    assert sink.steps[-1].snapshot.ego.dist_to_zone_m > 0  # never entered the crossing
 
 
 def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
@@ -141,3 +185,19 @@ def test_reference_shields_run_in_sumo_for_comparison() -> None:
         quiet=True,
     )
     assert r.shielded and r.steps > 0 and r.shield_decide_us_mean is not None
+
+
+def test_the_synthesis_horizon_is_worked_out_in_one_place() -> None:
+    from sumoshield.runtime.binding import traffic_shield
+    from sumoshield.sweep.config import GridPoint
+    from sumoshield.sweep.driver import prepare_shields
+    from sumoshield.sweep.task import RunTask
+
+    sc = dataclasses.replace(lossy("crosswalk", 0.2, delay=2), max_consecutive_losses=2)
+    horizon = history_horizon(2, DelayMode.DROP, 2)
+    bound = traffic_shield(sc, InfoModel.EGO_EXACT, None, 2, False, quiet=True)
+    assert bound.horizon == horizon == 4
+    assert all(ks.shield.max_delay >= horizon for ks in bound.kinds.values())
+    point = GridPoint("crosswalk", 2, None, 0, True, InfoModel.EGO_EXACT, OthersMode.SUMO)
+    [(_, _, solved)] = prepare_shields([RunTask(point, RunConfig(sc))], quiet=True)
+    assert solved == horizon

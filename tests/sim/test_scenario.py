@@ -87,6 +87,18 @@ def test_decision_period_not_multiple_of_step() -> None:
         _parse(raw)
 
 
+def test_loss_assumption_defaults_to_three_and_is_checked() -> None:
+    assert load_scenario("intersection").max_consecutive_losses == 3
+    raw = _raw()
+    raw["max_consecutive_losses"] = 9
+    msg = (
+        "The 'max_consecutive_losses' parameter of scenario intersection.toml must be an int "
+        "in [0, 8]. Got 9 instead."
+    )
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        _parse(raw)
+
+
 def test_missing_network() -> None:
     raw = _raw()
     raw["network"] = "nowhere"
