@@ -37,7 +37,7 @@ def _density(text: str) -> float:
 
 def build_config(args: argparse.Namespace) -> Any:
     """A :class:`~sumoshield.runtime.loop.RunConfig` from ``run``'s arguments."""
-    from sumoshield.runtime.loop import RunConfig
+    from sumoshield.runtime.loop import EgoDriver, RunConfig
     from sumoshield.sim.scenario import load_scenario
     from sumoshield.sim.session import OthersMode
 
@@ -54,6 +54,7 @@ def build_config(args: argparse.Namespace) -> Any:
         shield_spec=Path(args.shield).resolve() if args.shield else None,
         shield_delay=args.shield_delay,
         allow_unsound=args.allow_unsound,
+        ego_driver=EgoDriver(args.ego),
     )
 
 
@@ -70,24 +71,43 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result.as_json()))
     else:
-        r = result
-        state = "shielded" if r.shielded else "UNSHIELDED"
-        print(
-            f"{r.scenario}: {state}, {r.info_model}, delay {r.delay}, seed {r.seed}, "
-            f"others {r.others}"
-        )
-        travel = "did not arrive" if r.ego_travel_time_s is None else f"{r.ego_travel_time_s:.1f} s"
-        print(
-            f"  {r.steps} decision steps, {r.collisions} collisions, "
-            f"{r.interventions} interventions, {r.empty_allowed_steps} empty allowed sets, "
-            f"{r.stale_observation_steps} stale steps"
-        )
-        decide = "-" if r.shield_decide_us_mean is None else f"{r.shield_decide_us_mean:.0f} us"
-        print(
-            f"  ego travel time {travel}, min distance {r.min_distance_m} m, "
-            f"decision {decide} per step, wall {r.wall_s:.2f} s"
-        )
+        print("\n".join(describe(result)))
     return 0
+
+
+def describe(r: Any) -> list[str]:
+    """The human-readable lines of a :class:`~sumoshield.runtime.loop.RunResult`."""
+    if r.ego_driver == "sumo":
+        state = "SUMO's own driver (unshielded)"
+    elif not r.shielded:
+        state = "UNSHIELDED"
+    elif r.unsound:
+        state = f"shielded, UNSOUND: injected delay {r.delay} > shield bound {r.shield_delay}"
+    else:
+        state = "shielded"
+    # SUMO's driver sees everything at once: the delay and information model are not its.
+    info = "perfect information" if r.ego_driver == "sumo" else f"{r.info_model}, delay {r.delay}"
+    lines = [f"{r.scenario}: {state}, {info}, seed {r.seed}, others {r.others}"]
+    counts = (
+        f"  {r.steps} decision steps, {r.collisions} collisions, "
+        f"{r.interventions} interventions, {r.empty_allowed_steps} empty allowed sets, "
+        f"{r.stale_observation_steps} stale steps"
+    )
+    if r.beyond_bound_steps:
+        counts += f", {r.beyond_bound_steps} steps beyond the loss bound (nothing known)"
+    lines.append(counts)
+    if r.arrived:
+        outcome = f"ego arrived in {r.ego_travel_time_s:.1f} s"
+    elif r.collisions:
+        outcome = "ego collided (not an arrival)"
+    else:
+        outcome = "ego never arrived"
+    decide = "-" if r.shield_decide_us_mean is None else f"{r.shield_decide_us_mean:.0f} us"
+    lines.append(
+        f"  {outcome}, waited {r.waited_s:.1f} s, min distance {r.min_distance_m} m, "
+        f"decision {decide} per step, wall {r.wall_s:.2f} s"
+    )
+    return lines
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -110,9 +130,18 @@ def register(sub: Any) -> None:
     run.add_argument("--no-shield", action="store_true", help="let the reckless agent drive")
     run.add_argument("--info-model", choices=[m.value for m in InfoModel], default="ego-exact")
     run.add_argument("--others", choices=["sumo", "stress"], default="sumo")
+    run.add_argument(
+        "--ego",
+        choices=["reckless", "sumo"],
+        default="reckless",
+        help="who drives the ego: the reckless agent (shielded unless --no-shield) or "
+        "SUMO's own driver model (right of way, perfect information, no shield: the baseline)",
+    )
     run.add_argument("--shield", help="shield spec (default: the scenario's)")
     run.add_argument(
-        "--shield-delay", type=_nonneg_int, help="the shield's delay bound (default: --delay)"
+        "--shield-delay",
+        type=_nonneg_int,
+        help="the shield's delay bound, in [0, 8] like --delay (default: --delay)",
     )
     run.add_argument(
         "--allow-unsound",

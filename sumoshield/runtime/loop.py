@@ -9,6 +9,7 @@ applied exactly over the decision period) → **record** (a :class:`Sink`).
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import time
 from dataclasses import dataclass
@@ -18,12 +19,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from sumoshield import __version__
+from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import RecklessAgent
 from sumoshield.runtime.binding import traffic_shield
 from sumoshield.runtime.delay import DelayedObservation, DelayInjector
 from sumoshield.runtime.traffic import Verdict
-from sumoshield.sim.scenario import Scenario
+from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.shields import (
     scenario_geometry,
@@ -31,6 +33,19 @@ from sumoshield.sim.shields import (
 from sumoshield.sim.snapshot import CollisionRecord, Snapshot
 
 EGO_ID = "ego"
+
+STOPPED_MPS = 0.1
+"""The ego counts as waiting at a decision step when it is slower than this."""
+
+
+class EgoDriver(enum.Enum):
+    """Who drives the ego."""
+
+    RECKLESS = "reckless"
+    """The reckless agent (full speed ahead, no right of way), shielded or not."""
+    SUMO = "sumo"
+    """SUMO's own driver model: right of way, yields to pedestrians, perfect and
+    current information, the ego's vType bounds; no shield (the baseline)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,6 +60,7 @@ class RunConfig:
         shield_spec: Shield spec to use (default: the scenario's).
         shield_delay: The shield's delay bound (default: the injected delay).
         allow_unsound: Permit an injected delay above the shield's bound.
+        ego_driver: The reckless agent, or SUMO's driver (never shielded).
     """
 
     scenario: Scenario
@@ -54,11 +70,19 @@ class RunConfig:
     shield_spec: Path | None = None
     shield_delay: int | None = None
     allow_unsound: bool = False
+    ego_driver: EgoDriver = EgoDriver.RECKLESS
 
 
 @dataclass(frozen=True, slots=True)
 class RunResult:
-    """What a run measured; ``as_json()`` is the CLI's ``--json`` object."""
+    """What a run measured; ``as_json()`` is the CLI's ``--json`` object.
+
+    ``arrived``: the ego reached the end of its route without colliding (SUMO's
+    ``warn`` collision action lets a collided car drive on; that is no arrival).
+    ``ego_travel_time_s`` is set only then. ``waited_s``: decision steps at which
+    the ego was slower than :data:`STOPPED_MPS`, times the decision period.
+    ``unsound``: shielded with an injected delay above the shield's bound.
+    """
 
     scenario: str
     delay: int
@@ -66,14 +90,18 @@ class RunResult:
     shielded: bool
     info_model: str
     others: str
+    ego_driver: str
     shield_delay: int | None
+    unsound: bool
     steps: int
     collisions: int
     interventions: int
     empty_allowed_steps: int
     stale_observation_steps: int
     beyond_bound_steps: int
+    arrived: bool
     ego_travel_time_s: float | None
+    waited_s: float
     min_distance_m: float | None
     wall_s: float
     shield_decide_us_mean: float | None
@@ -124,18 +152,35 @@ class NullSink:
         pass
 
 
+def check_shield_delay(shield_delay: int) -> None:
+    """The shield's delay bound has the range of a scenario's ``delay_steps``."""
+    if isinstance(shield_delay, bool) or not 0 <= shield_delay <= MAX_DELAY_STEPS:
+        raise ConfigError(
+            f"The 'shield_delay' parameter of the run (--shield-delay) must be an int in "
+            f"[0, {MAX_DELAY_STEPS}]. Got {shield_delay!r} instead."
+        )
+
+
 def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> RunResult:
     """Run one scenario to the ego's arrival or the scenario's duration."""
     start_wall = time.perf_counter()
-    sink = sink or NullSink()
     sc = config.scenario
+    by_sumo = config.ego_driver is EgoDriver.SUMO
+    if by_sumo and sink is not None and not isinstance(sink, NullSink):
+        raise ConfigError(
+            "A run of SUMO's own driver cannot be recorded (its actions are not the "
+            "game's); run it without --record."
+        )
+    sink = sink or NullSink()
     k = sc.delay_steps
     shield_delay = config.shield_delay if config.shield_delay is not None else k
+    check_shield_delay(shield_delay)
+    shielded = config.shielded and not by_sumo
     traffic = (
         traffic_shield(
             sc, config.info_model, config.shield_spec, shield_delay, config.allow_unsound, quiet
         )
-        if config.shielded
+        if shielded
         else None
     )
     agent = RecklessAgent(sc.ego.target_speed_mps)
@@ -152,14 +197,15 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
         "seed": sc.seed,
         "delay": k,
         "info_model": config.info_model.value,
-        "shielded": config.shielded,
+        "shielded": shielded,
         "others": config.others.value,
+        "ego_driver": config.ego_driver.value,
         "shield_artifact_hash": None
         if traffic is None
         else next(iter(traffic.kinds.values())).shield.artifact.meta["spec_hash"],
         "sumoshield_version": __version__,
     }
-    steps = interventions = empty = stale = beyond = 0
+    steps = interventions = empty = stale = beyond = waited = 0
     decide_ns: list[int] = []
     users_seen: list[int] = []
     min_dist = math.inf
@@ -168,7 +214,7 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
     depart_t: float | None = None
     arrive_t: float | None = None
     geometry = scenario_geometry(sc)[0]
-    with SumoSession(sc, config.others, geometry=geometry) as sim:
+    with SumoSession(sc, config.others, geometry=geometry, drive_ego=not by_sumo) as sim:
         sink.start(config, meta)
         n_steps = sc.steps_per_decision
         while sim.time_s < sc.duration_s and not sim.ego_arrived:
@@ -200,9 +246,10 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
                 else:
                     empty += verdict.empty
                 stale += view is not None and view.age > k
-            # actuate
+            # actuate (SUMO's driver needs no command)
             a = accel[applied] if applied >= 0 else -sc.ego.emergency_decel_mps2
-            sim.set_ego_speed_profile(a)
+            if not by_sumo:
+                sim.set_ego_speed_profile(a)
             step_collisions: list[CollisionRecord] = []
             for _ in range(n_steps):
                 step_collisions.extend(sim.step())
@@ -218,6 +265,7 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
                 d = min(math.hypot(u.x_m - ex, u.y_m - ey) for u in snap.others)
                 min_dist = min(min_dist, d)
             users_seen.append(len(snap.others))
+            waited += snap.ego.speed_mps < STOPPED_MPS
             # record
             sink.record(
                 StepRecord(
@@ -233,23 +281,30 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
                 )
             )
             steps += 1
+        arrived = arrive_t is not None and depart_t is not None and not pairs
         result = RunResult(
             scenario=sc.name,
             delay=k,
             seed=sc.seed,
-            shielded=config.shielded,
+            shielded=shielded,
             info_model=config.info_model.value,
             others=config.others.value,
-            shield_delay=shield_delay if config.shielded else None,
+            ego_driver=config.ego_driver.value,
+            shield_delay=shield_delay if shielded else None,
+            unsound=shielded and k > shield_delay,
             steps=steps,
             collisions=len(pairs),
             interventions=interventions,
             empty_allowed_steps=empty,
             beyond_bound_steps=beyond,
             stale_observation_steps=stale,
-            ego_travel_time_s=None if arrive_t is None or depart_t is None else arrive_t - depart_t,
+            arrived=arrived,
+            ego_travel_time_s=round(arrive_t - depart_t, 1)
+            if arrived and arrive_t is not None and depart_t is not None
+            else None,
+            waited_s=round(waited * sc.decision_period_s, 1),
             min_distance_m=None if math.isinf(min_dist) else round(min_dist, 3),
-            wall_s=round(time.perf_counter() - start_wall, 4),
+            wall_s=round(time.perf_counter() - start_wall, 2),
             shield_decide_us_mean=round(float(np.mean(decide_ns)) / 1000, 2) if decide_ns else None,
             road_users_mean=round(float(np.mean(users_seen)), 2) if users_seen else 0.0,
             collision_records=tuple(records),

@@ -179,6 +179,11 @@ class SumoSession:
         scenario: The scenario to run.
         others: Who drives the other road users.
         geometry: Precomputed conflict geometry (computed if None).
+        drive_ego: The harness commands the ego's speed
+            (:meth:`set_ego_speed_profile`, :data:`EGO_SPEED_MODE`). False: SUMO's
+            own driver model drives it, with SUMO's default speed mode (right of
+            way, safe speed, its vType's acceleration bounds); the speed profile
+            is then ignored.
     """
 
     def __init__(
@@ -186,9 +191,11 @@ class SumoSession:
         scenario: Scenario,
         others: OthersMode = OthersMode.SUMO,
         geometry: ConflictGeometry | None = None,
+        drive_ego: bool = True,
     ) -> None:
         self.scenario = scenario
         self.others = others
+        self.drive_ego = drive_ego
         self.geometry = geometry if geometry is not None else conflict_geometry(scenario)
         self._ls: Any = None
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
@@ -290,7 +297,7 @@ class SumoSession:
         """Advance one SUMO step; return the collisions SUMO reported in it."""
         ls = self.libsumo
         dt = self.scenario.step_length_s
-        if self._ego_departed and not self._ego_arrived:
+        if self.drive_ego and self._ego_departed and not self._ego_arrived:
             v = self._ego_speed + self._ego_accel * dt
             self._ego_speed = min(max(v, 0.0), self.scenario.ego.max_speed_mps)
             ls.vehicle.setSpeed(EGO_ID, self._ego_speed)
@@ -328,8 +335,9 @@ class SumoSession:
             if vid == EGO_ID:
                 self._ego_departed = True
                 self._ego_speed = self.scenario.ego.depart_speed_mps
-                ls.vehicle.setSpeedMode(EGO_ID, int(EGO_SPEED_MODE))
-                ls.vehicle.setSpeed(EGO_ID, self._ego_speed)
+                if self.drive_ego:
+                    ls.vehicle.setSpeedMode(EGO_ID, int(EGO_SPEED_MODE))
+                    ls.vehicle.setSpeed(EGO_ID, self._ego_speed)
                 ls.vehicle.subscribe(EGO_ID, vvars)
                 continue
             flow = self._flow_of(vid)

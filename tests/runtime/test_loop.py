@@ -13,7 +13,7 @@ import pytest
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.delay import history_horizon
-from sumoshield.runtime.loop import RunConfig, RunResult, StepRecord, run
+from sumoshield.runtime.loop import EgoDriver, RunConfig, RunResult, StepRecord, run
 from sumoshield.sim.scenario import DelayMode, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
 from tests.conftest import REPO, run_cli
@@ -47,6 +47,39 @@ def test_unshielded_reckless_ego_collides() -> None:
     assert all(r.interventions == 0 for r in results)
     hit = next(r for r in results if r.collisions)
     assert hit.collision_records and "ego" in hit.collision_records[0][1:3]
+    # SUMO's "warn" lets the collided ego drive on to the end of its route: no arrival.
+    assert not hit.arrived and hit.ego_travel_time_s is None
+    assert all(r.ego_driver == "reckless" and not r.unsound for r in results)
+
+
+@pytest.mark.parametrize("name", ["intersection", "crosswalk"])
+def test_sumo_driver_arrives_and_never_collides(name: str) -> None:
+    sc = short(name, 120.0)
+    sc = dataclasses.replace(sc, flows=tuple(dataclasses.replace(f, per_h=450.0) for f in sc.flows))
+    results = [
+        run(RunConfig(sc.with_overrides(seed=seed), ego_driver=EgoDriver.SUMO), quiet=True)
+        for seed in range(3)
+    ]
+    assert [(r.collisions, r.arrived) for r in results] == [(0, True)] * 3
+    for r in results:
+        assert r.ego_driver == "sumo" and not r.shielded and r.interventions == 0
+        assert r.shield_decide_us_mean is None and r.shield_delay is None
+        assert (
+            r.ego_travel_time_s is not None and round(r.ego_travel_time_s, 1) == r.ego_travel_time_s
+        )
+        assert 0.0 <= r.waited_s < r.ego_travel_time_s
+
+
+def test_sumo_driver_runs_are_not_recorded() -> None:
+    with pytest.raises(ConfigError, match=re.escape("run it without --record")):
+        run(RunConfig(short("intersection"), ego_driver=EgoDriver.SUMO), Steps(), quiet=True)
+
+
+def test_a_stopped_ego_is_counted_as_waiting() -> None:
+    r = run(RunConfig(short("crosswalk", 90.0, seed=0)), quiet=True)
+    assert not r.arrived and r.ego_travel_time_s is None
+    assert r.waited_s > 0 and r.waited_s == round(r.waited_s, 1)
+    assert r.wall_s == round(r.wall_s, 2)
 
 
 def test_full_state_model_is_safe_too() -> None:
@@ -116,7 +149,17 @@ def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
     ):
         run(RunConfig(sc, shield_delay=1), quiet=True)
     r = run(RunConfig(sc, shield_delay=1, allow_unsound=True), quiet=True)
-    assert r.shield_delay == 1 and r.delay == 3
+    assert r.shield_delay == 1 and r.delay == 3 and r.unsound
+    assert r.as_json()["unsound"] is True
+
+
+def test_unsound_runs_say_so_in_the_human_line() -> None:
+    proc = run_cli("run", "--delay", "3", "--shield-delay", "1", "--allow-unsound", "--seed", "1")
+    assert proc.returncode == 0, proc.stderr
+    first, _, last = proc.stdout.strip().splitlines()
+    assert "UNSOUND: injected delay 3 > shield bound 1" in first
+    assert re.search(r"ego (arrived in \d+\.\d s|never arrived|collided)", last), last
+    assert re.search(r"waited \d+\.\d s", last) and re.search(r"wall \d+\.\d\d s", last)
 
 
 def test_shield_built_for_other_parameters_is_refused() -> None:
@@ -153,6 +196,12 @@ def test_run_json_is_the_only_stdout() -> None:
         "min_distance_m",
         "wall_s",
         "shield_decide_us_mean",
+        "ego_driver",
+        "arrived",
+        "waited_s",
+        "unsound",
+        "shield_delay",
+        "beyond_bound_steps",
     ):
         assert key in result
     assert (result["scenario"], result["delay"], result["seed"]) == ("crosswalk", 2, 1)
@@ -164,6 +213,7 @@ def test_run_json_is_the_only_stdout() -> None:
         (("run", "nowhere.toml"), "nowhere.toml does not exist"),
         (("run", "--delay", "12"), "'delay_steps' parameter"),
         (("run", "--delay", "3", "--shield-delay", "1"), "--allow-unsound"),
+        (("run", "--shield-delay", "99"), "'shield_delay' parameter of the run"),
     ],
 )
 def test_bad_run_input_is_one_line_and_exit_2(
