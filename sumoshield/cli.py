@@ -18,7 +18,7 @@ from sumoshield.errors import SumoShieldError
 from sumoshield.games.solve import DelayedStrategy, InfoModel
 from sumoshield.games.spec import load_spec
 from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
-from sumoshield.shield.synth import synthesize
+from sumoshield.shield.synth import stderr_log, synthesize
 
 
 def peak_rss_mb() -> float:
@@ -52,13 +52,14 @@ def cmd_synth(args: argparse.Namespace) -> int:
     def progress(s: DelayedStrategy) -> None:
         print(f"delay {s.delay}: {s.winning:,} winning in {s.seconds:.3f} s", file=sys.stderr)
 
-    artifact, report = synthesize(spec, args.delay, model, args.max_memory, progress)
+    artifact, report = synthesize(spec, args.delay, model, args.max_memory, progress, stderr_log)
     out = (
         Path(args.out)
         if args.out
         else cache_dir()
         / cache_name(spec.game, spec.spec_hash, report.info_model.value, args.delay)
     )
+    stderr_log(f"writing {artifact.nbytes / 1e6:,.1f} MB to {out}")
     save_artifact(artifact, out)
     summary = {
         "game": spec.game,

@@ -93,6 +93,41 @@ class Csr:
         return Csr.from_pairs(n_targets, self.indices, rows)
 
 
+@dataclass(frozen=True, slots=True)
+class GameSize:
+    """How large a game is, known from its parameters before anything is built.
+
+    Synthesis checks its memory budget against these counts first, so that a
+    request too large for the machine is refused before it allocates anything.
+
+    Attributes:
+        labels: Number of ego move labels.
+        n_ctrl: Controller states of the flat game (an upper bound where the
+            builder prunes unreachable states).
+        n_env: Environment states of the flat game (likewise).
+        parts: ``(n_ego, n_other)`` of a factored game, without the passed states;
+            None for a game that is not factored.
+    """
+
+    labels: int
+    n_ctrl: int
+    n_env: int
+    parts: tuple[int, int] | None = None
+
+    @staticmethod
+    def factored(labels: int, n_ego: int, n_other: int) -> GameSize:
+        """A factored game: the product has a passed state per part."""
+        pairs = (n_ego + 1) * (n_other + 1)
+        return GameSize(labels, pairs, pairs, (n_ego, n_other))
+
+    @property
+    def pairs(self) -> int:
+        """``(n_ego + 1) * (n_other + 1)``: the ego-exact model's knowledge states."""
+        if self.parts is None:
+            raise ValueError("only a factored game has ego-exact knowledge states")
+        return (self.parts[0] + 1) * (self.parts[1] + 1)
+
+
 @dataclass(frozen=True, eq=False)
 class Game:
     """A turn-based safety game.

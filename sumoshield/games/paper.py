@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from sumoshield.games.factored import FactoredGame
-from sumoshield.games.game import Csr, Game, IntArray
+from sumoshield.games.game import Csr, Game, GameSize, IntArray
 
 TRAFFIC_LABELS = ("D", "S", "A")
 """Brake, keep speed, accelerate: also the tie-break order of corrective actions."""
@@ -120,9 +120,34 @@ def car_factored(p: CarParams | None = None) -> FactoredGame:
     return FactoredGame("paper-intersection", TRAFFIC_LABELS, ego_moves, adv_moves, unsafe, initial)
 
 
+def car_factored_size(p: CarParams) -> GameSize:
+    """:class:`GameSize` of :func:`car_factored` (its parts' state lists only)."""
+    n_ego = len(_car_part(p, with_flag=True).states)
+    n_other = len(_car_part(p, with_flag=False).states)
+    return GameSize.factored(len(TRAFFIC_LABELS), n_ego, n_other)
+
+
 def car_game(p: CarParams | None = None) -> Game:
     """The reference car game: the factored game with one joint sink."""
     return car_factored(p).product(joint_sink=True)
+
+
+def _crosswalk_car(p: PedestrianParams) -> CarParams:
+    """The car of the crosswalk game: 1 m cells."""
+    return CarParams(
+        max_distance_m=p.max_distance_m,
+        distance_step_m=1,
+        max_speed_mps=p.max_speed_mps,
+        speed_change_mps=p.speed_change_mps,
+        round_s=p.round_s,
+        flag_max_speed_mps=p.flag_max_speed_mps,
+    )
+
+
+def pedestrian_game_size(p: PedestrianParams) -> GameSize:
+    """:class:`GameSize` of :func:`pedestrian_game` (one state set for both players)."""
+    n = len(_car_part(_crosswalk_car(p), with_flag=True).states) * (p.max_pedestrian + 1) + 1
+    return GameSize(len(TRAFFIC_LABELS), n, n)
 
 
 def pedestrian_game(p: PedestrianParams | None = None) -> Game:
@@ -132,15 +157,7 @@ def pedestrian_game(p: PedestrianParams | None = None) -> Game:
     The pedestrian's turn may move ``d1`` as well, so this game is not factored.
     """
     p = p or PedestrianParams()
-    cp = CarParams(
-        max_distance_m=p.max_distance_m,
-        distance_step_m=1,
-        max_speed_mps=p.max_speed_mps,
-        speed_change_mps=p.speed_change_mps,
-        round_s=p.round_s,
-        flag_max_speed_mps=p.flag_max_speed_mps,
-    )
-    car = _car_part(cp, with_flag=True)
+    car = _car_part(_crosswalk_car(p), with_flag=True)
     n_car, n_ped = len(car.states), p.max_pedestrian + 1
     sink = n_car * n_ped
     n = sink + 1
@@ -246,6 +263,12 @@ class Gridworld:
     layout: Layout
     ctrl_cells: IntArray
     env_cells: IntArray
+
+
+def gridworld_size(layout: Layout) -> GameSize:
+    """An upper bound on :func:`gridworld`'s size: every pair of free cells, both turns."""
+    free = layout.width * layout.height - len(layout.obstacles)
+    return GameSize(len(layout.robot_moves), free * free, free * free)
 
 
 def gridworld(layout: Layout) -> Gridworld:

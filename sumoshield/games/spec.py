@@ -32,14 +32,17 @@ from typing import Any
 
 from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
-from sumoshield.games.game import Game
+from sumoshield.games.game import Game, GameSize
 from sumoshield.games.paper import (
     TRAFFIC_LABELS,
     CarParams,
     Layout,
     PedestrianParams,
     car_factored,
+    car_factored_size,
+    gridworld_size,
     pedestrian_game,
+    pedestrian_game_size,
 )
 from sumoshield.games.paper import gridworld as build_gridworld
 from sumoshield.games.solve import InfoModel
@@ -68,13 +71,16 @@ class GameKind:
     """A buildable game: its parameter type, builder and supported models.
 
     ``fingerprint`` adds whatever else determines the game (a layout file's text,
-    the physical parameters derived from a scenario) to the spec hash.
+    the physical parameters derived from a scenario) to the spec hash. ``size``
+    counts its states from the parameters alone, without building transitions
+    (the memory check before synthesis).
     """
 
     params: type[Any]
     build: Callable[[Any, Path], Game | FactoredGame]
     info_models: tuple[InfoModel, ...]
     bounds: Mapping[str, tuple[float, float]]
+    size: Callable[[Any, Path], GameSize]
     fingerprint: Callable[[Any, Path], dict[str, Any]] | None = None
 
 
@@ -107,15 +113,21 @@ KINDS: dict[str, GameKind] = {
         lambda p, _d: car_factored(p),
         (InfoModel.FULL_STATE, InfoModel.EGO_EXACT),
         _TRAFFIC_BOUNDS,
+        lambda p, _d: car_factored_size(p),
     ),
     "paper-crosswalk": GameKind(
-        PedestrianParams, lambda p, _d: pedestrian_game(p), (InfoModel.FULL_STATE,), _TRAFFIC_BOUNDS
+        PedestrianParams,
+        lambda p, _d: pedestrian_game(p),
+        (InfoModel.FULL_STATE,),
+        _TRAFFIC_BOUNDS,
+        lambda p, _d: pedestrian_game_size(p),
     ),
     "paper-gridworld": GameKind(
         GridworldParams,
         _build_gridworld,
         (InfoModel.FULL_STATE,),
         {},
+        lambda p, d: gridworld_size(Layout.load(_layout_path(p, d))),
         lambda p, d: {"layout_text": _layout_path(p, d).read_text()},
     ),
 }
@@ -131,6 +143,7 @@ def _sumo_kind(game: str) -> GameKind:
         lambda p, d: shields.build(game, p, d),
         (InfoModel.EGO_EXACT, InfoModel.FULL_STATE),
         shields.SUMO_BOUNDS,
+        lambda p, d: shields.size(game, p, d),
         lambda p, d: shields.fingerprint(game, p, d),
     )
 
@@ -157,6 +170,10 @@ class ShieldSpec:
     def build(self) -> Game | FactoredGame:
         """The game, factored where the kind is factored."""
         return self.kind.build(self.parameters, self.path.parent)
+
+    def size(self) -> GameSize:
+        """The game's state counts, without building it."""
+        return self.kind.size(self.parameters, self.path.parent)
 
     def build_flat(self) -> Game:
         """The flat game the full-state model solves.

@@ -22,7 +22,7 @@ from sumoshield.runtime.delay import history_horizon
 from sumoshield.runtime.traffic import KindShield, TrafficShield
 from sumoshield.shield.artifact import cache_dir, cache_name, find_cached, save_artifact
 from sumoshield.shield.shield import Shield
-from sumoshield.shield.synth import synthesize
+from sumoshield.shield.synth import stderr_log, stderr_progress, synthesize
 from sumoshield.sim.scenario import RoadUserKind, Scenario
 from sumoshield.sim.shields import (
     SumoGame,
@@ -99,10 +99,12 @@ def load_shield(spec_path: Path, info_model: InfoModel, delay: int, quiet: bool 
             f"into {cache_dir()} ...",
             file=sys.stderr,
         )
-    artifact, _ = synthesize(spec, delay, info_model)
-    save_artifact(
-        artifact, cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, delay)
-    )
+    log, progress = (None, None) if quiet else (stderr_log, stderr_progress)
+    artifact, _ = synthesize(spec, delay, info_model, progress=progress, log=log)
+    path = cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, delay)
+    if log is not None:
+        log(f"writing {artifact.nbytes / 1e6:,.0f} MB to {path}")
+    save_artifact(artifact, path)
     return Shield(artifact)
 
 

@@ -47,6 +47,11 @@ class ShieldArtifact:
     def max_delay(self) -> int:
         return max(self.delays)
 
+    @property
+    def nbytes(self) -> int:
+        """About the size of its file (``np.savez`` stores the arrays uncompressed)."""
+        return sum(int(a.nbytes) for a in self.arrays.values())
+
 
 def _digest(arr: NDArray[Any]) -> str:
     return hashlib.sha256(np.ascontiguousarray(arr).data).hexdigest()

@@ -1,8 +1,18 @@
-"""From a shield spec to a shield artifact: solve, add heuristics, check memory first."""
+"""From a shield spec to a shield artifact: solve, add heuristics, check memory first.
+
+Memory is checked twice, both times before the memory is used: first from the
+game's state counts alone (:meth:`~sumoshield.games.spec.ShieldSpec.size`, with
+the narrowest possible successor relations, so a lower bound of the need),
+before anything is built; then, once the game's parts are built (they are
+small: a part has thousands of states where the product has millions), with
+their true successor widths, before the product game or the solver's tables are
+allocated.
+"""
 
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -12,6 +22,7 @@ import numpy as np
 from sumoshield import __version__
 from sumoshield.errors import ConfigError, MemoryBudgetError
 from sumoshield.games.factored import FactoredGame
+from sumoshield.games.game import GameSize
 from sumoshield.games.heuristics import controllability, robustness, robustness_factored
 from sumoshield.games.solve import (
     SOLVER_VERSION,
@@ -38,6 +49,19 @@ class SynthesisReport:
     info_model: InfoModel
     strategies: tuple[DelayedStrategy, ...]
     seconds: float
+
+
+def stderr_log(line: str) -> None:
+    """A ``log`` for :func:`synthesize` that prints to stderr (progress, never stdout)."""
+    print(f"sumoshield: {line}", file=sys.stderr, flush=True)
+
+
+def stderr_progress(strategy: DelayedStrategy) -> None:
+    """A ``progress`` for :func:`synthesize` that prints each solved delay to stderr."""
+    stderr_log(
+        f"delay {strategy.delay}: {strategy.winning:,} winning knowledge states "
+        f"in {strategy.seconds:.1f} s"
+    )
 
 
 def physical_memory_bytes() -> int:
@@ -78,8 +102,23 @@ def _check_memory(need: int, limit: int, what: str) -> None:
     if need > limit:
         raise MemoryBudgetError(
             f"{what} needs about {need / 2**30:.1f} GiB, but --max-memory allows "
-            f"{limit / 2**30:.1f} GiB; lower the delay or raise --max-memory."
+            f"{limit / 2**30:.1f} GiB (default: 3/4 of RAM); coarsen the grid, lower the "
+            "delay or raise --max-memory."
         )
+
+
+def _what(spec: ShieldSpec, model: InfoModel, solve_to: int, states: int) -> str:
+    kind = "Full-state" if model is InfoModel.FULL_STATE else "Ego-exact"
+    return f"{kind} synthesis of {spec.game} ({states:,} states) up to delay {solve_to}"
+
+
+def estimate_before_building(size: GameSize, model: InfoModel, solve_to: int) -> int:
+    """A lower bound of the synthesis' peak memory, from the state counts alone."""
+    if model is InfoModel.EGO_EXACT:
+        return estimate_ego_exact_bytes(size.pairs, size.labels, solve_to, width=1)
+    return estimate_full_state_bytes(
+        size.n_ctrl, size.n_ctrl + size.n_env, size.labels, solve_to, round_width=1
+    )
 
 
 def synthesize(
@@ -88,8 +127,19 @@ def synthesize(
     info_model: InfoModel | None = None,
     max_memory_bytes: int | None = None,
     progress: Callable[[DelayedStrategy], None] | None = None,
+    log: Callable[[str], None] | None = None,
 ) -> tuple[ShieldArtifact, SynthesisReport]:
-    """Solve delays ``0 … max_delay`` of a spec's game and build the artifact."""
+    """Solve delays ``0 … max_delay`` of a spec's game and build the artifact.
+
+    Args:
+        spec: The shield spec.
+        max_delay: Largest delay of the artifact.
+        info_model: Information model (default: the spec's).
+        max_memory_bytes: Refuse (:class:`MemoryBudgetError`) past this estimate.
+        progress: Called with each delay's strategy as it is solved.
+        log: Called with a line at each phase (building, heuristics).
+    """
+    say = log or (lambda _line: None)
     start = time.perf_counter()
     model = info_model or spec.info_model
     if model not in spec.kind.info_models:
@@ -102,10 +152,17 @@ def synthesize(
     solve_to = max_delay
     if spec.heuristic is Heuristic.CONTROLLABILITY:
         solve_to = max(max_delay, spec.controllability_max_delay)
+    size = spec.size()
+    need = estimate_before_building(size, model, solve_to)
+    _check_memory(need, limit, _what(spec, model, solve_to, size.n_ctrl + size.n_env))
+    say(
+        f"{spec.game}: {size.n_ctrl + size.n_env:,} states, {model.value} model, delays "
+        f"0..{solve_to}: building the game"
+    )
     if model is InfoModel.FULL_STATE:
-        arrays, report_game = _full_state(spec, max_delay, solve_to, limit, progress)
+        arrays, report_game = _full_state(spec, max_delay, solve_to, limit, progress, say)
     else:
-        arrays, report_game = _ego_exact(spec, max_delay, solve_to, limit, progress)
+        arrays, report_game = _ego_exact(spec, max_delay, solve_to, limit, progress, say)
     strategies, n_states, n_unsafe, labels = report_game
     meta = {
         "game": spec.game,
@@ -143,8 +200,8 @@ def _full_state(
     solve_to: int,
     limit: int,
     progress: Callable[[DelayedStrategy], None] | None,
+    say: Callable[[str], None],
 ) -> tuple[dict[str, np.ndarray], _GameReport]:
-    what = f"Full-state synthesis of {spec.game} up to delay {solve_to}"
     built = spec.build()
     if isinstance(built, FactoredGame):
         # Check before building the product, which may itself not fit.
@@ -154,21 +211,20 @@ def _full_state(
         _check_memory(
             estimate_full_state_bytes(n_ctrl, 2 * n_ctrl, len(built.labels), solve_to, width),
             limit,
-            what,
+            _what(spec, InfoModel.FULL_STATE, solve_to, 2 * n_ctrl),
         )
     game = spec.flatten(built)
     width = max(int(r.degree.max()) for r in game.ego) * int(game.env.degree.max())
-    _check_memory(
-        estimate_full_state_bytes(game.n_ctrl, game.n_states, game.n_labels, solve_to, width),
-        limit,
-        what,
-    )
+    need = estimate_full_state_bytes(game.n_ctrl, game.n_states, game.n_labels, solve_to, width)
+    _check_memory(need, limit, _what(spec, InfoModel.FULL_STATE, solve_to, game.n_states))
+    say(f"solving {game.n_states:,} states, about {need / 2**30:.1f} GiB at the peak")
     solver = FullStateSolver(game, chunk_entries=CHUNK_ENTRIES)
     strategies = []
     for strat in solver.solve(solve_to):
         strategies.append(strat)
         if progress and strat.delay <= max_delay:
             progress(strat)
+    say("heuristics (robustness, controllability)")
     win0 = strategies[0].allowed[:, 0] != 0
     phi_r, _ = robustness(game, win0)
     arrays: dict[str, np.ndarray] = {
@@ -187,6 +243,7 @@ def _ego_exact(
     solve_to: int,
     limit: int,
     progress: Callable[[DelayedStrategy], None] | None,
+    say: Callable[[str], None],
 ) -> tuple[dict[str, np.ndarray], _GameReport]:
     game = spec.build()
     assert isinstance(game, FactoredGame)
@@ -195,12 +252,13 @@ def _ego_exact(
     _check_memory(
         estimate_ego_exact_bytes(n_pairs, len(game.labels), solve_to, other.shape[1]),
         limit,
-        f"Ego-exact synthesis of {spec.game} up to delay {solve_to}",
+        _what(spec, InfoModel.EGO_EXACT, solve_to, 2 * n_pairs),
     )
     strategies = solve_ego_exact(game, solve_to)
     for strat in strategies[: max_delay + 1]:
         if progress:
             progress(strat)
+    say("heuristics (robustness, controllability)")
     win0 = strategies[0].allowed.reshape(-1) != 0
     phi_r, _ = robustness_factored(game, win0)
     arrays: dict[str, np.ndarray] = {

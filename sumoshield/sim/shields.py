@@ -37,7 +37,7 @@ import numpy as np
 
 from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
-from sumoshield.games.game import IntArray
+from sumoshield.games.game import GameSize, IntArray
 from sumoshield.games.longitudinal import (
     ABSTRACTION_VERSION,
     LongitudinalParams,
@@ -252,6 +252,14 @@ def _geometry(key: tuple[Any, ...], scenario: Scenario) -> tuple[ConflictGeometr
 
 def build(game: str, p: SumoShieldParams, spec_dir: Path) -> FactoredGame:
     return resolve(game, p, spec_dir).game(game)
+
+
+def size(game: str, p: SumoShieldParams, spec_dir: Path) -> GameSize:
+    """The game's state counts from its derived parameters (nothing is built)."""
+    params = resolve(game, p, spec_dir).params
+    other = params.vehicle if params.vehicle is not None else params.pedestrian
+    assert other is not None
+    return GameSize.factored(len(params.ego_accel_mps2), params.ego.n_states, other.n_states)
 
 
 def fingerprint(game: str, p: SumoShieldParams, spec_dir: Path) -> dict[str, Any]:
