@@ -69,6 +69,8 @@ def recording_path(arg: str, config: RunConfig) -> Path:
     name = f"{sc.name}-delay{sc.delay_steps}-seed{sc.seed}"
     if not config.shielded:
         name += "-unshielded"
+    elif config.shield_delay is not None and config.shield_delay < sc.delay_steps:
+        name += f"-unsound-shield{config.shield_delay}"
     if config.info_model.value != "ego-exact":
         name += f"-{config.info_model.value}"
     return Path("runs") / f"{name}.rrd"
@@ -181,6 +183,10 @@ class RerunSink:
         rec.save(self.path, default_blueprint=blueprint(self._scene.static_map.centre))
         self._rec = rec
         state = "shielded" if config.shielded else "unshielded"
+        if meta.get("unsound"):
+            state = (
+                f"UNSOUND: injected delay {sc.delay_steps} > shield bound {meta['shield_delay']}"
+            )
         rec.send_recording_name(f"{sc.name} · delay {sc.delay_steps} · seed {sc.seed} · {state}")
         props = {k: v for k, v in meta.items() if v is not None}
         props.update(

@@ -198,6 +198,8 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
         "delay": k,
         "info_model": config.info_model.value,
         "shielded": shielded,
+        "shield_delay": shield_delay if shielded else None,
+        "unsound": shielded and k > shield_delay,
         "others": config.others.value,
         "ego_driver": config.ego_driver.value,
         "shield_artifact_hash": None

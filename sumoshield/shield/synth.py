@@ -12,6 +12,7 @@ allocated.
 from __future__ import annotations
 
 import os
+import resource
 import sys
 import time
 from collections.abc import Callable
@@ -71,8 +72,13 @@ def physical_memory_bytes() -> int:
 
 
 def default_max_memory_bytes() -> int:
-    """Three quarters of the machine's memory."""
-    return physical_memory_bytes() * 3 // 4
+    """Three quarters of the machine's memory, or of the process' address-space
+    limit (``ulimit -v``) if that is lower: past it numpy would fail mid-way."""
+    limit = physical_memory_bytes()
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        limit = min(limit, soft)
+    return limit * 3 // 4
 
 
 def estimate_full_state_bytes(
@@ -102,8 +108,8 @@ def _check_memory(need: int, limit: int, what: str) -> None:
     if need > limit:
         raise MemoryBudgetError(
             f"{what} needs about {need / 2**30:.1f} GiB, but --max-memory allows "
-            f"{limit / 2**30:.1f} GiB (default: 3/4 of RAM); coarsen the grid, lower the "
-            "delay or raise --max-memory."
+            f"{limit / 2**30:.1f} GiB (default: 3/4 of RAM or of ulimit -v); coarsen the "
+            "grid, lower the delay or raise --max-memory."
         )
 
 

@@ -200,3 +200,5 @@ def test_default_recording_path() -> None:
         "runs/intersection-delay3-seed7-unshielded.rrd"
     )
     assert recording_path("x/y.rrd", RunConfig(sc)) == Path("x/y.rrd")
+    unsound = RunConfig(sc, shield_delay=1, allow_unsound=True)
+    assert recording_path("", unsound) == Path("runs/intersection-delay3-seed7-unsound-shield1.rrd")

@@ -11,6 +11,7 @@ from sumoshield.errors import MemoryBudgetError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec, load_spec
+from sumoshield.shield import synth
 from sumoshield.shield.synth import synthesize
 from tests.conftest import REPO, run_cli
 
@@ -103,3 +104,13 @@ def test_synthesis_says_what_it_does_on_stderr(tmp_path: Path) -> None:
     assert float(size.group(1).replace(",", "")) == pytest.approx(
         out.stat().st_size / 1e6, rel=0.05
     )
+
+
+def test_the_default_budget_respects_an_address_space_limit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(synth.resource, "getrlimit", lambda _r: (4 * GIB, 4 * GIB))
+    assert synth.default_max_memory_bytes() == min(synth.physical_memory_bytes(), 4 * GIB) * 3 // 4
+    inf = synth.resource.RLIM_INFINITY
+    monkeypatch.setattr(synth.resource, "getrlimit", lambda _r: (inf, inf))
+    assert synth.default_max_memory_bytes() == synth.physical_memory_bytes() * 3 // 4
