@@ -26,15 +26,24 @@ max_consecutive_losses`` consecutive frames are lost. Then the newest delivered
 frame at or before ``t - k`` is at most ``H = k + L`` steps old
 (:func:`history_horizon`, the one place this bound is computed: the binding
 solves the shield for every delay ``0..H`` and the injector keeps ``H + 1``
-frames). Reading a frame of age ``a`` against the table solved for delay ``a``
-is exact knowledge, not a guess: the states it allows the other road user now
-are those reachable in ``a`` rounds from its state in the frame, and every
-action of the allowed set keeps the ego safe against all of them (the winning
-region of delay ``a`` excludes every state with an outcome of the last ``a``
-rounds unsafe). What the fixed-delay tables do not promise is that the allowed
-set stays non-empty when the age jumps from ``a`` to ``a + 1`` (a game with the
-age in its state would); an empty set then fails closed (the ego brakes as hard
-as it can) and is counted.
+frames). A frame of age ``a`` is read against the table solved for delay ``a``:
+that is exact knowledge, not a guess, so every allowed action keeps the ego safe
+against every state the road user can be in now. The allowed set also stays
+non-empty, by induction over the steps, for each road user (as with a fixed
+delay, the intersection over several road users is not promised):
+
+* the next frame is delivered: the new knowledge (age ``k``) refines the old one
+  (the road user's frame then is among the states reachable from the old frame),
+  and a shield that knows more wins wherever one that knows less does (it can
+  play the older strategy), so the new knowledge state is winning at age ``k``;
+* the next frame is lost too (``a < H``): the same frame, one round older. The
+  maximally permissive strategy of a fixed delay does not promise that this is
+  winning (a player one round further behind may need to act differently), so
+  it is checked on the tables (:meth:`~sumoshield.shield.shield.Shield.loss_proof`
+  for ``a = k .. H - 1``), and a run whose shield fails the check is refused up
+  front with one line naming the largest ``L`` that would pass. The bundled SUMO
+  shields pass it; the paper's crosswalk game does not;
+* at ``a = H`` the next frame is delivered, by the assumption.
 
 If the assumption is violated (no frame delivered within ``H`` steps, e.g.
 ``drop_probability = 1``), nothing is known: :meth:`DelayInjector.view` returns

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sumoshield.errors import ConfigError
 from sumoshield.games.game import IntArray
 from sumoshield.games.longitudinal import LongitudinalParams
 from sumoshield.games.solve import InfoModel
@@ -152,6 +153,8 @@ class TrafficShield:
         self.kinds = {k.kind: k for k in kinds}
         self.k = delay_steps
         self.horizon = delay_steps if horizon is None else horizon
+        if not trust_stale:
+            self._check_loss_proof()
         self.trust_stale = trust_stale
         self.info_model = info_model
         self.labels = kinds[0].shield.labels
@@ -159,6 +162,25 @@ class TrafficShield:
         # Full state: the ego's cells (per kind) and actions of the last k+extra steps.
         self._ego_cells: deque[dict[RoadUserKind, int]] = deque(maxlen=64)
         self._actions: deque[int] = deque(maxlen=64)
+
+    def _check_loss_proof(self) -> None:
+        """Refuse up front a horizon whose lost frames could empty the allowed set.
+
+        Observations may age from ``k`` to ``H``, one lost frame at a time: each
+        step ``a -> a + 1`` must keep every allowed action's outcome winning
+        (:meth:`~sumoshield.shield.shield.Shield.loss_proof`).
+        """
+        for ks in self.kinds.values():
+            for age in range(self.k, self.horizon):
+                if not ks.shield.loss_proof(age):
+                    raise ConfigError(
+                        f"The {ks.kind.value} shield of scenario {ks.game.scenario.source.name} "
+                        f"cannot cope with lost frames: an action it allows at observation age "
+                        f"{age} can leave none allowed at age {age + 1}, and the run needs ages "
+                        f"{self.k}..{self.horizon} (delay {self.k} plus max_consecutive_losses "
+                        f"{self.horizon - self.k}); set max_consecutive_losses to at most "
+                        f"{age - self.k}."
+                    )
 
     def decide(self, ego: RoadUser, view: DelayedView | None, proposed: int) -> Verdict:
         """The verdict on ``proposed``; ``view`` None means nothing is known."""

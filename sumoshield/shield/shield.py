@@ -68,6 +68,7 @@ class Shield:
             raise ArtifactError(f"Shield artifact lacks array {exc}.") from None
         self._cache: dict[tuple[int, int, tuple[int, ...]], tuple[float, ...]] = {}
         self._reach_cache: dict[tuple[int, int], NDArray[np.int64]] = {}
+        self._loss_proof: dict[int, bool] = {}
         if self.info_model is InfoModel.EGO_EXACT:
             self.n_other_states = self._other.shape[0]
             self.n_ego_states = self._ego[0].shape[0]
@@ -75,6 +76,41 @@ class Shield:
     @staticmethod
     def load(path: Path, expect: dict[str, Any] | None = None) -> Shield:
         return Shield(load_artifact(path, expect))
+
+    def loss_proof(self, age: int) -> bool:
+        """Whether one more lost observation never empties the allowed set.
+
+        That is: at every knowledge state of observation age ``age``, every allowed
+        action leads to knowledge states of age ``age + 1`` (the same observation,
+        one round older) that are winning. Ego-exact: ``(e, o)`` with action ``b``
+        to ``(e', o)`` for every ego successor ``e'``. Full state: ``(s, h)`` to
+        ``(s, h b)``. The maximally permissive strategy of a fixed delay does not
+        promise this (a player one round further behind may need to act
+        differently); it is checked, once per loaded shield and age, before a run
+        with lossy delivery relies on it (see :mod:`sumoshield.runtime.delay`).
+        """
+        found = self._loss_proof.get(age)
+        if found is None:
+            found = self._check_loss_proof(age)
+            self._loss_proof[age] = found
+        return found
+
+    def _check_loss_proof(self, age: int) -> bool:
+        now, older = self._allowed[age], self._allowed[age + 1]
+        n_labels = len(self.labels)
+        for b in range(n_labels):
+            has = (now >> now.dtype.type(b)) & 1 != 0
+            if self.info_model is InfoModel.FULL_STATE:
+                # (s, idx(h)) -> (s, idx(h) * A + b): h1 stays the most significant digit.
+                ok = older[:, b::n_labels] != 0
+            else:
+                ok = np.ones(now.shape, dtype=bool)
+                for succ in self._ego[b].T:  # one column of ego successors at a time
+                    valid = succ >= 0
+                    ok &= ~valid[:, None] | (older[np.where(valid, succ, 0)] != 0)
+            if np.any(has & ~ok):
+                return False
+        return True
 
     # -- lookups ----------------------------------------------------------------
 

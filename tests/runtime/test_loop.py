@@ -142,6 +142,16 @@ def test_all_frames_lost_sees_nobody_and_fails_closed() -> None:
     assert sink.steps[-1].snapshot.ego.dist_to_zone_m > 0  # never entered the crossing
 
 
+def test_a_shield_that_lost_frames_could_empty_is_refused_up_front() -> None:
+    spec = REPO / "shields" / "paper-crosswalk.toml"
+    config = RunConfig(
+        lossy("crosswalk", 0.2, delay=1), shield_spec=spec, info_model=InfoModel.FULL_STATE
+    )
+    msg = "an action it allows at observation age 1 can leave none allowed at age 2"
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        run(config, quiet=True)
+
+
 def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
     sc = short("intersection", delay=3)
     with pytest.raises(

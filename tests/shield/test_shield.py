@@ -76,3 +76,33 @@ def test_ego_exact_forward_set_spans_other_reach(car_ego_exact: Shield) -> None:
     # From standstill at 100 m the adversary can be at up to 3 speeds after 3 rounds.
     assert len(others) >= 3
     assert all(int(x) // n_o == int(game.ego[1].row(e)[0]) for x in fs)
+
+
+def test_loss_proof_shields_keep_an_allowed_action_one_loss_later(
+    car_full: Shield, car_ego_exact: Shield
+) -> None:
+    assert [car_full.loss_proof(a) for a in range(2)] == [True, True]
+    assert [car_ego_exact.loss_proof(a) for a in range(3)] == [True, True, True]
+    # The paper's crosswalk is not: an action allowed at age 0 can leave none at age 1.
+    artifact, _ = synthesize(load_spec(REPO / "shields" / "paper-crosswalk.toml"), 1)
+    assert not Shield(artifact).loss_proof(0)
+
+
+def test_loss_proof_follows_the_ego_successors() -> None:
+    from sumoshield.shield.artifact import ShieldArtifact
+
+    # Two ego cells (the second the passed state) and two other cells; "D" moves
+    # cell 0 to cell 1, "S" keeps it. Age 1 allows nothing at ego cell 1.
+    arrays = {
+        "allowed_0": np.array([[1, 1], [3, 3]], dtype=np.uint8),
+        "allowed_1": np.array([[3, 3], [0, 0]], dtype=np.uint8),
+        "robustness": np.zeros(8),
+        "ego_succ_0": np.array([[1], [1]], dtype=np.int32),
+        "ego_succ_1": np.array([[0], [1]], dtype=np.int32),
+        "other_succ": np.array([[0], [1]], dtype=np.int32),
+    }
+    meta = {"labels": ["D", "S"], "info_model": "ego-exact", "heuristic": "robustness"}
+    shield = Shield(ShieldArtifact({**meta, "delays": [0, 1]}, arrays))
+    assert not shield.loss_proof(0)
+    arrays["allowed_0"] = np.array([[2, 2], [0, 0]], dtype=np.uint8)  # only "S", staying at 0
+    assert Shield(ShieldArtifact({**meta, "delays": [0, 1]}, arrays)).loss_proof(0)
