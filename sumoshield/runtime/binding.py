@@ -59,7 +59,12 @@ def traffic_shield(
             f"{scenario.source.name} has {', '.join(sorted(x.value for x in kinds))} flows."
         )
     return TrafficShield(
-        ks, shield_delay, info_model, trust_stale=k > shield_delay, horizon=solve_to
+        ks,
+        shield_delay,
+        info_model,
+        trust_stale=k > shield_delay,
+        horizon=solve_to,
+        injected_delay=k,
     )
 
 

@@ -138,6 +138,7 @@ class TrafficShield:
         info_model: InfoModel,
         trust_stale: bool = False,
         horizon: int | None = None,
+        injected_delay: int | None = None,
     ) -> None:
         """
         Args:
@@ -147,12 +148,17 @@ class TrafficShield:
             trust_stale: Treat observations older than the bound as if they were
                 ``k`` steps old (what an unsound shield under a larger delay does;
                 only with ``--allow-unsound``). Otherwise they fail closed.
-            horizon: ``H``, the largest observation age the run can bring
-                (:func:`~sumoshield.runtime.delay.history_horizon`; default ``k``).
+            horizon: ``H``, the largest delay the shield is solved for
+                (:func:`~sumoshield.runtime.delay.history_horizon` of ``k``; default ``k``).
+            injected_delay: The run's delay when it is below the bound ``k``
+                (default ``k``): observations then age from it to it plus
+                ``H - k`` lost frames.
         """
         self.kinds = {k.kind: k for k in kinds}
         self.k = delay_steps
         self.horizon = delay_steps if horizon is None else horizon
+        first = delay_steps if injected_delay is None else min(injected_delay, delay_steps)
+        self.ages = range(first, first + self.horizon - delay_steps + 1)  # the ages a run brings
         if not trust_stale:
             self._check_loss_proof()
         self.trust_stale = trust_stale
@@ -166,20 +172,20 @@ class TrafficShield:
     def _check_loss_proof(self) -> None:
         """Refuse up front a horizon whose lost frames could empty the allowed set.
 
-        Observations may age from ``k`` to ``H``, one lost frame at a time: each
+        Observations may age through :attr:`ages`, one lost frame at a time: each
         step ``a -> a + 1`` must keep every allowed action's outcome winning
         (:meth:`~sumoshield.shield.shield.Shield.loss_proof`).
         """
+        lo, hi = self.ages[0], self.ages[-1]
         for ks in self.kinds.values():
-            for age in range(self.k, self.horizon):
+            for age in self.ages[:-1]:
                 if not ks.shield.loss_proof(age):
                     raise ConfigError(
                         f"The {ks.kind.value} shield of scenario {ks.game.scenario.source.name} "
                         f"cannot cope with lost frames: an action it allows at observation age "
                         f"{age} can leave none allowed at age {age + 1}, and the run needs ages "
-                        f"{self.k}..{self.horizon} (delay {self.k} plus max_consecutive_losses "
-                        f"{self.horizon - self.k}); set max_consecutive_losses to at most "
-                        f"{age - self.k}."
+                        f"{lo}..{hi} (delay {lo} plus max_consecutive_losses {hi - lo}); set "
+                        f"max_consecutive_losses to at most {age - lo}."
                     )
 
     def decide(self, ego: RoadUser, view: DelayedView | None, proposed: int) -> Verdict:

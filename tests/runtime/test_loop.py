@@ -152,6 +152,19 @@ def test_a_shield_that_lost_frames_could_empty_is_refused_up_front() -> None:
         run(config, quiet=True)
 
 
+def test_the_loss_check_covers_the_ages_a_run_below_the_bound_brings() -> None:
+    from sumoshield.runtime.binding import traffic_shield
+
+    # The full-state crosswalk shield fails the check at age 0 only.
+    sc = lossy("crosswalk", 0.2, delay=0)
+    with pytest.raises(ConfigError, match=re.escape("the run needs ages 0..3 (delay 0 plus")):
+        traffic_shield(sc, InfoModel.FULL_STATE, None, 2, False, quiet=True)
+    bound = traffic_shield(
+        lossy("crosswalk", 0.2, delay=1), InfoModel.FULL_STATE, None, 2, False, quiet=True
+    )
+    assert list(bound.ages) == [1, 2, 3, 4] and bound.horizon == 5
+
+
 def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
     sc = short("intersection", delay=3)
     with pytest.raises(
