@@ -34,7 +34,7 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec
 from sumoshield.shield.artifact import cache_dir, cache_name, find_cached, save_artifact
 from sumoshield.shield.shield import Shield
-from sumoshield.shield.synth import synthesize
+from sumoshield.shield.synth import stderr_log, stderr_progress, synthesize
 from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 
@@ -54,7 +54,8 @@ class BoundShield:
         injected_delay: The delay the run injects (``delay_steps``).
         bound: The shield's delay bound ``k`` (``--shield-delay``, default the injected delay).
         horizon: Delays the shield is solved for: ``0 .. horizon`` (more than
-            ``bound`` when lost messages make observations older).
+            ``bound`` when lost frames make observations older).
+        assumptions: The environment assumptions the shield is sound under.
     """
 
     kinds: tuple[KindShield, ...]
@@ -64,6 +65,12 @@ class BoundShield:
     injected_delay: int
     bound: int
     horizon: int
+    assumptions: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def assumptions_text(self) -> str:
+        """``pedestrians=route-following, vehicles=route-following`` (for rows and logs)."""
+        return ", ".join(f"{k}={v}" for k, v in self.assumptions)
 
     @property
     def unsound(self) -> bool:
@@ -131,8 +138,11 @@ class ShieldCache:
                     f"delays 0..{delay}) into {cache_dir()} ...",
                     file=sys.stderr,
                 )
-            artifact, _ = synthesize(spec, delay, info_model)
+            log, progress = (None, None) if quiet else (stderr_log, stderr_progress)
+            artifact, _ = synthesize(spec, delay, info_model, progress=progress, log=log)
             found = cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, delay)
+            if log is not None:
+                log(f"writing {artifact.nbytes / 1e6:,.0f} MB to {found}")
             save_artifact(artifact, found)
         key = (found, info_model.value)
         if key in self._shields:
@@ -210,7 +220,16 @@ def bind_shield(
             f"Shield spec {spec.path.name} covers {ks.kind.value}s, but scenario "
             f"{scenario.source.name} has {', '.join(sorted(x.value for x in kinds))} flows."
         )
-    return BoundShield((ks,), spec.path, spec.spec_hash, info_model, k, bound, horizon)
+    return BoundShield(
+        (ks,),
+        spec.path,
+        spec.spec_hash,
+        info_model,
+        k,
+        bound,
+        horizon,
+        tuple(sorted(spec.assumptions.items())),
+    )
 
 
 def _kind_shield(

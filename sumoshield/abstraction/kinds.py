@@ -19,6 +19,7 @@ from sumoshield.abstraction.derive import (
     bind,
 )
 from sumoshield.games.factored import FactoredGame
+from sumoshield.games.game import GameSize
 from sumoshield.games.longitudinal import ABSTRACTION_VERSION
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import KINDS, GameKind, ShieldSpec, load_spec
@@ -42,6 +43,14 @@ def _build(game: str, p: SumoShieldParams, spec_dir: Path) -> FactoredGame:
     return spec_game(game, p, spec_dir).game(game)
 
 
+def _size(game: str, p: SumoShieldParams, spec_dir: Path) -> GameSize:
+    """The game's state counts from its derived parameters (nothing is built)."""
+    params = spec_game(game, p, spec_dir).params
+    other = params.vehicle if params.vehicle is not None else params.pedestrian
+    assert other is not None
+    return GameSize.factored(len(params.ego_accel_mps2), params.ego.n_states, other.n_states)
+
+
 def _fingerprint(game: str, p: SumoShieldParams, spec_dir: Path) -> dict[str, Any]:
     """The derived physical parameters and the abstraction's version: part of the spec hash."""
     derived = dataclasses.asdict(spec_game(game, p, spec_dir).params)
@@ -55,6 +64,7 @@ def _sumo_kind(game: str) -> GameKind:
         lambda p, d: _build(game, p, d),
         (InfoModel.EGO_EXACT, InfoModel.FULL_STATE),
         SUMO_BOUNDS,
+        lambda p, d: _size(game, p, d),
         lambda p, d: _fingerprint(game, p, d),
         ASSUMPTIONS,
     )

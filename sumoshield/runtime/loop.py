@@ -9,6 +9,7 @@ applied exactly over the decision period) → **record** (a :class:`Sink`).
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import time
 from dataclasses import dataclass
@@ -19,15 +20,29 @@ import numpy as np
 
 from sumoshield import __version__
 from sumoshield.abstraction.binding import BoundShield, ShieldCache, bind_shield
+from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import RecklessAgent
 from sumoshield.runtime.delay import DelayedObservation, DelayInjector, history_horizon
 from sumoshield.runtime.traffic import TrafficShield, Verdict
-from sumoshield.sim.scenario import Scenario
+from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario
 from sumoshield.sim.session import OthersMode, Simulator, SumoSession
 from sumoshield.sim.snapshot import CollisionRecord, Snapshot
 
 EGO_ID = "ego"
+
+STOPPED_MPS = 0.1
+"""The ego counts as waiting at a decision step when it is slower than this."""
+
+
+class EgoDriver(enum.Enum):
+    """Who drives the ego."""
+
+    RECKLESS = "reckless"
+    """The reckless agent (full speed ahead, no right of way), shielded or not."""
+    SUMO = "sumo"
+    """SUMO's own driver model: right of way, yields to pedestrians, perfect and
+    current information, the ego's vType bounds; no shield (the baseline)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,6 +57,7 @@ class RunConfig:
         shield_spec: Shield spec to use (default: the scenario's).
         shield_delay: The shield's delay bound (default: the injected delay).
         allow_unsound: Permit an injected delay above the shield's bound.
+        ego_driver: The reckless agent, or SUMO's driver (never shielded).
     """
 
     scenario: Scenario
@@ -51,11 +67,20 @@ class RunConfig:
     shield_spec: Path | None = None
     shield_delay: int | None = None
     allow_unsound: bool = False
+    ego_driver: EgoDriver = EgoDriver.RECKLESS
 
 
 @dataclass(frozen=True, slots=True)
 class RunResult:
-    """What a run measured; ``as_json()`` is the CLI's ``--json`` object."""
+    """What a run measured; ``as_json()`` is the CLI's ``--json`` object.
+
+    ``arrived``: the ego reached the end of its route without colliding (SUMO's
+    ``warn`` collision action lets a collided car drive on; that is no arrival).
+    ``ego_travel_time_s`` is set only then. ``waited_s``: decision steps at which
+    the ego was slower than :data:`STOPPED_MPS`, times the decision period.
+    ``unsound``: shielded with an injected delay above the shield's bound.
+    ``assumptions``: what the shield is sound under (its spec's ``[assumptions]``).
+    """
 
     scenario: str
     delay: int
@@ -63,13 +88,19 @@ class RunResult:
     shielded: bool
     info_model: str
     others: str
+    ego_driver: str
     shield_delay: int | None
+    unsound: bool
+    assumptions: str | None
     steps: int
     collisions: int
     interventions: int
     empty_allowed_steps: int
     stale_observation_steps: int
+    beyond_bound_steps: int
+    arrived: bool
     ego_travel_time_s: float | None
+    waited_s: float
     min_distance_m: float | None
     wall_s: float
     shield_decide_us_mean: float | None
@@ -124,18 +155,28 @@ class NullSink:
         pass
 
 
+def check_shield_delay(shield_delay: int) -> None:
+    """The shield's delay bound has the range of a scenario's ``delay_steps``."""
+    if isinstance(shield_delay, bool) or not 0 <= shield_delay <= MAX_DELAY_STEPS:
+        raise ConfigError(
+            f"The 'shield_delay' parameter of the run (--shield-delay) must be an int in "
+            f"[0, {MAX_DELAY_STEPS}]. Got {shield_delay!r} instead."
+        )
+
+
 def bind(config: RunConfig, cache: ShieldCache, quiet: bool = False) -> BoundShield | None:
-    """The shield of a run (None for an unshielded one)."""
-    if not config.shielded:
+    """The shield of a run (None for an unshielded one, or SUMO's driver)."""
+    if not config.shielded or config.ego_driver is EgoDriver.SUMO:
         return None
     sc = config.scenario
     bound = config.shield_delay if config.shield_delay is not None else sc.delay_steps
+    check_shield_delay(bound)
     return bind_shield(
         sc,
         config.info_model,
         config.shield_spec,
         bound,
-        history_horizon(bound, sc.delay_mode),
+        history_horizon(bound, sc.delay_mode, sc.max_consecutive_losses),
         config.allow_unsound,
         cache,
         quiet,
@@ -158,10 +199,18 @@ def run(
             one otherwise.
     """
     start_wall = time.perf_counter()
+    by_sumo = config.ego_driver is EgoDriver.SUMO
+    if by_sumo and sink is not None and not isinstance(sink, NullSink):
+        raise ConfigError(
+            "A run of SUMO's own driver cannot be recorded (its actions are not the "
+            "game's); run it without --record."
+        )
     cache = cache if cache is not None else ShieldCache()
     shield = bind(config, cache, quiet)
     geometry = cache.geometry(config.scenario)
-    with SumoSession(config.scenario, config.others, geometry=geometry) as sim:
+    with SumoSession(
+        config.scenario, config.others, geometry=geometry, drive_ego=not by_sumo
+    ) as sim:
         return drive(config, shield, sim, sink or NullSink(), start_wall)
 
 
@@ -175,23 +224,35 @@ def drive(
     """The loop of one run over any :class:`Simulator` (a fake one in unit tests)."""
     start_wall = time.perf_counter() if start_wall is None else start_wall
     sc = config.scenario
+    by_sumo = config.ego_driver is EgoDriver.SUMO
     k = sc.delay_steps
-    shield_delay = None if shield is None else shield.bound
+    shielded = shield is not None
+    shield_delay = k if shield is None else shield.bound
     traffic = None if shield is None else TrafficShield(shield)
     agent = RecklessAgent(sc.ego.target_speed_mps)
-    injector = DelayInjector(k, sc.delay_mode, sc.drop_probability, seed=sc.seed + 7919)
+    injector = DelayInjector(
+        k,
+        sc.delay_mode,
+        sc.drop_probability,
+        seed=sc.seed + 7919,
+        max_consecutive_losses=sc.max_consecutive_losses,
+    )
     accel = {0: -sc.ego.decel_mps2, 1: 0.0, 2: sc.ego.accel_mps2}
     meta = {
         "scenario": sc.name,
         "seed": sc.seed,
         "delay": k,
         "info_model": config.info_model.value,
-        "shielded": config.shielded,
+        "shielded": shielded,
+        "shield_delay": shield_delay if shielded else None,
+        "unsound": shielded and k > shield_delay,
         "others": config.others.value,
+        "ego_driver": config.ego_driver.value,
         "shield_artifact_hash": None if shield is None else shield.spec_hash,
+        "assumptions": None if shield is None else shield.assumptions_text,
         "sumoshield_version": __version__,
     }
-    steps = interventions = empty = stale = 0
+    steps = interventions = empty = stale = beyond = waited = 0
     decide_ns: list[int] = []
     users_seen: list[int] = []
     min_dist = math.inf
@@ -223,11 +284,17 @@ def drive(
             applied = verdict.action
             decide_ns.append(verdict.decide_ns)
             interventions += verdict.intervened
-            empty += verdict.empty
-            stale += verdict.stale > 0
-        # actuate
+            # Beyond the loss bound the shield knows nothing and fails closed by
+            # design: counted apart from empty sets within the bound.
+            if injector.beyond_bound(steps):
+                beyond += 1
+            else:
+                empty += verdict.empty
+            stale += view is not None and view.age > k
+        # actuate (SUMO's driver needs no command)
         a = accel[applied] if applied >= 0 else -sc.ego.emergency_decel_mps2
-        sim.set_ego_speed_profile(a)
+        if not by_sumo:
+            sim.set_ego_speed_profile(a)
         step_collisions: list[CollisionRecord] = []
         for _ in range(n_steps):
             step_collisions.extend(sim.step())
@@ -243,13 +310,14 @@ def drive(
             d = min(math.hypot(u.x_m - ex, u.y_m - ey) for u in snap.others)
             min_dist = min(min_dist, d)
         users_seen.append(len(snap.others))
+        waited += snap.ego.speed_mps < STOPPED_MPS
         # record
         sink.record(
             StepRecord(
                 steps,
                 snap.time_s,
                 snap,
-                view,
+                None if view is None else view.observations,
                 verdict,
                 proposed,
                 applied,
@@ -258,22 +326,31 @@ def drive(
             )
         )
         steps += 1
+    arrived = arrive_t is not None and depart_t is not None and not pairs
     result = RunResult(
         scenario=sc.name,
         delay=k,
         seed=sc.seed,
-        shielded=config.shielded,
+        shielded=shielded,
         info_model=config.info_model.value,
         others=config.others.value,
-        shield_delay=shield_delay,
+        ego_driver=config.ego_driver.value,
+        shield_delay=shield_delay if shielded else None,
+        unsound=shielded and k > shield_delay,
+        assumptions=None if shield is None else shield.assumptions_text,
         steps=steps,
         collisions=len(pairs),
         interventions=interventions,
         empty_allowed_steps=empty,
+        beyond_bound_steps=beyond,
         stale_observation_steps=stale,
-        ego_travel_time_s=None if arrive_t is None or depart_t is None else arrive_t - depart_t,
+        arrived=arrived,
+        ego_travel_time_s=round(arrive_t - depart_t, 1)
+        if arrived and arrive_t is not None and depart_t is not None
+        else None,
+        waited_s=round(waited * sc.decision_period_s, 1),
         min_distance_m=None if math.isinf(min_dist) else round(min_dist, 3),
-        wall_s=round(time.perf_counter() - start_wall, 4),
+        wall_s=round(time.perf_counter() - start_wall, 2),
         shield_decide_us_mean=round(float(np.mean(decide_ns)) / 1000, 2) if decide_ns else None,
         road_users_mean=round(float(np.mean(users_seen)), 2) if users_seen else 0.0,
         collision_records=tuple(records),

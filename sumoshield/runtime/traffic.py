@@ -5,11 +5,16 @@ relevant road user, of what the shield of that road user's kind allows; the
 corrective action maximises the *minimum* heuristic score over them. Road users
 that may exist but are not in the view are covered by *phantoms*:
 
-* during the first ``k`` steps nothing has been delivered yet, so every other
-  cell is possible: the allowed set is the intersection over all of them;
-* after that, a road user first seen within the last ``k`` steps entered the
-  network at its departure point at most ``k`` steps ago: a phantom there (for
-  vehicles the open cell beyond the range, at any speed) with delay ``k``.
+* while nothing is known (during the first ``k`` steps, before the first frame
+  is delivered, and when lost frames exceed the loss assumption; see
+  :mod:`sumoshield.runtime.delay`) every other cell is possible: the allowed set
+  is the intersection over all of them, at the largest delay solved;
+* otherwise, a road user not in the view (taken ``a`` steps ago) appeared after
+  it: it came in through the edge of the sensing range, or SUMO inserted it,
+  some ``j <= a`` steps ago. Phantoms at the range's edge (the open cells) are
+  queried at age ``a`` (what they reach in ``j`` steps they reach in ``a``),
+  phantoms at insertion positions at every age ``0..a``
+  (:mod:`sumoshield.abstraction.phantoms`).
 
 An empty intersection is an event: it is counted and the ego brakes as hard as
 it can. A shield never allows everything by default.
@@ -31,9 +36,10 @@ import numpy as np
 
 from sumoshield.abstraction.binding import BoundShield
 from sumoshield.abstraction.cells import KindShield
+from sumoshield.errors import ConfigError
 from sumoshield.games.game import IntArray
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.delay import DelayedObservation
+from sumoshield.runtime.delay import DelayedView
 from sumoshield.sim.scenario import RoadUserKind
 from sumoshield.sim.snapshot import RoadUser
 
@@ -64,16 +70,23 @@ class TrafficShield:
     def __init__(self, bound: BoundShield) -> None:
         """
         Args:
-            bound: The shield bound to the run. When it is unsound (the injected
-                delay exceeds its bound ``k``, only with ``--allow-unsound``),
-                observations older than ``k`` are treated as if they were ``k``
-                steps old (what an unsound shield under a larger delay does);
-                otherwise they fail closed.
+            bound: The shield bound to the run: its delay bound ``k``, the horizon
+                ``H`` it is solved to (:func:`~sumoshield.runtime.delay.history_horizon`),
+                the injected delay (observations age from it to it plus ``H - k``
+                lost frames). When it is unsound (the injected delay exceeds ``k``,
+                only with ``--allow-unsound``), observations older than ``k`` are
+                treated as if they were ``k`` steps old (what an unsound shield under
+                a larger delay does); otherwise they fail closed.
         """
         self.bound = bound
         self.kinds = {k.kind: k for k in bound.kinds}
         self.k = bound.bound
+        self.horizon = bound.horizon
+        first = min(bound.injected_delay, self.k)
+        self.ages = range(first, first + self.horizon - self.k + 1)  # the ages a run brings
         self.trust_stale = bound.unsound
+        if not self.trust_stale:
+            self._check_loss_proof()
         self.info_model = bound.info_model
         self.labels = bound.labels
         self.full_mask = (1 << len(self.labels)) - 1
@@ -81,43 +94,62 @@ class TrafficShield:
         self._ego_cells: deque[dict[RoadUserKind, int]] = deque(maxlen=64)
         self._actions: deque[int] = deque(maxlen=64)
 
-    def decide(
-        self, ego: RoadUser, view: tuple[DelayedObservation, ...] | None, proposed: int
-    ) -> Verdict:
+    def _check_loss_proof(self) -> None:
+        """Refuse up front a horizon whose lost frames could empty the allowed set.
+
+        Observations may age through :attr:`ages`, one lost frame at a time: each
+        step ``a -> a + 1`` must keep every allowed action's outcome winning
+        (:meth:`~sumoshield.shield.shield.Shield.loss_proof`).
+        """
+        lo, hi = self.ages[0], self.ages[-1]
+        for ks in self.kinds.values():
+            for age in self.ages[:-1]:
+                if not ks.shield.loss_proof(age):
+                    raise ConfigError(
+                        f"The {ks.kind.value} shield of scenario {ks.game.scenario.source.name} "
+                        f"cannot cope with lost frames: an action it allows at observation age "
+                        f"{age} can leave none allowed at age {age + 1}, and the run needs ages "
+                        f"{lo}..{hi} (delay {lo} plus max_consecutive_losses {hi - lo}); set "
+                        f"max_consecutive_losses to at most {age - lo}."
+                    )
+
+    def decide(self, ego: RoadUser, view: DelayedView | None, proposed: int) -> Verdict:
+        """The verdict on ``proposed``; ``view`` None means nothing is known."""
         start = time.perf_counter_ns()
         self._ego_cells.append({kind: ks.ego_cell(ego) for kind, ks in self.kinds.items()})
         mask = self.full_mask
         stale = 0
         queries: list[tuple[KindShield, int, IntArray]] = []  # (kind, delay, other cells)
         for kind, ks in self.kinds.items():
-            if view is None:  # nothing delivered yet: the other may be anywhere
-                d = min(self.k, len(self._ego_cells) - 1)
-                state, hist = self._knowledge(ks, d)
-                mask &= ks.any_other(d, state, hist)
-                continue
             limit = ks.shield.max_delay
             if self.info_model is InfoModel.FULL_STATE:
                 limit = min(limit, len(self._ego_cells) - 1)
-            # Phantoms: a road user not in the view appeared less than k steps ago,
-            # so it was at a phantom cell some j <= k steps ago.
-            by_age: dict[int, set[int]] = {
-                j: set(ks.phantoms.inserted) for j in range(min(self.k, limit) + 1)
-            }
-            by_age[self.k].update(ks.phantoms.edge)
+            if view is None:  # nothing known: the other may be anywhere
+                d = min(self.horizon, limit)
+                state, hist = self._knowledge(ks, d)
+                mask &= ks.any_other(d, state, hist)
+                continue
+            # Every observation of a view has the view's age (one frame, or all k old).
+            age = min(view.age, self.k) if self.trust_stale else view.age
+            if age > limit:
+                mask = 0  # no sound strategy for an observation this old: fail closed
+                continue
+            found = set(ks.phantoms.edge)
             # A plain loop: a few dozen road users, where numpy's per-call cost dominates.
-            for obs in view:
+            for obs in view.observations:
                 if obs.user.kind is not kind:
                     continue
                 stale += obs.stale
-                age = min(obs.age, self.k) if self.trust_stale else obs.age
-                if age > limit:
-                    mask = 0  # no sound strategy for an observation this old: fail closed
-                    continue
                 cell = ks.other_cell(obs.user)
                 if cell != ks.passed:
-                    by_age.setdefault(age, set()).add(cell)
-            for age, found in by_age.items():
-                queries.append((ks, age, np.fromiter(found, dtype=np.int64, count=len(found))))
+                    found.add(cell)
+            queries.append((ks, age, np.fromiter(found, dtype=np.int64, count=len(found))))
+            # A road user not in the view appeared after it was taken: some j <= age
+            # steps ago, at an insertion cell (phantoms at the range's edge need only
+            # age `age`: see sumoshield.abstraction.phantoms).
+            if ks.phantoms.inserted:
+                inserted = np.array(ks.phantoms.inserted, dtype=np.int64)
+                queries.extend((ks, j, inserted) for j in range(min(age, limit) + 1))
         for ks, delay, other in queries:
             state, hist = self._knowledge(ks, delay)
             mask &= ks.allowed_many(delay, state, hist, other)

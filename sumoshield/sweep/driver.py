@@ -87,7 +87,7 @@ def prepare_shields(
             sc = t.config.scenario
             config = t.config
             bound = config.shield_delay if config.shield_delay is not None else sc.delay_steps
-            solve_to = history_horizon(bound, sc.delay_mode)  # what run() solves to
+            solve_to = history_horizon(bound, sc.delay_mode, sc.max_consecutive_losses)
             key = (
                 shield_spec_for(config.scenario, config.info_model, config.shield_spec),
                 config.info_model,

@@ -27,6 +27,14 @@ def test_unshielded_loop_counts_steps_and_collisions_once() -> None:
     assert result.steps == 12  # decisions at 0.0, 0.5, ..., 5.5; arrived at 6.0
     assert result.collisions == 1  # SUMO repeats a collision every step: one pair
     assert result.interventions == 0
-    assert result.ego_travel_time_s == 6.0
+    # SUMO lets a collided car drive on: reaching the route's end is no arrival then.
+    assert not result.arrived and result.ego_travel_time_s is None
+    clean = drive(
+        RunConfig(scenario, shielded=False),
+        None,
+        FakeSession(scripted_snapshots(snaps), arrive_at_s=6.0),
+        NullSink(),
+    )
+    assert clean.arrived and clean.ego_travel_time_s == 6.0 and clean.collisions == 0
     # The reckless agent accelerates towards its target speed.
     assert sim.accelerations[0] == (0.0, scenario.ego.accel_mps2)

@@ -6,12 +6,16 @@ import dataclasses
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 import pytest
 
+from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.loop import RunConfig, run
+from sumoshield.runtime.delay import history_horizon
+from sumoshield.runtime.loop import EgoDriver, RunConfig, RunResult, StepRecord, bind, run
+from sumoshield.runtime.traffic import TrafficShield
 from sumoshield.sim.scenario import DelayMode, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
 from tests.conftest import REPO, run_cli
@@ -45,6 +49,39 @@ def test_unshielded_reckless_ego_collides() -> None:
     assert all(r.interventions == 0 for r in results)
     hit = next(r for r in results if r.collisions)
     assert hit.collision_records and "ego" in hit.collision_records[0][1:3]
+    # SUMO's "warn" lets the collided ego drive on to the end of its route: no arrival.
+    assert not hit.arrived and hit.ego_travel_time_s is None
+    assert all(r.ego_driver == "reckless" and not r.unsound for r in results)
+
+
+@pytest.mark.parametrize("name", ["intersection", "crosswalk"])
+def test_sumo_driver_arrives_and_never_collides(name: str) -> None:
+    sc = short(name, 120.0)
+    sc = dataclasses.replace(sc, flows=tuple(dataclasses.replace(f, per_h=450.0) for f in sc.flows))
+    results = [
+        run(RunConfig(sc.with_overrides(seed=seed), ego_driver=EgoDriver.SUMO), quiet=True)
+        for seed in range(3)
+    ]
+    assert [(r.collisions, r.arrived) for r in results] == [(0, True)] * 3
+    for r in results:
+        assert r.ego_driver == "sumo" and not r.shielded and r.interventions == 0
+        assert r.shield_decide_us_mean is None and r.shield_delay is None
+        assert (
+            r.ego_travel_time_s is not None and round(r.ego_travel_time_s, 1) == r.ego_travel_time_s
+        )
+        assert 0.0 <= r.waited_s < r.ego_travel_time_s
+
+
+def test_sumo_driver_runs_are_not_recorded() -> None:
+    with pytest.raises(ConfigError, match=re.escape("run it without --record")):
+        run(RunConfig(short("intersection"), ego_driver=EgoDriver.SUMO), Steps(), quiet=True)
+
+
+def test_a_stopped_ego_is_counted_as_waiting() -> None:
+    r = run(RunConfig(short("crosswalk", 90.0, seed=0)), quiet=True)
+    assert not r.arrived and r.ego_travel_time_s is None
+    assert r.waited_s > 0 and r.waited_s == round(r.waited_s, 1)
+    assert r.wall_s == round(r.wall_s, 2)
 
 
 def test_full_state_model_is_safe_too() -> None:
@@ -56,13 +93,81 @@ def test_full_state_model_is_safe_too() -> None:
         assert (r.collisions, r.empty_allowed_steps) == (0, 0)
 
 
-def test_lost_messages_are_counted_and_stay_safe() -> None:
-    sc = dataclasses.replace(
-        short("intersection", seed=3), delay_mode=DelayMode.DROP, drop_probability=0.3
+def lossy(name: str, p: float, **overrides: object) -> Scenario:
+    return dataclasses.replace(
+        short(name, 90.0, **overrides), delay_mode=DelayMode.DROP, drop_probability=p
     )
+
+
+def test_lost_messages_are_counted_and_stay_safe() -> None:
+    sc = dataclasses.replace(lossy("intersection", 0.3, seed=3), duration_s=60.0)
     r = run(RunConfig(sc), quiet=True)
     assert r.stale_observation_steps > 0
     assert r.collisions == 0
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_lost_frames_at_the_crosswalk_never_empty_the_allowed_set(seed: int) -> None:
+    r = run(RunConfig(lossy("crosswalk", 0.2, delay=3, seed=seed)), quiet=True)
+    assert r.stale_observation_steps > 0
+    assert (r.collisions, r.empty_allowed_steps, r.beyond_bound_steps) == (0, 0, 0)
+
+
+class Steps:
+    """A sink that keeps every step."""
+
+    def __init__(self) -> None:
+        self.steps: list[StepRecord] = []
+
+    def start(self, config: RunConfig, meta: dict[str, Any], shield: Any = None) -> None:
+        pass
+
+    def record(self, step: StepRecord) -> None:
+        self.steps.append(step)
+
+    def close(self, result: RunResult) -> None:
+        pass
+
+
+def test_all_frames_lost_sees_nobody_and_fails_closed() -> None:
+    sc = lossy("crosswalk", 1.0, delay=3, seed=1)
+    horizon = history_horizon(3, DelayMode.DROP, sc.max_consecutive_losses)
+    sink = Steps()
+    r = run(RunConfig(sc), sink, quiet=True)
+    assert all(s.view is None for s in sink.steps)
+    # Nothing known from the horizon on: counted apart from empty allowed sets.
+    assert r.beyond_bound_steps == r.steps - horizon > 0
+    assert (r.collisions, r.empty_allowed_steps, r.stale_observation_steps) == (0, 0, 0)
+    # The shield braked as soon as the reckless ego's speed was no longer allowed.
+    first = next(s for s in sink.steps if s.verdict is not None and s.verdict.intervened)
+    assert first.applied == 0  # D
+    assert sink.steps[-1].snapshot.ego.dist_to_zone_m > 0  # never entered the crossing
+
+
+def test_a_shield_that_lost_frames_could_empty_is_refused_up_front() -> None:
+    spec = REPO / "shields" / "paper-crosswalk.toml"
+    config = RunConfig(
+        lossy("crosswalk", 0.2, delay=1), shield_spec=spec, info_model=InfoModel.FULL_STATE
+    )
+    msg = "an action it allows at observation age 1 can leave none allowed at age 2"
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        run(config, quiet=True)
+
+
+def traffic_shield(sc: Scenario, model: InfoModel, bound: int) -> TrafficShield:
+    config = RunConfig(sc, info_model=model, shield_delay=bound)
+    shield = bind(config, ShieldCache(), quiet=True)
+    assert shield is not None
+    return TrafficShield(shield)
+
+
+def test_the_loss_check_covers_the_ages_a_run_below_the_bound_brings() -> None:
+    # The full-state crosswalk shield fails the check (at every age); the ego-exact one passes.
+    sc = lossy("crosswalk", 0.2, delay=0)
+    with pytest.raises(ConfigError, match=re.escape("the run needs ages 0..3 (delay 0 plus")):
+        traffic_shield(sc, InfoModel.FULL_STATE, 2)
+    shield = traffic_shield(lossy("crosswalk", 0.2, delay=1), InfoModel.EGO_EXACT, 2)
+    assert list(shield.ages) == [1, 2, 3, 4] and shield.horizon == 5
 
 
 def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
@@ -72,7 +177,17 @@ def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
     ):
         run(RunConfig(sc, shield_delay=1), quiet=True)
     r = run(RunConfig(sc, shield_delay=1, allow_unsound=True), quiet=True)
-    assert r.shield_delay == 1 and r.delay == 3
+    assert r.shield_delay == 1 and r.delay == 3 and r.unsound
+    assert r.as_json()["unsound"] is True
+
+
+def test_unsound_runs_say_so_in_the_human_line() -> None:
+    proc = run_cli("run", "--delay", "3", "--shield-delay", "1", "--allow-unsound", "--seed", "1")
+    assert proc.returncode == 0, proc.stderr
+    first, _, last = proc.stdout.strip().splitlines()
+    assert "UNSOUND: injected delay 3 > shield bound 1" in first
+    assert re.search(r"ego (arrived in \d+\.\d s|never arrived|collided)", last), last
+    assert re.search(r"waited \d+\.\d s", last) and re.search(r"wall \d+\.\d\d s", last)
 
 
 def test_shield_built_for_other_parameters_is_refused() -> None:
@@ -109,6 +224,12 @@ def test_run_json_is_the_only_stdout() -> None:
         "min_distance_m",
         "wall_s",
         "shield_decide_us_mean",
+        "ego_driver",
+        "arrived",
+        "waited_s",
+        "unsound",
+        "shield_delay",
+        "beyond_bound_steps",
     ):
         assert key in result
     assert (result["scenario"], result["delay"], result["seed"]) == ("crosswalk", 2, 1)
@@ -120,6 +241,7 @@ def test_run_json_is_the_only_stdout() -> None:
         (("run", "nowhere.toml"), "nowhere.toml does not exist"),
         (("run", "--delay", "12"), "'delay_steps' parameter"),
         (("run", "--delay", "3", "--shield-delay", "1"), "--allow-unsound"),
+        (("run", "--shield-delay", "99"), "'shield_delay' parameter of the run"),
     ],
 )
 def test_bad_run_input_is_one_line_and_exit_2(
@@ -141,3 +263,18 @@ def test_reference_shields_run_in_sumo_for_comparison() -> None:
         quiet=True,
     )
     assert r.shielded and r.steps > 0 and r.shield_decide_us_mean is not None
+
+
+def test_the_synthesis_horizon_is_worked_out_in_one_place() -> None:
+    from sumoshield.sweep.config import GridPoint
+    from sumoshield.sweep.driver import prepare_shields
+    from sumoshield.sweep.task import RunTask
+
+    sc = dataclasses.replace(lossy("crosswalk", 0.2, delay=2), max_consecutive_losses=2)
+    horizon = history_horizon(2, DelayMode.DROP, 2)
+    shield = traffic_shield(sc, InfoModel.EGO_EXACT, 2)
+    assert shield.horizon == shield.bound.horizon == horizon == 4
+    assert all(ks.shield.max_delay >= horizon for ks in shield.kinds.values())
+    point = GridPoint("crosswalk", 2, None, 0, True, InfoModel.EGO_EXACT, OthersMode.SUMO)
+    [(_, _, solved)] = prepare_shields([RunTask(point, RunConfig(sc))], quiet=True)
+    assert solved == horizon
