@@ -13,41 +13,47 @@ import resource
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
-from sumoshield.errors import SumoShieldError
+from sumoshield import inputs
+from sumoshield.errors import ConfigError, SumoShieldError
 from sumoshield.games.solve import DelayedStrategy, InfoModel
-from sumoshield.games.spec import load_spec
-from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
+from sumoshield.games.spec import SHIELDS_DIR, load_spec
+from sumoshield.shield.artifact import (
+    ShieldArtifact,
+    cache_dir,
+    cache_name,
+    load_artifact,
+    save_artifact,
+)
 from sumoshield.shield.synth import synthesize
+from sumoshield.shield.verify import verify_against_spec
 
 
 def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def _memory_bytes(text: str) -> int:
-    try:
-        gib = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number of GiB, got {text!r}") from None
-    if gib <= 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
-    return int(gib * 2**30)
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr and exit status 2.
 
+    argparse prints the whole usage block before its message; the CLI's contract is
+    one line per error, naming the option and what is allowed.
+    """
 
-def _delay(text: str) -> int:
-    try:
-        k = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an int in [0, 12], got {text!r}") from None
-    if not 0 <= k <= 12:
-        raise argparse.ArgumentTypeError(f"must be an int in [0, 12], got {text!r}")
-    return k
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {' '.join(message.split())}", file=sys.stderr)
+        raise SystemExit(2)
 
 
 def cmd_synth(args: argparse.Namespace) -> int:
     spec = load_spec(Path(args.spec))
     model = InfoModel(args.info_model) if args.info_model else None
+    # Refuse an unwritable destination before solving, not after.
+    if args.out:
+        inputs.check_output_path(Path(args.out), "--out path")
+    else:
+        inputs.check_output_dir(cache_dir(), "shield cache folder (SUMOSHIELD_CACHE)")
 
     def progress(s: DelayedStrategy) -> None:
         print(f"delay {s.delay}: {s.winning:,} winning in {s.seconds:.3f} s", file=sys.stderr)
@@ -87,26 +93,84 @@ def cmd_synth(args: argparse.Namespace) -> int:
     return 0
 
 
+def claimed_spec(artifact: ShieldArtifact, path: Path) -> Path:
+    """The bundled spec an artifact's metadata names (``shields/<spec_file>``)."""
+    name = artifact.meta.get("spec_file")
+    if not isinstance(name, str) or not name or Path(name).name != name:
+        raise ConfigError(f"Shield artifact {path} names no spec file; pass --spec.")
+    spec = SHIELDS_DIR / name
+    if not spec.is_file():
+        raise ConfigError(
+            f"Shield artifact {path} claims spec {name}, which is not in {SHIELDS_DIR}; "
+            "pass --spec."
+        )
+    return spec
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    path = Path(args.shield)
+    artifact = load_artifact(path)
+    spec = load_spec(Path(args.spec) if args.spec else claimed_spec(artifact, path))
+    report = verify_against_spec(artifact, spec, where=str(path))
+    summary = {
+        "artifact": str(path),
+        "spec": str(spec.path),
+        "game": report.game,
+        "info_model": report.info_model.value,
+        "states": report.states,
+        "delays": [
+            {"delay": d.delay, "winning": d.winning, "seconds": round(d.seconds, 4)}
+            for d in report.delays
+        ],
+        "build_s": round(report.build_s, 4),
+        "seconds": round(report.seconds, 4),
+        "peak_rss_mb": round(peak_rss_mb(), 1),
+    }
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    winning = ", ".join(f"{d.winning:,}" for d in report.delays)
+    print(
+        f"{path}: a certificate for {spec.path.name} ({report.info_model.value}, "
+        f"{report.states:,} states) at delays 0..{report.delays[-1].delay} "
+        f"(winning {winning}); checked in {report.seconds:.2f} s after building the game "
+        f"in {report.build_s:.2f} s; peak memory {summary['peak_rss_mb']} MB"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="sumoshield", description="Delay-resilient safety shields for SUMO simulations."
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
     synth = sub.add_parser("synth", help="solve a shield spec for delays 0..K, write an artifact")
     synth.add_argument("spec", help="shield spec TOML (e.g. shields/paper-intersection.toml)")
-    synth.add_argument("--delay", type=_delay, default=3, help="largest delay K in rounds")
+    synth.add_argument(
+        "--delay", type=inputs.int_in(0, 12), default=3, help="largest delay K in rounds"
+    )
     synth.add_argument("--info-model", choices=[m.value for m in InfoModel])
     synth.add_argument("--out", help="artifact path (default: the shield cache)")
     synth.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     synth.add_argument(
         "--max-memory",
-        type=_memory_bytes,
+        type=inputs.memory_bytes,
         default=None,
         metavar="GIB",
         help="refuse requests estimated to need more (default: 3/4 of RAM)",
     )
     synth.set_defaults(func=cmd_synth)
+
+    verify = sub.add_parser(
+        "verify", help="check a shield artifact as a certificate for its spec's game"
+    )
+    verify.add_argument("shield", metavar="SHIELD.npz", help="a shield artifact")
+    verify.add_argument(
+        "--spec", help="the spec it claims to implement (default: the one its metadata names)"
+    )
+    verify.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    verify.set_defaults(func=cmd_verify)
 
     from sumoshield import commands  # the SUMO-facing commands, kept apart
 
@@ -116,7 +180,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2, one line printed)
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         code: int = args.func(args)
     except SumoShieldError as exc:

@@ -8,31 +8,10 @@ import json
 from pathlib import Path
 from typing import Any
 
+from sumoshield import inputs
 from sumoshield.games.solve import InfoModel
 
 DEFAULT_SCENARIO = "intersection"
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a non-negative int, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative int, got {text!r}")
-    return value
-
-
-def _density(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"must be a number (per hour per direction), got {text!r}"
-        ) from None
-    if not 0 <= value <= 20000:
-        raise argparse.ArgumentTypeError(f"must be in [0, 20000] per hour, got {text!r}")
-    return value
 
 
 def build_config(args: argparse.Namespace) -> Any:
@@ -65,7 +44,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.record is not None:
         from sumoshield.record import RerunSink, recording_path
 
-        sink = RerunSink(recording_path(args.record, config))
+        path = inputs.check_output_path(recording_path(args.record, config), "--record path")
+        sink = RerunSink(path)
     result = run(config, sink, quiet=args.json)
     if args.json:
         print(json.dumps(result.as_json()))
@@ -104,15 +84,23 @@ def register(sub: Any) -> None:
         default=DEFAULT_SCENARIO,
         help="bundled scenario name (intersection, crosswalk) or TOML path",
     )
-    run.add_argument("--delay", type=_nonneg_int, help="injected observation delay, decision steps")
-    run.add_argument("--seed", type=_nonneg_int)
-    run.add_argument("--density", type=_density, help="road users per hour per direction")
+    run.add_argument(
+        "--delay", type=inputs.int_in(0), help="injected observation delay, decision steps"
+    )
+    run.add_argument("--seed", type=inputs.int_in(0, 2**31 - 1))
+    run.add_argument(
+        "--density",
+        type=inputs.float_in(0, 20000, " per hour"),
+        help="road users per hour per direction",
+    )
     run.add_argument("--no-shield", action="store_true", help="let the reckless agent drive")
     run.add_argument("--info-model", choices=[m.value for m in InfoModel], default="ego-exact")
     run.add_argument("--others", choices=["sumo", "stress"], default="sumo")
     run.add_argument("--shield", help="shield spec (default: the scenario's)")
     run.add_argument(
-        "--shield-delay", type=_nonneg_int, help="the shield's delay bound (default: --delay)"
+        "--shield-delay",
+        type=inputs.int_in(0, 12),
+        help="the shield's delay bound (default: --delay)",
     )
     run.add_argument(
         "--allow-unsound",

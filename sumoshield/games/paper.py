@@ -16,8 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
+from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import Csr, Game, IntArray
+from sumoshield.inputs import read_text
+
+MAX_LAYOUT_SIDE = 100
+"""Largest gridworld width or height a layout may have."""
 
 TRAFFIC_LABELS = ("D", "S", "A")
 """Brake, keep speed, accelerate: also the tie-break order of corrective actions."""
@@ -191,25 +196,46 @@ class Layout:
 
     @staticmethod
     def parse(text: str) -> Layout:
+        """Parse a layout; raises ``ValueError`` on anything malformed."""
         tok = text.split()
-        width, height, n_obs = int(tok[0]), int(tok[1]), int(tok[2])
-        pos = 3
-        obstacles = set()
-        for _ in range(n_obs):
-            obstacles.add((int(tok[pos]), int(tok[pos + 1])))
-            pos += 2
-        n_kid = int(tok[pos])
-        kid = tuple(tok[pos + 1 : pos + 1 + n_kid])
-        pos += 1 + n_kid
-        n_robot = int(tok[pos])
-        robot = tuple(tok[pos + 1 : pos + 1 + n_robot])
-        if len(robot) != n_robot or len(kid) != n_kid:
+        try:
+            width, height, n_obs = int(tok[0]), int(tok[1]), int(tok[2])
+            if not (1 <= width <= MAX_LAYOUT_SIDE and 1 <= height <= MAX_LAYOUT_SIDE):
+                raise ValueError(f"width and height must be in [1, {MAX_LAYOUT_SIDE}]")
+            if n_obs < 0:
+                raise ValueError("the obstacle count must be non-negative")
+            pos = 3
+            obstacles = set()
+            for _ in range(n_obs):
+                obstacles.add((int(tok[pos]), int(tok[pos + 1])))
+                pos += 2
+            n_kid = int(tok[pos])
+            kid = tuple(tok[pos + 1 : pos + 1 + n_kid])
+            pos += 1 + n_kid
+            n_robot = int(tok[pos])
+            robot = tuple(tok[pos + 1 : pos + 1 + n_robot])
+        except IndexError:
+            raise ValueError("truncated layout") from None
+        if len(robot) != n_robot or len(kid) != n_kid or n_kid < 1 or n_robot < 1:
             raise ValueError("truncated layout")
+        if n_robot > 64:
+            raise ValueError("at most 64 robot moves are supported")
+        for move in kid + robot:
+            if not move or any(ch not in _STEP for ch in move):
+                raise ValueError(f"move {move!r} is not a word over {''.join(_STEP)}")
         return Layout(width, height, frozenset(obstacles), kid, robot)
 
     @staticmethod
     def load(path: Path) -> Layout:
-        return Layout.parse(path.read_text())
+        """Read and parse a layout file (one-line :class:`ConfigError` on failure)."""
+        text = read_text(path, "Layout file")
+        try:
+            return Layout.parse(text)
+        except ValueError as exc:
+            raise ConfigError(
+                f"Layout file {Path(path).name} must be a parkN layout "
+                f"(width height obstacles... kid moves robot moves): {exc}."
+            ) from None
 
     def free(self, cell: tuple[int, int]) -> bool:
         x, y = cell

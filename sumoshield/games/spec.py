@@ -24,7 +24,6 @@ import dataclasses
 import enum
 import hashlib
 import json
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +42,7 @@ from sumoshield.games.paper import (
 )
 from sumoshield.games.paper import gridworld as build_gridworld
 from sumoshield.games.solve import InfoModel
+from sumoshield.inputs import read_text, read_toml
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SHIELDS_DIR = REPO_ROOT / "shields"
@@ -87,7 +87,11 @@ def _layout_path(params: GridworldParams, spec_dir: Path) -> Path:
 
 
 def _build_gridworld(params: GridworldParams, spec_dir: Path) -> Game:
-    return build_gridworld(Layout.load(_layout_path(params, spec_dir))).game
+    layout = Layout.load(_layout_path(params, spec_dir))
+    try:
+        return build_gridworld(layout).game
+    except ValueError as exc:  # e.g. a kid with no legal move somewhere
+        raise ConfigError(f"Layout {params.layout!r} does not make a game: {exc}.") from None
 
 
 _TRAFFIC_BOUNDS = {
@@ -116,7 +120,7 @@ KINDS: dict[str, GameKind] = {
         _build_gridworld,
         (InfoModel.FULL_STATE,),
         {},
-        lambda p, d: {"layout_text": _layout_path(p, d).read_text()},
+        lambda p, d: {"layout_text": read_text(_layout_path(p, d), "Layout file")},
     ),
 }
 """Every game kind a spec can name."""
@@ -219,16 +223,16 @@ def _parameters(path: Path, kind: GameKind, table: Mapping[str, Any]) -> Any:
 def load_spec(path: Path) -> ShieldSpec:
     """Read and validate a shield spec."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"Shield spec {path} does not exist.")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"Shield spec {path.name} is not valid TOML: {exc}.") from None
+    raw = read_toml(path, "Shield spec")
     _check_keys(path, raw, {"game", "description", "shield", "parameters"}, "")
     game = raw.get("game")
-    if game not in KINDS and game not in SUMO_KINDS:
+    if not isinstance(game, str) or (game not in KINDS and game not in SUMO_KINDS):
         raise _fail(path, "game", f"one of {', '.join(sorted([*KINDS, *SUMO_KINDS]))}", game)
+    if not isinstance(raw.get("description", ""), str):
+        raise _fail(path, "description", "a string", raw["description"])
+    for table in ("shield", "parameters"):
+        if not isinstance(raw.get(table, {}), dict):
+            raise _fail(path, table, "a table", raw[table])
     kind = kind_of(game)
     shield = raw.get("shield", {})
     _check_keys(path, shield, {"info_model", "heuristic", "controllability_max_delay"}, "shield.")

@@ -19,7 +19,8 @@ from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec, load_spec
 from sumoshield.runtime.traffic import KindShield, TrafficShield
-from sumoshield.shield.artifact import cache_dir, cache_name, find_cached, save_artifact
+from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
+from sumoshield.shield.cache import load_cached
 from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import synthesize
 from sumoshield.sim.scenario import DelayMode, RoadUserKind, Scenario
@@ -91,9 +92,9 @@ def spec_at(path: Path) -> ShieldSpec:
 def load_shield(spec_path: Path, info_model: InfoModel, delay: int, quiet: bool = False) -> Shield:
     """The cached shield for a spec, synthesised (once) if the cache has none."""
     spec = spec_at(spec_path)
-    found = find_cached(spec.game, spec.spec_hash, info_model.value, delay)
-    if found is not None:
-        return _load_file(found, spec.spec_hash, info_model)
+    cached = load_cached(spec, info_model, delay)
+    if cached is not None:
+        return cached
     if not quiet:
         print(
             f"sumoshield: synthesising {spec.path.name} ({info_model.value}, delays 0..{delay}) "
@@ -105,12 +106,6 @@ def load_shield(spec_path: Path, info_model: InfoModel, delay: int, quiet: bool 
         artifact, cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, delay)
     )
     return Shield(artifact)
-
-
-@functools.lru_cache(maxsize=4)
-def _load_file(path: Path, spec_hash: str, info_model: InfoModel) -> Shield:
-    """One artifact file loaded once, whatever delay the runs using it need."""
-    return Shield.load(path, {"spec_hash": spec_hash, "info_model": info_model.value})
 
 
 def kind_shield(

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sumoshield.errors import ArtifactError
+from sumoshield.inputs import check_output_path, make_dir
 
 FORMAT = "sumoshield-shield"
 FORMAT_VERSION = 1
@@ -54,8 +55,8 @@ def _digest(arr: NDArray[Any]) -> str:
 
 def save_artifact(artifact: ShieldArtifact, path: Path) -> Path:
     """Write atomically; returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = check_output_path(Path(path), "shield artifact path")
+    make_dir(path.parent, "shield artifact folder")
     meta = dict(artifact.meta)
     meta["format"] = FORMAT
     meta["format_version"] = FORMAT_VERSION
@@ -84,10 +85,14 @@ def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArt
         expect: Metadata values that must match (e.g. ``spec_hash``, ``info_model``).
     """
     path = Path(path)
+    if path.is_dir():
+        raise ArtifactError(f"Shield artifact {path} is a directory; a .npz file is required.")
     if not path.is_file():
         raise ArtifactError(f"Shield artifact {path} does not exist.")
     try:
         with np.load(path, allow_pickle=False) as npz:
+            if not hasattr(npz, "files"):
+                raise ValueError("not an .npz archive")
             meta = json.loads(bytes(npz["meta"]).decode())
             arrays = {name: npz[name] for name in npz.files if name != "meta"}
     except (
@@ -98,22 +103,27 @@ def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArt
         EOFError,
         json.JSONDecodeError,
     ) as exc:
-        raise ArtifactError(f"Shield artifact {path} is corrupt or truncated ({exc}).") from None
+        detail = " ".join(str(exc).split())[:200]
+        raise ArtifactError(f"Shield artifact {path} is corrupt or truncated ({detail}).") from None
+    if not isinstance(meta, dict):
+        raise ArtifactError(f"Shield artifact {path} has metadata that is not a JSON object.")
     if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
         raise ArtifactError(
             f"Shield artifact {path} has format {meta.get('format')!r} version "
             f"{meta.get('format_version')!r}; expected {FORMAT!r} version {FORMAT_VERSION}."
         )
     listed = meta.get("arrays", {})
-    if set(listed) != set(arrays):
+    if not isinstance(listed, dict) or set(listed) != set(arrays):
         raise ArtifactError(f"Shield artifact {path} does not hold the arrays its metadata lists.")
     for name, info in listed.items():
         arr = arrays[name]
-        if list(arr.shape) != info["shape"] or arr.dtype.str != info["dtype"]:
+        if not isinstance(info, dict) or arr.dtype.hasobject:
+            raise ArtifactError(f"Shield artifact {path}: array '{name}' is not described.")
+        if list(arr.shape) != info.get("shape") or arr.dtype.str != info.get("dtype"):
             raise ArtifactError(
                 f"Shield artifact {path}: array '{name}' has the wrong shape or type."
             )
-        if _digest(arr) != info["sha256"]:
+        if _digest(arr) != info.get("sha256"):
             raise ArtifactError(f"Shield artifact {path}: array '{name}' fails its checksum.")
     for key, want in (expect or {}).items():
         if meta.get(key) != want:
@@ -137,18 +147,24 @@ def cache_name(game: str, spec_hash: str, info_model: str, max_delay: int) -> st
     return f"{game}-{spec_hash[:16]}-{info_model}-k{max_delay}.npz"
 
 
-def find_cached(game: str, spec_hash: str, info_model: str, delay: int) -> Path | None:
-    """The cached artifact with the smallest largest-delay that covers ``delay``."""
+def cached_candidates(game: str, spec_hash: str, info_model: str, delay: int) -> list[Path]:
+    """Cached artifacts whose names say they cover ``delay``, smallest largest-delay first."""
     folder = cache_dir()
     if not folder.is_dir():
-        return None
+        return []
     prefix = f"{game}-{spec_hash[:16]}-{info_model}-k"
-    best: tuple[int, Path] | None = None
+    found: list[tuple[int, Path]] = []
     for p in folder.glob(prefix + "*.npz"):
         try:
             k = int(p.name[len(prefix) : -len(".npz")])
         except ValueError:
             continue
-        if k >= delay and (best is None or k < best[0]):
-            best = (k, p)
-    return best[1] if best else None
+        if k >= delay:
+            found.append((k, p))
+    return [p for _, p in sorted(found)]
+
+
+def find_cached(game: str, spec_hash: str, info_model: str, delay: int) -> Path | None:
+    """The cached artifact with the smallest largest-delay that covers ``delay``."""
+    found = cached_candidates(game, spec_hash, info_model, delay)
+    return found[0] if found else None

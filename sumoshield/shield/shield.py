@@ -27,6 +27,7 @@ from sumoshield.errors import ArtifactError
 from sumoshield.games.heuristics import best_action, forward_from, forward_set
 from sumoshield.games.solve import InfoModel
 from sumoshield.shield.artifact import ShieldArtifact, load_artifact
+from sumoshield.shield.verify import check_structure
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,7 +49,14 @@ class Decision:
 class Shield:
     """Query interface over a shield artifact."""
 
-    def __init__(self, artifact: ShieldArtifact) -> None:
+    def __init__(self, artifact: ShieldArtifact, where: str | None = None) -> None:
+        """Wrap an artifact after checking its structure (shapes, delays, label bits).
+
+        Args:
+            artifact: The loaded artifact.
+            where: How to name it in messages (its path).
+        """
+        check_structure(artifact, where)
         self.artifact = artifact
         meta = artifact.meta
         self.labels: tuple[str, ...] = tuple(meta["labels"])
@@ -74,7 +82,7 @@ class Shield:
 
     @staticmethod
     def load(path: Path, expect: dict[str, Any] | None = None) -> Shield:
-        return Shield(load_artifact(path, expect))
+        return Shield(load_artifact(path, expect), where=str(path))
 
     # -- lookups ----------------------------------------------------------------
 

@@ -102,10 +102,17 @@ def synthesize(
     solve_to = max_delay
     if spec.heuristic is Heuristic.CONTROLLABILITY:
         solve_to = max(max_delay, spec.controllability_max_delay)
-    if model is InfoModel.FULL_STATE:
-        arrays, report_game = _full_state(spec, max_delay, solve_to, limit, progress)
-    else:
-        arrays, report_game = _ego_exact(spec, max_delay, solve_to, limit, progress)
+    try:
+        if model is InfoModel.FULL_STATE:
+            arrays, report_game = _full_state(spec, max_delay, solve_to, limit, progress)
+        else:
+            arrays, report_game = _ego_exact(spec, max_delay, solve_to, limit, progress)
+    except MemoryError:
+        # The estimate was too low for this machine (or a ulimit): still one line.
+        raise MemoryBudgetError(
+            f"Synthesis of {spec.game} up to delay {solve_to} ({model.value}) ran out of "
+            "memory; lower the delay or free memory."
+        ) from None
     strategies, n_states, n_unsafe, labels = report_game
     meta = {
         "game": spec.game,

@@ -15,15 +15,17 @@ and the key, e.g.::
 from __future__ import annotations
 
 import enum
+import itertools
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Final, NoReturn, TypeVar
 
 from sumoshield.errors import ConfigError
+from sumoshield.inputs import read_toml
 from sumoshield.sim import files
+from sumoshield.sim.network import NetworkFacts, read_network
 
 MAX_DELAY_STEPS: Final[int] = 8
 """Largest observation delay (in decision steps) a scenario may ask for."""
@@ -227,13 +229,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = files.scenario_path(name_or_path)
     else:
         path = Path(name_or_path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"Scenario file {path} does not exist.") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"Scenario {path.name} is not valid TOML: {err}.") from None
-    return parse_scenario(raw, path)
+    scenario = parse_scenario(read_toml(path, "Scenario file"), path)
+    what = f"Network file (the 'network' of scenario {path.name})"
+    check_against_network(scenario, read_network(scenario.network, what))
+    return scenario
 
 
 def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
@@ -267,6 +266,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
                 f"Got {fid!r} instead."
             )
     top.finish()
+    _check_departures(label, duration, ego, flows)
     return Scenario(
         name=source.stem,
         source=source,
@@ -282,6 +282,71 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         drop_probability=drop,
         shield=shield,
     )
+
+
+def _check_departures(
+    label: str, duration_s: float, ego: EgoSpec, flows: tuple[FlowSpec, ...]
+) -> None:
+    """Everyone departs within the run (a later departure would simulate nothing)."""
+    if ego.depart_s >= duration_s:
+        raise ConfigError(
+            f"The 'ego.depart_s' parameter of {label} must be a float in [0, {duration_s:g}) "
+            f"(before duration_s, or the run ends before the ego departs). "
+            f"Got {ego.depart_s!r} instead."
+        )
+    for i, f in enumerate(flows):
+        if f.per_h > 0 and f.begin_s >= duration_s:
+            raise ConfigError(
+                f"The 'flows[{i}].begin_s' parameter of {label} must be a float in "
+                f"[0, {duration_s:g}) (before duration_s, or the flow never departs). "
+                f"Got {f.begin_s!r} instead."
+            )
+
+
+def check_against_network(scenario: Scenario, net: NetworkFacts) -> None:
+    """Routes exist and connect, positions lie on their edges.
+
+    The ego's and every vehicle flow's consecutive edges must be connected for
+    vehicles; a person flow's edges must have a lane pedestrians may walk on
+    (pedestrians walk through crossings and walking areas, not along vehicle
+    connections). Departure and arrival positions must lie within the first and
+    last edge.
+    """
+    label = f"scenario {scenario.source.name}"
+    network = net.path.name
+
+    def fail(key: str, allowed: str, got: object) -> NoReturn:
+        raise ConfigError(
+            f"The {key!r} parameter of {label} must be {allowed}. Got {got!r} instead."
+        )
+
+    def check_route(key: str, route: tuple[str, ...], vehicle: bool) -> None:
+        for edge in route:
+            if edge not in net.length_m:
+                known = ", ".join(sorted(net.length_m))
+                fail(key, f"a list of edges of network {network} ({known})", list(route))
+            if not vehicle and edge not in net.pedestrian:
+                fail(key, f"a list of edges with a sidewalk in network {network}", list(route))
+        if vehicle:
+            for a, b in itertools.pairwise(route):
+                if b not in net.successors[a]:
+                    fail(
+                        key,
+                        f"a connected route in network {network} (edge {a!r} does not lead "
+                        f"to {b!r})",
+                        list(route),
+                    )
+
+    def check_pos(key: str, pos: float | None, edge: str) -> None:
+        length = net.length_m[edge]
+        if pos is not None and pos > length:
+            fail(key, f"a float in [0, {length:g}] (the length of edge {edge!r})", pos)
+
+    check_route("ego.route", scenario.ego.route, vehicle=True)
+    for i, f in enumerate(scenario.flows):
+        check_route(f"flows[{i}].route", f.route, vehicle=f.kind is RoadUserKind.VEHICLE)
+        check_pos(f"flows[{i}].depart_pos_m", f.depart_pos_m, f.route[0])
+        check_pos(f"flows[{i}].arrival_pos_m", f.arrival_pos_m, f.route[-1])
 
 
 def _resolve_network(label: str, value: str) -> Path:

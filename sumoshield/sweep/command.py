@@ -8,15 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-
-def _workers(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive int, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive int, got {text!r}")
-    return value
+from sumoshield import inputs
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -27,6 +19,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from sumoshield.sweep.driver import run_sweep
     from sumoshield.sweep.summary import format_table
 
+    out = Path(args.out) if args.out else Path("sweeps") / Path(args.sweep).stem
+    # The output folder is checked before the sweep file's scenarios are loaded.
+    inputs.check_output_dir(out, "--out folder")
+    inputs.check_output_dir(out / "runs", "--out folder")
+    for name in ("summary.csv", "summary.rrd"):
+        inputs.check_output_path(out / name, "--out folder's file")
     config = load_sweep(args.sweep)
     workers = args.workers or os.cpu_count() or 1
     if args.scheduler and args.backend != "dask":
@@ -36,7 +34,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         backend = DaskBackend(workers, args.scheduler)
     else:
         backend = LocalBackend(workers)
-    out = Path(args.out) if args.out else Path("sweeps") / Path(args.sweep).stem
     outcome = run_sweep(
         config,
         out,
@@ -58,7 +55,9 @@ def add_parser(sub: Any) -> None:
     """Add ``sweep`` to the CLI's subparsers."""
     p = sub.add_parser("sweep", help="run a grid of scenarios x delays x densities x seeds")
     p.add_argument("sweep", help="sweep TOML (e.g. scenarios/sweep-smoke.toml)")
-    p.add_argument("--workers", type=_workers, help="worker processes (default: the CPU count)")
+    p.add_argument(
+        "--workers", type=inputs.int_in(1, 256), help="worker processes (default: the CPU count)"
+    )
     p.add_argument(
         "--backend",
         choices=["local", "dask"],

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +26,7 @@ from typing import Any, Final
 
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
+from sumoshield.inputs import read_toml
 from sumoshield.sim import files
 from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
@@ -158,13 +158,7 @@ def load_sweep(path: str | Path) -> SweepConfig:
         ConfigError: On any invalid content, or if the file does not exist.
     """
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"Sweep file {path} does not exist.") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"Sweep {path.name} is not valid TOML: {err}.") from None
-    return parse_sweep(raw, path)
+    return parse_sweep(read_toml(path, "Sweep file"), path)
 
 
 def parse_sweep(raw: Mapping[str, Any], source: Path) -> SweepConfig:

@@ -15,6 +15,7 @@ from typing import Any, Final
 
 import pyarrow as pa  # type: ignore[import-untyped]
 
+from sumoshield.inputs import make_dir
 from sumoshield.sweep.task import STATUS_OK
 
 SCHEMA: Final[pa.Schema] = pa.schema(
@@ -61,7 +62,7 @@ class ResultStore:
 
     def open(self) -> None:
         """Create the folders and remove temporary files a killed sweep left."""
-        self.runs_dir.mkdir(parents=True, exist_ok=True)
+        make_dir(self.runs_dir, "sweep results folder")
         for tmp in self.runs_dir.glob(".*.tmp"):
             tmp.unlink(missing_ok=True)
 

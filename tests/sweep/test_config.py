@@ -122,7 +122,7 @@ def test_density_table_per_scenario(tmp_path: Path) -> None:
             "[0, 20000] (road users per hour per direction), or a table of such lists keyed "
             "by scenario name. Got [-5] instead.",
         ),
-        ('scenarios = ["crosswalk"\n', "Sweep s.toml is not valid TOML: "),
+        ('scenarios = ["crosswalk"\n', "Sweep file s.toml is not valid TOML: "),
     ],
 )
 def test_errors_name_file_and_key(tmp_path: Path, text: str, message: str) -> None:
