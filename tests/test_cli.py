@@ -41,3 +41,96 @@ def test_memory_budget_refuses_before_allocating(capsys: pytest.CaptureFixture[s
     assert code == 2
     err = capsys.readouterr().err
     assert "needs about" in err and "--max-memory allows 1.0 GiB" in err
+
+
+def _one_line(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "line"),
+    [
+        (
+            ["synth", "shields/paper-intersection.toml", "--max-memory", "inf"],
+            "sumoshield synth: error: argument --max-memory: must be a number in (0, 1048576] "
+            "GiB, got 'inf'",
+        ),
+        (
+            ["synth", "shields/paper-intersection.toml", "--delay", "13"],
+            "sumoshield synth: error: argument --delay: must be an int in [0, 12], got '13'",
+        ),
+        (
+            ["run", "--density", "nan"],
+            "sumoshield run: error: argument --density: must be a number",
+        ),
+        (["frobnicate"], "sumoshield: error: argument command: invalid choice: 'frobnicate'"),
+        (
+            ["synth", "shields/paper-gridworld.toml", "--out", "README.md/x.npz"],
+            "sumoshield: error: The --out path README.md/x.npz needs README.md to be a folder, "
+            "but it is a file; choose another path.",
+        ),
+        (
+            ["sweep", "scenarios/sweep-smoke.toml", "--out", "README.md"],
+            "sumoshield: error: The --out folder README.md needs README.md to be a folder",
+        ),
+    ],
+)
+def test_bad_values_are_one_line(
+    argv: list[str], line: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(REPO)
+    assert main(argv) == 2
+    assert _one_line(capsys).startswith(line)
+
+
+def test_cache_that_is_a_file_fails_before_synthesis(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("SUMOSHIELD_CACHE", str(REPO / "README.md"))
+
+    def never(*args: object, **kwargs: object) -> None:
+        raise AssertionError("synthesised although the result could not be stored")
+
+    monkeypatch.setattr("sumoshield.cli.synthesize", never)
+    assert main(["synth", str(REPO / "shields" / "paper-gridworld.toml"), "--delay", "0"]) == 2
+    assert "shield cache folder (SUMOSHIELD_CACHE)" in _one_line(capsys)
+
+
+def test_verify_passes_a_synthesised_and_refuses_a_forged_shield(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import numpy as np
+
+    from sumoshield.shield.artifact import ShieldArtifact, load_artifact, save_artifact
+
+    good = tmp_path / "g.npz"
+    assert (
+        main(
+            [
+                "synth",
+                str(REPO / "shields/paper-gridworld.toml"),
+                "--delay",
+                "1",
+                "--out",
+                str(good),
+            ]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert main(["verify", str(good), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert [d["winning"] for d in report["delays"]] == [5100, 58300]
+    a = load_artifact(good)
+    meta = {k: v for k, v in a.meta.items() if k not in ("arrays", "format", "format_version")}
+    arrays = {**a.arrays, "allowed_1": np.full_like(a.arrays["allowed_1"], 31)}
+    meta["winning"] = [5100, arrays["allowed_1"].size]
+    forged = save_artifact(ShieldArtifact(meta, arrays), tmp_path / "f.npz")
+    assert main(["verify", str(forged)]) == 2
+    assert _one_line(capsys).startswith(
+        f"sumoshield: error: Shield artifact {forged} is not a certificate: at delay 1, "
+    )
+    assert main(["verify", str(good), "--spec", str(REPO / "shields/paper-crosswalk.toml")]) == 2
+    assert "is a shield for game 'paper-gridworld', but spec" in _one_line(capsys)

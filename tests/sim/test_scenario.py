@@ -122,3 +122,77 @@ def test_overrides() -> None:
     assert s.delay_steps == 2  # the original is untouched
     with pytest.raises(ConfigError, match=re.escape("must be an int in [0, 8]. Got 9")):
         s.with_overrides(delay=9)
+
+
+def _write(tmp_path: Path, name: str, old: str, new: str) -> Path:
+    text = scenario_path(name).read_text(encoding="utf-8")
+    assert old in text
+    path = tmp_path / f"{name}-x.toml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+def test_ego_must_depart_within_the_duration() -> None:
+    raw = _raw()
+    raw["duration_s"] = 120.0
+    raw["ego"]["depart_s"] = 500.0
+    msg = (
+        "The 'ego.depart_s' parameter of scenario intersection.toml must be a float in [0, 120) "
+        "(before duration_s, or the run ends before the ego departs). Got 500.0 instead."
+    )
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        _parse(raw)
+
+
+def test_flow_must_begin_within_the_duration() -> None:
+    raw = _raw()
+    raw["flows"][1]["begin_s"] = 1e4
+    with pytest.raises(ConfigError, match=re.escape("The 'flows[1].begin_s' parameter")):
+        _parse(raw)
+
+
+def test_depart_position_within_the_edge(tmp_path: Path) -> None:
+    path = _write(tmp_path, "crosswalk", "depart_pos_m = 205.0", "depart_pos_m = 9999.0")
+    msg = (
+        "The 'flows[0].depart_pos_m' parameter of scenario crosswalk-x.toml must be a float in "
+        "[0, 248] (the length of edge 'W2X'). Got 9999.0 instead."
+    )
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        load_scenario(path)
+
+
+def test_ego_route_must_be_connected(tmp_path: Path) -> None:
+    path = _write(tmp_path, "intersection", 'route = ["S2C", "C2N"]', 'route = ["S2C", "C2E"]')
+    msg = (
+        "The 'ego.route' parameter of scenario intersection-x.toml must be a connected route in "
+        "network intersection.net.xml (edge 'S2C' does not lead to 'C2E'). "
+        "Got ['S2C', 'C2E'] instead."
+    )
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        load_scenario(path)
+
+
+def test_route_edges_must_exist(tmp_path: Path) -> None:
+    path = _write(tmp_path, "intersection", 'route = ["W2C", "C2E"]', 'route = ["W2C", "Q"]')
+    with pytest.raises(
+        ConfigError, match=re.escape("'flows[0].route' parameter of scenario intersection-x.toml")
+    ):
+        load_scenario(path)
+
+
+def test_network_that_is_not_a_network(tmp_path: Path) -> None:
+    path = _write(
+        tmp_path, "intersection", 'network = "intersection"', 'network = "pyproject.toml"'
+    )
+    msg = "Network file (the 'network' of scenario intersection-x.toml) "
+    with pytest.raises(ConfigError, match=re.escape(msg) + ".*must be a SUMO .net.xml network"):
+        load_scenario(path)
+
+
+def test_scenario_directory_and_non_utf8(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=re.escape("is a directory; a file is required.")):
+        load_scenario(tmp_path)
+    bad = tmp_path / "b.toml"
+    bad.write_bytes(b"\xff")
+    with pytest.raises(ConfigError, match=re.escape(f"Scenario file {bad} is not UTF-8 text")):
+        load_scenario(bad)

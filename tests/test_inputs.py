@@ -1,0 +1,99 @@
+"""Every file read and output path: one-line ConfigErrors naming the file or option."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+import pytest
+
+from sumoshield import inputs
+from sumoshield.errors import ConfigError
+
+
+def test_read_text_refuses_non_utf8(tmp_path: Path) -> None:
+    f = tmp_path / "s.toml"
+    f.write_bytes(b'network = "x"\n\xff\xfe')
+    with pytest.raises(
+        ConfigError,
+        match=re.escape(f"Scenario file {f} is not UTF-8 text (byte 0xff at offset 14)."),
+    ):
+        inputs.read_text(f, "Scenario file")
+
+
+def test_read_text_refuses_directory_and_missing(tmp_path: Path) -> None:
+    with pytest.raises(
+        ConfigError, match=re.escape(f"Sweep file {tmp_path} is a directory; a file is required.")
+    ):
+        inputs.read_text(tmp_path, "Sweep file")
+    with pytest.raises(
+        ConfigError, match=re.escape(f"Sweep file {tmp_path / 'no'} does not exist.")
+    ):
+        inputs.read_text(tmp_path / "no", "Sweep file")
+
+
+def test_read_toml_names_the_file(tmp_path: Path) -> None:
+    f = tmp_path / "bad.toml"
+    f.write_text("a = [")
+    with pytest.raises(ConfigError, match=re.escape("Shield spec bad.toml is not valid TOML: ")):
+        inputs.read_toml(f, "Shield spec")
+
+
+def test_parse_file_wraps_parser_errors(tmp_path: Path) -> None:
+    f = tmp_path / "net.xml"
+    f.write_text("x")
+
+    def parse(path: Path) -> None:
+        raise ValueError("not\nxml")
+
+    with pytest.raises(
+        ConfigError, match=re.escape(f"Network file {f} must be a SUMO network (not xml).")
+    ):
+        inputs.parse_file(f, "Network file", parse, "a SUMO network")
+
+
+def test_output_path_below_a_file_is_refused(tmp_path: Path) -> None:
+    readme = tmp_path / "README.md"
+    readme.write_text("x")
+    with pytest.raises(
+        ConfigError,
+        match=re.escape(
+            f"The --out path {readme / 'x.npz'} needs {readme} to be a folder, but it is a file; "
+            "choose another path."
+        ),
+    ):
+        inputs.check_output_path(readme / "x.npz", "--out path")
+    with pytest.raises(
+        ConfigError,
+        match=re.escape(f"The --out path {tmp_path} is a directory; a file path is required."),
+    ):
+        inputs.check_output_path(tmp_path, "--out path")
+    assert inputs.check_output_path(tmp_path / "new" / "deeper" / "x.npz", "--out path")
+    assert not (tmp_path / "new").exists()  # checking creates nothing
+
+
+def test_make_dir_refuses_a_file(tmp_path: Path) -> None:
+    (tmp_path / "runs").write_text("")
+    with pytest.raises(ConfigError, match=re.escape("but it is a file")):
+        inputs.make_dir(tmp_path / "runs", "sweep results folder")
+    assert inputs.make_dir(tmp_path / "a" / "b", "x").is_dir()
+
+
+@pytest.mark.parametrize("text", ["inf", "-inf", "nan", "0", "-1", "1e400", "x", "2e6"])
+def test_memory_refuses_non_finite_and_out_of_range(text: str) -> None:
+    with pytest.raises(
+        argparse.ArgumentTypeError, match=re.escape("must be a number in (0, 1048576] GiB")
+    ):
+        inputs.memory_bytes(text)
+
+
+def test_memory_accepts_fractions() -> None:
+    assert inputs.memory_bytes("0.5") == 2**29
+
+
+@pytest.mark.parametrize("text", ["-1", "13", "1.5", "", "99999999999999999999"])
+def test_int_in_bounds(text: str) -> None:
+    with pytest.raises(argparse.ArgumentTypeError, match=re.escape("must be an int in [0, 12]")):
+        inputs.int_in(0, 12)(text)
+    assert inputs.int_in(0, 12)(" 12") == 12
