@@ -18,7 +18,7 @@ import hashlib
 import json
 import os
 import tempfile
-import zipfile
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -90,20 +90,18 @@ def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArt
     if not path.is_file():
         raise ArtifactError(f"Shield artifact {path} does not exist.")
     try:
-        with np.load(path, allow_pickle=False) as npz:
+        # A damaged .npy header can make numpy's parser warn as well as fail.
+        with warnings.catch_warnings(), np.load(path, allow_pickle=False) as npz:
+            warnings.simplefilter("ignore")
             if not hasattr(npz, "files"):
                 raise ValueError("not an .npz archive")
             meta = json.loads(bytes(npz["meta"]).decode())
             arrays = {name: npz[name] for name in npz.files if name != "meta"}
-    except (
-        OSError,
-        ValueError,
-        KeyError,
-        zipfile.BadZipFile,
-        EOFError,
-        json.JSONDecodeError,
-    ) as exc:
-        detail = " ".join(str(exc).split())[:200]
+    except Exception as exc:
+        # The file is untrusted input, and numpy's zip and .npy header readers raise
+        # a zoo of types on damage (ValueError, BadZipFile, EOFError, but also
+        # tokenize.TokenError, SyntaxError, struct.error, NotImplementedError ...).
+        detail = " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
         raise ArtifactError(f"Shield artifact {path} is corrupt or truncated ({detail}).") from None
     if not isinstance(meta, dict):
         raise ArtifactError(f"Shield artifact {path} has metadata that is not a JSON object.")

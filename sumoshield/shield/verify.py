@@ -162,6 +162,8 @@ def check_structure(artifact: ShieldArtifact, where: str | None = None) -> None:
         _check_index_arrays(arrays, ["other_succ"], n_o, -1, n_o, fail)
         n_states = n_e * n_o
     heuristic = meta.get("heuristic")
+    if heuristic not in ("robustness", "controllability"):
+        raise fail(f"has an unknown heuristic {heuristic!r} in its metadata")
     for name in ("robustness", "controllability"):
         arr = arrays.get(name)
         if arr is None and name != heuristic:

@@ -140,7 +140,7 @@ def test_tables_of_another_game_fail_on_shape(
     grid: tuple[ShieldSpec, ShieldArtifact], crosswalk: tuple[ShieldSpec, ShieldArtifact]
 ) -> None:
     _, cross = crosswalk
-    spec, artifact = grid
+    spec, _ = grid
     stale = ShieldArtifact(
         {**cross.meta, "game": spec.game, "spec_hash": spec.spec_hash}, cross.arrays
     )
