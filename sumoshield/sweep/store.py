@@ -15,7 +15,8 @@ from typing import Any, Final
 
 import pyarrow as pa  # type: ignore[import-untyped]
 
-from sumoshield.inputs import make_dir
+from sumoshield.errors import ConfigError
+from sumoshield.inputs import make_dir, parse_file
 from sumoshield.sweep.task import STATUS_OK
 
 SCHEMA: Final[pa.Schema] = pa.schema(
@@ -87,12 +88,35 @@ class ResultStore:
 
         if not self.runs_dir.is_dir() or not any(self.runs_dir.glob("*.parquet")):
             return SCHEMA.empty_table()
-        table = ds.dataset(self.runs_dir, format="parquet", schema=SCHEMA).to_table()
+        try:
+            table = ds.dataset(self.runs_dir, format="parquet", schema=SCHEMA).to_table()
+        except (pa.ArrowException, OSError) as exc:
+            self._check_parts()  # names the bad part
+            detail = " ".join(str(exc).split())[:200]
+            raise ConfigError(
+                f"Sweep results in {self.runs_dir} cannot be read together ({detail}); "
+                "move the folder away to start the sweep afresh."
+            ) from None
         if keys is not None:
             import pyarrow.compute as pc  # type: ignore[import-untyped]
 
             table = table.filter(pc.is_in(table["key"], pa.array(sorted(set(keys)), pa.string())))
         return table.sort_by("key")
+
+    def _check_parts(self) -> None:
+        """Read each part on its own; the first unreadable one is a one-line error."""
+        import pyarrow.parquet as pq
+
+        def read(path: Path) -> None:
+            pq.read_table(path, schema=SCHEMA)
+
+        for part in sorted(self.runs_dir.glob("*.parquet")):
+            parse_file(
+                part,
+                "Sweep result part",
+                read,
+                "a Parquet file of this sweep's schema; delete it and the sweep reruns that run",
+            )
 
     def done_keys(self) -> set[str]:
         """Keys of the runs that finished (status ok); failed runs are tried again."""

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
+import pytest
+
+from sumoshield.errors import ConfigError
 from sumoshield.sweep.store import SCHEMA, ResultStore
 
 
@@ -47,3 +51,14 @@ def test_open_removes_partial_writes(tmp_path: Path) -> None:
     assert store.read().num_rows == 1  # hidden temp files are never read
     store.open()
     assert not leftover.exists()
+
+
+def test_unreadable_part_is_one_line(tmp_path: Path) -> None:
+    store = ResultStore(tmp_path)
+    store.open()
+    bad = store.runs_dir / "x.parquet"
+    bad.write_bytes(b"not parquet at all")
+    with pytest.raises(
+        ConfigError, match=re.escape(f"Sweep result part {bad} must be a Parquet file")
+    ):
+        store.done_keys()
