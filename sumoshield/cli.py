@@ -42,7 +42,7 @@ class OneLineParser(argparse.ArgumentParser):
     """
 
     def error(self, message: str) -> NoReturn:
-        print(f"{self.prog}: error: {' '.join(message.split())}", file=sys.stderr)
+        print(f"{self.prog}: error: {inputs.one_line(' '.join(message.split()))}", file=sys.stderr)
         raise SystemExit(2)
 
 
@@ -187,7 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code: int = args.func(args)
     except SumoShieldError as exc:
-        print(f"sumoshield: error: {exc}", file=sys.stderr)
+        print(f"sumoshield: error: {inputs.one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("sumoshield: interrupted", file=sys.stderr)

@@ -32,6 +32,15 @@ MAX_TEXT_BYTES = 16 * 2**20
 """Largest text input (scenario, spec, sweep, layout) read: 16 MiB."""
 
 
+def one_line(text: str) -> str:
+    """``text`` as one printable line: control and line-breaking characters escaped.
+
+    Messages quote paths and values as given, and a file name may hold a newline
+    or a record separator (which ``str.splitlines`` breaks on too).
+    """
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode() for c in text)
+
+
 def _describe(exc: OSError) -> str:
     return exc.strerror or type(exc).__name__
 

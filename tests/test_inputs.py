@@ -97,3 +97,8 @@ def test_int_in_bounds(text: str) -> None:
     with pytest.raises(argparse.ArgumentTypeError, match=re.escape("must be an int in [0, 12]")):
         inputs.int_in(0, 12)(text)
     assert inputs.int_in(0, 12)(" 12") == 12
+
+
+def test_one_line_escapes_line_breaks() -> None:
+    assert inputs.one_line("spec \x1e\n\u2028x.toml") == "spec \\x1e\\n\\u2028x.toml"
+    assert len(inputs.one_line("a\rb\x85c").splitlines()) == 1

@@ -25,7 +25,7 @@ from typing import TextIO
 from sumoshield.errors import ArtifactError
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec
-from sumoshield.inputs import check_output_dir
+from sumoshield.inputs import check_output_dir, one_line
 from sumoshield.shield.artifact import cache_dir, cached_candidates, load_artifact
 from sumoshield.shield.shield import Shield
 from sumoshield.shield.verify import verify_against_spec
@@ -109,9 +109,9 @@ def set_aside(path: Path, reason: str, rebuild: str, stream: TextIO | None = Non
         done = f"renamed it to {bad.name}"
     except OSError as exc:
         done = f"could not rename it ({exc.strerror}); delete it"
-    print(
+    line = (
         f"sumoshield: set aside a bad cached shield: {reason.rstrip('.')}; {done}; "
-        f"a fresh one is used (`{rebuild}` rebuilds it).",
-        file=stream or sys.stderr,
+        f"the next valid one or a fresh synthesis is used (`{rebuild}` rebuilds it)."
     )
+    print(one_line(line), file=stream or sys.stderr)
     return bad
