@@ -26,8 +26,9 @@ from numpy.typing import NDArray
 from sumoshield.errors import ArtifactError
 from sumoshield.games.heuristics import best_action, forward_from, forward_set
 from sumoshield.games.solve import InfoModel
+from sumoshield.games.spec import ShieldSpec
 from sumoshield.shield.artifact import ShieldArtifact, load_artifact
-from sumoshield.shield.verify import check_structure
+from sumoshield.shield.verify import check_structure, verify_against_spec
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,8 +82,17 @@ class Shield:
             self.n_ego_states = self._ego[0].shape[0]
 
     @staticmethod
-    def load(path: Path, expect: dict[str, Any] | None = None) -> Shield:
-        return Shield(load_artifact(path, expect), where=str(path))
+    def load(
+        path: Path, expect: dict[str, Any] | None = None, spec: ShieldSpec | None = None
+    ) -> Shield:
+        """Load an artifact: checksums, metadata and structure always; with ``spec``
+        also the certificate check against the spec's game (what the cache does,
+        :func:`~sumoshield.shield.cache.load_cached`)."""
+        artifact = load_artifact(path, expect)
+        shield = Shield(artifact, where=str(path))
+        if spec is not None:
+            verify_against_spec(artifact, spec, where=str(path))
+        return shield
 
     # -- lookups ----------------------------------------------------------------
 

@@ -234,3 +234,22 @@ def test_ego_exact_solver_output_is_a_certificate(game: object, max_delay: int) 
     else:
         with pytest.raises(ArtifactError, match="initial state"):
             verify_artifact(artifact, game)
+
+
+def test_shield_load_with_spec_checks_the_certificate(
+    grid: tuple[ShieldSpec, ShieldArtifact], tmp_path: Path
+) -> None:
+    from sumoshield.shield.artifact import save_artifact
+    from sumoshield.shield.shield import Shield
+
+    spec, artifact = grid
+    meta = {k: v for k, v in artifact.meta.items() if k != "winning"}
+    good = save_artifact(ShieldArtifact(meta, artifact.arrays), tmp_path / "g.npz")
+    assert Shield.load(good, spec=spec).max_delay == 2
+    t = np.zeros_like(artifact.arrays["allowed_2"])
+    bad = save_artifact(
+        ShieldArtifact(meta, {**artifact.arrays, "allowed_2": t}), tmp_path / "b.npz"
+    )
+    assert Shield.load(bad).max_delay == 2  # structure only
+    with pytest.raises(ArtifactError, match=re.escape("at delay 2 the initial state 0 is not")):
+        Shield.load(bad, spec=spec)
