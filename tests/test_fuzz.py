@@ -444,8 +444,14 @@ def _cli_property(sandbox: Path, argv: list[str]) -> None:
     assert code in (0, 2, "started"), (argv, code, lines)
     if code == 2:
         assert len(lines) == 1 and lines[0].startswith("sumoshield"), (argv, lines)
-    left = [p for p in set(sandbox.rglob("*")) - before if p.name.endswith(".tmp")]
+    new = set(sandbox.rglob("*")) - before
+    left = [p for p in new if p.name.endswith(".tmp")]
     assert not left, (argv, left)
+    if code == 2:  # a refused command writes no file (folders it made may stay)
+        assert not [p for p in new if p.is_file()], (argv, new)
+    for p in new:
+        if p.suffix == ".npz":  # whatever was written is whole
+            load_artifact(p)
     for p in set(sandbox.rglob("*")) - before:  # keep the sandbox as it was
         if p.exists() and p.name not in ("mutated.toml", "mutated.npz"):
             shutil.rmtree(p) if p.is_dir() else p.unlink()
