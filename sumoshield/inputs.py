@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
@@ -209,3 +210,16 @@ def memory_bytes(text: str) -> int:
     """An argparse type: ``--max-memory`` in GiB, as bytes."""
     gib = float_in(0, MAX_MEMORY_GIB, " GiB", lo_open=True)(text)
     return int(gib * 2**30)
+
+
+_ADDRESS = re.compile(r"^((tcp|tls|ucx|ws|wss)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9.-]+):(\d{1,5})$")
+
+
+def scheduler_address(text: str) -> str:
+    """An argparse type: a Dask scheduler address, ``[tcp://]host:port``."""
+    match = _ADDRESS.match(text)
+    if match is None or not 1 <= int(match.group(4)) <= 65535:
+        raise argparse.ArgumentTypeError(
+            f"must be a scheduler address such as tcp://10.0.0.5:8786, got {text!r}"
+        )
+    return text

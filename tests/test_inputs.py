@@ -102,3 +102,14 @@ def test_int_in_bounds(text: str) -> None:
 def test_one_line_escapes_line_breaks() -> None:
     assert inputs.one_line("spec \x1e\n\u2028x.toml") == "spec \\x1e\\n\\u2028x.toml"
     assert len(inputs.one_line("a\rb\x85c").splitlines()) == 1
+
+
+@pytest.mark.parametrize("text", ["tcp://10.0.0.5:8786", "localhost:8786", "tls://[::1]:1"])
+def test_scheduler_address_accepts(text: str) -> None:
+    assert inputs.scheduler_address(text) == text
+
+
+@pytest.mark.parametrize("text", ["", "nonsense", "tcp://host", "http://h:1", "h:99999", "h: 1"])
+def test_scheduler_address_refuses(text: str) -> None:
+    with pytest.raises(argparse.ArgumentTypeError, match=re.escape("must be a scheduler address")):
+        inputs.scheduler_address(text)

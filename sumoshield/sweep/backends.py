@@ -180,7 +180,7 @@ class DaskBackend:
         else:
             try:
                 client = Client(self.scheduler, timeout=30)
-            except (OSError, TimeoutError) as exc:
+            except (OSError, TimeoutError, ValueError) as exc:
                 raise SumoShieldError(
                     f"Cannot reach the Dask scheduler at {self.scheduler}: {exc}"
                 ) from None

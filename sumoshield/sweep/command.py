@@ -66,6 +66,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--scheduler",
+        type=inputs.scheduler_address,
         metavar="ADDRESS",
         help="an existing Dask scheduler (default: a local cluster on 127.0.0.1)",
     )
