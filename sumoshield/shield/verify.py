@@ -142,24 +142,27 @@ def check_structure(artifact: ShieldArtifact, where: str | None = None) -> None:
     winning = meta.get("winning")
     if winning is not None and winning != [int(np.count_nonzero(t)) for t in tables]:
         raise fail("has winning counts in its metadata that do not match its tables")
+    # The row counts come from the successor arrays (the game), the tables must fit them.
     if model is InfoModel.FULL_STATE:
-        n = tables[0].shape[0]
+        first = arrays.get("round_succ_0")
+        n = first.shape[0] if first is not None and first.ndim == 2 else tables[0].shape[0]
+        succ = [f"round_succ_{a}" for a in range(n_labels)]
+        _check_index_arrays(arrays, succ, n, 0, n, fail)
         for k, t in enumerate(tables):
             if t.shape != (n, n_labels**k):
                 raise fail(
                     f"has table allowed_{k} of shape {t.shape}; expected ({n}, {n_labels**k})"
                 )
-        succ = [f"round_succ_{a}" for a in range(n_labels)]
-        _check_index_arrays(arrays, succ, n, 0, n, fail)
         n_states = n
     else:
-        shape = tables[0].shape
-        for k, t in enumerate(tables):
-            if t.shape != shape:
-                raise fail(f"has table allowed_{k} of shape {t.shape}; expected {shape}")
-        n_e, n_o = shape
+        first, other = arrays.get("ego_succ_0"), arrays.get("other_succ")
+        n_e = first.shape[0] if first is not None and first.ndim == 2 else tables[0].shape[0]
+        n_o = other.shape[0] if other is not None and other.ndim == 2 else tables[0].shape[1]
         _check_index_arrays(arrays, [f"ego_succ_{a}" for a in range(n_labels)], n_e, -1, n_e, fail)
         _check_index_arrays(arrays, ["other_succ"], n_o, -1, n_o, fail)
+        for k, t in enumerate(tables):
+            if t.shape != (n_e, n_o):
+                raise fail(f"has table allowed_{k} of shape {t.shape}; expected ({n_e}, {n_o})")
         n_states = n_e * n_o
     heuristic = meta.get("heuristic")
     if heuristic not in ("robustness", "controllability"):
