@@ -32,7 +32,8 @@ from sumoshield.abstraction.phantoms import Phantoms, phantom_cells
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec
-from sumoshield.shield.artifact import cache_dir, cache_name, find_cached, save_artifact
+from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
+from sumoshield.shield.cache import load_cached
 from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import stderr_log, stderr_progress, synthesize
 from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry
@@ -93,7 +94,7 @@ class ShieldCache:
 
     max_shields: int = 4
     _specs: dict[Path, ShieldSpec] = field(default_factory=dict)
-    _shields: OrderedDict[tuple[Path, str], Shield] = field(default_factory=OrderedDict)
+    _shields: OrderedDict[tuple[str, str, int], Shield] = field(default_factory=OrderedDict)
     _geometry: dict[tuple[Any, ...], ConflictGeometry] = field(default_factory=dict)
     _built_for: dict[Path, SumoGame] = field(default_factory=dict)
     _phantoms: dict[tuple[Any, ...], Phantoms] = field(default_factory=dict)
@@ -129,9 +130,18 @@ class ShieldCache:
     def shield(
         self, spec: ShieldSpec, info_model: InfoModel, delay: int, quiet: bool = False
     ) -> Shield:
-        """The cached shield for a spec covering ``0 .. delay``, synthesised once if missing."""
-        found = find_cached(spec.game, spec.spec_hash, info_model.value, delay)
-        if found is None:
+        """The cached shield for a spec covering ``0 .. delay``, synthesised once if missing.
+
+        A shield file already loaded for a larger delay serves smaller ones. A file
+        read from the shield cache is checked first (:func:`~sumoshield.shield.cache.
+        load_cached`: a bad one is set aside); one synthesised here is used as built.
+        """
+        for (spec_hash, model, k), loaded in reversed(self._shields.items()):
+            if spec_hash == spec.spec_hash and model == info_model.value and k >= delay:
+                self._shields.move_to_end((spec_hash, model, k))
+                return loaded
+        shield = load_cached(spec, info_model, delay)
+        if shield is None:
             if not quiet:
                 print(
                     f"sumoshield: synthesising {spec.path.name} ({info_model.value}, "
@@ -144,12 +154,8 @@ class ShieldCache:
             if log is not None:
                 log(f"writing {artifact.nbytes / 1e6:,.0f} MB to {found}")
             save_artifact(artifact, found)
-        key = (found, info_model.value)
-        if key in self._shields:
-            self._shields.move_to_end(key)
-            return self._shields[key]
-        shield = Shield.load(found, {"spec_hash": spec.spec_hash, "info_model": info_model.value})
-        self._shields[key] = shield
+            shield = Shield(artifact, where=str(found))
+        self._shields[(spec.spec_hash, info_model.value, shield.max_delay)] = shield
         while len(self._shields) > self.max_shields:
             self._shields.popitem(last=False)
         return shield

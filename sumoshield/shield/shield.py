@@ -26,7 +26,9 @@ from numpy.typing import NDArray
 from sumoshield.errors import ArtifactError
 from sumoshield.games.heuristics import best_action, forward_from, forward_set
 from sumoshield.games.solve import InfoModel
+from sumoshield.games.spec import ShieldSpec
 from sumoshield.shield.artifact import ShieldArtifact, load_artifact
+from sumoshield.shield.verify import check_structure, verify_against_spec
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,7 +50,14 @@ class Decision:
 class Shield:
     """Query interface over a shield artifact."""
 
-    def __init__(self, artifact: ShieldArtifact) -> None:
+    def __init__(self, artifact: ShieldArtifact, where: str | None = None) -> None:
+        """Wrap an artifact after checking its structure (shapes, delays, label bits).
+
+        Args:
+            artifact: The loaded artifact.
+            where: How to name it in messages (its path).
+        """
+        check_structure(artifact, where)
         self.artifact = artifact
         meta = artifact.meta
         self.labels: tuple[str, ...] = tuple(meta["labels"])
@@ -74,8 +83,17 @@ class Shield:
             self.n_ego_states = self._ego[0].shape[0]
 
     @staticmethod
-    def load(path: Path, expect: dict[str, Any] | None = None) -> Shield:
-        return Shield(load_artifact(path, expect))
+    def load(
+        path: Path, expect: dict[str, Any] | None = None, spec: ShieldSpec | None = None
+    ) -> Shield:
+        """Load an artifact: checksums, metadata and structure always; with ``spec``
+        also the certificate check against the spec's game (what the cache does,
+        :func:`~sumoshield.shield.cache.load_cached`)."""
+        artifact = load_artifact(path, expect)
+        shield = Shield(artifact, where=str(path))
+        if spec is not None:
+            verify_against_spec(artifact, spec, where=str(path))
+        return shield
 
     def loss_proof(self, age: int) -> bool:
         """Whether one more lost observation never empties the allowed set.

@@ -165,10 +165,17 @@ def synthesize(
         f"{spec.game}: {size.n_ctrl + size.n_env:,} states, {model.value} model, delays "
         f"0..{solve_to}: building the game"
     )
-    if model is InfoModel.FULL_STATE:
-        arrays, report_game = _full_state(spec, max_delay, solve_to, limit, progress, say)
-    else:
-        arrays, report_game = _ego_exact(spec, max_delay, solve_to, limit, progress, say)
+    try:
+        if model is InfoModel.FULL_STATE:
+            arrays, report_game = _full_state(spec, max_delay, solve_to, limit, progress, say)
+        else:
+            arrays, report_game = _ego_exact(spec, max_delay, solve_to, limit, progress, say)
+    except MemoryError:
+        # The estimate was too low for this machine (or a ulimit): still one line.
+        raise MemoryBudgetError(
+            f"Synthesis of {spec.game} up to delay {solve_to} ({model.value}) ran out of "
+            "memory; lower the delay or free memory."
+        ) from None
     strategies, n_states, n_unsafe, labels = report_game
     meta = {
         "game": spec.game,

@@ -241,7 +241,7 @@ def test_run_json_is_the_only_stdout() -> None:
         (("run", "nowhere.toml"), "nowhere.toml does not exist"),
         (("run", "--delay", "12"), "'delay_steps' parameter"),
         (("run", "--delay", "3", "--shield-delay", "1"), "--allow-unsound"),
-        (("run", "--shield-delay", "99"), "'shield_delay' parameter of the run"),
+        (("run", "--shield-delay", "99"), "argument --shield-delay: must be an int in [0, 8]"),
     ],
 )
 def test_bad_run_input_is_one_line_and_exit_2(

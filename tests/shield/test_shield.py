@@ -96,7 +96,7 @@ def test_loss_proof_follows_the_ego_successors() -> None:
     arrays = {
         "allowed_0": np.array([[1, 1], [3, 3]], dtype=np.uint8),
         "allowed_1": np.array([[3, 3], [0, 0]], dtype=np.uint8),
-        "robustness": np.zeros(8),
+        "robustness": np.zeros(4),
         "ego_succ_0": np.array([[1], [1]], dtype=np.int32),
         "ego_succ_1": np.array([[0], [1]], dtype=np.int32),
         "other_succ": np.array([[0], [1]], dtype=np.int32),
