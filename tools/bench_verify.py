@@ -25,9 +25,9 @@ from pathlib import Path
 
 def measure(path: Path, spec_path: Path | None) -> dict[str, object]:
     """Time loading and checking one artifact (in this process)."""
+    from sumoshield.abstraction.kinds import load_any_spec as load_spec
     from sumoshield.cli import claimed_spec
     from sumoshield.games.solve import InfoModel
-    from sumoshield.abstraction.kinds import load_any_spec as load_spec
     from sumoshield.shield.artifact import load_artifact
     from sumoshield.shield.verify import check_structure, game_for, verify_artifact
 
