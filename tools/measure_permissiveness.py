@@ -4,7 +4,7 @@ For each scenario, density and delay, runs seeds in a process pool (spawn) and
 prints: runs, arrival share (reached the end of its route without a collision),
 mean travel time of arrivals, collisions, empty allowed sets. ``--unshielded``
 adds the reckless ego alone (one row per density: it ignores observations);
-``--sumo-driver`` adds SUMO's own driver (if this checkout has it).
+``--sumo-driver`` adds SUMO's own driver (the baseline).
 
     uv run python tools/measure_permissiveness.py --scenario crosswalk --density 150 450 \\
         --delays 0 2 --seeds 100:120
@@ -20,22 +20,23 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.loop import RunConfig, run
+from sumoshield.runtime.loop import EgoDriver, RunConfig, run
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode
 
+_CACHE: ShieldCache | None = None
+"""This worker's shield cache (loaded and checked shields are reused between its runs)."""
+
 
 def one(job: tuple[str, float, int | None, int, str, str, str, str | None]) -> dict[str, Any]:
+    global _CACHE
+    _CACHE = _CACHE or ShieldCache()
     name, density, delay, seed, mode, info, others, shield = job
     sc = load_scenario(name)
     sc = replace(sc, flows=tuple(replace(f, per_h=density) for f in sc.flows))
     sc = sc.with_overrides(delay=delay or 0, seed=seed)
-    kwargs: dict[str, Any] = {}
-    if mode == "sumo":
-        from sumoshield.runtime import loop
-
-        kwargs["ego_driver"] = loop.EgoDriver.SUMO  # type: ignore[attr-defined]
     r = run(
         RunConfig(
             sc,
@@ -43,11 +44,12 @@ def one(job: tuple[str, float, int | None, int, str, str, str, str | None]) -> d
             info_model=InfoModel(info),
             others=OthersMode(others),
             shield_spec=None if shield is None else Path(shield).resolve(),
-            **kwargs,
+            ego_driver=EgoDriver.SUMO if mode == "sumo" else EgoDriver.RECKLESS,
         ),
         quiet=True,
+        cache=_CACHE,
     )
-    arrived = r.ego_travel_time_s is not None and r.collisions == 0
+    arrived = r.arrived
     return {
         "key": (name, density, mode, delay if mode == "shield" else None),
         "arrived": arrived,

@@ -68,7 +68,13 @@ class SumoShieldParams:
     max_distance_m: float = 100.0
     other_max_distance_m: float = 250.0
     distance_step_m: float = 2.0
+    """The ego's distance cells (and the other vehicles', unless ``other_distance_step_m``)."""
     speed_step_mps: float = 1.0
+    """The ego's speed cells (and the other vehicles', unless ``other_speed_step_mps``)."""
+    other_distance_step_m: float = 0.0
+    """Other vehicles' distance cells; 0: ``distance_step_m``."""
+    other_speed_step_mps: float = 0.0
+    """Other vehicles' speed cells; 0: ``speed_step_mps``."""
     pedestrian_max_distance_m: float = 30.0
     pedestrian_distance_step_m: float = 0.5
     pedestrian_speed_margin: float = 1.0
@@ -95,6 +101,8 @@ SUMO_BOUNDS = {
     "other_max_distance_m": (10.0, 1000.0),
     "distance_step_m": (0.1, 20.0),
     "speed_step_mps": (0.1, 10.0),
+    "other_distance_step_m": (0.0, 20.0),
+    "other_speed_step_mps": (0.0, 10.0),
     "pedestrian_max_distance_m": (1.0, 200.0),
     "pedestrian_distance_step_m": (0.05, 10.0),
     "pedestrian_speed_margin": (1.0, 3.0),
@@ -163,9 +171,9 @@ def derive(
         vehicle = VehicleAxis(
             extent_m=_up(max(extents)),
             max_distance_m=p.other_max_distance_m,
-            distance_step_m=p.distance_step_m,
+            distance_step_m=p.other_distance_step_m or p.distance_step_m,
             max_speed_mps=_up(max(f.top_speed_mps for f in flows)),
-            speed_step_mps=p.speed_step_mps,
+            speed_step_mps=p.other_speed_step_mps or p.speed_step_mps,
             accel_mps2=_up(max(f.accel_mps2 for f in flows)),
             decel_mps2=_up(max(max(f.decel_mps2, f.emergency_decel_mps2) for f in flows)),
             jump_m=_up(max(jumps)),

@@ -289,14 +289,28 @@ def load_spec(path: Path, kinds: Mapping[str, GameKind] = KINDS) -> ShieldSpec:
         info_model=InfoModel(info),
         heuristic=Heuristic(heuristic),
         controllability_max_delay=d_max,
-        spec_hash=spec_hash(game, kind, params, path.parent),
+        spec_hash=spec_hash(
+            game,
+            kind,
+            params,
+            path.parent,
+            {"heuristic": heuristic, "controllability_max_delay": d_max},
+        ),
         kind=kind,
     )
 
 
-def spec_hash(game: str, kind: GameKind, params: Any, spec_dir: Path) -> str:
-    """Hash of everything that determines the game."""
+def spec_hash(
+    game: str, kind: GameKind, params: Any, spec_dir: Path, shield: Mapping[str, Any] | None = None
+) -> str:
+    """Hash of everything that determines the game and the artifact's heuristic tables.
+
+    ``shield`` (heuristic, controllability horizon) is in it too: the cache finds
+    artifacts by this hash, and one computed for another heuristic must not be reused.
+    """
     content: dict[str, Any] = {"game": game, "parameters": dataclasses.asdict(params)}
+    if shield:
+        content["shield"] = dict(shield)
     if kind.fingerprint is not None:
         content["derived"] = kind.fingerprint(params, spec_dir)
     blob = json.dumps(content, sort_keys=True).encode()

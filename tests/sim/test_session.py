@@ -30,8 +30,8 @@ def _run_constant(
 
 
 def _collides(name: str, kind: str) -> bool:
-    """Some seed in 0..9 makes the ego at a constant speed collide (the first does)."""
-    scenario = load_scenario(name)
+    """Some seed in 0..9 makes the ego at a constant speed collide in dense traffic."""
+    scenario = load_scenario(name).with_overrides(density_scale=3.0)
     return any(
         any(k == kind for _, k in _run_constant(scenario.with_overrides(seed=seed)))
         for seed in range(10)
