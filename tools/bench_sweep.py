@@ -43,7 +43,8 @@ def subset(points: list[GridPoint], n: int) -> list[GridPoint]:
 def _comparable(rows: pd.DataFrame) -> pd.DataFrame:
     out = rows.drop(columns=VOLATILE).sort_values("key").reset_index(drop=True)
     numeric = out.select_dtypes("number").columns
-    return out.astype(dict.fromkeys(numeric, "float64"))
+    # A failed run's null makes a boolean column object-typed.
+    return out.astype({**dict.fromkeys(numeric, "float64"), "arrived": "boolean"})
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,6 +9,7 @@ applied exactly over the decision period) → **record** (a :class:`Sink`).
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import time
 from dataclasses import dataclass
@@ -32,6 +33,21 @@ from sumoshield.sim.snapshot import CollisionRecord, Snapshot
 
 EGO_ID = "ego"
 
+WAITING_SPEED_MPS = 0.1
+"""Below this speed the ego counts as waiting (:attr:`RunResult.waited_s`)."""
+
+
+class EgoDriver(enum.Enum):
+    """Who drives the ego.
+
+    ``RECKLESS`` is the agent the shield corrects; ``SUMO`` is SUMO's own driver
+    model (right of way, perfect information): the baseline a shield's
+    permissiveness is measured against. A SUMO-driven run is never shielded.
+    """
+
+    RECKLESS = "reckless"
+    SUMO = "sumo"
+
 
 @dataclass(frozen=True, slots=True)
 class RunConfig:
@@ -45,6 +61,7 @@ class RunConfig:
         shield_spec: Shield spec to use (default: the scenario's).
         shield_delay: The shield's delay bound (default: the injected delay).
         allow_unsound: Permit an injected delay above the shield's bound.
+        ego_driver: Who drives the ego.
     """
 
     scenario: Scenario
@@ -54,6 +71,7 @@ class RunConfig:
     shield_spec: Path | None = None
     shield_delay: int | None = None
     allow_unsound: bool = False
+    ego_driver: EgoDriver = EgoDriver.RECKLESS
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,6 +95,9 @@ class RunResult:
     wall_s: float
     shield_decide_us_mean: float | None
     road_users_mean: float
+    ego_driver: str
+    arrived: bool
+    waited_s: float
     collision_records: tuple[tuple[float, str, str, str], ...] = ()
 
     def as_json(self) -> dict[str, Any]:
@@ -152,7 +173,7 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
         else next(iter(traffic.kinds.values())).shield.artifact.meta["spec_hash"],
         "sumoshield_version": __version__,
     }
-    steps = interventions = empty = stale = 0
+    steps = interventions = empty = stale = waiting = 0
     decide_ns: list[int] = []
     users_seen: list[int] = []
     min_dist = math.inf
@@ -206,6 +227,7 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
                 d = min(math.hypot(u.x_m - ex, u.y_m - ey) for u in snap.others)
                 min_dist = min(min_dist, d)
             users_seen.append(len(snap.others))
+            waiting += snap.ego.speed_mps < WAITING_SPEED_MPS
             # record
             sink.record(
                 StepRecord(
@@ -239,6 +261,9 @@ def run(config: RunConfig, sink: Sink | None = None, quiet: bool = False) -> Run
             wall_s=round(time.perf_counter() - start_wall, 4),
             shield_decide_us_mean=round(float(np.mean(decide_ns)) / 1000, 2) if decide_ns else None,
             road_users_mean=round(float(np.mean(users_seen)), 2) if users_seen else 0.0,
+            ego_driver=config.ego_driver.value,
+            arrived=arrive_t is not None and not pairs,
+            waited_s=round(waiting * sc.decision_period_s, 3),
             collision_records=tuple(records),
         )
         sink.close(result)

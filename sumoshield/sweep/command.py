@@ -1,4 +1,7 @@
-"""The ``sumoshield sweep`` subcommand (registered by :mod:`sumoshield.commands`)."""
+"""The ``sumoshield sweep`` and ``sumoshield plot`` subcommands.
+
+Registered by :mod:`sumoshield.commands`.
+"""
 
 from __future__ import annotations
 
@@ -48,10 +51,37 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(
         f"\n{outcome.total} runs in the sweep: {outcome.ran} run now in {outcome.wall_s:.1f} s, "
         f"{outcome.skipped} already done, {outcome.failed} failed; results in {out}/runs, "
-        f"summary in {out}/summary.csv, plots in {out}/summary.rrd"
+        f"summary in {out}/summary.csv, {len(outcome.figures)} figures in {out}/figures"
     )
     sys.stdout.flush()
     return 1 if outcome.failed else 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """Rewrite a sweep folder's summary and figures from its stored rows."""
+    import time
+
+    from sumoshield.errors import SumoShieldError
+    from sumoshield.sweep.driver import report_set_aside, write_outputs
+    from sumoshield.sweep.store import ResultStore
+
+    start = time.perf_counter()
+    out = Path(args.dir)
+    store = ResultStore(out)
+    if not store.runs_dir.is_dir():
+        raise SumoShieldError(f"{out} is not a sweep output folder (no {store.runs_dir}).")
+    rows = store.read().to_pandas()
+    report_set_aside(store, sys.stderr)
+    if rows.empty:
+        raise SumoShieldError(f"{store.runs_dir} holds no results to plot.")
+    summary, figures = write_outputs(rows, out)
+    print(
+        f"{len(rows)} runs, {len(summary)} summary rows: {out}/summary.csv and "
+        f"{len(figures)} figures in {out}/figures, in {time.perf_counter() - start:.1f} s"
+    )
+    for path in figures:
+        print(f"  {path}")
+    return 0
 
 
 def add_parser(sub: Any) -> None:
@@ -78,3 +108,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("plot", help="rewrite a sweep folder's summary.csv and figures")
+    p.add_argument("dir", metavar="DIR", help="a sweep output folder (holding runs/)")
+    p.set_defaults(func=cmd_plot)

@@ -9,6 +9,12 @@ A sweep file names the scenarios and the axes of the grid::
     shielded = [true, false]
     info_models = ["ego-exact", "full-state"]
     others = ["sumo"]                           # optional: "sumo", "stress"
+    ego_drivers = ["reckless", "sumo"]          # optional: "sumo" adds SUMO's driver
+
+A ``sumo`` ego driver (SUMO's own driver model, the permissiveness baseline) is
+never shielded and ignores observations: it runs once per scenario, density,
+seed and ``others`` mode, whatever the delays and information models, and the
+summary measures the reckless ego's cells against it.
 
 Every axis but ``scenarios`` and ``delay_steps`` is optional. Unknown keys,
 wrong types and out-of-range values raise :class:`~sumoshield.errors.ConfigError`
@@ -27,6 +33,7 @@ from typing import Any, Final
 
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
+from sumoshield.runtime.loop import EgoDriver
 from sumoshield.sim import files
 from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
@@ -39,6 +46,7 @@ ALLOWED_KEYS: Final[tuple[str, ...]] = (
     "shielded",
     "info_models",
     "others",
+    "ego_drivers",
 )
 MAX_DENSITY_PER_H: Final[float] = 20000.0
 MAX_SEED: Final[int] = 2**31 - 1
@@ -57,6 +65,9 @@ class GridPoint:
         shielded: Shielded, or the reckless agent unshielded.
         info_model: The shield's information model.
         others: SUMO's drivers and walkers, or the stress driver.
+        ego_driver: The reckless agent (shielded or not), or SUMO's own driver
+            (unshielded; its delay and information model do not matter and are
+            stored as null).
     """
 
     scenario: str
@@ -66,11 +77,19 @@ class GridPoint:
     shielded: bool
     info_model: InfoModel
     others: OthersMode
+    ego_driver: EgoDriver = EgoDriver.RECKLESS
 
     @property
     def key(self) -> str:
-        """A file-name-safe name made of the coordinates (unique within a sweep)."""
-        density = "default" if self.density_per_h is None else f"{self.density_per_h:g}"
+        """A file-name-safe name made of the coordinates, unique within a sweep.
+
+        Distinct densities always give distinct keys (450 and 450.0000001 too):
+        the density is written as the shortest text that reads back as the same
+        float.
+        """
+        density = "default" if self.density_per_h is None else density_text(self.density_per_h)
+        if self.ego_driver is EgoDriver.SUMO:
+            return f"{self.scenario}_rho{density}_s{self.seed}_sumo-driver_{self.others.value}"
         guard = "shielded" if self.shielded else "unshielded"
         return (
             f"{self.scenario}_d{self.delay}_rho{density}_s{self.seed}_{guard}"
@@ -79,15 +98,27 @@ class GridPoint:
 
     def coordinates(self) -> dict[str, Any]:
         """The coordinates as plain values (one row's grid columns)."""
+        sumo = self.ego_driver is EgoDriver.SUMO
         return {
             "scenario": self.scenario,
-            "delay": self.delay,
+            "delay": None if sumo else self.delay,
             "density_per_h": self.density_per_h,
             "seed": self.seed,
             "shielded": self.shielded,
-            "info_model": self.info_model.value,
+            "info_model": None if sumo else self.info_model.value,
             "others": self.others.value,
+            "ego_driver": self.ego_driver.value,
         }
+
+
+def density_text(value: float) -> str:
+    """A density as in a key: ``450`` for 450.0, ``450.0000001`` for 450.0000001.
+
+    ``:g`` where it reads back as the same float, else ``repr`` (the shortest
+    text that does): two different floats never give the same text.
+    """
+    short = f"{value:g}"
+    return short if float(short) == value else repr(value)
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,6 +134,8 @@ class SweepConfig:
         shielded: Shielded and/or unshielded.
         info_models: Information models of the shield.
         others: Driver models of the other road users.
+        ego_drivers: Who drives the ego (SUMO's driver: one unshielded
+            reference run per scenario, density, seed and ``others``).
     """
 
     source: Path
@@ -113,25 +146,43 @@ class SweepConfig:
     shielded: tuple[bool, ...]
     info_models: tuple[InfoModel, ...]
     others: tuple[OthersMode, ...]
+    ego_drivers: tuple[EgoDriver, ...] = (EgoDriver.RECKLESS,)
 
     def points(self) -> list[GridPoint]:
         """Every grid point, ordered so that runs sharing a shield are adjacent.
 
         Workers keep the shields they loaded; runs of one scenario, information
         model and delay next to each other mean each worker loads each shield
-        once, not once per run.
+        once, not once per run. SUMO-driver runs (no shield) come last per scenario.
         """
         out: list[GridPoint] = []
         for sc in self.scenarios:
-            for info, delay, others, shielded, density, seed in itertools.product(
-                self.info_models,
-                self.delay_steps,
-                self.others,
-                self.shielded,
-                self.density_per_h[sc.name],
-                self.seeds,
-            ):
-                out.append(GridPoint(sc.name, delay, density, seed, shielded, info, others))
+            if EgoDriver.RECKLESS in self.ego_drivers:
+                for info, delay, others, shielded, density, seed in itertools.product(
+                    self.info_models,
+                    self.delay_steps,
+                    self.others,
+                    self.shielded,
+                    self.density_per_h[sc.name],
+                    self.seeds,
+                ):
+                    out.append(GridPoint(sc.name, delay, density, seed, shielded, info, others))
+            if EgoDriver.SUMO in self.ego_drivers:
+                for others, density, seed in itertools.product(
+                    self.others, self.density_per_h[sc.name], self.seeds
+                ):
+                    out.append(
+                        GridPoint(
+                            sc.name,
+                            0,
+                            density,
+                            seed,
+                            False,
+                            InfoModel.EGO_EXACT,
+                            others,
+                            EgoDriver.SUMO,
+                        )
+                    )
         return out
 
     def scenario(self, name: str) -> Scenario:
@@ -229,6 +280,11 @@ def parse_sweep(raw: Mapping[str, Any], source: Path) -> SweepConfig:
     if not all(isinstance(m, str) and m in others_names for m in others):
         raise fail("others", f"a list of {', '.join(others_names)}", raw["others"])
 
+    driver_names = [d.value for d in EgoDriver]
+    drivers = listed("ego_drivers", [EgoDriver.RECKLESS.value])
+    if not all(isinstance(d, str) and d in driver_names for d in drivers):
+        raise fail("ego_drivers", f"a list of {', '.join(driver_names)}", raw["ego_drivers"])
+
     return SweepConfig(
         source=source,
         scenarios=scenarios,
@@ -238,6 +294,7 @@ def parse_sweep(raw: Mapping[str, Any], source: Path) -> SweepConfig:
         shielded=tuple(shielded),
         info_models=tuple(InfoModel(m) for m in infos),
         others=tuple(OthersMode(m) for m in others),
+        ego_drivers=tuple(EgoDriver(d) for d in drivers),
     )
 
 

@@ -2,7 +2,8 @@
 
 The parent process is the only writer: it synthesises every shield the sweep
 needs once (workers then only read the shield cache, never race writing it),
-stores each row the moment its run finishes, and writes the summary at the end.
+stores each row the moment its run finishes, and writes the summary and the
+figures at the end (:func:`write_outputs`, which ``sumoshield plot`` calls alone).
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ class SweepOutcome:
         skipped: Points already done before this invocation.
         ran: Runs this invocation finished (ok or failed).
         failed: Grid points whose latest run failed.
+        set_aside: Parts that could not be read, moved out of ``runs/`` (their
+            points ran again).
         wall_s: Wall time of this invocation's runs (after shield preparation).
         rows: Every grid point's row, sorted by key.
         summary: The summary table.
@@ -46,6 +49,8 @@ class SweepOutcome:
     wall_s: float
     rows: pd.DataFrame
     summary: pd.DataFrame
+    figures: tuple[Path, ...] = ()
+    set_aside: tuple[Path, ...] = ()
 
 
 def build_tasks(
@@ -62,6 +67,7 @@ def build_tasks(
                 shielded=p.shielded,
                 info_model=p.info_model,
                 others=p.others,
+                ego_driver=p.ego_driver,
             ),
             recording_dir=recording_dir,
         )
@@ -133,7 +139,7 @@ def run_sweep(
     Args:
         config: The validated sweep.
         out_dir: Output folder: ``runs/`` (Parquet parts), ``summary.csv``,
-            ``summary.rrd`` and ``recordings/``.
+            ``figures/`` and ``recordings/``.
         backend: Where the runs execute.
         record_interventions: Keep a rerun recording of every run that
             intervened or collided, named by its grid coordinates.
@@ -145,13 +151,12 @@ def run_sweep(
 
     import pandas as pd
 
-    from sumoshield.sweep.summary import summarise, write_csv, write_plots
-
     err = stream or sys.stderr
     store = ResultStore(out_dir)
     store.open()
     points = list(config.points() if points is None else points)
     done = store.done_keys()
+    report_set_aside(store, err)
     todo = [p for p in points if p.key not in done]
     recording_dir = None
     if record_interventions:
@@ -183,10 +188,8 @@ def run_sweep(
     wall = time.perf_counter() - start
 
     rows = store.read(p.key for p in points).to_pandas()
-    summary = summarise(rows)
-    write_csv(summary, out_dir / "summary.csv")
-    if not summary.empty:
-        write_plots(summary, out_dir / "summary.rrd")
+    report_set_aside(store, err)
+    summary, figures = write_outputs(rows, out_dir)
     failed = rows[rows["status"] == STATUS_FAILED]
     for key, error in list(zip(failed["key"], failed["error"], strict=True))[:10]:
         print(f"sumoshield: run {key} failed: {error}", file=err)
@@ -200,4 +203,30 @@ def run_sweep(
         wall_s=wall,
         rows=pd.DataFrame(rows),
         summary=summary,
+        figures=tuple(figures),
+        set_aside=tuple(p for p, _ in store.set_aside),
     )
+
+
+def report_set_aside(store: ResultStore, err: TextIO, shown: int = 10) -> None:
+    """Say which parts :meth:`ResultStore.read` moved aside (and that they rerun)."""
+    new = store.newly_set_aside()
+    for path, reason in new[:shown]:
+        print(
+            f"sumoshield: unreadable result part {path.name} moved to {path.parent}/ "
+            f"(its run counts as not done): {reason}",
+            file=err,
+        )
+    if len(new) > shown:
+        print(f"sumoshield: ... and {len(new) - shown} more unreadable parts", file=err)
+
+
+def write_outputs(rows: pd.DataFrame, out_dir: Path) -> tuple[pd.DataFrame, list[Path]]:
+    """The summary CSV and the figures of a sweep's rows (``sumoshield plot`` too)."""
+    from sumoshield.sweep.figures import write_figures
+    from sumoshield.sweep.summary import summarise, write_csv
+
+    summary = summarise(rows)
+    write_csv(summary, out_dir / "summary.csv")
+    figures = write_figures(summary, out_dir / "figures") if not summary.empty else []
+    return summary, figures

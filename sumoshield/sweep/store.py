@@ -4,6 +4,10 @@ Each finished run is written at once to ``DIR/runs/<key>.parquet`` through a
 temporary file and an atomic rename, so a sweep killed at any moment leaves only
 whole rows behind, and a rerun knows what is done from the file names and
 statuses. A failed run that is rerun replaces its own part.
+
+A part that cannot be read (a truncated copy, a stray file) is moved to
+``DIR/unreadable/`` and reported, never making the other rows unreadable; its
+grid point counts as not done, so the sweep runs it again.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ SCHEMA: Final[pa.Schema] = pa.schema(
         ("shielded", pa.bool_()),
         ("info_model", pa.string()),
         ("others", pa.string()),
+        ("ego_driver", pa.string()),
         ("decision_period_s", pa.float64()),
         ("shield_delay", pa.int64()),
         ("steps", pa.int64()),
@@ -41,11 +46,15 @@ SCHEMA: Final[pa.Schema] = pa.schema(
         ("wall_s", pa.float64()),
         ("shield_decide_us_mean", pa.float64()),
         ("road_users_mean", pa.float64()),
+        ("arrived", pa.bool_()),
+        ("waited_s", pa.float64()),
         ("collision_records", pa.string()),
         ("recording", pa.string()),
     ]
 )
-"""Every part has exactly this schema (a failed run's result columns are null)."""
+"""Every part has exactly this schema (a failed run's result columns are null).
+
+Parts written before a column existed read back with that column null."""
 
 
 class ResultStore:
@@ -58,6 +67,10 @@ class ResultStore:
     def __init__(self, out_dir: Path) -> None:
         self.out_dir = Path(out_dir)
         self.runs_dir = self.out_dir / "runs"
+        self.unreadable_dir = self.out_dir / "unreadable"
+        self.set_aside: list[tuple[Path, str]] = []
+        """Parts moved to :attr:`unreadable_dir` by :meth:`read`, with the reason."""
+        self._reported = 0
 
     def open(self) -> None:
         """Create the folders and remove temporary files a killed sweep left."""
@@ -86,12 +99,46 @@ class ResultStore:
 
         if not self.runs_dir.is_dir() or not any(self.runs_dir.glob("*.parquet")):
             return SCHEMA.empty_table()
-        table = ds.dataset(self.runs_dir, format="parquet", schema=SCHEMA).to_table()
+        try:
+            table = ds.dataset(self.runs_dir, format="parquet", schema=SCHEMA).to_table()
+        except (pa.ArrowException, OSError):
+            table = self._read_part_by_part()
         if keys is not None:
             import pyarrow.compute as pc  # type: ignore[import-untyped]
 
             table = table.filter(pc.is_in(table["key"], pa.array(sorted(set(keys)), pa.string())))
         return table.sort_by("key")
+
+    def _read_part_by_part(self) -> pa.Table:
+        """The slow path, once some part failed: read each part alone, set aside the bad."""
+        import pyarrow.parquet as pq
+
+        tables = []
+        for part in sorted(self.runs_dir.glob("*.parquet")):
+            try:
+                got = pq.read_table(part)
+                columns = [
+                    got[f.name].cast(f.type)
+                    if f.name in got.column_names
+                    else pa.nulls(got.num_rows, f.type)
+                    for f in SCHEMA
+                ]
+                tables.append(pa.Table.from_arrays(columns, schema=SCHEMA))
+            except (pa.ArrowException, OSError) as exc:
+                self._set_aside(part, f"{type(exc).__name__}: {exc}")
+        return pa.concat_tables(tables) if tables else SCHEMA.empty_table()
+
+    def newly_set_aside(self) -> list[tuple[Path, str]]:
+        """The parts set aside since the last call (to report each once)."""
+        new = self.set_aside[self._reported :]
+        self._reported = len(self.set_aside)
+        return new
+
+    def _set_aside(self, part: Path, reason: str) -> None:
+        self.unreadable_dir.mkdir(parents=True, exist_ok=True)
+        target = self.unreadable_dir / part.name
+        os.replace(part, target)
+        self.set_aside.append((target, reason))
 
     def done_keys(self) -> set[str]:
         """Keys of the runs that finished (status ok); failed runs are tried again."""

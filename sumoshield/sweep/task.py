@@ -33,6 +33,8 @@ RESULT_FIELDS: Final[tuple[str, ...]] = (
     "wall_s",
     "shield_decide_us_mean",
     "road_users_mean",
+    "arrived",
+    "waited_s",
     "collision_records",
 )
 """The run's JSON fields that are not grid coordinates (those come from the point)."""

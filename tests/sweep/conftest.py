@@ -23,7 +23,8 @@ def comparable(rows: pd.DataFrame) -> pd.DataFrame:
     (a column with a failed run's null is float, the same column without is int)."""
     out = rows.drop(columns=list(VOLATILE)).sort_values("key").reset_index(drop=True)
     numeric = out.select_dtypes("number").columns
-    return out.astype(dict.fromkeys(numeric, "float64"))
+    # A failed run's null makes a boolean column object-typed.
+    return out.astype({**dict.fromkeys(numeric, "float64"), "arrived": "boolean"})
 
 
 @pytest.fixture(scope="session")

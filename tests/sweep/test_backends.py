@@ -32,7 +32,11 @@ def test_smoke_rows_are_complete(smoke_one_worker: tuple[Path, SweepOutcome]) ->
     rows = outcome.rows
     assert set(rows["status"]) == {"ok"}
     assert rows["steps"].min() > 0
-    assert (out / "summary.csv").is_file() and (out / "summary.rrd").is_file()
+    assert (out / "summary.csv").is_file()
+    assert {p.name for p in outcome.figures} == {
+        "crosswalk-ego-exact.png",
+        "crosswalk-ego-exact.svg",
+    }
     # Unshielded runs ignore observations: the delay does not change them.
     unshielded = rows[~rows["shielded"]].sort_values(["seed", "delay"])
     assert unshielded.groupby("seed")["steps"].nunique().eq(1).all()

@@ -30,7 +30,7 @@ def test_config_error_is_one_line_and_exit_2(
     assert err == (
         "sumoshield: error: The 'seed' parameter of sweep bad.toml is unknown. Allowed "
         "parameters here: scenarios, delay_steps, density_per_h, seeds, shielded, "
-        "info_models, others.\n"
+        "info_models, others, ego_drivers.\n"
     )
 
 
@@ -126,3 +126,47 @@ def test_record_interventions_keeps_recordings_by_coordinates(tmp_path: Path) ->
     for key in kept:
         assert rows.loc[key, "recording"] == str((out / "recordings" / f"{key}.rrd").resolve())
     assert not list((out / "recordings" / ".partial").glob("*"))
+
+
+def test_sweep_with_sumo_driver_then_plot(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # SUMO's driver model itself lands with the permissiveness issue; here its runs
+    # go through the sweep's plumbing (one per seed, used as the reference).
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(
+        'scenarios = ["crosswalk"]\ndelay_steps = [0, 1]\ndensity_per_h = [150, 150.0000001]\n'
+        'seeds = 2\nshielded = [true]\nego_drivers = ["reckless", "sumo"]\n',
+        encoding="utf-8",
+    )
+    out = tmp_path / "o"
+    assert main(["sweep", str(sweep), "--workers", "1", "--out", str(out), "--no-progress"]) == 0
+    rows = ResultStore(out).read().to_pandas()
+    assert len(rows) == 2 * 2 * 2 + 2 * 2  # every run stored: near-equal densities kept apart
+    assert sorted(rows["ego_driver"].unique()) == ["reckless", "sumo"]
+    assert rows["arrived"].notna().all() and (rows["waited_s"] >= 0).all()
+    summary = pd.read_csv(out / "summary.csv")
+    shielded = summary[summary["ego_driver"] == "reckless"]
+    assert shielded["sumo_arrived_rate"].notna().all()
+    assert not (out / "summary.rrd").exists()
+    figures = sorted(p.name for p in (out / "figures").iterdir())
+    assert figures == ["crosswalk-ego-exact.png", "crosswalk-ego-exact.svg"]
+    capsys.readouterr()
+
+    # A junk part: reported, set aside, its absence not fatal; plot rewrites the outputs.
+    (out / "runs" / "junk.parquet").write_bytes(b"12345")
+    (out / "summary.csv").unlink()
+    assert main(["plot", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "unreadable result part junk.parquet moved to" in captured.err
+    assert (out / "unreadable" / "junk.parquet").is_file()
+    assert "12 runs" in captured.out and (out / "summary.csv").is_file()
+
+
+def test_plot_of_a_folder_without_runs_is_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["plot", str(tmp_path)]) == 2
+    assert capsys.readouterr().err == (
+        f"sumoshield: error: {tmp_path} is not a sweep output folder (no {tmp_path}/runs).\n"
+    )

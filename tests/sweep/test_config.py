@@ -10,6 +10,7 @@ import pytest
 
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
+from sumoshield.runtime.loop import EgoDriver
 from sumoshield.sim.session import OthersMode
 from sumoshield.sweep.config import GridPoint, load_sweep, point_scenario
 from tests.conftest import REPO
@@ -75,7 +76,8 @@ def test_density_table_per_scenario(tmp_path: Path) -> None:
         (
             'scenarios = ["crosswalk"]\ndelay_steps = [0]\ndelays = [1]\n',
             "The 'delays' parameter of sweep s.toml is unknown. Allowed parameters here: "
-            "scenarios, delay_steps, density_per_h, seeds, shielded, info_models, others.",
+            "scenarios, delay_steps, density_per_h, seeds, shielded, info_models, others, "
+            "ego_drivers.",
         ),
         (
             'scenarios = ["crosswalk"]\ndelay_steps = [0, 9]\n',
@@ -122,6 +124,11 @@ def test_density_table_per_scenario(tmp_path: Path) -> None:
             "[0, 20000] (road users per hour per direction), or a table of such lists keyed "
             "by scenario name. Got [-5] instead.",
         ),
+        (
+            'scenarios = ["crosswalk"]\ndelay_steps = 0\nego_drivers = ["idm"]\n',
+            "The 'ego_drivers' parameter of sweep s.toml must be a list of reckless, sumo. "
+            "Got ['idm'] instead.",
+        ),
         ('scenarios = ["crosswalk"\n', "Sweep s.toml is not valid TOML: "),
     ],
 )
@@ -143,3 +150,37 @@ def test_scenario_path_relative_to_sweep_file(tmp_path: Path) -> None:
     )
     sweep = load_sweep(_write(tmp_path, 'scenarios = ["mine.toml"]\ndelay_steps = 1\n'))
     assert [s.name for s in sweep.scenarios] == ["mine"]
+
+
+def test_near_equal_densities_get_distinct_keys(tmp_path: Path) -> None:
+    path = _write(
+        tmp_path,
+        'scenarios = ["crosswalk"]\ndelay_steps = 0\nshielded = false\n'
+        "density_per_h = [450, 450.0000001, 100]\n",
+    )
+    keys = [p.key for p in load_sweep(path).points()]
+    assert len(set(keys)) == 3
+    # Round numbers keep their short form (keys of existing sweeps do not change).
+    assert "crosswalk_d0_rho450_s0_unshielded_ego-exact_sumo" in keys
+    assert "crosswalk_d0_rho450.0000001_s0_unshielded_ego-exact_sumo" in keys
+
+
+def test_sumo_driver_runs_once_per_traffic(tmp_path: Path) -> None:
+    path = _write(
+        tmp_path,
+        'scenarios = ["crosswalk"]\ndelay_steps = [0, 1, 2]\ndensity_per_h = [150, 450]\n'
+        'seeds = 3\ninfo_models = ["ego-exact", "full-state"]\n'
+        'ego_drivers = ["reckless", "sumo"]\n',
+    )
+    sweep = load_sweep(path)
+    points = sweep.points()
+    sumo = [p for p in points if p.ego_driver is EgoDriver.SUMO]
+    assert len(points) - len(sumo) == 3 * 2 * 3 * 2 * 2  # delays x densities x seeds x ...
+    assert len(sumo) == 2 * 3  # densities x seeds: not per delay or information model
+    assert not any(p.shielded for p in sumo)
+    assert sumo[0].key == "crosswalk_rho150_s0_sumo-driver_sumo"
+    coords = sumo[0].coordinates()
+    assert (coords["delay"], coords["info_model"], coords["ego_driver"]) == (None, None, "sumo")
+    assert load_sweep(_write(tmp_path, 'scenarios = ["crosswalk"]\ndelay_steps = 0\n', "d.toml"))
+    default = load_sweep(tmp_path / "d.toml")
+    assert default.ego_drivers == (EgoDriver.RECKLESS,)

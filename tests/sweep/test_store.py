@@ -47,3 +47,34 @@ def test_open_removes_partial_writes(tmp_path: Path) -> None:
     assert store.read().num_rows == 1  # hidden temp files are never read
     store.open()
     assert not leftover.exists()
+
+
+def test_unreadable_part_is_set_aside_not_fatal(tmp_path: Path) -> None:
+    store = ResultStore(tmp_path)
+    store.open()
+    store.append(_row("a"))
+    store.append(_row("b"))
+    (store.runs_dir / "junk.parquet").write_bytes(b"12345")
+    table = store.read()
+    assert table["key"].to_pylist() == ["a", "b"]
+    assert table.schema == SCHEMA
+    [(moved, reason)] = store.newly_set_aside()
+    assert moved == tmp_path / "unreadable" / "junk.parquet" and moved.is_file()
+    assert "Parquet" in reason
+    assert not (store.runs_dir / "junk.parquet").exists()
+    assert store.newly_set_aside() == []  # reported once
+    assert store.done_keys() == {"a", "b"}
+
+
+def test_parts_without_newer_columns_read_as_null(tmp_path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    store = ResultStore(tmp_path)
+    store.open()
+    old = pa.table({"key": ["old"], "status": ["ok"], "delay": [1]})
+    pq.write_table(old, store.runs_dir / "old.parquet")
+    store.append(_row("new", arrived=True))
+    table = store.read()
+    assert table["key"].to_pylist() == ["new", "old"]
+    assert table["arrived"].to_pylist() == [True, None]
