@@ -11,6 +11,8 @@ from typing import Any
 from sumoshield.games.solve import InfoModel
 
 DEFAULT_SCENARIO = "intersection"
+DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
+"""Where ``run --connect`` streams by default: a viewer started with ``rerun``."""
 
 
 def _nonneg_int(text: str) -> int:
@@ -62,10 +64,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     config = build_config(args)
     sink = None
-    if args.record is not None:
+    if args.record is not None or args.connect is not None or args.spawn:
         from sumoshield.record import RerunSink, recording_path
 
-        sink = RerunSink(recording_path(args.record, config))
+        sink = RerunSink(
+            None if args.record is None else recording_path(args.record, config),
+            connect=args.connect,
+            spawn=args.spawn,
+        )
     result = run(config, sink, quiet=args.json)
     if args.json:
         print(json.dumps(result.as_json()))
@@ -93,7 +99,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     from sumoshield.record import view
 
-    return view(Path(args.recording))
+    return view(Path(args.recording), web=args.web)
 
 
 def register(sub: Any) -> None:
@@ -127,11 +133,29 @@ def register(sub: Any) -> None:
         metavar="PATH.rrd",
         help="write a rerun recording (default name under runs/)",
     )
+    run.add_argument(
+        "--connect",
+        nargs="?",
+        const=DEFAULT_VIEWER_URL,
+        default=None,
+        metavar="URL",
+        help=f"stream the recording live to a running rerun viewer (default {DEFAULT_VIEWER_URL})",
+    )
+    run.add_argument(
+        "--spawn",
+        action="store_true",
+        help="start a rerun viewer and stream the recording to it live",
+    )
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     run.set_defaults(func=cmd_run)
 
     view = sub.add_parser("view", help="open a rerun recording (or say how, without a display)")
     view.add_argument("recording", metavar="PATH.rrd", help="a recording written by run --record")
+    view.add_argument(
+        "--web",
+        action="store_true",
+        help="serve rerun's web viewer on 127.0.0.1 (for a browser, or an SSH tunnel)",
+    )
     view.set_defaults(func=cmd_view)
 
     from sumoshield.sweep.command import add_parser as add_sweep_parser

@@ -2,12 +2,16 @@
 
 Tests and the blueprint refer to these names; the recording layout is::
 
+    map                       the camera: a translation per step that keeps the ego
+                              in view (it follows the ego until it nears the zones)
     map/                      top-down scene (screen coordinates: SUMO's y flipped)
       roads, walkways, crossings, ego_path, conflict_zones   (static)
+      zone_labels             one label per conflict zone, at its entry (static)
       ego                     oriented box, green / orange (intervened) / red (emergency)
       others                  true bodies of the other road users
       ghosts                  their delayed observations, as the shield has them
-      forward_sets            where each may be now according to the shield
+      forward_sets/vehicles   where each vehicle may be now according to the shield
+      forward_sets/pedestrians  the same for pedestrians (discs)
       collisions              SUMO's collision points
     plots/                    time series
       speed/ego, acceleration/ego, distance/{ego_to_zone,nearest_other},
@@ -34,7 +38,10 @@ MAP_ZONES: Final = "map/conflict_zones"
 MAP_EGO: Final = "map/ego"
 MAP_OTHERS: Final = "map/others"
 MAP_GHOSTS: Final = "map/ghosts"
+MAP_ZONE_LABELS: Final = "map/zone_labels"
 MAP_FORWARD: Final = "map/forward_sets"
+MAP_FORWARD_VEHICLES: Final = "map/forward_sets/vehicles"
+MAP_FORWARD_PEDESTRIANS: Final = "map/forward_sets/pedestrians"
 MAP_COLLISIONS: Final = "map/collisions"
 
 PLOTS: Final = "plots"

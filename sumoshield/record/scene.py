@@ -127,8 +127,10 @@ class StaticMap:
         zones: Conflict zones: the ego's on its path, each stream's on its path,
             the pedestrians' across the crossing.
         zone_labels: One label per zone.
+        zone_label_points: Where each label goes: past the zone's exit on its
+            own path, so that the labels of crossing zones lie apart.
         zone_radii_m: Half widths of ``zones``.
-        centre: Middle of the ego's conflict zone (the default view centre).
+        centre: Middle of the conflict zones (where the camera rests).
     """
 
     roads: list[FloatArray]
@@ -140,6 +142,7 @@ class StaticMap:
     ego_path: FloatArray
     zones: list[FloatArray]
     zone_labels: list[str]
+    zone_label_points: FloatArray
     zone_radii_m: list[float]
     centre: tuple[float, float]
 
@@ -239,19 +242,19 @@ def _static_map(scenario: Scenario, geometry: ConflictGeometry) -> StaticMap:
     ego_path = geometry.ego_path
     _, ego_points = ego_path.samples(PATH_SAMPLE_M)
     zones = [_cut(ego_path, geometry.ego_zone)]
-    labels = ["ego conflict zone"]
+    labels = ["ego zone"]
     radii = [ego_path.max_width_m / 2]
     for vc in geometry.vehicles:
         zones.append(_cut(vc.path, vc.other_zone))
-        labels.append(f"{vc.stream_id} conflict zone")
+        labels.append(f"{vc.stream_id} zone")
         radii.append(vc.path.max_width_m / 2)
     for cc in geometry.crossings:
         ends = np.array([cc.pedestrian_zone.entry_m, cc.pedestrian_zone.exit_m])
         pts = np.asarray(cc.origin)[None, :] + ends[:, None] * np.asarray(cc.axis)[None, :]
         zones.append(screen(pts))
-        labels.append("pedestrian conflict zone")
+        labels.append("pedestrian zone")
         radii.append(float(net.getLane(cc.crossing_lane_id).getWidth()) / 2)
-    centre = zones[0].mean(axis=0)
+    centre = np.vstack(zones).mean(axis=0)
     return StaticMap(
         roads=roads,
         road_radii_m=road_r,
@@ -262,9 +265,44 @@ def _static_map(scenario: Scenario, geometry: ConflictGeometry) -> StaticMap:
         ego_path=screen(ego_points),
         zones=zones,
         zone_labels=labels,
+        zone_label_points=np.array([label_point(z) for z in zones]),
         zone_radii_m=radii,
         centre=(float(centre[0]), float(centre[1])),
     )
+
+
+LABEL_OFFSET_M = 6.0
+"""How far past a zone's exit its label sits."""
+
+
+def label_point(zone: FloatArray, offset_m: float = LABEL_OFFSET_M) -> FloatArray:
+    """A point ``offset_m`` past the exit of a zone strip, along its direction.
+
+    Zones that cross (the ego's and a stream's) are left on different sides, so
+    their labels never lie on top of each other; and past the exit, not before
+    the entry, where road users (the ego too) wait and carry labels of their own.
+    """
+    direction = zone[-1] - zone[0]
+    norm = float(np.hypot(*direction))
+    if norm == 0.0:
+        return np.asarray(zone[-1], dtype=np.float64)
+    return np.asarray(zone[-1] + direction / norm * offset_m, dtype=np.float64)
+
+
+def camera(
+    ego_xy: FloatArray, centre: tuple[float, float], half_extent_m: float, margin_m: float
+) -> FloatArray:
+    """Where the map view looks, per step (screen coordinates ``(n, 2)``).
+
+    At the zones' centre while the ego is within ``half_extent_m - margin_m`` of
+    it on both axes; beyond, shifted just enough to keep the ego ``margin_m``
+    inside the view (the ego departs far away: a fixed view would miss its
+    approach).
+    """
+    c = np.asarray(centre, dtype=np.float64)
+    reach = half_extent_m - margin_m
+    away = np.asarray(ego_xy, dtype=np.float64) - c
+    return np.asarray(c + np.sign(away) * np.clip(np.abs(away) - reach, 0.0, None), np.float64)
 
 
 def lane_point(scenario: Scenario, lane_id: str, pos_m: float) -> tuple[float, float] | None:

@@ -1,15 +1,18 @@
-"""The rerun sink: a run's steps, buffered and sent to an ``.rrd`` file in columns.
+"""The rerun sink: a run's steps, buffered and sent in columns to a file or a viewer.
 
 Per step the sink only keeps the :class:`~sumoshield.runtime.loop.StepRecord`;
-every :attr:`RerunSink.flush_every` steps it turns the buffer into arrays and
-sends one ``send_columns`` call per entity, then flushes the file, so a run that
-is killed leaves a readable recording up to its last flush.
+every :attr:`RerunSink.send_every_s` of wall time (:data:`SEND_EVERY_S`) it
+turns the buffer into arrays and sends one ``send_columns`` call per entity,
+then flushes, so a run that is killed leaves a readable recording up to its
+last flush. The same data can go to a running viewer as the run goes
+(``run --connect`` / ``--spawn``).
 """
 
 from __future__ import annotations
 
 import importlib.metadata
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -23,6 +26,7 @@ from sumoshield.record import paths as P
 from sumoshield.record.scene import (
     STRIP_POINTS,
     Scene,
+    camera,
     geometry_of,
     lane_point,
     oriented_boxes,
@@ -38,11 +42,21 @@ if TYPE_CHECKING:
 
 APPLICATION_ID: Final = "sumoshield"
 
-FLUSH_EVERY: Final = 50
-"""Decision steps buffered between two sends. Every flush costs about a dozen
-``send_columns`` calls and a file flush (~2 ms); at 50 steps recording costs
-~1.3x the bare run (``tools/bench_recording.py``), and a killed run loses at
-most the last 50 steps (25 s of simulated time, a few tens of ms of wall time)."""
+FLUSH_EVERY: Final = 1000
+"""At most this many decision steps buffered between two sends (memory bound)."""
+
+SEND_EVERY_S: Final = 1.0
+"""Wall time between two sends to a file.
+
+Every send costs about fifteen ``send_columns`` calls (~0.4 ms each, mostly
+rerun's own chunk handling, whatever their size) and a flush that waits for the
+file (~6 ms). Paced by wall time, not by steps, a typical run (well under a
+second) is sent once, at its end: sending every 50 steps made a recorded run
+1.6x an unrecorded one. A long run is sent and flushed every second, so a killed
+run still leaves a readable recording, losing at most its last second."""
+
+LIVE_SEND_EVERY_S: Final = 0.2
+"""Wall time between two sends to a viewer (``--connect``, ``--spawn``)."""
 
 GREEN: Final = (60, 190, 90, 255)
 ORANGE: Final = (255, 140, 0, 255)
@@ -51,6 +65,7 @@ BLUE: Final = (70, 130, 230, 255)
 GHOST: Final = (170, 170, 170, 140)
 FORWARD: Final = (250, 210, 40, 70)
 ZONE: Final = (230, 60, 60, 90)
+ZONE_LABEL: Final = (230, 60, 60, 255)
 ROAD: Final = (75, 75, 80, 255)
 WALK: Final = (140, 140, 140, 255)
 CROSSING: Final = (235, 235, 235, 255)
@@ -74,36 +89,60 @@ def recording_path(arg: str, config: RunConfig) -> Path:
     return Path("runs") / f"{name}.rrd"
 
 
-def blueprint(centre: tuple[float, float], half_extent_m: float = 70.0) -> rrb.Blueprint:
-    """The default layout: map, time series and event log side by side."""
-    cx, cy = centre
-    bounds = rrb.VisualBounds2D(
-        x_range=[cx - half_extent_m, cx + half_extent_m],
-        y_range=[cy - half_extent_m, cy + half_extent_m],
-    )
+MAP_HALF_EXTENT_M: Final = 45.0
+"""Half the side of the map view: the zones and the last ~40 m of every approach."""
+
+CAMERA_MARGIN_M: Final = 12.0
+"""How far inside the map view's edge the camera keeps the ego."""
+
+
+def _plot(name: str, origin: str) -> rrb.TimeSeriesView:
+    # No legend: it covers the first steps of the plot. The view's name says
+    # what each colour is instead.
+    return rrb.TimeSeriesView(name=name, origin=origin, plot_legend=rrb.PlotLegend(visible=False))
+
+
+def blueprint(half_extent_m: float = MAP_HALF_EXTENT_M) -> rrb.Blueprint:
+    """The default layout: map, time series and event log side by side.
+
+    The map view shows the root frame, in which the ``map`` entity is moved by
+    the camera (:func:`~sumoshield.record.scene.camera`): the view stays put
+    and the ego stays in it, from its departure ~250 m out to the zones.
+    """
+    h = half_extent_m
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(
-                name="Map", origin=P.MAP, visual_bounds=bounds, background=(30, 34, 30)
+                name="Map (follows the ego until it nears the conflict zones)",
+                origin="/",
+                contents=f"/{P.MAP}/**",
+                visual_bounds=rrb.VisualBounds2D(x_range=[-h, h], y_range=[-h, h]),
+                background=(30, 34, 30),
             ),
             rrb.Vertical(
-                rrb.TimeSeriesView(name="Ego speed [m/s]", origin=P.PLOT_SPEED),
-                rrb.TimeSeriesView(name="Ego acceleration [m/s²]", origin=P.PLOT_ACCEL),
-                rrb.TimeSeriesView(name="Distances [m]", origin=P.PLOT_DISTANCE),
-                rrb.TimeSeriesView(name="Shield decision", origin=P.PLOT_SHIELD),
-                rrb.TimeSeriesView(name="Candidate scores", origin=P.PLOT_SCORES),
-                rrb.TimeSeriesView(name="Decision time [µs]", origin=P.PLOT_DECIDE),
+                _plot("Ego speed [m/s]", P.PLOT_SPEED),
+                _plot("Ego acceleration [m/s²]", P.PLOT_ACCEL),
+                _plot(
+                    "Distance [m]: ego to zone (green), nearest road user (blue)", P.PLOT_DISTANCE
+                ),
+                _plot(
+                    "Shield: proposed (blue), applied (orange) 0 D 1 S 2 A −1 emergency",
+                    P.SHIELD_ACTIONS,
+                ),
+                _plot("Shield: intervened (red), allowed actions (green)", P.SHIELD_VERDICT),
+                _plot("Candidate scores: D (red), S (blue), A (green)", P.PLOT_SCORES),
+                _plot("Shield decision time [µs]", P.PLOT_DECIDE),
             ),
             rrb.Vertical(
                 rrb.TextLogView(name="Events", origin=P.EVENTS),
                 rrb.TextDocumentView(name="Decision", origin=P.DECISION),
                 row_shares=[3, 2],
             ),
-            column_shares=[5, 3, 3],
+            column_shares=[5, 4, 3],
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="expanded", timeline=P.STEP),
+        rrb.TimePanel(state="collapsed", timeline=P.STEP),
     )
 
 
@@ -143,14 +182,40 @@ class _Events:
 class RerunSink:
     """A :class:`~sumoshield.runtime.loop.Sink` that writes a rerun recording.
 
+    The same data go to a file, to a running viewer (``connect``), to a viewer
+    this sink starts (``spawn``), or to several of them at once.
+
     Args:
-        path: The ``.rrd`` file to write (its folder is created).
-        flush_every: Steps buffered between two sends (and file flushes).
+        path: The ``.rrd`` file to write (its folder is created), or None.
+        flush_every: At most this many steps buffered between two sends.
+        send_every_s: Wall time between two sends (and flushes); default
+            :data:`SEND_EVERY_S`, or :data:`LIVE_SEND_EVERY_S` when streaming.
+        connect: A viewer's gRPC URL to stream to (``rerun+http://HOST:PORT/proxy``).
+        spawn: Start a native viewer (if none listens on its port) and stream to it.
     """
 
-    def __init__(self, path: Path, flush_every: int = FLUSH_EVERY) -> None:
-        self.path = Path(path)
+    def __init__(
+        self,
+        path: Path | None,
+        flush_every: int = FLUSH_EVERY,
+        *,
+        send_every_s: float | None = None,
+        connect: str | None = None,
+        spawn: bool = False,
+    ) -> None:
+        if path is None and connect is None and not spawn:
+            raise RecordingError("A recording needs a file, a viewer to connect to, or --spawn.")
+        self.path = None if path is None else Path(path)
+        self.connect = connect
+        self.spawn = spawn
         self.flush_every = flush_every
+        live = connect is not None or spawn
+        self.send_every_s = (
+            send_every_s
+            if send_every_s is not None
+            else (LIVE_SEND_EVERY_S if live else SEND_EVERY_S)
+        )
+        self._last_send = 0.0
         self._rec: rr.RecordingStream | None = None
         self._buffer: list[StepRecord] = []
         self._scene: Scene | None = None
@@ -171,14 +236,8 @@ class RerunSink:
         sc = config.scenario
         self._scenario = sc
         self._scene = scene_of(sc, _shield_top_speeds(config))
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise RecordingError(
-                f"Cannot create the folder of recording {self.path}: {exc}."
-            ) from None
         rec = rr.RecordingStream(APPLICATION_ID, recording_id=None)
-        rec.save(self.path, default_blueprint=blueprint(self._scene.static_map.centre))
+        rec.set_sinks(*self._sinks(), default_blueprint=blueprint())
         self._rec = rec
         state = "shielded" if config.shielded else "unshielded"
         rec.send_recording_name(f"{sc.name} · delay {sc.delay_steps} · seed {sc.seed} · {state}")
@@ -192,11 +251,15 @@ class RerunSink:
         )
         rec.send_property("run", rr.AnyValues(**props))
         self._send_static()
+        self._last_send = time.monotonic()
 
     def record(self, step: StepRecord) -> None:
-        """Buffer one step; send the buffer every ``flush_every`` steps."""
+        """Buffer one step; send the buffer every ``send_every_s`` (or ``flush_every`` steps)."""
         self._buffer.append(step)
-        if len(self._buffer) >= self.flush_every:
+        if (
+            len(self._buffer) >= self.flush_every
+            or time.monotonic() - self._last_send >= self.send_every_s
+        ):
             self.flush()
 
     def close(self, result: RunResult) -> None:
@@ -235,11 +298,31 @@ class RerunSink:
         self._send_events(events)
         self._buffer = []
         rec.flush()
+        self._last_send = time.monotonic()
+
+    def _sinks(self) -> list[Any]:
+        sinks: list[Any] = []
+        if self.path is not None:
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise RecordingError(
+                    f"Cannot create the folder of recording {self.path}: {exc}."
+                ) from None
+            sinks.append(rr.FileSink(self.path))
+        if self.spawn:
+            # A native viewer on rerun's default port (or the one already there).
+            rr.spawn(connect=False, hide_welcome_screen=True)
+            sinks.append(rr.GrpcSink())  # rerun's default address: that viewer
+        if self.connect is not None:
+            sinks.append(rr.GrpcSink(self.connect))
+        return sinks
 
     def _require(self) -> rr.RecordingStream:
         if self._rec is None:
             raise RecordingError(
-                f"Recording {self.path} is not open (start() not called, or closed)."
+                f"Recording {self.path or self.connect or 'to a spawned viewer'} is not open "
+                "(start() not called, or closed)."
             )
         return self._rec
 
@@ -273,8 +356,18 @@ class RerunSink:
         )
         rec.log(
             P.MAP_ZONES,
-            rr.LineStrips2D(
-                m.zones, radii=m.zone_radii_m, colors=ZONE, labels=m.zone_labels, draw_order=5.0
+            rr.LineStrips2D(m.zones, radii=m.zone_radii_m, colors=ZONE, draw_order=5.0),
+            static=True,
+        )
+        rec.log(
+            P.MAP_ZONE_LABELS,
+            rr.Points2D(
+                m.zone_label_points,
+                labels=m.zone_labels,
+                radii=0.5,
+                colors=ZONE_LABEL,
+                show_labels=True,
+                draw_order=6.0,
             ),
             static=True,
         )
@@ -288,17 +381,21 @@ class RerunSink:
             rr.LineStrips2D.from_fields(colors=GHOST, radii=0.1, draw_order=15.0),
             static=True,
         )
-        rec.log(
-            P.MAP_FORWARD, rr.LineStrips2D.from_fields(colors=FORWARD, draw_order=10.0), static=True
-        )
-        rec.log(
-            P.MAP_FORWARD, rr.Points2D.from_fields(colors=FORWARD, draw_order=10.0), static=True
-        )
-        rec.log(
-            P.MAP_COLLISIONS,
-            rr.Points2D.from_fields(colors=RED, radii=1.5, draw_order=30.0),
-            static=True,
-        )
+        # Styles only where data will follow: a Points2D style without positions
+        # is an error badge in the viewer ("Points2D:positions does not exist").
+        kinds = {f.kind for f in self._scenario.flows} if self._scenario is not None else set()
+        if RoadUserKind.VEHICLE in kinds:
+            rec.log(
+                P.MAP_FORWARD_VEHICLES,
+                rr.LineStrips2D.from_fields(colors=FORWARD, draw_order=10.0),
+                static=True,
+            )
+        if RoadUserKind.PERSON in kinds:
+            rec.log(
+                P.MAP_FORWARD_PEDESTRIANS,
+                rr.Points2D.from_fields(colors=FORWARD, draw_order=10.0),
+                static=True,
+            )
         series = {
             P.SPEED_EGO: ("ego speed", GREEN),
             P.ACCEL_EGO: ("ego acceleration", GREEN),
@@ -374,22 +471,22 @@ class RerunSink:
             ),
         )
 
+        # The camera: the whole map moves so that the ego stays in the view.
+        m = scene.static_map
+        look = camera(np.column_stack([ex, -ey]), m.centre, MAP_HALF_EXTENT_M, CAMERA_MARGIN_M)
+        rec.send_columns(
+            P.MAP,
+            indexes=index,
+            columns=rr.Transform3D.columns(
+                translation=np.column_stack([-look, np.zeros(n)]).astype(np.float32)
+            ),
+        )
+
         # Other road users: true bodies, ghosts (delayed observations), forward sets.
         self._send_others(buf, index)
 
         # Time series.
-        others_dist = np.array(
-            [
-                min(
-                    (
-                        math.hypot(u.x_m - s.snapshot.ego.x_m, u.y_m - s.snapshot.ego.y_m)
-                        for u in s.snapshot.others
-                    ),
-                    default=math.nan,
-                )
-                for s in buf
-            ]
-        )
+        others_dist = _nearest(buf, ex, ey)
         self._scalars(P.SPEED_EGO, index, speed)
         self._scalars(P.ACCEL_EGO, index, np.array([s.acceleration_mps2 for s in buf]))
         self._scalars(P.DIST_EGO_ZONE, index, dist)
@@ -471,7 +568,7 @@ class RerunSink:
                 radii[rows] = path.radius_m
             counts = np.bincount(step_of[on_path], minlength=len(buf))
             rec.send_columns(
-                P.MAP_FORWARD,
+                P.MAP_FORWARD_VEHICLES,
                 indexes=index,
                 columns=rr.LineStrips2D.columns(strips=_strips(strips), radii=radii).partition(
                     counts
@@ -481,7 +578,7 @@ class RerunSink:
             centres = np.array([(u.x_m, -u.y_m) for u, p in zip(users, person, strict=True) if p])
             counts = np.bincount(step_of[person], minlength=len(buf))
             rec.send_columns(
-                P.MAP_FORWARD,
+                P.MAP_FORWARD_PEDESTRIANS,
                 indexes=index,
                 columns=rr.Points2D.columns(
                     positions=centres.astype(np.float32),
@@ -498,13 +595,15 @@ class RerunSink:
         if not users:
             empty = np.zeros((0, 5, 2), dtype=np.float32)
             return rr.LineStrips2D.columns(strips=_strips(empty)).partition(counts)
+        n = len(users)
+        widths = scene.widths_m
         boxes = oriented_boxes(
-            np.array([u.x_m for u in users]),
-            np.array([u.y_m for u in users]),
-            np.array([u.angle_deg for u in users]),
-            np.array([u.length_m for u in users]),
-            np.array([scene.widths_m.get(u.stream_id, u.length_m) for u in users]),
-            np.array([u.kind is RoadUserKind.VEHICLE for u in users], dtype=np.float64),
+            np.fromiter((u.x_m for u in users), np.float64, n),
+            np.fromiter((u.y_m for u in users), np.float64, n),
+            np.fromiter((u.angle_deg for u in users), np.float64, n),
+            np.fromiter((u.length_m for u in users), np.float64, n),
+            np.fromiter((widths.get(u.stream_id, u.length_m) for u in users), np.float64, n),
+            np.fromiter((u.kind is RoadUserKind.VEHICLE for u in users), np.float64, n),
         )
         return rr.LineStrips2D.columns(strips=_strips(boxes)).partition(counts)
 
@@ -598,7 +697,10 @@ class RerunSink:
                     rr.TimeColumn(P.SIM_TIME, duration=[t]),
                 ],
                 columns=rr.Points2D.columns(
-                    positions=np.array(self._collision_points), labels=self._collision_labels
+                    positions=np.array(self._collision_points),
+                    labels=self._collision_labels,
+                    colors=[RED] * len(self._collision_points),
+                    radii=[1.5] * len(self._collision_points),
                 ).partition([len(self._collision_points)]),
             )
 
@@ -616,6 +718,23 @@ class RerunSink:
                 ],
                 columns=rr.TextLog.columns(text=[r[4] for r in rows], level=[r[3] for r in rows]),
             )
+
+
+def _nearest(buf: list[StepRecord], ex: np.ndarray, ey: np.ndarray) -> np.ndarray:
+    """Per step, the distance from the ego to the nearest other road user (NaN: none)."""
+    counts = np.fromiter((len(s.snapshot.others) for s in buf), np.int64, len(buf))
+    total = int(counts.sum())
+    out = np.full(len(buf), np.nan)
+    if total == 0:
+        return out
+    ox = np.fromiter((u.x_m for s in buf for u in s.snapshot.others), np.float64, total)
+    oy = np.fromiter((u.y_m for s in buf for u in s.snapshot.others), np.float64, total)
+    d = np.hypot(ox - np.repeat(ex, counts), oy - np.repeat(ey, counts))
+    seen = counts > 0
+    # Empty steps have no elements, so each start's segment is that step's users.
+    starts = (np.cumsum(counts) - counts)[seen]
+    out[seen] = np.minimum.reduceat(d, starts)
+    return out
 
 
 def _collision_text(c: CollisionRecord) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -20,8 +21,39 @@ def has_display(env: Mapping[str, str]) -> bool:
     return bool(env.get("DISPLAY") or env.get("WAYLAND_DISPLAY"))
 
 
-def view(path: Path, env: Mapping[str, str] | None = None) -> int:
+WEB_PORT = 9090
+"""Port of the web viewer ``view --web`` serves (rerun's default)."""
+GRPC_PORT = 9876
+"""Port of the gRPC server the web viewer reads the recording from (rerun's default)."""
+
+
+def web_url(web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT) -> str:
+    """The address to open in a browser for ``view --web``."""
+    return f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{grpc_port}/proxy"
+
+
+def web_command(path: Path) -> list[str]:
+    """rerun's web viewer serving ``path``, bound to 127.0.0.1 only (never 0.0.0.0)."""
+    return [
+        sys.executable,
+        "-m",
+        "rerun",
+        "--web-viewer",
+        "--bind",
+        "127.0.0.1",
+        "--web-viewer-port",
+        str(WEB_PORT),
+        "--port",
+        str(GRPC_PORT),
+        str(path),
+    ]
+
+
+def view(path: Path, env: Mapping[str, str] | None = None, web: bool = False) -> int:
     """Open ``path`` in the rerun viewer where there is a display; else print how to.
+
+    With ``web``, serve rerun's web viewer on 127.0.0.1 instead (until Ctrl-C),
+    for a browser on this machine or through an SSH tunnel.
 
     Returns:
         The exit status (0).
@@ -38,13 +70,28 @@ def view(path: Path, env: Mapping[str, str] | None = None) -> int:
         RrdReader(path).recordings()
     except Exception as exc:  # rerun raises its own (Rust) error types
         raise RecordingError(f"{path} is not a rerun recording ({exc}).") from None
+    if web:
+        print(
+            f"Serving {path} on 127.0.0.1 only; open {web_url()}\n"
+            f"(from another machine: ssh -L {WEB_PORT}:127.0.0.1:{WEB_PORT} "
+            f"-L {GRPC_PORT}:127.0.0.1:{GRPC_PORT} THIS-HOST, then the same address). "
+            "Ctrl-C stops it.",
+            flush=True,
+        )
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C is how it ends
+            subprocess.run(web_command(path), check=False)
+        return 0
     if has_display(env):
         subprocess.run([sys.executable, "-m", "rerun", str(path)], check=False)
         return 0
+    where = path.resolve()
     print(
         f"No display here (DISPLAY and WAYLAND_DISPLAY are unset). To look at {path}:\n"
-        f"  - on a machine with a display: rerun {path}   (pip install rerun-sdk==0.41.0)\n"
-        f"    or, in this project there: uv run sumoshield view {path}\n"
-        f"  - in a browser via this machine: rerun --web-viewer {path}"
+        f"  - in a browser, from the sumoshield checkout: uv run sumoshield view --web {where}\n"
+        f"    (serves rerun's web viewer on 127.0.0.1:{WEB_PORT} only; from another machine\n"
+        f"    ssh -L {WEB_PORT}:127.0.0.1:{WEB_PORT} -L {GRPC_PORT}:127.0.0.1:{GRPC_PORT} "
+        "THIS-HOST first)\n"
+        f"  - on a machine with a display, from the checkout: uv run sumoshield view {where}\n"
+        f"    (or anywhere: pip install rerun-sdk==0.41.0, then rerun {where})"
     )
     return 0

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from sumoshield.record.scene import STRIP_POINTS, oriented_boxes, scene_of, screen
+from sumoshield.record.scene import STRIP_POINTS, camera, oriented_boxes, scene_of, screen
 from sumoshield.sim.scenario import load_scenario
 
 
@@ -51,7 +52,25 @@ def test_forward_set_strip_runs_along_the_stream_path() -> None:
 def test_static_map_has_the_crossing_and_zones() -> None:
     crosswalk = scene_of(load_scenario("crosswalk")).static_map
     assert crosswalk.crossings and crosswalk.roads
-    assert "pedestrian conflict zone" in crosswalk.zone_labels
+    assert "pedestrian zone" in crosswalk.zone_labels
     intersection = scene_of(load_scenario("intersection")).static_map
-    assert intersection.zone_labels[0] == "ego conflict zone"
+    assert intersection.zone_labels[0] == "ego zone"
     assert len(intersection.zones) == 1 + len(scene_of(load_scenario("intersection")).streams)
+
+
+@pytest.mark.parametrize("name", ["intersection", "crosswalk"])
+def test_zone_labels_lie_apart(name: str) -> None:
+    m = scene_of(load_scenario(name)).static_map
+    points = m.zone_label_points
+    assert points.shape == (len(m.zones), 2)
+    gaps = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
+    assert gaps[~np.eye(len(points), dtype=bool)].min() > 8.0  # metres: labels never overlap
+
+
+def test_camera_rests_on_the_zones_and_follows_a_distant_ego() -> None:
+    centre = (0.0, 0.0)
+    ego = np.array([[0.0, 10.0], [0.0, 250.0], [-100.0, 0.0]])
+    look = camera(ego, centre, half_extent_m=45.0, margin_m=12.0)
+    np.testing.assert_allclose(look, [[0.0, 0.0], [0.0, 217.0], [-67.0, 0.0]])
+    # The ego stays inside the view, ``margin_m`` from its edge at worst.
+    assert (np.abs(ego - look) <= 45.0 - 12.0 + 1e-9).all()

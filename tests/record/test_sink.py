@@ -95,7 +95,7 @@ PLOT_ENTITIES = {
 def test_entities_steps_and_metadata(recorded: Recorder, name: str) -> None:
     result, rec = recorded(name)
     assert result.steps > 0
-    assert MAP_ENTITIES | PLOT_ENTITIES | {P.MAP_FORWARD, P.DECISION} <= rec.entities
+    assert MAP_ENTITIES | PLOT_ENTITIES | {P.MAP_ZONE_LABELS, P.DECISION} <= rec.entities
     # One row per decision step on the step timeline, for every per-step entity.
     for entity in (P.MAP_EGO, P.MAP_OTHERS, P.MAP_GHOSTS, P.SPEED_EGO, P.DECISION):
         assert rec.steps(entity) == list(range(result.steps)), entity
@@ -132,8 +132,66 @@ def test_intervention_events_match_the_summary(recorded: Recorder, name: str) ->
 def test_forward_sets_by_kind(recorded: Recorder) -> None:
     _, cars = recorded("intersection")
     _, walkers = recorded("crosswalk")
-    assert any(row.get("LineStrips2D:strips") for row in cars.temporal[f"/{P.MAP_FORWARD}"])
-    assert any(row.get("Points2D:positions") for row in walkers.temporal[f"/{P.MAP_FORWARD}"])
+    car_sets = cars.temporal[f"/{P.MAP_FORWARD_VEHICLES}"]
+    assert any(row.get("LineStrips2D:strips") for row in car_sets)
+    walker_sets = walkers.temporal[f"/{P.MAP_FORWARD_PEDESTRIANS}"]
+    assert any(row.get("Points2D:positions") for row in walker_sets)
+    # No archetype is styled without its data ever following (the viewer's error
+    # badge "Component 'Points2D:positions' does not exist").
+    for rec in (cars, walkers):
+        for entity, static in rec.static.items():
+            for field in static:
+                if field.endswith(":colors") and field.startswith("Points2D"):
+                    rows = rec.temporal[entity]
+                    assert "Points2D:positions" in static or any(
+                        r.get("Points2D:positions") for r in rows
+                    ), entity
+    assert f"/{P.MAP_FORWARD_PEDESTRIANS}" not in cars.static
+
+
+def test_camera_keeps_the_ego_in_view(recorded: Recorder) -> None:
+    result, rec = recorded("intersection")
+    rows = sorted(rec.temporal[f"/{P.MAP}"], key=lambda r: r[P.STEP])
+    assert [r[P.STEP] for r in rows] == list(range(result.steps))
+    assert all(r.get("Transform3D:translation") for r in rows)
+
+
+def test_streams_to_a_viewer_while_writing_the_file(tmp_path: Path) -> None:
+    # rerun's own gRPC server (what a viewer listens with) on a free port; the
+    # run streams to it and writes the file; the file is complete.
+    import socket
+    import time
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = subprocess.Popen(
+        [sys.executable, "-m", "rerun", "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        for _ in range(100):
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.1)
+        url = f"rerun+http://127.0.0.1:{port}/proxy"
+        out = tmp_path / "live.rrd"
+        sink = RerunSink(out, connect=url)
+        result = run(RunConfig(short("crosswalk", 10.0)), sink, quiet=True)
+        assert server.poll() is None  # still serving: it took the stream
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+    assert Recording(out).steps(P.MAP_EGO) == list(range(result.steps))
+
+
+def test_a_sink_needs_somewhere_to_send() -> None:
+    from sumoshield.record import RecordingError
+
+    with pytest.raises(RecordingError, match=re.escape("A recording needs a file")):
+        RerunSink(None)
 
 
 def _colliding() -> tuple[str, int]:

@@ -39,4 +39,16 @@ def test_record_then_view_without_display(
     capsys.readouterr()
     assert main(["view", str(written)]) == 0
     out = capsys.readouterr().out
-    assert f"rerun {written}" in out
+    where = written.resolve()
+    # Commands that work from the checkout, serving on loopback only.
+    assert f"uv run sumoshield view --web {where}" in out
+    assert f"uv run sumoshield view {where}" in out
+    assert "0.0.0.0" not in out and "127.0.0.1:9090" in out
+
+
+def test_web_viewer_binds_loopback_only() -> None:
+    from sumoshield.record.view import web_command, web_url
+
+    cmd = web_command(Path("x.rrd"))
+    assert cmd[cmd.index("--bind") + 1] == "127.0.0.1"
+    assert web_url().startswith("http://127.0.0.1:9090/?url=rerun%2Bhttp://127.0.0.1:9876")
