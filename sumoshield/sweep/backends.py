@@ -120,8 +120,23 @@ def _kill(pool: ProcessPoolExecutor) -> None:
         p.join(timeout=5)
 
 
-DASK_BATCH = 8
-"""Runs per Dask task."""
+DASK_BATCH_MAX = 32
+"""At most this many runs per Dask task."""
+DASK_TASKS_PER_WORKER = 4
+"""Dask tasks per worker a sweep is cut into (fewer runs each for small sweeps)."""
+
+
+def dask_batch_size(n_tasks: int, workers: int) -> int:
+    """Runs per Dask task: about :data:`DASK_TASKS_PER_WORKER` tasks per worker.
+
+    Each Dask task costs the scheduler a few milliseconds and a round trip;
+    runs last tens of milliseconds. Batches of 8 made a 2-worker Dask sweep 0.79x
+    the local pool; a few batches per worker keep the scheduling negligible and
+    still balance the load at the end of a sweep. A dead worker loses at most the
+    unreported rest of one batch (the next invocation reruns it).
+    """
+    per_task = -(-n_tasks // max(1, workers * DASK_TASKS_PER_WORKER))
+    return max(1, min(DASK_BATCH_MAX, per_task))
 
 
 def _run_batch(task_fn: TaskFn, batch: list[RunTask]) -> list[dict[str, Any]]:
@@ -162,6 +177,15 @@ class DaskBackend:
         self.scheduler = scheduler
         self.task_fn = task_fn
 
+    def workers_hint(self, client: Any) -> int:
+        """Workers the batches are cut for: the local cluster's, or the scheduler's now."""
+        if self.scheduler is None:
+            return self.workers
+        try:
+            return max(1, len(client.scheduler_info().get("workers", {})))
+        except Exception:  # an unreachable scheduler fails later, with its own message
+            return self.workers
+
     def run(self, tasks: Sequence[RunTask]) -> Iterator[tuple[RunTask, dict[str, Any]]]:
         # Through Any: distributed is an optional extra, typed only in part.
         distributed: Any = importlib.import_module("distributed")
@@ -185,14 +209,12 @@ class DaskBackend:
                     f"Cannot reach the Dask scheduler at {self.scheduler}: {exc}"
                 ) from None
         try:
-            # Runs last tens of milliseconds; one Dask task per run would be mostly
-            # scheduling. A task runs a small batch (at most DASK_BATCH runs), so a
-            # worker that dies loses at most the unreported rest of its batch, which
-            # the next invocation reruns.
+            # Runs last tens of milliseconds: a task runs a batch (dask_batch_size).
+            size = dask_batch_size(len(tasks), self.workers_hint(client))
             by_key: dict[str, list[RunTask]] = {}
             futures = []
-            for i in range(0, len(tasks), DASK_BATCH):
-                batch = list(tasks[i : i + DASK_BATCH])
+            for i in range(0, len(tasks), size):
+                batch = list(tasks[i : i + size])
                 key = f"sumoshield-runs-{batch[0].point.key}"
                 by_key[key] = batch
                 futures.append(client.submit(_run_batch, self.task_fn, batch, key=key, pure=False))
