@@ -34,6 +34,12 @@ def test_shielded_runs_never_collide(name: str, others: OthersMode) -> None:
     assert [r.empty_allowed_steps for r in results] == [0, 0, 0, 0]
     assert sum(r.interventions for r in results) > 0
     assert all(r.shield_decide_us_mean is not None for r in results)
+    # Waiting time: decision steps below 0.1 m/s, times the decision period.
+    period = load_scenario(name).decision_period_s
+    for r in results:
+        steps_waited = r.waited_s / period
+        assert steps_waited == pytest.approx(round(steps_waited))
+        assert 0 <= steps_waited <= r.steps
 
 
 def test_unshielded_reckless_ego_collides() -> None:
@@ -43,6 +49,11 @@ def test_unshielded_reckless_ego_collides() -> None:
     ]
     assert sum(r.collisions > 0 for r in results) >= 2
     assert all(r.interventions == 0 for r in results)
+    # Arrived: reached the end of the route without a collision.
+    for r in results:
+        assert r.arrived == (r.ego_travel_time_s is not None and r.collisions == 0)
+        assert r.ego_driver == "reckless"
+        assert r.waited_s == 0.0  # the reckless agent never stops of its own accord
     hit = next(r for r in results if r.collisions)
     assert hit.collision_records and "ego" in hit.collision_records[0][1:3]
 
