@@ -483,10 +483,11 @@ class RerunSink:
         )
 
         # Other road users: true bodies, ghosts (delayed observations), forward sets.
-        self._send_others(buf, index)
+        others_bodies = self._bodies([s.snapshot.others for s in buf])
+        self._send_others(buf, index, others_bodies)
 
         # Time series.
-        others_dist = _nearest(buf, ex, ey)
+        others_dist = _nearest(others_bodies, ex, ey)
         self._scalars(P.SPEED_EGO, index, speed)
         self._scalars(P.ACCEL_EGO, index, np.array([s.acceleration_mps2 for s in buf]))
         self._scalars(P.DIST_EGO_ZONE, index, dist)
@@ -525,16 +526,17 @@ class RerunSink:
         for s in buf:
             self._step_events(s, events)
 
-    def _send_others(self, buf: list[StepRecord], index: list[rr.TimeColumn]) -> None:
+    def _send_others(
+        self, buf: list[StepRecord], index: list[rr.TimeColumn], others: _Bodies
+    ) -> None:
         """True bodies, ghosts and forward sets of every step of ``buf``, vectorised."""
         rec = self._require()
         scene = self._scene
         assert scene is not None and self._scenario is not None
-        true_users = [s.snapshot.others for s in buf]
-        rec.send_columns(P.MAP_OTHERS, indexes=index, columns=self._boxes_columns(true_users))
+        rec.send_columns(P.MAP_OTHERS, indexes=index, columns=_boxes_columns(others))
         views = [s.view or () for s in buf]
-        ghosts = [tuple(o.user for o in view) for view in views]
-        rec.send_columns(P.MAP_GHOSTS, indexes=index, columns=self._boxes_columns(ghosts))
+        ghosts = self._bodies([tuple(o.user for o in view) for view in views])
+        rec.send_columns(P.MAP_GHOSTS, indexes=index, columns=_boxes_columns(ghosts))
 
         # Forward sets: vehicles along their path from the ghost's rear to its front
         # plus the largest travel since, pedestrians a disc around the ghost.
@@ -586,26 +588,27 @@ class RerunSink:
                 ).partition(counts),
             )
 
-    def _boxes_columns(self, per_step: list[tuple[Any, ...]]) -> rr.ComponentColumnList:
-        """Oriented-box strips of many road users over many steps, partitioned per step."""
+    def _bodies(self, per_step: list[tuple[Any, ...]]) -> _Bodies:
+        """Many road users over many steps as one array (one Python pass over them)."""
         scene = self._scene
         assert scene is not None
-        counts = [len(users) for users in per_step]
-        users = [u for step_users in per_step for u in step_users]
-        if not users:
-            empty = np.zeros((0, 5, 2), dtype=np.float32)
-            return rr.LineStrips2D.columns(strips=_strips(empty)).partition(counts)
-        n = len(users)
         widths = scene.widths_m
-        boxes = oriented_boxes(
-            np.fromiter((u.x_m for u in users), np.float64, n),
-            np.fromiter((u.y_m for u in users), np.float64, n),
-            np.fromiter((u.angle_deg for u in users), np.float64, n),
-            np.fromiter((u.length_m for u in users), np.float64, n),
-            np.fromiter((widths.get(u.stream_id, u.length_m) for u in users), np.float64, n),
-            np.fromiter((u.kind is RoadUserKind.VEHICLE for u in users), np.float64, n),
-        )
-        return rr.LineStrips2D.columns(strips=_strips(boxes)).partition(counts)
+        vehicle = RoadUserKind.VEHICLE
+        counts = np.fromiter((len(users) for users in per_step), np.int64, len(per_step))
+        rows = [
+            (
+                u.x_m,
+                u.y_m,
+                u.angle_deg,
+                u.length_m,
+                widths.get(u.stream_id, u.length_m),
+                u.kind is vehicle,
+            )
+            for users in per_step
+            for u in users
+        ]
+        values = np.array(rows, dtype=np.float64).reshape(-1, 6)
+        return _Bodies(values, counts)
 
     def _scalars(self, path: str, index: list[rr.TimeColumn], values: np.ndarray) -> None:
         """A time series column (one or several series); steps with a NaN are left out."""
@@ -720,15 +723,32 @@ class RerunSink:
             )
 
 
-def _nearest(buf: list[StepRecord], ex: np.ndarray, ey: np.ndarray) -> np.ndarray:
+@dataclass(frozen=True, slots=True)
+class _Bodies:
+    """Road users of consecutive steps: ``values`` columns x, y, heading, length,
+    width, is-vehicle (one row per user), ``counts`` users per step."""
+
+    values: np.ndarray
+    counts: np.ndarray
+
+
+def _boxes_columns(bodies: _Bodies) -> rr.ComponentColumnList:
+    """Oriented-box strips of many road users over many steps, partitioned per step."""
+    v = bodies.values
+    if not len(v):
+        empty = np.zeros((0, 5, 2), dtype=np.float32)
+        return rr.LineStrips2D.columns(strips=_strips(empty)).partition(bodies.counts)
+    boxes = oriented_boxes(v[:, 0], v[:, 1], v[:, 2], v[:, 3], v[:, 4], v[:, 5])
+    return rr.LineStrips2D.columns(strips=_strips(boxes)).partition(bodies.counts)
+
+
+def _nearest(others: _Bodies, ex: np.ndarray, ey: np.ndarray) -> np.ndarray:
     """Per step, the distance from the ego to the nearest other road user (NaN: none)."""
-    counts = np.fromiter((len(s.snapshot.others) for s in buf), np.int64, len(buf))
-    total = int(counts.sum())
-    out = np.full(len(buf), np.nan)
-    if total == 0:
+    counts = others.counts
+    out = np.full(len(counts), np.nan)
+    if not len(others.values):
         return out
-    ox = np.fromiter((u.x_m for s in buf for u in s.snapshot.others), np.float64, total)
-    oy = np.fromiter((u.y_m for s in buf for u in s.snapshot.others), np.float64, total)
+    ox, oy = others.values[:, 0], others.values[:, 1]
     d = np.hypot(ox - np.repeat(ex, counts), oy - np.repeat(ey, counts))
     seen = counts > 0
     # Empty steps have no elements, so each start's segment is that step's users.
