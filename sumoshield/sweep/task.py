@@ -34,6 +34,11 @@ RESULT_FIELDS: Final[tuple[str, ...]] = (
     "wall_s",
     "shield_decide_us_mean",
     "road_users_mean",
+    "arrived",
+    "waited_s",
+    "beyond_bound_steps",
+    "unsound",
+    "assumptions",
     "collision_records",
 )
 """The run's JSON fields that are not grid coordinates (those come from the point)."""
