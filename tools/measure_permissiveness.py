@@ -30,12 +30,18 @@ _CACHE: ShieldCache | None = None
 """This worker's shield cache (loaded and checked shields are reused between its runs)."""
 
 
-def one(job: tuple[str, float, int | None, int, str, str, str, str | None]) -> dict[str, Any]:
+def one(
+    job: tuple[str, float, int | None, int, str, str, str, str | None, float | None],
+) -> dict[str, Any]:
     global _CACHE
     _CACHE = _CACHE or ShieldCache()
-    name, density, delay, seed, mode, info, others, shield = job
+    name, density, delay, seed, mode, info, others, shield, pos = job
     sc = load_scenario(name)
-    sc = replace(sc, flows=tuple(replace(f, per_h=density) for f in sc.flows))
+    flows = tuple(
+        replace(f, per_h=density, depart_pos_m=f.depart_pos_m if pos is None else pos)
+        for f in sc.flows
+    )
+    sc = replace(sc, flows=flows)
     sc = sc.with_overrides(delay=delay or 0, seed=seed)
     r = run(
         RunConfig(
@@ -76,20 +82,31 @@ def main() -> None:
     parser.add_argument("--sumo-driver", action="store_true")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--shield", default=None, help="shield spec (default: the scenario's)")
+    parser.add_argument(
+        "--depart-pos",
+        type=float,
+        default=None,
+        help="every flow's depart_pos_m (m on its first edge)",
+    )
     args = parser.parse_args()
     jobs = []
+    pos = args.depart_pos
     for name in args.scenario:
         densities = args.density or [load_scenario(name).flows[0].per_h]
         for density in densities:
             for seed in args.seeds:
                 base = (name, density)
                 if args.sumo_driver:
-                    jobs.append((*base, None, seed, "sumo", args.info_model, args.others, None))
+                    jobs.append(
+                        (*base, None, seed, "sumo", args.info_model, args.others, None, pos)
+                    )
                 if args.unshielded:
-                    jobs.append((*base, None, seed, "reckless", args.info_model, args.others, None))
+                    jobs.append(
+                        (*base, None, seed, "reckless", args.info_model, args.others, None, pos)
+                    )
                 for k in args.delays:
                     jobs.append(
-                        (*base, k, seed, "shield", args.info_model, args.others, args.shield)
+                        (*base, k, seed, "shield", args.info_model, args.others, args.shield, pos)
                     )
     start = time.perf_counter()
     rows: dict[Any, list[dict[str, Any]]] = {}
