@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.scenario import load_scenario
@@ -39,12 +40,14 @@ def main() -> None:
     args = parser.parse_args()
     base = load_scenario(args.scenario)
     model, others = InfoModel(args.info_model), OthersMode(args.others)
-    run(RunConfig(base, info_model=model), quiet=True)  # load (or synthesise) the shield once
+    # One cache for all runs, as a sweep worker has: the shield is loaded and checked once.
+    cache = ShieldCache()
+    run(RunConfig(base, info_model=model), quiet=True, cache=cache)
     shielded, bare_s, per_step, per_user = [], [], [], []
     for seed in range(args.seeds):
         sc = base.with_overrides(seed=seed)
         start = time.perf_counter()
-        r = run(RunConfig(sc, info_model=model, others=others), quiet=True)
+        r = run(RunConfig(sc, info_model=model, others=others), quiet=True, cache=cache)
         shielded.append(time.perf_counter() - start)
         # SUMO steps the run made: waiting for the ego, then its decision steps.
         sumo_steps = round((sc.ego.depart_s + r.steps * sc.decision_period_s) / sc.step_length_s)
