@@ -234,8 +234,13 @@ def bind_shield(
         k,
         bound,
         horizon,
-        tuple(sorted(spec.assumptions.items())),
+        tuple(sorted((k, v) for k, v in spec.assumptions.items() if k in _kinds_named(kinds))),
     )
+
+
+def _kinds_named(kinds: set[RoadUserKind]) -> set[str]:
+    """The ``[assumptions]`` keys about the scenario's kinds of road user."""
+    return {"vehicles" if k is RoadUserKind.VEHICLE else "pedestrians" for k in kinds}
 
 
 def _kind_shield(
