@@ -114,5 +114,5 @@ def _pedestrian_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
             continue
         # Anywhere across the sidewalk's width: take the nearest point to the region.
         nearest = max(0.0, centre - lane.getWidth() / 2)
-        cells.add(int(axis.cell(np.array(nearest))))
+        cells.add(axis.cells_of(nearest)[0])  # the nearest cell its smooth coordinate may be in
     return edge, cells
