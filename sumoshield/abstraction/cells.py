@@ -49,6 +49,11 @@ class KindShield:
         return self.game.n_other_states + 1
 
     @cached_property
+    def inserted_cells(self) -> IntArray:
+        """:attr:`Phantoms.inserted` as an array (queried every step)."""
+        return np.array(self.phantoms.inserted, dtype=np.int64)
+
+    @cached_property
     def passed(self) -> int:
         """The other part's passed state: no longer a threat."""
         return self.game.n_other_states

@@ -148,7 +148,7 @@ class TrafficShield:
             # steps ago, at an insertion cell (phantoms at the range's edge need only
             # age `age`: see sumoshield.abstraction.phantoms).
             if ks.phantoms.inserted:
-                inserted = np.array(ks.phantoms.inserted, dtype=np.int64)
+                inserted = ks.inserted_cells
                 queries.extend((ks, j, inserted) for j in range(min(age, limit) + 1))
         for ks, delay, other in queries:
             state, hist = self._knowledge(ks, delay)
