@@ -266,41 +266,13 @@ def _read_net(path: Path) -> Any:
 
 
 def route_path(net: Any, edges: tuple[str, ...], vclass: str = "passenger") -> LanePath:
-    """Chain the lanes a vehicle of ``vclass`` drives along ``edges``.
+    """The chain of lanes a vehicle of ``vclass`` drives along ``edges`` when it keeps to
+    the first lane that allows it and takes the first connection (the ego: lane changes off).
 
     Raises:
-        ConfigError: If an edge is unknown, has no lane for ``vclass``, or two
-            consecutive edges are not connected.
+        ConfigError: As :func:`route_chains`.
     """
-    lanes: list[Any] = []
-    try:
-        edge_objs = [net.getEdge(e) for e in edges]
-    except KeyError as err:
-        raise ConfigError(f"Route {list(edges)} names an unknown edge {err}.") from None
-    current = _lane_for(edge_objs[0], vclass)
-    lanes.append(current)
-    for nxt in edge_objs[1:]:
-        conns = [c for c in current.getEdge().getConnections(nxt) if c.getFromLane() is current]
-        if not conns:
-            raise ConfigError(
-                f"Route {list(edges)}: no connection from {current.getID()} to {nxt.getID()}."
-            )
-        via_id = conns[0].getViaLaneID()
-        while via_id:
-            via = net.getLane(via_id)
-            lanes.append(via)
-            outs = via.getOutgoing()
-            via_id = outs[0].getViaLaneID() if outs else ""
-        current = conns[0].getToLane()
-        lanes.append(current)
-    offsets = np.concatenate([[0.0], np.cumsum([lane.getLength() for lane in lanes])])
-    return LanePath(
-        lane_ids=tuple(lane.getID() for lane in lanes),
-        offsets_m=tuple(float(o) for o in offsets[:-1]),
-        lengths_m=tuple(float(lane.getLength()) for lane in lanes),
-        widths_m=tuple(float(lane.getWidth()) for lane in lanes),
-        shapes=tuple(tuple((float(x), float(y)) for x, y in lane.getShape()) for lane in lanes),
-    )
+    return route_chains(net, edges, vclass)[0]
 
 
 MAX_CHAINS: Final[int] = 256
@@ -361,13 +333,6 @@ def _lane_path(lanes: list[Any]) -> LanePath:
         widths_m=tuple(float(lane.getWidth()) for lane in lanes),
         shapes=tuple(tuple((float(x), float(y)) for x, y in lane.getShape()) for lane in lanes),
     )
-
-
-def _lane_for(edge: Any, vclass: str) -> Any:
-    for lane in edge.getLanes():
-        if lane.allows(vclass):
-            return lane
-    raise ConfigError(f"Edge {edge.getID()} has no lane for vehicle class {vclass!r}.")
 
 
 def _distances(points: FloatArray, polyline: FloatArray) -> FloatArray:
