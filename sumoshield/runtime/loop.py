@@ -27,7 +27,7 @@ from sumoshield.runtime.delay import DelayedObservation, DelayInjector, history_
 from sumoshield.runtime.traffic import TrafficShield, Verdict
 from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario
 from sumoshield.sim.session import OthersMode, Simulator, SumoSession
-from sumoshield.sim.snapshot import CollisionRecord, Snapshot
+from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
 
 EGO_ID = "ego"
 
@@ -164,6 +164,19 @@ def check_shield_delay(shield_delay: int) -> None:
         )
 
 
+def fail_safe_acceleration(ego: RoadUser, scenario: Scenario) -> float:
+    """What the ego does when no action is allowed (an empty set, or knowing nothing).
+
+    Before its conflict zone it brakes as hard as it can, to stop outside it.
+    Inside the zone it accelerates out: stopping there leaves it in the way of
+    every crossing road user until it moves again (measured: drop-mode runs
+    beyond the loss bound parked the ego in the zone, and it was hit).
+    """
+    if ego.in_zone:
+        return scenario.ego.accel_mps2
+    return -scenario.ego.emergency_decel_mps2
+
+
 def bind(config: RunConfig, cache: ShieldCache, quiet: bool = False) -> BoundShield | None:
     """The shield of a run (None for an unshielded one, or SUMO's driver)."""
     if not config.shielded or config.ego_driver is EgoDriver.SUMO:
@@ -292,7 +305,7 @@ def drive(
                 empty += verdict.empty
             stale += view is not None and view.age > k
         # actuate (SUMO's driver needs no command)
-        a = accel[applied] if applied >= 0 else -sc.ego.emergency_decel_mps2
+        a = accel[applied] if applied >= 0 else fail_safe_acceleration(snap.ego, sc)
         if not by_sumo:
             sim.set_ego_speed_profile(a)
         step_collisions: list[CollisionRecord] = []

@@ -16,8 +16,10 @@ that may exist but are not in the view are covered by *phantoms*:
   phantoms at insertion positions at every age ``0..a``
   (:mod:`sumoshield.abstraction.phantoms`).
 
-An empty intersection is an event: it is counted and the ego brakes as hard as
-it can. A shield never allows everything by default.
+An empty intersection is an event: it is counted, and the ego brakes as hard as it
+can before its zone, or accelerates out of it once inside
+(:func:`sumoshield.runtime.loop.fail_safe_acceleration`). A shield never allows
+everything by default.
 
 Information models:
 
@@ -49,7 +51,7 @@ class Verdict:
     """The shield's verdict at one decision step."""
 
     proposed: int
-    action: int  # -1: empty allowed set, brake as hard as possible
+    action: int  # -1: empty allowed set (the loop's fail-safe acceleration)
     allowed: int
     scores: tuple[float, ...] | None
     stale: int

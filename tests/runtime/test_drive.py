@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from sumoshield.runtime.loop import NullSink, RunConfig, drive
+import dataclasses
+
+from sumoshield.runtime.loop import NullSink, RunConfig, drive, fail_safe_acceleration
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
 from sumoshield.sim.session import FakeSession, scripted_snapshots
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
@@ -38,3 +40,11 @@ def test_unshielded_loop_counts_steps_and_collisions_once() -> None:
     assert clean.arrived and clean.ego_travel_time_s == 6.0 and clean.collisions == 0
     # The reckless agent accelerates towards its target speed.
     assert sim.accelerations[0] == (0.0, scenario.ego.accel_mps2)
+
+
+def test_with_nothing_allowed_the_ego_stops_before_its_zone_and_leaves_it_inside() -> None:
+    scenario = load_scenario("intersection")
+    before = _user("ego", 0.0)  # 50 m before its zone
+    inside = dataclasses.replace(before, dist_to_zone_m=-3.0)
+    assert fail_safe_acceleration(before, scenario) == -scenario.ego.emergency_decel_mps2
+    assert fail_safe_acceleration(inside, scenario) == scenario.ego.accel_mps2
