@@ -33,6 +33,8 @@ import time
 import urllib.request
 from pathlib import Path
 
+from sumoshield.record.view import web_command, web_url
+
 
 def free_port() -> int:
     with socket.socket() as s:
@@ -132,19 +134,7 @@ def screenshot(
     save a PNG; returns the URL."""
     web_port, grpc_port, devtools_port = free_port(), free_port(), free_port()
     viewer = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "rerun",
-            "--web-viewer",
-            "--bind",
-            "127.0.0.1",
-            "--web-viewer-port",
-            str(web_port),
-            "--port",
-            str(grpc_port),
-            *([] if recording is None else [str(recording)]),
-        ],
+        web_command(recording, web_port, grpc_port),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         env={**os.environ, "RERUN_STRICT": "0"},
@@ -154,8 +144,7 @@ def screenshot(
     try:
         wait_for_port(web_port, 60)
         wait_for_port(grpc_port, 60)
-        proxy = f"rerun%2Bhttp://127.0.0.1:{grpc_port}/proxy"
-        url = f"http://127.0.0.1:{web_port}/?url={proxy}"
+        url = web_url(web_port, grpc_port)
         browser = subprocess.Popen(
             [
                 chromium,

@@ -32,8 +32,11 @@ def web_url(web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT) -> str:
     return f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{grpc_port}/proxy"
 
 
-def web_command(path: Path) -> list[str]:
-    """rerun's web viewer serving ``path``, bound to 127.0.0.1 only (never 0.0.0.0)."""
+def web_command(
+    path: Path | None, web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT
+) -> list[str]:
+    """rerun's web viewer serving ``path`` (or waiting for a live stream if None),
+    bound to 127.0.0.1 only (never 0.0.0.0)."""
     return [
         sys.executable,
         "-m",
@@ -42,10 +45,10 @@ def web_command(path: Path) -> list[str]:
         "--bind",
         "127.0.0.1",
         "--web-viewer-port",
-        str(WEB_PORT),
+        str(web_port),
         "--port",
-        str(GRPC_PORT),
-        str(path),
+        str(grpc_port),
+        *([] if path is None else [str(path)]),
     ]
 
 
