@@ -52,7 +52,11 @@ from sumoshield.games.longitudinal import (
     VehicleAxis,
     longitudinal_game,
 )
-from sumoshield.sim.geometry import ConflictGeometry, pedestrian_distance
+from sumoshield.sim.geometry import (
+    ConflictGeometry,
+    nearest_crossing_distance,
+    pedestrian_distance,
+)
 from sumoshield.sim.scenario import RoadUserKind, Scenario
 from sumoshield.sim.snapshot import RoadUser
 
@@ -239,15 +243,7 @@ class SumoGame:
         assert axis is not None
         if axis.route_following and self.walked_past(user):
             return axis.n_states
-        q = math.inf
-        for crossing in self.geometry.crossings:
-            dx, dy = user.x_m - crossing.origin[0], user.y_m - crossing.origin[1]
-            ax, ay = crossing.axis
-            along, across = dx * ax + dy * ay, -dx * ay + dy * ax
-            lo = crossing.pedestrian_zone.entry_m - user.length_m / 2
-            hi = crossing.pedestrian_zone.exit_m + user.length_m / 2
-            half = crossing.width_m / 2 + user.length_m / 2
-            q = min(q, math.hypot(max(lo - along, along - hi, 0.0), max(abs(across) - half, 0.0)))
+        q = nearest_crossing_distance(self.geometry.crossings, user.length_m, user.x_m, user.y_m)
         # The nearest cell the smooth coordinate may be in: the tables are monotone
         # in it (a farther pedestrian allows at least as much; tested), so it
         # stands for every cell of [q - J, q + J].

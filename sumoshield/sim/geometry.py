@@ -628,6 +628,18 @@ def pedestrian_distance(
 def nearest_crossing_distance(
     crossings: tuple[CrossingConflict, ...], size_m: float, x_m: float, y_m: float
 ) -> float:
-    """A pedestrian's planar distance to the nearest conflict region of several crossings."""
-    x, y = np.array([x_m]), np.array([y_m])
-    return min(float(pedestrian_distance(c, c.width_m, size_m, x, y)[0]) for c in crossings)
+    """A pedestrian's planar distance to the nearest conflict region of several crossings.
+
+    Scalar maths (a few dozen pedestrians per step, where numpy's per-call cost
+    dominates); :func:`pedestrian_distance` is the same for arrays.
+    """
+    q = math.inf
+    for c in crossings:
+        dx, dy = x_m - c.origin[0], y_m - c.origin[1]
+        ax, ay = c.axis
+        along, across = dx * ax + dy * ay, -dx * ay + dy * ax
+        lo = c.pedestrian_zone.entry_m - size_m / 2
+        hi = c.pedestrian_zone.exit_m + size_m / 2
+        half = c.width_m / 2 + size_m / 2
+        q = min(q, math.hypot(max(lo - along, along - hi, 0.0), max(abs(across) - half, 0.0)))
+    return q
