@@ -16,9 +16,9 @@ from pathlib import Path
 from typing import NoReturn
 
 from sumoshield import inputs
+from sumoshield.data import SHIELDS_DIR
 from sumoshield.errors import ConfigError, SumoShieldError
 from sumoshield.games.solve import DelayedStrategy, InfoModel
-from sumoshield.games.spec import SHIELDS_DIR
 from sumoshield.shield.artifact import (
     ShieldArtifact,
     cache_dir,

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from sumoshield.cli import main
+from sumoshield.data import DATA_DIR
 from tests.conftest import REPO, run_cli
 
 
@@ -36,7 +37,7 @@ def test_bad_spec_is_one_line_and_exit_2(tmp_path: Path) -> None:
 
 
 def test_memory_budget_refuses_before_allocating(capsys: pytest.CaptureFixture[str]) -> None:
-    spec = str(REPO / "shields" / "paper-intersection.toml")
+    spec = str(DATA_DIR / "shields" / "paper-intersection.toml")
     code = main(["synth", spec, "--delay", "8", "--max-memory", "1"])
     assert code == 2
     err = capsys.readouterr().err
@@ -94,7 +95,7 @@ def test_cache_that_is_a_file_fails_before_synthesis(
         raise AssertionError("synthesised although the result could not be stored")
 
     monkeypatch.setattr("sumoshield.cli.synthesize", never)
-    assert main(["synth", str(REPO / "shields" / "paper-gridworld.toml"), "--delay", "0"]) == 2
+    assert main(["synth", str(DATA_DIR / "shields" / "paper-gridworld.toml"), "--delay", "0"]) == 2
     assert "shield cache folder (SUMOSHIELD_CACHE)" in _one_line(capsys)
 
 
@@ -110,7 +111,7 @@ def test_verify_passes_a_synthesised_and_refuses_a_forged_shield(
         main(
             [
                 "synth",
-                str(REPO / "shields/paper-gridworld.toml"),
+                str(DATA_DIR / "shields/paper-gridworld.toml"),
                 "--delay",
                 "1",
                 "--out",
@@ -132,5 +133,7 @@ def test_verify_passes_a_synthesised_and_refuses_a_forged_shield(
     assert _one_line(capsys).startswith(
         f"sumoshield: error: Shield artifact {forged} is not a certificate: at delay 1, "
     )
-    assert main(["verify", str(good), "--spec", str(REPO / "shields/paper-crosswalk.toml")]) == 2
+    assert (
+        main(["verify", str(good), "--spec", str(DATA_DIR / "shields/paper-crosswalk.toml")]) == 2
+    )
     assert "is a shield for game 'paper-gridworld', but spec" in _one_line(capsys)

@@ -34,6 +34,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from sumoshield.cli import main
+from sumoshield.data import DATA_DIR
 from sumoshield.errors import SumoShieldError
 from sumoshield.games.spec import load_spec
 from sumoshield.shield.artifact import load_artifact, save_artifact
@@ -41,11 +42,12 @@ from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import synthesize
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sweep.config import load_sweep
-from tests.conftest import REPO
 
-SCENARIOS = sorted(p for p in (REPO / "scenarios").glob("*.toml") if not p.stem.startswith("sweep"))
-SWEEPS = sorted((REPO / "scenarios").glob("sweep-*.toml"))
-SPECS = sorted((REPO / "shields").glob("*.toml"))
+SCENARIOS = sorted(
+    p for p in (DATA_DIR / "scenarios").glob("*.toml") if not p.stem.startswith("sweep")
+)
+SWEEPS = sorted((DATA_DIR / "scenarios").glob("sweep-*.toml"))
+SPECS = sorted((DATA_DIR / "shields").glob("*.toml"))
 
 FAST = settings(
     max_examples=60,
@@ -221,7 +223,7 @@ def sandbox(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def small_artifact(sandbox: Path) -> Path:
     """A real artifact (the gridworld at delay 0) for the artifact loaders and ``verify``."""
-    spec = load_spec(REPO / "shields" / "paper-gridworld.toml")
+    spec = load_spec(DATA_DIR / "shields" / "paper-gridworld.toml")
     return save_artifact(synthesize(spec, 0)[0], sandbox / "grid-k0.npz")
 
 
@@ -461,7 +463,7 @@ def _cli_property(sandbox: Path, argv: list[str]) -> None:
 def cli_sandbox(sandbox: Path, small_artifact: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     monkeypatch.chdir(sandbox)
     monkeypatch.setenv("SUMOSHIELD_CACHE", str(sandbox / "cache"))
-    grid_spec = load_spec(REPO / "shields" / "paper-gridworld.toml")
+    grid_spec = load_spec(DATA_DIR / "shields" / "paper-gridworld.toml")
     stand_in = synthesize(grid_spec, 0)
 
     def fake_synthesize(*args: object, **kwargs: object) -> object:

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import pandas as pd  # type: ignore[import-untyped]
 
+from sumoshield.data import DATA_DIR
 from sumoshield.sweep.backends import Backend, DaskBackend, LocalBackend
 from sumoshield.sweep.config import GridPoint, load_sweep
 from sumoshield.sweep.driver import SweepOutcome, build_tasks, prepare_shields, run_sweep
@@ -54,7 +55,7 @@ def _comparable(rows: pd.DataFrame) -> pd.DataFrame:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print what it measured."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    default = REPO / "scenarios" / "sweep-delay-density-ego-exact.toml"
+    default = DATA_DIR / "scenarios" / "sweep-delay-density-ego-exact.toml"
     parser.add_argument("sweep", nargs="?", default=str(default))
     parser.add_argument("--subset", type=int, help="run only N grid points (every k-th)")
     parser.add_argument("--workers", default="1,2", help="local worker counts (default 1,2)")

@@ -27,6 +27,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from sumoshield.data import LAYOUTS_DIR
+
 REPO = Path(__file__).resolve().parents[1]
 
 PAPER_TABLE1 = {"paper-intersection": [1.5, 13, 48, 167], "paper-crosswalk": [0.8, 9, 34, 119]}
@@ -109,7 +111,7 @@ def gridworld_series() -> None:
     from sumoshield.games.solve import FullStateSolver
 
     start = time.perf_counter()
-    game = gridworld(Layout.load(REPO / "shields" / "layouts" / "park2.txt")).game
+    game = gridworld(Layout.load(LAYOUTS_DIR / "park2.txt")).game
     build_s = time.perf_counter() - start
     strategies = list(FullStateSolver(game).solve(GRID_CONTROL_MAX_DELAY))
     step = [s.seconds for s in strategies]

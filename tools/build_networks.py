@@ -20,7 +20,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from sumoshield.sim.files import NETWORK_NAMES, REPO_ROOT, network_path, network_sources
+from sumoshield.data import NETWORKS_DIR
+from sumoshield.sim.files import NETWORK_NAMES, network_path, network_sources
 
 NETCONVERT_OPTIONS: tuple[str, ...] = (
     "--no-turnarounds",
@@ -50,9 +51,9 @@ def build(name: str, out: Path) -> None:
     """Build network ``name`` into ``out`` with the header comment stripped."""
     cmd = [netconvert_binary()]
     for option, path in network_sources(name).items():
-        cmd += [f"--{option}", str(path.relative_to(REPO_ROOT))]
+        cmd += [f"--{option}", str(path.relative_to(NETWORKS_DIR))]
     cmd += [*NETCONVERT_OPTIONS, "--output-file", str(out)]
-    subprocess.run(cmd, cwd=REPO_ROOT, check=True, capture_output=True, text=True)
+    subprocess.run(cmd, cwd=NETWORKS_DIR, check=True, capture_output=True, text=True)
     text = out.read_text(encoding="utf-8")
     out.write_text(_HEADER.sub("", text, count=1), encoding="utf-8")
 

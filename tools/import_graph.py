@@ -29,6 +29,23 @@ def package_of(module: str) -> str | None:
     return parts[1] if len(parts) > 1 else "sumoshield"
 
 
+def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
+    """Every node but those under ``if TYPE_CHECKING:`` (imports for annotations only)."""
+    found: list[ast.AST] = []
+    todo: list[ast.AST] = [tree]
+    while todo:
+        node = todo.pop()
+        found.append(node)
+        if isinstance(node, ast.If) and ast.unparse(node.test) in (
+            "TYPE_CHECKING",
+            "typing.TYPE_CHECKING",
+        ):
+            todo.extend(node.orelse)
+            continue
+        todo.extend(ast.iter_child_nodes(node))
+    return found
+
+
 def module_imports() -> dict[str, set[str]]:
     """Every sumoshield module and the sumoshield modules it imports."""
     paths = sorted(PACKAGE.rglob("*.py"))
@@ -39,7 +56,7 @@ def module_imports() -> dict[str, set[str]]:
     out: dict[str, set[str]] = {}
     for src, path in names.items():
         found = out.setdefault(src, set())
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        for node in _runtime_nodes(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Import):
                 found.update(a.name for a in node.names if a.name.startswith("sumoshield."))
             elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:

@@ -21,9 +21,9 @@ import dataclasses
 import numpy as np
 
 from sumoshield.abstraction.kinds import load_any_spec, scenario_game
+from sumoshield.data import DATA_DIR
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from tests.conftest import REPO
 
 
 def needed_displacement(t: np.ndarray, q: np.ndarray, u: float) -> float:
@@ -42,7 +42,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=50)
     parser.add_argument("--first-seed", type=int, default=0)
     args = parser.parse_args()
-    spec = load_any_spec(REPO / "shields" / "sumo-crosswalk.toml")
+    spec = load_any_spec(DATA_DIR / "shields" / "sumo-crosswalk.toml")
     for mode in (OthersMode.SUMO, OthersMode.STRESS):
         worst = {1.0: 0.0, 1.25: 0.0}
         back = 0.0

@@ -14,16 +14,16 @@ import argparse
 import dataclasses
 
 from sumoshield.abstraction.kinds import load_any_spec, scenario_game
+from sumoshield.data import DATA_DIR
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from tests.conftest import REPO
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=100)
     args = parser.parse_args()
-    spec = load_any_spec(REPO / "shields" / "sumo-crosswalk.toml")
+    spec = load_any_spec(DATA_DIR / "shields" / "sumo-crosswalk.toml")
     for mode in (OthersMode.SUMO, OthersMode.STRESS):
         approach = retreat = 0.0
         samples = 0

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from sumoshield.abstraction.binding import ShieldCache
+from sumoshield.data import DATA_DIR
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.scenario import load_scenario
@@ -30,8 +31,8 @@ from sumoshield.sim.scenario import load_scenario
 REPO = Path(__file__).resolve().parents[1]
 DENSITIES = {"intersection": (450.0, 900.0), "crosswalk": (150.0, 450.0)}
 REFERENCE = {
-    "intersection": REPO / "shields" / "paper-intersection.toml",
-    "crosswalk": REPO / "shields" / "paper-crosswalk.toml",
+    "intersection": DATA_DIR / "shields" / "paper-intersection.toml",
+    "crosswalk": DATA_DIR / "shields" / "paper-crosswalk.toml",
 }
 
 

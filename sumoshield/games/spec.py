@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from sumoshield.data import LAYOUTS_DIR, locate
 from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import Game, GameSize
@@ -49,10 +50,6 @@ from sumoshield.games.paper import (
 from sumoshield.games.paper import gridworld as build_gridworld
 from sumoshield.games.solve import InfoModel
 from sumoshield.inputs import read_text, read_toml
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
-SHIELDS_DIR = REPO_ROOT / "shields"
-LAYOUTS_DIR = SHIELDS_DIR / "layouts"
 
 
 class Heuristic(enum.StrEnum):
@@ -251,12 +248,13 @@ def load_spec(path: Path, kinds: Mapping[str, GameKind] = KINDS) -> ShieldSpec:
     """Read and validate a shield spec.
 
     Args:
-        path: The spec's TOML file.
+        path: The spec's TOML file, or a bundled spec's name or path (see
+            :func:`sumoshield.data.locate`).
         kinds: The game kinds it may name: the paper's games by default; the
             SUMO abstraction (:func:`sumoshield.abstraction.kinds.load_any_spec`)
             adds its own, so that this core module knows nothing of SUMO.
     """
-    path = Path(path)
+    path = locate(path, "shields")
     raw = read_toml(path, "Shield spec")
     _check_keys(path, raw, {"game", "description", "shield", "parameters", "assumptions"}, "")
     game = raw.get("game")

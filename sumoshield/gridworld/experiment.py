@@ -38,9 +38,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sumoshield.data import LAYOUTS_DIR, SHIELDS_DIR
 from sumoshield.games.game import BoolArray, IntArray
 from sumoshield.games.paper import Gridworld, Layout, gridworld
-from sumoshield.games.spec import LAYOUTS_DIR, SHIELDS_DIR, load_spec
+from sumoshield.games.spec import load_spec
 from sumoshield.gridworld.correction import Correction, DelayedShields, history_index
 from sumoshield.gridworld.policy import FloatArray, KidPolicy, RobotPolicy, draw, free_cells
 from sumoshield.shield.synth import SynthesisReport, synthesize

@@ -18,7 +18,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from sumoshield import __version__
+from sumoshield._version import __version__
 from sumoshield.abstraction.binding import BoundShield, ShieldCache, bind_shield
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sumoshield import __version__
+from sumoshield._version import __version__
 from sumoshield.errors import ConfigError, MemoryBudgetError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import GameSize

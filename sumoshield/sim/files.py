@@ -1,7 +1,8 @@
 """Every bundled file of the SUMO layer, named in one place.
 
-Paths are resolved relative to the repository root, so the package works from a
-checkout without any environment variable. Nothing is read at import time.
+The files live in the package (:mod:`sumoshield.data`, found through
+importlib.resources), so an installed wheel works without a checkout. Nothing is
+read at import time.
 """
 
 from __future__ import annotations
@@ -9,11 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Final
 
-REPO_ROOT: Final[Path] = Path(__file__).resolve().parents[2]
-"""The repository root (the folder holding ``pyproject.toml``)."""
-
-NETWORKS_DIR: Final[Path] = REPO_ROOT / "networks"
-SCENARIOS_DIR: Final[Path] = REPO_ROOT / "scenarios"
+from sumoshield.data import NETWORKS_DIR, SCENARIOS_DIR
 
 NETWORK_NAMES: Final[tuple[str, ...]] = ("intersection", "crosswalk")
 """The bundled networks; each lives in ``networks/<name>/<name>.net.xml``."""

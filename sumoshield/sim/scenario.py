@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Final, NoReturn, TypeVar
 
+from sumoshield.data import locate
 from sumoshield.errors import ConfigError
 from sumoshield.inputs import read_toml
 from sumoshield.sim import files
@@ -234,15 +235,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
     Args:
         name_or_path: A bundled scenario name (see :data:`files.SCENARIO_NAMES`)
-            or the path of a TOML file.
+            or the path of a TOML file (see :func:`sumoshield.data.locate`).
 
     Raises:
         ConfigError: On any invalid content, or if the file does not exist.
     """
-    if isinstance(name_or_path, str) and name_or_path in files.SCENARIO_NAMES:
-        path = files.scenario_path(name_or_path)
-    else:
-        path = Path(name_or_path)
+    path = locate(name_or_path, "scenarios")
     scenario = parse_scenario(read_toml(path, "Scenario file"), path)
     what = f"Network file (the 'network' of scenario {path.name})"
     check_against_network(scenario, read_network(scenario.network, what))
@@ -253,7 +251,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     """Validate an already parsed TOML document (see :func:`load_scenario`)."""
     label = f"scenario {source.name}"
     top = _Table(label, "", raw)
-    network = _resolve_network(label, top.get_str("network"))
+    network = _resolve_network(label, source.parent, top.get_str("network"))
     step = top.get_float("step_length_s", 0.001, 1.0, default=0.1)
     period = top.get_float("decision_period_s", 0.001, 10.0, default=0.5)
     ratio = period / step
@@ -271,7 +269,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         "max_consecutive_losses", 0, MAX_DELAY_STEPS, default=DEFAULT_MAX_CONSECUTIVE_LOSSES
     )
     shield_raw = top.get_str("shield", default="")
-    shield = (files.REPO_ROOT / shield_raw) if shield_raw else None
+    shield = _resolve_shield(source.parent, shield_raw) if shield_raw else None
     sensing = top.get_float("sensing_range_m", 1.0, 10000.0, default=DEFAULT_SENSING_RANGE_M)
     ego = _parse_ego(label, top.get_table("ego"))
     flows_raw = top.get_array_of_tables("flows")
@@ -369,13 +367,20 @@ def check_against_network(scenario: Scenario, net: NetworkFacts) -> None:
         check_pos(f"flows[{i}].arrival_pos_m", f.arrival_pos_m, f.route[-1])
 
 
-def _resolve_network(label: str, value: str) -> Path:
-    path = files.network_path(value) if value in files.NETWORK_NAMES else files.REPO_ROOT / value
+def _resolve_shield(folder: Path, value: str) -> Path:
+    """The spec a scenario's ``shield`` names: relative to the scenario's folder, or
+    else a bundled spec (``shields/sumo-intersection.toml``; see :func:`locate`)."""
+    here = folder / value
+    return (here if here.exists() else locate(value, "shields")).resolve()
+
+
+def _resolve_network(label: str, folder: Path, value: str) -> Path:
+    path = files.network_path(value) if value in files.NETWORK_NAMES else folder / value
     if not path.is_file():
         raise ConfigError(
             f"The 'network' parameter of {label} must be a bundled network "
             f"({', '.join(files.NETWORK_NAMES)}) or an existing .net.xml path relative "
-            f"to the repository. Got {value!r} instead."
+            f"to the scenario's folder. Got {value!r} instead."
         )
     return path
 

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
+from sumoshield.data import locate
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.inputs import read_toml
@@ -204,11 +205,13 @@ def load_sweep(path: str | Path) -> SweepConfig:
 
     Scenario paths are resolved against the sweep file's folder, then the
     working directory; bundled names (``intersection``, ``crosswalk``) need no path.
+    ``path`` may name a bundled sweep (``sweep-smoke``; see
+    :func:`sumoshield.data.locate`).
 
     Raises:
         ConfigError: On any invalid content, or if the file does not exist.
     """
-    path = Path(path)
+    path = locate(path, "scenarios")
     return parse_sweep(read_toml(path, "Sweep file"), path)
 
 

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from itertools import pairwise, product
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from sumoshield.data import LAYOUTS_DIR
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import Game
 from sumoshield.games.paper import Layout, car_factored, car_game, gridworld, pedestrian_game
@@ -17,7 +17,7 @@ from sumoshield.games.solve import DelayedStrategy, solve_ego_exact, solve_full_
 from tests.games import bruteforce
 from tests.games.strategies import factored_games, games
 
-LAYOUTS = Path(__file__).resolve().parents[2] / "shields" / "layouts"
+LAYOUTS = LAYOUTS_DIR
 
 
 def as_dict(

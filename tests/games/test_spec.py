@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from sumoshield.abstraction.kinds import load_any_spec as load_spec
+from sumoshield.data import DATA_DIR
 from sumoshield.errors import ConfigError
 from sumoshield.games.paper import CarParams
-from tests.conftest import REPO
 
 
 def write(tmp_path: Path, text: str) -> Path:
@@ -20,7 +20,7 @@ def write(tmp_path: Path, text: str) -> Path:
 
 
 def test_bundled_specs_use_reference_defaults() -> None:
-    spec = load_spec(REPO / "shields" / "paper-intersection.toml")
+    spec = load_spec(DATA_DIR / "shields" / "paper-intersection.toml")
     assert spec.parameters == CarParams()
 
 

@@ -7,9 +7,9 @@ import re
 import numpy as np
 import pytest
 
+from sumoshield.data import LAYOUTS_DIR
 from sumoshield.errors import ArtifactError
 from sumoshield.games.paper import Layout, gridworld
-from sumoshield.games.spec import LAYOUTS_DIR
 from sumoshield.gridworld.correction import Correction, DelayedShields, history_index, history_of
 from sumoshield.gridworld.experiment import TreasureSetup
 from sumoshield.shield.artifact import ShieldArtifact

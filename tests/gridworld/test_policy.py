@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sumoshield.data import LAYOUTS_DIR
 from sumoshield.games.paper import Layout
-from sumoshield.games.spec import LAYOUTS_DIR
 from sumoshield.gridworld.experiment import TreasureSetup
 from sumoshield.gridworld.policy import cell_index, draw, free_cells, move_distances
 

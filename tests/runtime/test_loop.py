@@ -11,6 +11,7 @@ from typing import Any
 import pytest
 
 from sumoshield.abstraction.binding import ShieldCache
+from sumoshield.data import DATA_DIR
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.delay import history_horizon
@@ -18,7 +19,7 @@ from sumoshield.runtime.loop import EgoDriver, RunConfig, RunResult, StepRecord,
 from sumoshield.runtime.traffic import TrafficShield
 from sumoshield.sim.scenario import DelayMode, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
-from tests.conftest import REPO, run_cli
+from tests.conftest import run_cli
 
 
 def short(name: str, duration_s: float = 60.0, **overrides: object) -> Scenario:
@@ -156,7 +157,7 @@ def test_all_frames_lost_sees_nobody_and_fails_closed() -> None:
 
 
 def test_a_shield_that_lost_frames_could_empty_is_refused_up_front() -> None:
-    spec = REPO / "shields" / "paper-crosswalk.toml"
+    spec = DATA_DIR / "shields" / "paper-crosswalk.toml"
     config = RunConfig(
         lossy("crosswalk", 0.2, delay=1), shield_spec=spec, info_model=InfoModel.FULL_STATE
     )
@@ -211,7 +212,7 @@ def test_shield_built_for_other_parameters_is_refused() -> None:
 
 
 def test_a_game_spec_that_is_not_a_sumo_shield_is_refused() -> None:
-    spec = REPO / "shields" / "paper-gridworld.toml"
+    spec = DATA_DIR / "shields" / "paper-gridworld.toml"
     with pytest.raises(ConfigError, match="not a SUMO shield"):
         run(RunConfig(short("intersection"), shield_spec=spec), quiet=True)
 
@@ -266,7 +267,7 @@ def test_bad_run_input_is_one_line_and_exit_2(
 
 
 def test_reference_shields_run_in_sumo_for_comparison() -> None:
-    spec = REPO / "shields" / "paper-intersection.toml"
+    spec = DATA_DIR / "shields" / "paper-intersection.toml"
     with pytest.raises(ConfigError, match="full-state model only"):
         run(RunConfig(short("intersection"), shield_spec=spec), quiet=True)
     r = run(

@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sumoshield.data import DATA_DIR
 from sumoshield.errors import ArtifactError
 from sumoshield.games.spec import load_spec
 from sumoshield.shield.artifact import find_cached, load_artifact, save_artifact
 from sumoshield.shield.synth import synthesize
-from tests.conftest import REPO
 
-SPEC = REPO / "shields" / "paper-gridworld.toml"
+SPEC = DATA_DIR / "shields" / "paper-gridworld.toml"
 
 
 @pytest.fixture(scope="module")

@@ -8,20 +8,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sumoshield.data import DATA_DIR
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec, load_spec
 from sumoshield.shield.artifact import ShieldArtifact, cache_name, load_artifact, save_artifact
 from sumoshield.shield.cache import load_cached
 from sumoshield.shield.synth import synthesize
-from tests.conftest import REPO
 
 FULL = InfoModel.FULL_STATE
 
 
 @pytest.fixture(scope="module")
 def spec() -> ShieldSpec:
-    return load_spec(REPO / "shields" / "paper-gridworld.toml")
+    return load_spec(DATA_DIR / "shields" / "paper-gridworld.toml")
 
 
 @pytest.fixture(scope="module")

@@ -5,22 +5,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sumoshield.data import DATA_DIR
 from sumoshield.games.paper import TRAFFIC_LABELS, car_factored, car_game
 from sumoshield.games.spec import load_spec
 from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import synthesize
-from tests.conftest import REPO
 
 
 @pytest.fixture(scope="module")
 def car_full() -> Shield:
-    artifact, _ = synthesize(load_spec(REPO / "shields" / "paper-intersection.toml"), 2)
+    artifact, _ = synthesize(load_spec(DATA_DIR / "shields" / "paper-intersection.toml"), 2)
     return Shield(artifact)
 
 
 @pytest.fixture(scope="module")
 def car_ego_exact() -> Shield:
-    spec = load_spec(REPO / "shields" / "paper-intersection.toml")
+    spec = load_spec(DATA_DIR / "shields" / "paper-intersection.toml")
     from sumoshield.games.solve import InfoModel
 
     artifact, _ = synthesize(spec, 3, InfoModel.EGO_EXACT)
@@ -84,7 +84,7 @@ def test_loss_proof_shields_keep_an_allowed_action_one_loss_later(
     assert [car_full.loss_proof(a) for a in range(2)] == [True, True]
     assert [car_ego_exact.loss_proof(a) for a in range(3)] == [True, True, True]
     # The paper's crosswalk is not: an action allowed at age 0 can leave none at age 1.
-    artifact, _ = synthesize(load_spec(REPO / "shields" / "paper-crosswalk.toml"), 1)
+    artifact, _ = synthesize(load_spec(DATA_DIR / "shields" / "paper-crosswalk.toml"), 1)
     assert not Shield(artifact).loss_proof(0)
 
 

@@ -8,21 +8,22 @@ from pathlib import Path
 import pytest
 
 from sumoshield.abstraction.kinds import load_any_spec as load_spec
+from sumoshield.data import DATA_DIR
 from sumoshield.errors import MemoryBudgetError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec
 from sumoshield.shield import synth
 from sumoshield.shield.synth import synthesize
-from tests.conftest import REPO, run_cli
+from tests.conftest import run_cli
 
 GIB = 2**30
 
 
 def fine_sumo_spec(tmp_path: Path, game: str = "intersection") -> Path:
     """A SUMO spec with 0.1 m and 0.1 m/s cells: about 10^11 knowledge states."""
-    text = (REPO / "shields" / f"sumo-{game}.toml").read_text()
-    scenario = (REPO / "scenarios" / f"{game}.toml").as_posix()
+    text = (DATA_DIR / "shields" / f"sumo-{game}.toml").read_text()
+    scenario = (DATA_DIR / "scenarios" / f"{game}.toml").as_posix()
     text = re.sub(r"(?m)^scenario = .*$", f'scenario = "{scenario}"', text)
     text = re.sub(r"(?m)^distance_step_m = .*$", "distance_step_m = 0.1", text)
     text = re.sub(r"(?m)^speed_step_mps = .*$", "speed_step_mps = 0.1", text)
@@ -70,7 +71,7 @@ def test_a_large_paper_game_is_refused_before_anything_is_built(tmp_path: Path) 
     ],
 )
 def test_sizes_known_before_building_match_the_built_games(name: str) -> None:
-    spec = load_spec(REPO / "shields" / f"{name}.toml")
+    spec = load_spec(DATA_DIR / "shields" / f"{name}.toml")
     size = spec.size()
     game = spec.build()
     if isinstance(game, FactoredGame):

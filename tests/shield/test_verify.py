@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sumoshield.abstraction.kinds import load_any_spec as load_spec
+from sumoshield.data import DATA_DIR
 from sumoshield.errors import ArtifactError
 from sumoshield.games.solve import InfoModel, solve_ego_exact, solve_full_state
 from sumoshield.games.spec import ShieldSpec
@@ -22,10 +23,9 @@ from sumoshield.shield.verify import (
     verify_against_spec,
     verify_artifact,
 )
-from tests.conftest import REPO
 from tests.games.strategies import factored_games, games
 
-SHIELDS = REPO / "shields"
+SHIELDS = DATA_DIR / "shields"
 
 
 def _with(artifact: ShieldArtifact, **tables: np.ndarray) -> ShieldArtifact:

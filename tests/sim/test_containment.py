@@ -23,11 +23,11 @@ import pytest
 
 from sumoshield.abstraction.derive import SumoGame
 from sumoshield.abstraction.kinds import load_any_spec, scenario_game
+from sumoshield.data import DATA_DIR
 from sumoshield.games.longitudinal import PedestrianAxis
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.snapshot import RoadUser
-from tests.conftest import REPO
 
 ACCEL_LABELS = ("D", "S", "A")
 
@@ -37,7 +37,7 @@ def _cells(sg: SumoGame, users: tuple[RoadUser, ...]) -> dict[str, int]:
 
 
 def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple[int, int, int]:
-    spec = load_any_spec(REPO / "shields" / spec_file)
+    spec = load_any_spec(DATA_DIR / "shields" / spec_file)
     base = load_scenario(name)
     base = dataclasses.replace(base, duration_s=min(base.duration_s, 90.0))
     transitions = collisions = 0
@@ -138,7 +138,7 @@ def test_containment_many_seeds(name: str, spec: str, others: OthersMode) -> Non
 
 
 def test_scalar_and_vectorised_cells_agree() -> None:
-    spec = load_any_spec(REPO / "shields" / "sumo-crosswalk.toml")
+    spec = load_any_spec(DATA_DIR / "shields" / "sumo-crosswalk.toml")
     scenario = dataclasses.replace(load_scenario("crosswalk"), duration_s=70.0)
     sg = scenario_game(spec.game, spec.parameters, scenario)
     seen = 0

@@ -7,12 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from sumoshield.sim.files import NETWORK_NAMES, REPO_ROOT, network_path
+from sumoshield.sim.files import NETWORK_NAMES, network_path
+from tests.conftest import REPO
 
 
 def _build_module():  # type: ignore[no-untyped-def]
     spec = importlib.util.spec_from_file_location(
-        "build_networks", REPO_ROOT / "tools" / "build_networks.py"
+        "build_networks", REPO / "tools" / "build_networks.py"
     )
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)

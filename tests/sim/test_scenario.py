@@ -193,9 +193,8 @@ def test_route_edges_must_exist(tmp_path: Path) -> None:
 
 
 def test_network_that_is_not_a_network(tmp_path: Path) -> None:
-    path = _write(
-        tmp_path, "intersection", 'network = "intersection"', 'network = "pyproject.toml"'
-    )
+    (tmp_path / "bogus.net.xml").write_text("<notanetwork/>", encoding="utf-8")
+    path = _write(tmp_path, "intersection", 'network = "intersection"', 'network = "bogus.net.xml"')
     msg = "Network file (the 'network' of scenario intersection-x.toml) "
     with pytest.raises(ConfigError, match=re.escape(msg) + ".*must be a SUMO .net.xml network"):
         load_scenario(path)

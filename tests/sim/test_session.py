@@ -5,11 +5,11 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from sumoshield.sim.files import REPO_ROOT
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 from sumoshield.sim.session import FakeSession, OthersMode, SumoSession, scripted_snapshots
 from sumoshield.sim.snapshot import RoadUser, Snapshot
 from sumoshield.sim.stress import stress_bounds
+from tests.conftest import REPO
 
 
 def _run_constant(
@@ -90,7 +90,7 @@ def test_libsumo_import_prints_nothing() -> None:
         "    [sim.step() for _ in range(20)]\n"
     )
     out = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True, text=True, check=True
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True
     )
     assert out.stdout == ""
 

@@ -7,12 +7,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from sumoshield.data import DATA_DIR
 from sumoshield.sweep.backends import LocalBackend
 from sumoshield.sweep.config import load_sweep
 from sumoshield.sweep.driver import SweepOutcome, run_sweep
-from tests.conftest import REPO
 
-SMOKE = REPO / "scenarios" / "sweep-smoke.toml"
+SMOKE = DATA_DIR / "scenarios" / "sweep-smoke.toml"
 
 VOLATILE = ("wall_s", "shield_decide_us_mean", "recording")
 """Columns that measure the machine, not the run."""

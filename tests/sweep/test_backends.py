@@ -9,11 +9,11 @@ from typing import Any
 import pandas as pd
 import pytest
 
+from sumoshield.data import DATA_DIR
 from sumoshield.sweep.backends import LocalBackend
 from sumoshield.sweep.config import load_sweep
 from sumoshield.sweep.driver import SweepOutcome, run_sweep
 from sumoshield.sweep.task import RunTask, run_task
-from tests.conftest import REPO
 from tests.sweep.conftest import SMOKE, comparable
 
 CRASH_KEY = "crosswalk_d2_rho900_s1_unshielded_ego-exact_sumo"
@@ -62,7 +62,7 @@ def test_dask_local_cluster_gives_identical_rows(
 def test_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path: Path) -> None:
     # The shield was derived for the bundled ego; a faster ego makes run() raise
     # (a real error inside the worker), only for the shielded run.
-    text = (REPO / "scenarios" / "crosswalk.toml").read_text(encoding="utf-8")
+    text = (DATA_DIR / "scenarios" / "crosswalk.toml").read_text(encoding="utf-8")
     (tmp_path / "fast-ego.toml").write_text(
         text.replace("max_speed_mps = 20.0", "max_speed_mps = 25.0", 1), encoding="utf-8"
     )

@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from sumoshield.cli import main
+from sumoshield.data import DATA_DIR
 from sumoshield.sweep.driver import SweepOutcome
 from sumoshield.sweep.store import ResultStore
 from tests.conftest import REPO
@@ -35,7 +36,7 @@ def test_config_error_is_one_line_and_exit_2(
 
 
 def test_failed_run_exit_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    text = (REPO / "scenarios" / "crosswalk.toml").read_text(encoding="utf-8")
+    text = (DATA_DIR / "scenarios" / "crosswalk.toml").read_text(encoding="utf-8")
     (tmp_path / "fast-ego.toml").write_text(
         text.replace("max_speed_mps = 20.0", "max_speed_mps = 25.0", 1), encoding="utf-8"
     )

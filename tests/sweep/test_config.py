@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
+from sumoshield.data import DATA_DIR
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import EgoDriver
 from sumoshield.sim.session import OthersMode
 from sumoshield.sweep.config import GridPoint, load_sweep, point_scenario
-from tests.conftest import REPO
 
 
 def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
@@ -23,9 +23,9 @@ def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
 
 
 def test_bundled_sweeps_load_and_sizes() -> None:
-    smoke = load_sweep(REPO / "scenarios" / "sweep-smoke.toml")
+    smoke = load_sweep(DATA_DIR / "scenarios" / "sweep-smoke.toml")
     assert 1 <= len(smoke.points()) <= 16
-    big = load_sweep(REPO / "scenarios" / "sweep-delay-density.toml")
+    big = load_sweep(DATA_DIR / "scenarios" / "sweep-delay-density.toml")
     points = big.points()
     assert len(points) >= 1000
     assert {p.scenario for p in points} == {"intersection", "crosswalk"}
@@ -49,7 +49,7 @@ def test_grid_is_the_product_and_groups_shields(tmp_path: Path) -> None:
 
 
 def test_point_scenario_applies_delay_seed_density() -> None:
-    sweep = load_sweep(REPO / "scenarios" / "sweep-smoke.toml")
+    sweep = load_sweep(DATA_DIR / "scenarios" / "sweep-smoke.toml")
     base = sweep.scenario("crosswalk")
     p = GridPoint("crosswalk", 2, 123.0, 7, True, InfoModel.EGO_EXACT, OthersMode.SUMO)
     sc = point_scenario(base, p)
@@ -146,7 +146,7 @@ def test_missing_file(tmp_path: Path) -> None:
 
 def test_scenario_path_relative_to_sweep_file(tmp_path: Path) -> None:
     (tmp_path / "mine.toml").write_text(
-        (REPO / "scenarios" / "crosswalk.toml").read_text(encoding="utf-8"), encoding="utf-8"
+        (DATA_DIR / "scenarios" / "crosswalk.toml").read_text(encoding="utf-8"), encoding="utf-8"
     )
     sweep = load_sweep(_write(tmp_path, 'scenarios = ["mine.toml"]\ndelay_steps = 1\n'))
     assert [s.name for s in sweep.scenarios] == ["mine"]
