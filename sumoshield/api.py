@@ -58,7 +58,9 @@ def run_sweep(
     """Run a sweep file (:func:`sumoshield.sweep.driver.run_sweep`) into ``out_dir``.
 
     Runs already finished in ``out_dir`` are kept and skipped, so calling it
-    again after an interruption finishes the rest.
+    again after an interruption finishes the rest. The workers are spawned
+    processes that import the calling script: call it under
+    ``if __name__ == "__main__":``.
 
     Args:
         path: The sweep TOML, or a bundled sweep's name (``sweep-smoke``).
