@@ -22,6 +22,8 @@ def build_config(args: argparse.Namespace) -> Any:
     from sumoshield.sim.scenario import load_scenario
     from sumoshield.sim.session import OthersMode
 
+    launch = build_launch(args)
+
     scenario = load_scenario(args.scenario)
     scenario = scenario.with_overrides(delay=args.delay, seed=args.seed)
     if args.density is not None:
@@ -36,6 +38,30 @@ def build_config(args: argparse.Namespace) -> Any:
         shield_delay=args.shield_delay,
         allow_unsound=args.allow_unsound,
         ego_driver=EgoDriver(args.ego),
+        sumo=launch,
+    )
+
+
+def build_launch(args: argparse.Namespace) -> Any:
+    """The :class:`~sumoshield.sim.backend.SumoLaunch` of ``run``'s SUMO options."""
+    from sumoshield.errors import ConfigError
+    from sumoshield.sim.backend import DEFAULT_GUI_DELAY_MS, Backend, SumoLaunch
+    from sumoshield.sim.replay import check_keep_dir
+    from sumoshield.sim.sumo_args import split_sumo_args
+
+    backend = Backend.GUI if args.gui else Backend(args.backend)
+    if args.gui_delay is not None and backend is not Backend.GUI:
+        raise ConfigError(
+            f"--gui-delay is sumo-gui's delay per step; it needs --gui (got --backend "
+            f"{backend.value})."
+        )
+    options = split_sumo_args(" ".join(args.sumo_args or ()), "--sumo-args")
+    keep = None if args.keep_sumo_files is None else check_keep_dir(Path(args.keep_sumo_files))
+    return SumoLaunch(
+        backend=backend,
+        gui_delay_ms=DEFAULT_GUI_DELAY_MS if args.gui_delay is None else args.gui_delay,
+        options=options,
+        keep_files=keep,
     )
 
 
@@ -162,6 +188,45 @@ def register(sub: Any) -> None:
         help="start a rerun viewer and stream the recording to it live",
     )
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    sumo = run.add_argument_group(
+        "SUMO", "which SUMO runs the loop, options passed through to it, replay files"
+    )
+    which = sumo.add_mutually_exclusive_group()
+    which.add_argument(
+        "--backend",
+        choices=["libsumo", "traci", "gui"],
+        default="libsumo",
+        help="libsumo: in-process, headless (default); traci: the sumo binary through "
+        "TraCI, headless; gui: sumo-gui through TraCI (same results, slower)",
+    )
+    which.add_argument(
+        "--gui",
+        action="store_true",
+        help="watch the run in sumo-gui (= --backend gui): it starts at once, follows the ego "
+        "and closes when the run ends; the ego is green while the shield keeps the agent's "
+        "action, orange when it intervenes, red when nothing is allowed (fail-safe), "
+        "magenta unshielded",
+    )
+    sumo.add_argument(
+        "--gui-delay",
+        type=inputs.float_in(0, 10000, " ms"),
+        metavar="MS",
+        help="sumo-gui's delay per simulation step (default 100: real time at 0.1 s steps)",
+    )
+    sumo.add_argument(
+        "--sumo-args",
+        action="append",
+        metavar="'OPTIONS'",
+        help="SUMO output options passed through, e.g. --sumo-args='--fcd-output fcd.xml "
+        "--tripinfo-output trips.xml' (outputs, measuring devices, logs only; options the "
+        "harness sets, like --step-length, are refused)",
+    )
+    sumo.add_argument(
+        "--keep-sumo-files",
+        metavar="DIR",
+        help="write DIR/run.sumocfg and DIR/routes.rou.xml: `sumo-gui -c DIR/run.sumocfg` "
+        "replays the traffic (SUMO drives the ego there, not the shield)",
+    )
     run.set_defaults(func=cmd_run)
 
     view = sub.add_parser("view", help="open a rerun recording (or say how, without a display)")

@@ -25,6 +25,7 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import RecklessAgent
 from sumoshield.runtime.delay import DelayedObservation, DelayInjector, history_horizon
 from sumoshield.runtime.traffic import TrafficShield, Verdict
+from sumoshield.sim.backend import DEFAULT_LAUNCH, EgoVerdict, SumoLaunch
 from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario
 from sumoshield.sim.session import OthersMode, Simulator, SumoSession
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
@@ -58,6 +59,8 @@ class RunConfig:
         shield_delay: The shield's delay bound (default: the injected delay).
         allow_unsound: Permit an injected delay above the shield's bound.
         ego_driver: The reckless agent, or SUMO's driver (never shielded).
+        sumo: Which SUMO runs it (libsumo, or ``sumo``/``sumo-gui`` through TraCI),
+            SUMO options passed through, a folder for the replay files.
     """
 
     scenario: Scenario
@@ -68,6 +71,7 @@ class RunConfig:
     shield_delay: int | None = None
     allow_unsound: bool = False
     ego_driver: EgoDriver = EgoDriver.RECKLESS
+    sumo: SumoLaunch = DEFAULT_LAUNCH
 
 
 @dataclass(frozen=True, slots=True)
@@ -177,6 +181,15 @@ def fail_safe_acceleration(ego: RoadUser, scenario: Scenario) -> float:
     return -scenario.ego.emergency_decel_mps2
 
 
+def ego_verdict(verdict: Verdict | None) -> EgoVerdict:
+    """What a decision step's verdict was, as :meth:`Simulator.show_verdict` shows it."""
+    if verdict is None:
+        return EgoVerdict.UNSHIELDED
+    if verdict.empty:
+        return EgoVerdict.FAIL_SAFE
+    return EgoVerdict.INTERVENED if verdict.intervened else EgoVerdict.KEPT
+
+
 def bind(config: RunConfig, cache: ShieldCache, quiet: bool = False) -> BoundShield | None:
     """The shield of a run (None for an unshielded one, or SUMO's driver)."""
     if not config.shielded or config.ego_driver is EgoDriver.SUMO:
@@ -222,7 +235,7 @@ def run(
     shield = bind(config, cache, quiet)
     geometry = cache.geometry(config.scenario)
     with SumoSession(
-        config.scenario, config.others, geometry=geometry, drive_ego=not by_sumo
+        config.scenario, config.others, geometry=geometry, drive_ego=not by_sumo, launch=config.sumo
     ) as sim:
         return drive(config, shield, sim, sink or NullSink(), start_wall)
 
@@ -308,6 +321,7 @@ def drive(
         a = accel[applied] if applied >= 0 else fail_safe_acceleration(snap.ego, sc)
         if not by_sumo:
             sim.set_ego_speed_profile(a)
+            sim.show_verdict(ego_verdict(verdict))
         step_collisions: list[CollisionRecord] = []
         for _ in range(n_steps):
             step_collisions.extend(sim.step())

@@ -26,6 +26,7 @@ from sumoshield.errors import ConfigError
 from sumoshield.inputs import read_toml
 from sumoshield.sim import files
 from sumoshield.sim.network import NetworkFacts, read_network
+from sumoshield.sim.sumo_args import check_pass_through
 
 DEFAULT_SENSING_RANGE_M: Final[float] = 250.0
 """The sensing range of a scenario that names none (the bundled ones see this far)."""
@@ -167,6 +168,8 @@ class Scenario:
             Beyond it a road user is not observed at all.
         max_consecutive_losses: Lost frames in a row the shield is sound under
             (``drop`` mode); it is solved for delays up to ``delay_steps`` plus this.
+        sumo_options: SUMO options passed through (``[sumo] options``: outputs only,
+            see :mod:`sumoshield.sim.sumo_args`).
     """
 
     name: str
@@ -184,6 +187,7 @@ class Scenario:
     shield: Path | None
     sensing_range_m: float = DEFAULT_SENSING_RANGE_M
     max_consecutive_losses: int = DEFAULT_MAX_CONSECUTIVE_LOSSES
+    sumo_options: tuple[str, ...] = ()
 
     @property
     def steps_per_decision(self) -> int:
@@ -274,6 +278,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     shield = (files.REPO_ROOT / shield_raw) if shield_raw else None
     sensing = top.get_float("sensing_range_m", 1.0, 10000.0, default=DEFAULT_SENSING_RANGE_M)
     ego = _parse_ego(label, top.get_table("ego"))
+    sumo_options = _parse_sumo_options(label, top)
     flows_raw = top.get_array_of_tables("flows")
     flows = tuple(_parse_flow(label, i, t) for i, t in enumerate(flows_raw))
     ids = [f.id for f in flows]
@@ -301,6 +306,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         shield=shield,
         sensing_range_m=sensing,
         max_consecutive_losses=losses,
+        sumo_options=sumo_options,
     )
 
 
@@ -378,6 +384,19 @@ def _resolve_network(label: str, value: str) -> Path:
             f"to the repository. Got {value!r} instead."
         )
     return path
+
+
+def _parse_sumo_options(label: str, top: _Table) -> tuple[str, ...]:
+    """The optional ``[sumo]`` table: ``options = ["--fcd-output", "fcd.xml"]``."""
+    if "sumo" not in top.raw:
+        top.seen.add("sumo")
+        return ()
+    table = top.get_table("sumo")
+    value = table._get("options", (), "a list of strings")
+    if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
+        table.fail("options", "a list of strings (SUMO options and their values)", value)
+    table.finish()
+    return check_pass_through(tuple(value), f"'sumo.options' parameter of {label}")
 
 
 def _parse_ego(label: str, t: _Table) -> EgoSpec:

@@ -1,33 +1,49 @@
-"""The libsumo session behind a small interface, and a scripted fake of it.
+"""The SUMO session behind a small interface, and a scripted fake of it.
 
-:class:`SumoSession` owns one libsumo simulation (libsumo runs one simulation per
-process and is not thread-safe: never open two sessions at once in a process).
-Each decision step the runtime calls :meth:`SumoSession.observe` once (one
-batched subscription read), sets the ego's acceleration with
-:meth:`SumoSession.set_ego_speed_profile`, then calls :meth:`SumoSession.step`
-``steps_per_decision`` times.
+:class:`SumoSession` owns one SUMO simulation, through libsumo (the default) or
+through TraCI (the ``sumo`` binary, or ``sumo-gui`` to watch): one code path, the
+backend's domain API (:mod:`sumoshield.sim.backend`). libsumo runs one
+simulation per process and is not thread-safe: never open two libsumo sessions
+at once in a process. Each decision step the runtime calls
+:meth:`SumoSession.observe` once (one batched subscription read), sets the ego's
+acceleration with :meth:`SumoSession.set_ego_speed_profile`, shows the shield's
+verdict (:meth:`SumoSession.show_verdict`: the ego's colour in sumo-gui), then
+calls :meth:`SumoSession.step` ``steps_per_decision`` times.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import os
-import sys
 import tempfile
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import ModuleType, TracebackType
+from types import TracebackType
 from typing import Any, Protocol
 
+from sumoshield import inputs
 from sumoshield.errors import SimulationError
+from sumoshield.sim.backend import (
+    DEFAULT_LAUNCH,
+    GUI_VIEW,
+    GUI_ZOOM,
+    OTHERS_COLOUR,
+    VERDICT_COLOURS,
+    Backend,
+    EgoVerdict,
+    SumoConnection,
+    SumoLaunch,
+    import_libsumo,
+    open_connection,
+)
 from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry, nearest_crossing_distance
 from sumoshield.sim.modes import EGO_SPEED_MODE, STRESS_SPEED_MODE, OthersMode, SpeedMode
+from sumoshield.sim.replay import keep_sumo_files
 from sumoshield.sim.routes import EGO_ID, write_routes
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
 from sumoshield.sim.stress import StressDriver
+from sumoshield.sim.sumo_args import output_paths
 
 
 class Simulator(Protocol):
@@ -64,32 +80,9 @@ class Simulator(Protocol):
         """The collisions of the last step."""
         ...
 
-
-@contextmanager
-def _stdout_silenced() -> Iterator[None]:
-    """Redirect fd 1 to /dev/null (catches C-level prints as well)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
-def import_libsumo() -> ModuleType:
-    """Import libsumo with its import-time stdout noise discarded."""
-    if "libsumo" in sys.modules:
-        loaded: ModuleType = sys.modules["libsumo"]
-        return loaded
-    with _stdout_silenced():
-        import libsumo
-    module: ModuleType = libsumo
-    return module
+    def show_verdict(self, verdict: EgoVerdict) -> None:
+        """Show this decision step's verdict (sumo-gui: the ego's colour; else nothing)."""
+        ...
 
 
 def sumo_options(scenario: Scenario, route_file: Path) -> list[str]:
@@ -121,7 +114,7 @@ class _Tracked:
 
 
 class SumoSession:
-    """One libsumo simulation of a scenario (a context manager).
+    """One SUMO simulation of a scenario (a context manager).
 
     Example::
 
@@ -141,6 +134,9 @@ class SumoSession:
             own driver model drives it, with SUMO's default speed mode (right of
             way, safe speed, its vType's acceleration bounds); the speed profile
             is then ignored.
+        launch: Which SUMO (libsumo, the ``sumo`` binary or ``sumo-gui`` through
+            TraCI), options passed through, and a folder to keep the run's
+            ``.sumocfg`` and routes in.
     """
 
     def __init__(
@@ -149,12 +145,14 @@ class SumoSession:
         others: OthersMode = OthersMode.SUMO,
         geometry: ConflictGeometry | None = None,
         drive_ego: bool = True,
+        launch: SumoLaunch = DEFAULT_LAUNCH,
     ) -> None:
         self.scenario = scenario
         self.others = others
         self.drive_ego = drive_ego
+        self.launch = launch
         self.geometry = geometry if geometry is not None else conflict_geometry(scenario)
-        self._ls: Any = None
+        self._conn: SumoConnection | None = None
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._flows = {f.id: f for f in scenario.flows}
         self._tracked: dict[str, _Tracked] = {}
@@ -172,22 +170,27 @@ class SumoSession:
         try:
             ego_lane = int(self.geometry.ego_path.lane_ids[0].rsplit("_", 1)[1])
             routes = write_routes(self.scenario, Path(self._tmp.name) / "routes.rou.xml", ego_lane)
-            ls = import_libsumo()
-            try:
-                with _stdout_silenced():
-                    ls.start(["sumo", *sumo_options(self.scenario, routes)])
-            except Exception as err:  # libsumo raises its own TraCIException
-                raise SimulationError(f"SUMO failed to start: {err}") from err
-            self._ls = ls
-            c = ls.constants
-            ls.simulation.subscribe(
-                [
-                    c.VAR_DEPARTED_VEHICLES_IDS,
-                    c.VAR_ARRIVED_VEHICLES_IDS,
-                    c.VAR_DEPARTED_PERSONS_IDS,
-                    c.VAR_ARRIVED_PERSONS_IDS,
-                ]
+            options = sumo_options(self.scenario, routes)
+            if self.launch.keep_files is not None:
+                keep_sumo_files(self.launch.keep_files, options, routes)
+            passed = [*self.scenario.sumo_options, *self.launch.options]
+            for out in output_paths(passed):
+                inputs.make_dir(out.parent, f"folder of SUMO output {out}")
+            self._conn = open_connection(
+                self.launch.backend, [*options, *passed], self.launch.gui_delay_ms
             )
+            conn = self._conn
+            c = conn.constants
+            subscribed = [
+                c.VAR_DEPARTED_VEHICLES_IDS,
+                c.VAR_ARRIVED_VEHICLES_IDS,
+                c.VAR_DEPARTED_PERSONS_IDS,
+                c.VAR_ARRIVED_PERSONS_IDS,
+            ]
+            try:
+                conn.api.simulation.subscribe(subscribed)
+            except conn.errors as err:  # TraCI: SUMO stopped right after starting
+                raise SimulationError(f"SUMO failed to start: {conn.sumo_error() or err}") from None
             if self.others is OthersMode.STRESS:
                 self._stress = StressDriver(self.scenario, self.geometry)
         except BaseException:
@@ -205,20 +208,26 @@ class SumoSession:
 
     def _close(self) -> None:
         try:
-            if self._ls is not None:
-                self._ls.close()
+            if self._conn is not None:
+                self._conn.close()
         finally:
-            self._ls = None
+            self._conn = None
             if self._tmp is not None:
                 self._tmp.cleanup()
                 self._tmp = None
 
     @property
-    def libsumo(self) -> Any:
-        """The live libsumo module (for the stress driver and tests)."""
-        if self._ls is None:
+    def connection(self) -> SumoConnection:
+        """The open SUMO connection."""
+        if self._conn is None:
             raise SimulationError("The SUMO session is not open.")
-        return self._ls
+        return self._conn
+
+    @property
+    def api(self) -> Any:
+        """The live SUMO API (the libsumo module or a TraCI connection; the same
+        domain API: ``api.vehicle``, ``api.person``, ``api.simulation``, ...)."""
+        return self.connection.api
 
     # -- Simulator ---------------------------------------------------------
     @property
@@ -251,7 +260,8 @@ class SumoSession:
 
     def step(self) -> tuple[CollisionRecord, ...]:
         """Advance one SUMO step; return the collisions SUMO reported in it."""
-        ls = self.libsumo
+        conn = self.connection
+        ls = conn.api
         dt = self.scenario.step_length_s
         if self.drive_ego and self._ego_departed and not self._ego_arrived:
             v = self._ego_speed + self._ego_accel * dt
@@ -259,7 +269,11 @@ class SumoSession:
             ls.vehicle.setSpeed(EGO_ID, self._ego_speed)
         if self._stress is not None:
             self._stress.before_step(ls, self._tracked_ids(), self._time)
-        ls.simulationStep()
+        try:
+            ls.simulationStep()
+        except conn.errors as err:  # TraCI: SUMO has gone (its window closed, a crash)
+            detail = conn.sumo_error() or str(err)
+            raise SimulationError(f"SUMO stopped at {self._time:.1f} s: {detail}") from None
         self._time = float(ls.simulation.getTime())
         self._after_step(ls)
         self._last = tuple(
@@ -279,11 +293,17 @@ class SumoSession:
         """The collisions of the last step."""
         return self._last
 
+    def show_verdict(self, verdict: EgoVerdict) -> None:
+        """Colour the ego by the shield's verdict in sumo-gui (nothing headless)."""
+        conn = self.connection
+        if conn.has_gui and self._ego_departed and not self._ego_arrived:
+            conn.api.vehicle.setColor(EGO_ID, VERDICT_COLOURS[verdict])
+
     def _tracked_ids(self) -> dict[str, FlowSpec]:
         return {k: v.flow for k, v in self._tracked.items()}
 
     def _after_step(self, ls: Any) -> None:
-        c = ls.constants
+        c = self.connection.constants
         sub = ls.simulation.getSubscriptionResults()
         vvars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LANE_ID, c.VAR_LANEPOSITION]
         pvars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ROAD_ID, c.VAR_LANEPOSITION]
@@ -296,11 +316,16 @@ class SumoSession:
                     ls.vehicle.setSpeed(EGO_ID, self._ego_speed)
                 ls.vehicle.setLaneChangeMode(EGO_ID, 0)  # it keeps the lane chain of its path
                 ls.vehicle.subscribe(EGO_ID, vvars)
+                if self.connection.has_gui:
+                    ls.gui.trackVehicle(GUI_VIEW, EGO_ID)
+                    ls.gui.setZoom(GUI_VIEW, GUI_ZOOM)
                 continue
             flow = self._flow_of(vid)
             if flow is not None and self.geometry.vehicle_conflict(flow.id) is not None:
                 self._tracked[vid] = _Tracked(flow)
                 ls.vehicle.subscribe(vid, vvars)
+                if self.connection.has_gui:
+                    ls.vehicle.setColor(vid, OTHERS_COLOUR)
                 if self._stress is not None:
                     self._stress.on_depart(ls, vid, flow)
         if self.geometry.crossings:
@@ -328,8 +353,7 @@ class SumoSession:
         """
         if not self._ego_departed or self._ego_arrived:
             return None
-        ls = self.libsumo
-        c = ls.constants
+        ls, c = self.api, self.connection.constants
         vehicles = ls.vehicle.getAllSubscriptionResults()
         persons = ls.person.getAllSubscriptionResults() if self.geometry.crossings else {}
         ego_vars = vehicles.get(EGO_ID)
@@ -457,6 +481,7 @@ class FakeSession:
     collisions_at: dict[float, tuple[CollisionRecord, ...]] = field(default_factory=dict)
     arrive_at_s: float | None = None
     accelerations: list[tuple[float, float]] = field(default_factory=list)
+    verdicts: list[tuple[float, EgoVerdict]] = field(default_factory=list)
     _time: float = 0.0
     _last: tuple[CollisionRecord, ...] = ()
 
@@ -493,6 +518,10 @@ class FakeSession:
         """The collisions of the last step."""
         return self._last
 
+    def show_verdict(self, verdict: EgoVerdict) -> None:
+        """Record the verdict shown with the time it was given."""
+        self.verdicts.append((self._time, verdict))
+
 
 def scripted_snapshots(snapshots: Sequence[Snapshot]) -> Callable[[float], Snapshot | None]:
     """A FakeSession script returning the latest snapshot whose time has come."""
@@ -510,11 +539,15 @@ def scripted_snapshots(snapshots: Sequence[Snapshot]) -> Callable[[float], Snaps
 __all__ = [
     "EGO_SPEED_MODE",
     "STRESS_SPEED_MODE",
+    "Backend",
+    "EgoVerdict",
     "FakeSession",
     "OthersMode",
     "Simulator",
     "SpeedMode",
+    "SumoLaunch",
     "SumoSession",
+    "import_libsumo",
     "person_road_user",
     "scripted_snapshots",
 ]

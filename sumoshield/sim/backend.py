@@ -1,0 +1,303 @@
+"""How a run talks to SUMO: libsumo in-process, or a SUMO binary through TraCI.
+
+libsumo and the TraCI client have the same domain API (``vehicle``, ``person``,
+``simulation``, ``gui``, the ``constants`` and the subscriptions), so one
+:class:`~sumoshield.sim.session.SumoSession` drives either through a
+:class:`SumoConnection`:
+
+* :attr:`Backend.LIBSUMO` (the default): SUMO inside this process, headless and
+  fastest; one simulation per process.
+* :attr:`Backend.TRACI`: the ``sumo`` binary as a subprocess, over a TraCI
+  socket; headless, same results as libsumo for the same seed (tested).
+* :attr:`Backend.GUI`: ``sumo-gui`` over TraCI, to watch a run: the viewer
+  follows the ego, whose colour shows the shield's verdict each decision step
+  (:data:`VERDICT_COLOURS`). It needs a display.
+
+The binaries are the ones eclipse-sumo installs next to this Python
+(``sys.executable``'s folder), else the first on ``PATH``.
+"""
+
+from __future__ import annotations
+
+import enum
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import IO, Any, Final
+
+from sumoshield.errors import SimulationError
+
+GUI_VIEW: Final = "View #0"
+"""sumo-gui's first (and only) view."""
+
+GUI_ZOOM: Final = 700.0
+"""sumo-gui's zoom (percent) while it follows the ego: about 80 m around it, so
+the crossing traffic is in view before it reaches the junction."""
+
+DEFAULT_GUI_DELAY_MS: Final = 100.0
+"""sumo-gui's delay per step by default: real time at 0.1 s steps."""
+
+
+class Backend(enum.Enum):
+    """Which SUMO a run drives."""
+
+    LIBSUMO = "libsumo"
+    """SUMO in this process (headless; the default, fastest)."""
+    TRACI = "traci"
+    """The ``sumo`` binary through TraCI (headless)."""
+    GUI = "gui"
+    """``sumo-gui`` through TraCI (needs a display)."""
+
+
+class EgoVerdict(enum.Enum):
+    """The shield's verdict at a decision step, as the GUI shows it."""
+
+    KEPT = "kept"
+    """The controller's proposed action is allowed and applied."""
+    INTERVENED = "intervened"
+    """The shield replaced the proposed action by an allowed one."""
+    FAIL_SAFE = "fail-safe"
+    """Nothing is allowed (an empty set, or nothing known): the fail-safe action."""
+    UNSHIELDED = "unshielded"
+    """No shield: the reckless agent's action as proposed."""
+
+
+VERDICT_COLOURS: Final[dict[EgoVerdict, tuple[int, int, int, int]]] = {
+    EgoVerdict.KEPT: (0, 200, 0, 255),  # green
+    EgoVerdict.INTERVENED: (255, 140, 0, 255),  # orange
+    EgoVerdict.FAIL_SAFE: (230, 0, 0, 255),  # red
+    EgoVerdict.UNSHIELDED: (200, 0, 200, 255),  # magenta
+}
+"""The ego's colour in sumo-gui by verdict (RGBA)."""
+
+OTHERS_COLOUR: Final = (150, 170, 200, 255)
+"""The tracked other vehicles' colour in sumo-gui (pale blue: apart from the
+verdict colours and from SUMO's default yellow)."""
+
+
+@dataclass(frozen=True, slots=True)
+class SumoLaunch:
+    """How a run starts SUMO (part of a picklable run config).
+
+    Attributes:
+        backend: libsumo, the ``sumo`` binary through TraCI, or ``sumo-gui``.
+        gui_delay_ms: sumo-gui's delay per simulation step (GUI only).
+        options: SUMO options passed through (checked:
+            :func:`~sumoshield.sim.sumo_args.check_pass_through`).
+        keep_files: Folder to write the run's ``run.sumocfg`` and routes to (for a
+            replay), or None.
+    """
+
+    backend: Backend = Backend.LIBSUMO
+    gui_delay_ms: float = DEFAULT_GUI_DELAY_MS
+    options: tuple[str, ...] = ()
+    keep_files: Path | None = None
+
+
+DEFAULT_LAUNCH: Final = SumoLaunch()
+"""libsumo, nothing passed through, nothing kept."""
+
+
+@dataclass(slots=True)
+class SumoConnection:
+    """An open SUMO simulation.
+
+    Attributes:
+        api: The libsumo module or a ``traci.Connection``: the same domain API
+            (``api.vehicle``, ``api.simulation``, ``api.simulationStep()``, ...).
+        constants: The TraCI constants (``VAR_POSITION``, ...) of that API.
+        backend: Which SUMO it is.
+        process: The SUMO subprocess (TraCI only).
+        stderr: Where it writes its errors.
+        errors: What the API raises when SUMO has gone (closed window, crash).
+    """
+
+    api: Any
+    constants: ModuleType
+    backend: Backend
+    process: subprocess.Popen[bytes] | None = None
+    stderr: IO[bytes] | None = None
+    errors: tuple[type[Exception], ...] = ()
+
+    @property
+    def has_gui(self) -> bool:
+        """The simulation is shown in sumo-gui."""
+        return self.backend is Backend.GUI
+
+    def close(self) -> None:
+        """End the simulation (and, through TraCI, wait for SUMO to exit)."""
+        try:
+            self.api.close()
+        except self.errors:  # SUMO already gone (its window was closed): reap it
+            if self.process is not None:
+                self.process.kill()
+                self.process.wait()
+        finally:
+            if self.stderr is not None:
+                self.stderr.close()
+
+    def sumo_error(self) -> str:
+        """SUMO's first error message so far (TraCI only; empty if none)."""
+        return "" if self.stderr is None else _first_error(self.stderr)
+
+
+@contextmanager
+def stdout_silenced() -> Iterator[None]:
+    """Redirect fd 1 to /dev/null (catches C-level prints as well)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def import_libsumo() -> ModuleType:
+    """Import libsumo with its import-time stdout noise discarded."""
+    if "libsumo" in sys.modules:
+        loaded: ModuleType = sys.modules["libsumo"]
+        return loaded
+    with stdout_silenced():
+        import libsumo
+    module: ModuleType = libsumo
+    return module
+
+
+def sumo_binary(name: str) -> Path:
+    """The path of a SUMO binary (``sumo``, ``sumo-gui``).
+
+    eclipse-sumo puts its binaries next to the interpreter of the environment it
+    is installed in; otherwise the one on ``PATH`` is used.
+
+    Raises:
+        SimulationError: If there is none.
+    """
+    beside = Path(sys.executable).parent / name
+    if beside.is_file():
+        return beside
+    found = shutil.which(name)
+    if found is None:
+        raise SimulationError(
+            f"The SUMO binary {name!r} is neither next to {sys.executable} nor on PATH; "
+            "install eclipse-sumo (uv sync) or SUMO itself."
+        )
+    return Path(found)
+
+
+def open_connection(
+    backend: Backend, options: list[str], gui_delay_ms: float = DEFAULT_GUI_DELAY_MS
+) -> SumoConnection:
+    """Start SUMO with ``options`` (a command line without the binary).
+
+    Args:
+        backend: Which SUMO.
+        options: SUMO's options.
+        gui_delay_ms: sumo-gui's delay per step.
+
+    Raises:
+        SimulationError: If SUMO does not start (the message says why, in one line).
+    """
+    if backend is Backend.LIBSUMO:
+        ls = import_libsumo()
+        try:
+            with stdout_silenced():
+                ls.start(["sumo", *options])
+        except Exception as err:  # libsumo raises its own TraCIException
+            raise SimulationError(f"SUMO failed to start: {err}") from err
+        return SumoConnection(ls, ls.constants, backend)
+    if backend is Backend.GUI:
+        binary = sumo_binary("sumo-gui")
+        # --start: run at once; --quit-on-end: close the window when the run ends
+        # (TraCI's close waits for the process, so a window left open would hold
+        # the run's result back until it is closed by hand).
+        extra = ["--start", "--quit-on-end", "--delay", repr(float(gui_delay_ms))]
+    else:
+        binary = sumo_binary("sumo")
+        extra = []
+    return _start_traci([str(binary), *options, *extra], backend)
+
+
+def _start_traci(cmd: list[str], backend: Backend) -> SumoConnection:
+    """Start a SUMO binary as a TraCI server and connect to it.
+
+    The connection is not registered in traci's module-level pool (no
+    ``traci.start``): each session owns its own. Nothing is printed: SUMO's
+    stdout goes to /dev/null, its stderr to a temporary file whose first error
+    becomes the message of a :class:`SimulationError`.
+    """
+    import traci
+    from sumolib.miscutils import getFreeSocketPort
+
+    port = getFreeSocketPort()
+    stderr = tempfile.TemporaryFile()  # noqa: SIM115 - owned by the SumoConnection, closed by it
+    try:
+        proc = subprocess.Popen(
+            [*cmd, "--remote-port", str(port)], stdout=subprocess.DEVNULL, stderr=stderr
+        )
+    except OSError as err:
+        stderr.close()
+        raise SimulationError(f"SUMO failed to start: {err}") from err
+    try:
+        conn = _connect(traci, port, proc, stderr)
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        stderr.close()
+        raise
+    errors = (traci.exceptions.FatalTraCIError, traci.exceptions.TraCIException, OSError)
+    return SumoConnection(conn, traci.constants, backend, proc, stderr, errors)
+
+
+def _connect(traci: Any, port: int, proc: subprocess.Popen[bytes], stderr: IO[bytes]) -> Any:
+    """Connect to the SUMO just started (it needs a moment to load the network)."""
+    deadline = time.monotonic() + 60.0
+    while True:
+        if proc.poll() is not None:
+            detail = _first_error(stderr) or f"exit status {proc.returncode}"
+            raise SimulationError(f"SUMO failed to start: {detail}{_display_hint(proc)}")
+        try:
+            return traci.connection.Connection("localhost", port, proc, None, False)
+        except OSError:
+            if time.monotonic() > deadline:
+                raise SimulationError(
+                    f"SUMO failed to start: no TraCI connection on port {port} in 60 s."
+                ) from None
+            time.sleep(0.02)
+
+
+def _first_error(stream: IO[bytes]) -> str:
+    """The first ``Error:`` line SUMO wrote (else its first line)."""
+    stream.flush()
+    stream.seek(0)
+    lines = [ln.strip() for ln in stream.read().decode("utf-8", "replace").splitlines()]
+    lines = [ln for ln in lines if ln]
+    stream.seek(0, os.SEEK_END)
+    errors = [ln for ln in lines if ln.startswith("Error:")]
+    return (errors or lines or [""])[0]
+
+
+def _binary_name(proc: subprocess.Popen[bytes]) -> str:
+    args = proc.args
+    first = args[0] if isinstance(args, list) else args
+    return Path(str(first)).name
+
+
+def _display_hint(proc: subprocess.Popen[bytes]) -> str:
+    if _binary_name(proc) == "sumo-gui" and not os.environ.get("DISPLAY"):
+        return (
+            " (sumo-gui needs a display and DISPLAY is not set: try xvfb-run, or --backend traci)"
+        )
+    return ""
