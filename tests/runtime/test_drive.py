@@ -48,3 +48,25 @@ def test_with_nothing_allowed_the_ego_stops_before_its_zone_and_leaves_it_inside
     inside = dataclasses.replace(before, dist_to_zone_m=-3.0)
     assert fail_safe_acceleration(before, scenario) == -scenario.ego.emergency_decel_mps2
     assert fail_safe_acceleration(inside, scenario) == scenario.ego.accel_mps2
+
+
+def test_each_decision_step_shows_its_verdict() -> None:
+    from sumoshield.runtime.loop import EgoDriver, ego_verdict
+    from sumoshield.runtime.traffic import Verdict
+    from sumoshield.sim.backend import EgoVerdict
+
+    def verdict(proposed: int, action: int, allowed: int) -> Verdict:
+        return Verdict(proposed, action, allowed, None, 0, 0)
+
+    assert ego_verdict(None) is EgoVerdict.UNSHIELDED
+    assert ego_verdict(verdict(2, 2, 0b111)) is EgoVerdict.KEPT
+    assert ego_verdict(verdict(2, 0, 0b001)) is EgoVerdict.INTERVENED
+    assert ego_verdict(verdict(2, -1, 0)) is EgoVerdict.FAIL_SAFE
+    scenario = load_scenario("intersection")
+    snaps = [Snapshot(round(0.5 * i, 6), _user("ego", 0.5 * i), ()) for i in range(8)]
+    sim = FakeSession(scripted_snapshots(snaps), arrive_at_s=3.0)
+    drive(RunConfig(scenario, shielded=False), None, sim, NullSink())
+    assert sim.verdicts == [(0.5 * i, EgoVerdict.UNSHIELDED) for i in range(6)]
+    by_sumo = FakeSession(scripted_snapshots(snaps), arrive_at_s=3.0)
+    drive(RunConfig(scenario, ego_driver=EgoDriver.SUMO), None, by_sumo, NullSink())
+    assert by_sumo.verdicts == []  # SUMO's driver has no verdict to show

@@ -127,7 +127,7 @@ def observation_share(scenario: Scenario) -> tuple[int, int]:
     geometry = conflict_geometry(scenario)
     seen = present = 0
     with SumoSession(scenario, geometry=geometry) as sim:
-        ls = sim.libsumo
+        ls = sim.api
         while sim.time_s < scenario.duration_s and not sim.ego_arrived:
             snap = sim.observe()
             if snap is not None:

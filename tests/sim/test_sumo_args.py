@@ -1,0 +1,110 @@
+"""Only SUMO options that write something pass through; the harness's own are refused."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from sumoshield.errors import ConfigError
+from sumoshield.sim.scenario import load_scenario
+from sumoshield.sim.session import sumo_options
+from sumoshield.sim.sumo_args import (
+    HARNESS_OPTIONS,
+    check_pass_through,
+    output_paths,
+    split_sumo_args,
+)
+from tests.conftest import run_cli
+
+
+def test_outputs_devices_and_logs_pass_through(tmp_path: Path) -> None:
+    fcd = str(tmp_path / "fcd.xml")
+    tokens = split_sumo_args(
+        f"--fcd-output {fcd} --fcd-output.geo --tripinfo-output=trips.xml "
+        "--tripinfo-output.write-unfinished true --device.ssm.probability 1 "
+        "--emission-output em.xml --netstate-dump edges.xml --precision 4",
+        "--sumo-args",
+    )
+    assert tokens[:3] == ("--fcd-output", fcd, "--fcd-output.geo")
+    assert output_paths(tokens) == [Path(fcd), Path("trips.xml"), Path("em.xml"), Path("edges.xml")]
+
+
+def test_every_option_the_harness_sets_is_refused(tmp_path: Path) -> None:
+    options = sumo_options(load_scenario("intersection"), tmp_path / "r.rou.xml")
+    names = {t[2:] for t in options if t.startswith("--")}
+    assert names <= HARNESS_OPTIONS  # derived once: sumo_options writes nothing unlisted
+    for name in names:
+        with pytest.raises(ConfigError, match=re.escape(f"--{name} in the --sumo-args is set by")):
+            check_pass_through([f"--{name}", "1"], "--sumo-args")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "--step-length 0.2",
+            "SUMO option --step-length in the --sumo-args is set by the harness (the shield is "
+            "sound for its settings) and cannot be passed through; allowed are only output options",
+        ),
+        (
+            "--collision.action=remove",
+            "SUMO option --collision.action in the --sumo-args is set by",
+        ),
+        ("-e 10", "SUMO option -e in the --sumo-args is set by the harness"),
+        (
+            "--scale 2",
+            "SUMO option --scale in the --sumo-args is not passed through (it may change",
+        ),
+        ("--additional-files a.add.xml", "--additional-files in the --sumo-args is set by"),
+        ("--lateral-resolution 0.8", "--lateral-resolution in the --sumo-args is not passed"),
+        ("fcd.xml", "must be SUMO options (--name value). Got 'fcd.xml' where an option belongs"),
+        ("--fcd-output 'x", "cannot be split into options (No closing quotation)"),
+    ],
+)
+def test_refused_options_are_named(text: str, message: str) -> None:
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        split_sumo_args(text, "--sumo-args")
+
+
+def test_an_output_that_cannot_be_written_is_refused_up_front(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("x", encoding="utf-8")
+    with pytest.raises(ConfigError, match=re.escape("--fcd-output path in the --sumo-args")):
+        check_pass_through(["--fcd-output", str(tmp_path / "file" / "fcd.xml")], "--sumo-args")
+
+
+def test_scenario_sumo_table(tmp_path: Path) -> None:
+    text = load_scenario("crosswalk").source.read_text(encoding="utf-8")
+    path = tmp_path / "mine.toml"
+    network = load_scenario("crosswalk").network
+    text = text.replace('network = "crosswalk"', f'network = "{network}"')
+    path.write_text(text + '\n[sumo]\noptions = ["--fcd-output", "fcd.xml"]\n', encoding="utf-8")
+    assert load_scenario(path).sumo_options == ("--fcd-output", "fcd.xml")
+    path.write_text(text + '\n[sumo]\noptions = ["--seed", "3"]\n', encoding="utf-8")
+    with pytest.raises(
+        ConfigError, match=re.escape("--seed in the 'sumo.options' parameter of scenario mine.toml")
+    ):
+        load_scenario(path)
+    path.write_text(text + '\n[sumo]\nopts = ["--fcd-output", "x"]\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match=re.escape("'sumo.opts' parameter of scenario mine.toml")):
+        load_scenario(path)
+    path.write_text(text + "\n[sumo]\noptions = 3\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=re.escape("must be a list of strings")):
+        load_scenario(path)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("--sumo-args=--time-to-teleport 300",), "--time-to-teleport in the --sumo-args is set"),
+        (("--gui-delay", "50"), "--gui-delay is sumo-gui's delay per step; it needs --gui"),
+        (("--gui", "--backend", "traci"), "argument --backend: not allowed with argument --gui"),
+        (("--keep-sumo-files", "README.md"), "--keep-sumo-files folder README.md needs"),
+    ],
+)
+def test_bad_sumo_flags_are_one_line_and_exit_2(args: tuple[str, ...], needle: str) -> None:
+    proc = run_cli("run", "crosswalk", *args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], proc.stderr
