@@ -38,7 +38,7 @@ from sumoshield.errors import SimulationError
 GUI_VIEW: Final = "View #0"
 """sumo-gui's first (and only) view."""
 
-GUI_ZOOM: Final = 700.0
+GUI_ZOOM: Final = 300.0
 """sumo-gui's zoom (percent) while it follows the ego: about 80 m around it, so
 the crossing traffic is in view before it reaches the junction."""
 
