@@ -52,8 +52,7 @@ def build_launch(args: argparse.Namespace) -> Any:
     backend = Backend.GUI if args.gui else Backend(args.backend)
     if args.gui_delay is not None and backend is not Backend.GUI:
         raise ConfigError(
-            f"--gui-delay is sumo-gui's delay per step; it needs --gui (got --backend "
-            f"{backend.value})."
+            f"--gui-delay is sumo-gui's delay; it needs --gui (got --backend {backend.value})."
         )
     options = split_sumo_args(" ".join(args.sumo_args or ()), "--sumo-args")
     keep = None if args.keep_sumo_files is None else check_keep_dir(Path(args.keep_sumo_files))
@@ -211,7 +210,8 @@ def register(sub: Any) -> None:
         "--gui-delay",
         type=inputs.float_in(0, 10000, " ms"),
         metavar="MS",
-        help="sumo-gui's delay per simulation step (default 100: real time at 0.1 s steps)",
+        help="sumo-gui's --delay: ms of wall time per simulated second (default 1000: real "
+        "time; 0: as fast as it goes)",
     )
     sumo.add_argument(
         "--sumo-args",

@@ -60,7 +60,9 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--others", choices=["sumo", "stress"], default="sumo")
     parser.add_argument("--gui", action="store_true", help="also sumo-gui (needs a display)")
-    parser.add_argument("--gui-delay", type=float, default=0.0, help="sumo-gui's ms per step")
+    parser.add_argument(
+        "--gui-delay", type=float, default=0.0, help="sumo-gui's ms per simulated second"
+    )
     args = parser.parse_args()
     backends = [SumoLaunch(Backend.LIBSUMO), SumoLaunch(Backend.TRACI)]
     if args.gui:

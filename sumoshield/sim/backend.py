@@ -13,8 +13,8 @@ libsumo and the TraCI client have the same domain API (``vehicle``, ``person``,
   follows the ego, whose colour shows the shield's verdict each decision step
   (:data:`VERDICT_COLOURS`). It needs a display.
 
-The binaries are the ones eclipse-sumo installs next to this Python
-(``sys.executable``'s folder), else the first on ``PATH``.
+The binaries are the ones eclipse-sumo installs (:func:`sumo_binary`), else the
+first on ``PATH``.
 """
 
 from __future__ import annotations
@@ -42,8 +42,10 @@ GUI_ZOOM: Final = 300.0
 """sumo-gui's zoom (percent) while it follows the ego: about 80 m around it, so
 the crossing traffic is in view before it reaches the junction."""
 
-DEFAULT_GUI_DELAY_MS: Final = 100.0
-"""sumo-gui's delay per step by default: real time at 0.1 s steps."""
+DEFAULT_GUI_DELAY_MS: Final = 1000.0
+"""sumo-gui's ``--delay`` by default: real time. SUMO scales it by the step length
+(it is milliseconds per simulated second, measured: 50 steps of 0.1 s took 5.5 s
+at 1000, 1.1 s at 100)."""
 
 
 class Backend(enum.Enum):
@@ -89,7 +91,8 @@ class SumoLaunch:
 
     Attributes:
         backend: libsumo, the ``sumo`` binary through TraCI, or ``sumo-gui``.
-        gui_delay_ms: sumo-gui's delay per simulation step (GUI only).
+        gui_delay_ms: sumo-gui's ``--delay``, ms of wall time per simulated second
+            (1000: real time; 0: as fast as it goes; GUI only).
         options: SUMO options passed through (checked:
             :func:`~sumoshield.sim.sumo_args.check_pass_through`).
         keep_files: Folder to write the run's ``run.sumocfg`` and routes to (for a
@@ -145,24 +148,31 @@ class SumoConnection:
                 self.stderr.close()
 
     def sumo_error(self) -> str:
-        """SUMO's first error message so far (TraCI only; empty if none)."""
-        return "" if self.stderr is None else _first_error(self.stderr)
+        """SUMO's first ``Error:`` message so far (TraCI only; empty if none)."""
+        return "" if self.stderr is None else _first_error(self.stderr, errors_only=True)
 
 
 @contextmanager
 def stdout_silenced() -> Iterator[None]:
     """Redirect fd 1 to /dev/null (catches C-level prints as well)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
+    with open(os.devnull, "wb") as devnull, fd_redirected(1, devnull):
+        yield
+
+
+@contextmanager
+def fd_redirected(fd: int, target: IO[bytes]) -> Iterator[None]:
+    """Redirect a file descriptor (1: stdout, 2: stderr) to ``target``, C level included."""
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    saved = os.dup(fd)
     try:
-        os.dup2(devnull, 1)
+        os.dup2(target.fileno(), fd)
         yield
     finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        os.dup2(saved, fd)
         os.close(saved)
-        os.close(devnull)
 
 
 def import_libsumo() -> ModuleType:
@@ -179,19 +189,25 @@ def import_libsumo() -> ModuleType:
 def sumo_binary(name: str) -> Path:
     """The path of a SUMO binary (``sumo``, ``sumo-gui``).
 
-    eclipse-sumo puts its binaries next to the interpreter of the environment it
-    is installed in; otherwise the one on ``PATH`` is used.
+    The one eclipse-sumo installs (``sumo.SUMO_HOME/bin``: the real binary, not
+    the Python launcher it puts next to the interpreter, so that the process the
+    harness starts, waits for and stops is SUMO itself); else the one on ``PATH``.
 
     Raises:
         SimulationError: If there is none.
     """
-    beside = Path(sys.executable).parent / name
-    if beside.is_file():
-        return beside
+    try:
+        import sumo  # eclipse-sumo
+
+        home: str | None = getattr(sumo, "SUMO_HOME", None)
+    except ImportError:
+        home = None
+    if home is not None and (Path(home) / "bin" / name).is_file():
+        return Path(home) / "bin" / name
     found = shutil.which(name)
     if found is None:
         raise SimulationError(
-            f"The SUMO binary {name!r} is neither next to {sys.executable} nor on PATH; "
+            f"The SUMO binary {name!r} is neither in eclipse-sumo nor on PATH; "
             "install eclipse-sumo (uv sync) or SUMO itself."
         )
     return Path(found)
@@ -205,18 +221,21 @@ def open_connection(
     Args:
         backend: Which SUMO.
         options: SUMO's options.
-        gui_delay_ms: sumo-gui's delay per step.
+        gui_delay_ms: sumo-gui's ``--delay`` (ms per simulated second).
 
     Raises:
         SimulationError: If SUMO does not start (the message says why, in one line).
     """
     if backend is Backend.LIBSUMO:
         ls = import_libsumo()
-        try:
-            with stdout_silenced():
-                ls.start(["sumo", *options])
-        except Exception as err:  # libsumo raises its own TraCIException
-            raise SimulationError(f"SUMO failed to start: {err}") from err
+        with tempfile.TemporaryFile() as errors:
+            try:
+                with stdout_silenced(), fd_redirected(2, errors):
+                    ls.start(["sumo", *options])
+            except Exception as err:  # libsumo raises its own TraCIException
+                raise SimulationError(
+                    f"SUMO failed to start: {_first_error(errors) or err}"
+                ) from None
         return SumoConnection(ls, ls.constants, backend)
     if backend is Backend.GUI:
         binary = sumo_binary("sumo-gui")
@@ -278,15 +297,24 @@ def _connect(traci: Any, port: int, proc: subprocess.Popen[bytes], stderr: IO[by
             time.sleep(0.02)
 
 
-def _first_error(stream: IO[bytes]) -> str:
-    """The first ``Error:`` line SUMO wrote (else its first line)."""
+def _first_error(stream: IO[bytes], errors_only: bool = False) -> str:
+    """SUMO's first error message (its ``Error:`` line and its continuation), else
+    (unless ``errors_only``) its first line; empty if there is none."""
     stream.flush()
     stream.seek(0)
-    lines = [ln.strip() for ln in stream.read().decode("utf-8", "replace").splitlines()]
-    lines = [ln for ln in lines if ln]
+    lines = [ln.rstrip() for ln in stream.read().decode("utf-8", "replace").splitlines()]
     stream.seek(0, os.SEEK_END)
-    errors = [ln for ln in lines if ln.startswith("Error:")]
-    return (errors or lines or [""])[0]
+    lines = [ln for ln in lines if ln.strip()]
+    first = next((i for i, ln in enumerate(lines) if ln.startswith("Error:")), None)
+    if first is None:
+        return lines[0].strip() if lines and not errors_only else ""
+    message = [lines[first]]
+    for ln in lines[first + 1 :]:
+        if ln.startswith((" ", "\t")):
+            message.append(ln.strip())
+        else:
+            break
+    return " ".join(message)
 
 
 def _binary_name(proc: subprocess.Popen[bytes]) -> str:

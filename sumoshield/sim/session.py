@@ -273,6 +273,8 @@ class SumoSession:
             ls.simulationStep()
         except conn.errors as err:  # TraCI: SUMO has gone (its window closed, a crash)
             detail = conn.sumo_error() or str(err)
+            if conn.has_gui:
+                detail += " (was sumo-gui's window closed?)"
             raise SimulationError(f"SUMO stopped at {self._time:.1f} s: {detail}") from None
         self._time = float(ls.simulation.getTime())
         self._after_step(ls)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -124,7 +125,7 @@ def test_sumo_gui_without_a_display_is_one_line_and_exit_2(
     monkeypatch.delenv("DISPLAY", raising=False)
     if os.environ.get("WAYLAND_DISPLAY"):
         pytest.skip("a display is available")
-    proc = run_cli("run", "crosswalk", "--gui")
+    proc = run_cli("run", "crosswalk", "--no-shield", "--gui")
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
@@ -133,5 +134,30 @@ def test_sumo_gui_without_a_display_is_one_line_and_exit_2(
 
 def test_the_binaries_are_the_ones_next_to_python() -> None:
     assert sumo_binary("sumo").is_file() and sumo_binary("sumo-gui").is_file()
-    with pytest.raises(SimulationError, match="neither next to"):
+    with pytest.raises(SimulationError, match="neither in eclipse-sumo nor on PATH"):
         sumo_binary("sumo-nonexistent")
+
+
+def test_sumo_gone_mid_run_is_one_error() -> None:
+    with SumoSession(load_scenario("crosswalk"), launch=TRACI) as sim:
+        sim.step()
+        process = sim.connection.process
+        assert process is not None
+        process.kill()  # what closing sumo-gui's window does to the connection
+        process.wait()
+        with pytest.raises(SimulationError, match=re.escape("SUMO stopped at 0.1 s")):
+            for _ in range(10):
+                sim.step()
+
+
+@pytest.mark.parametrize("backend", ["libsumo", "traci"])
+def test_a_value_sumo_refuses_is_one_line_and_exit_2(backend: str) -> None:
+    proc = run_cli(
+        "run", "crosswalk", "--no-shield", "--backend", backend, "--sumo-args=--precision abc"
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert lines == [
+        "sumoshield: error: SUMO failed to start: Error: While processing option 'precision': "
+        "'abc' is not a valid integer."
+    ], proc.stderr

@@ -98,7 +98,7 @@ def test_scenario_sumo_table(tmp_path: Path) -> None:
     ("args", "needle"),
     [
         (("--sumo-args=--time-to-teleport 300",), "--time-to-teleport in the --sumo-args is set"),
-        (("--gui-delay", "50"), "--gui-delay is sumo-gui's delay per step; it needs --gui"),
+        (("--gui-delay", "50"), "--gui-delay is sumo-gui's delay; it needs --gui"),
         (("--gui", "--backend", "traci"), "argument --backend: not allowed with argument --gui"),
         (("--keep-sumo-files", "README.md"), "--keep-sumo-files folder README.md needs"),
     ],
