@@ -87,6 +87,9 @@ def stress_bounds(flow: FlowSpec) -> StressBounds:
 class StressDriver:
     """Drives the tracked road users of a :class:`SumoSession` (seeded).
 
+    Its methods take the session's SUMO API (``ls``: the libsumo module or a TraCI
+    connection, which have the same domain API), so it drives either backend.
+
     Args:
         scenario: The scenario (its seed seeds the choices).
         geometry: The conflict geometry (unused for now; kept for the interface).
