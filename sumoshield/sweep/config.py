@@ -297,6 +297,17 @@ def _is_int(value: Any) -> bool:
 
 
 def _load_ref(label: str, ref: str, source: Path) -> Scenario:
+    scenario = _find_ref(label, ref, source)
+    if scenario.sumo_options:
+        raise ConfigError(
+            f"The 'scenarios' parameter of {label} names {ref!r}, whose [sumo] options "
+            "would make every run of the sweep write the same SUMO output files; sweeps "
+            "take no SUMO options (remove its [sumo] table, or run it with sumoshield run)."
+        )
+    return scenario
+
+
+def _find_ref(label: str, ref: str, source: Path) -> Scenario:
     if ref in files.SCENARIO_NAMES:
         return load_scenario(ref)
     for candidate in (source.parent / ref, Path(ref)):

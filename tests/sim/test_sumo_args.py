@@ -108,3 +108,20 @@ def test_bad_sumo_flags_are_one_line_and_exit_2(args: tuple[str, ...], needle: s
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
+
+
+def test_sweeps_refuse_scenarios_with_sumo_options(tmp_path: Path) -> None:
+    from sumoshield.sweep.config import load_sweep
+
+    base = load_scenario("crosswalk")
+    text = base.source.read_text(encoding="utf-8")
+    text = text.replace('network = "crosswalk"', f'network = "{base.network}"')
+    (tmp_path / "mine.toml").write_text(
+        text + '\n[sumo]\noptions = ["--fcd-output", "fcd.xml"]\n', encoding="utf-8"
+    )
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text('scenarios = ["mine.toml"]\ndelay_steps = [0]\nseeds = 1\n', encoding="utf-8")
+    with pytest.raises(
+        ConfigError, match=re.escape("names 'mine.toml', whose [sumo] options would make every run")
+    ):
+        load_sweep(sweep)
