@@ -183,8 +183,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def joined_option_values(argv: Sequence[str], options: tuple[str, ...]) -> list[str]:
+    """``--opt VALUE`` as ``--opt=VALUE`` for options whose value starts with ``-``.
+
+    argparse takes ``--sumo-args --fcd-output=x.xml`` for two options and refuses
+    it ("expected one argument"); a value of ``--sumo-args`` is always SUMO options.
+    """
+    out: list[str] = []
+    tokens = list(argv)
+    i = 0
+    while i < len(tokens):
+        if tokens[i] in options and i + 1 < len(tokens):
+            out.append(f"{tokens[i]}={tokens[i + 1]}")
+            i += 2
+        else:
+            out.append(tokens[i])
+            i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = joined_option_values(sys.argv[1:] if argv is None else argv, ("--sumo-args",))
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error (2, one line printed)

@@ -217,9 +217,9 @@ def register(sub: Any) -> None:
         "--sumo-args",
         action="append",
         metavar="'OPTIONS'",
-        help="SUMO output options passed through, e.g. --sumo-args='--fcd-output fcd.xml "
+        help="SUMO output options passed through, e.g. --sumo-args '--fcd-output fcd.xml "
         "--tripinfo-output trips.xml' (outputs, measuring devices, logs only; options the "
-        "harness sets, like --step-length, are refused)",
+        "harness sets, like --step-length, are refused); may be repeated",
     )
     sumo.add_argument(
         "--keep-sumo-files",

@@ -11,8 +11,9 @@ does not: the ego is driven by SUMO's driver model there, not by the shield
 (there is no shield in a replay), so everything that reacts to the ego may move
 differently after it appears; road users driven by the stress mode are driven by
 SUMO, so there even departures may differ (a vehicle inserted behind a
-stress-braking one departs when there is room). Passed-through output options are not written into it: give them to the
-replay's command line (``sumo -c DIR/run.sumocfg --fcd-output fcd.xml``).
+stress-braking one departs when there is room). Passed-through output options
+are not written into it: give them to the replay's command line
+(``sumo -c DIR/run.sumocfg --fcd-output fcd.xml``).
 """
 
 from __future__ import annotations

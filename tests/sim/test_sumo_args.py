@@ -125,3 +125,10 @@ def test_sweeps_refuse_scenarios_with_sumo_options(tmp_path: Path) -> None:
         ConfigError, match=re.escape("names 'mine.toml', whose [sumo] options would make every run")
     ):
         load_sweep(sweep)
+
+
+def test_sumo_args_value_may_start_with_a_dash(tmp_path: Path) -> None:
+    fcd = tmp_path / "out" / "fcd.xml"
+    proc = run_cli("run", "crosswalk", "--no-shield", "--sumo-args", f"--fcd-output={fcd}")
+    assert proc.returncode == 0, proc.stderr
+    assert fcd.stat().st_size > 0
