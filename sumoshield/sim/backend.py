@@ -39,8 +39,9 @@ GUI_VIEW: Final = "View #0"
 """sumo-gui's first (and only) view."""
 
 GUI_ZOOM: Final = 300.0
-"""sumo-gui's zoom (percent) while it follows the ego: about 80 m around it, so
-the crossing traffic is in view before it reaches the junction."""
+"""sumo-gui's zoom (percent) while it follows the ego: about 220 m across in a
+1000-pixel view (seen in screenshots), so the crossing traffic is in view before
+it reaches the junction."""
 
 DEFAULT_GUI_DELAY_MS: Final = 1000.0
 """sumo-gui's ``--delay`` by default: real time. SUMO scales it by the step length
