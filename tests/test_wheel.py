@@ -63,6 +63,10 @@ def test_installed_wheel_runs_a_shielded_scenario(wheel: Path, tmp_path: Path) -
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     env["SUMOSHIELD_CACHE"] = str(tmp_path / "cache")
+    # Not the checkout's environment, whose eclipse-sumo puts sumo on PATH.
+    env["PATH"] = os.pathsep.join(
+        p for p in env.get("PATH", "").split(os.pathsep) if not Path(p, "sumo").exists()
+    )
     where = subprocess.run(
         [str(python), "-c", "import sumoshield, sumoshield.data as d; print(d.DATA_DIR)"],
         cwd=work, env=env, capture_output=True, text=True, check=True,
@@ -77,3 +81,9 @@ def test_installed_wheel_runs_a_shielded_scenario(wheel: Path, tmp_path: Path) -
     result = json.loads(done.stdout)
     assert result["shielded"] and result["collisions"] == 0 and result["steps"] > 0
     assert not (venv / "bin" / "sumo-gui").exists()  # eclipse-sumo is an extra
+    traci = subprocess.run(
+        [str(venv / "bin" / "sumoshield"), "run", "crosswalk", "--backend", "traci"],
+        cwd=work, env=env, capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert traci.returncode == 2
+    assert "install the 'sumo' extra" in traci.stderr and len(traci.stderr.splitlines()) == 1

@@ -25,7 +25,7 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import RecklessAgent
 from sumoshield.runtime.delay import DelayedObservation, DelayInjector, history_horizon
 from sumoshield.runtime.traffic import TrafficShield, Verdict
-from sumoshield.sim.backend import DEFAULT_LAUNCH, EgoVerdict, SumoLaunch
+from sumoshield.sim.backend import DEFAULT_LAUNCH, EgoVerdict, SumoLaunch, backend_binary
 from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario
 from sumoshield.sim.session import OthersMode, Simulator, SumoSession
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
@@ -231,6 +231,7 @@ def run(
             "A run of SUMO's own driver cannot be recorded (its actions are not the "
             "game's); run it without --record."
         )
+    backend_binary(config.sumo.backend)  # a missing SUMO binary fails before synthesis
     cache = cache if cache is not None else ShieldCache()
     shield = bind(config, cache, quiet)
     geometry = cache.geometry(config.scenario)

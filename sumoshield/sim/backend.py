@@ -208,10 +208,24 @@ def sumo_binary(name: str) -> Path:
     found = shutil.which(name)
     if found is None:
         raise SimulationError(
-            f"The SUMO binary {name!r} is neither in eclipse-sumo nor on PATH; "
-            "install eclipse-sumo (uv sync) or SUMO itself."
+            f"The SUMO binary {name!r} is neither in eclipse-sumo nor on PATH; install "
+            "the 'sumo' extra (pip install 'sumoshield[sumo]', uv sync --extra sumo) or SUMO."
         )
     return Path(found)
+
+
+def backend_binary(backend: Backend) -> Path | None:
+    """The SUMO binary a backend starts (None for libsumo, which runs in-process).
+
+    The run calls it before any synthesis, so that a missing binary is one line
+    at once, not after the shield is built.
+
+    Raises:
+        SimulationError: If the binary is missing (see :func:`sumo_binary`).
+    """
+    if backend is Backend.LIBSUMO:
+        return None
+    return sumo_binary("sumo-gui" if backend is Backend.GUI else "sumo")
 
 
 def open_connection(
@@ -238,14 +252,14 @@ def open_connection(
                     f"SUMO failed to start: {_first_error(errors) or err}"
                 ) from None
         return SumoConnection(ls, ls.constants, backend)
+    binary = backend_binary(backend)
+    assert binary is not None
     if backend is Backend.GUI:
-        binary = sumo_binary("sumo-gui")
         # --start: run at once; --quit-on-end: close the window when the run ends
         # (TraCI's close waits for the process, so a window left open would hold
         # the run's result back until it is closed by hand).
         extra = ["--start", "--quit-on-end", "--delay", repr(float(gui_delay_ms))]
     else:
-        binary = sumo_binary("sumo")
         extra = []
     return _start_traci([str(binary), *options, *extra], backend)
 
