@@ -27,7 +27,13 @@ from sumoshield.abstraction.derive import (
     bind,
     check_matches,
 )
-from sumoshield.abstraction.kinds import load_any_spec, scenario_game
+from sumoshield.abstraction.kinds import (
+    AUTO_SUFFIX,
+    auto_spec,
+    auto_spec_path,
+    load_any_spec,
+    scenario_game,
+)
 from sumoshield.abstraction.phantoms import Phantoms, phantom_cells
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
@@ -100,10 +106,23 @@ class ShieldCache:
     _phantoms: dict[tuple[Any, ...], Phantoms] = field(default_factory=dict)
 
     def spec(self, path: Path) -> ShieldSpec:
-        """A shield spec, parsed once."""
+        """A shield spec, parsed once (an auto spec's path: derived from its scenario)."""
         path = Path(path).resolve()
         if path not in self._specs:
-            self._specs[path] = load_any_spec(path)
+            if path.name.endswith(AUTO_SUFFIX) and not path.is_file():
+                source = path.with_name(path.name.removesuffix(AUTO_SUFFIX) + ".toml")
+                scenario = load_scenario(source)
+                geometry = self.geometry(scenario)
+                tops = [
+                    f.top_speed_mps
+                    for f in scenario.flows
+                    if geometry.vehicle_conflict(f.id) is not None
+                ]
+                self._specs[path] = auto_spec(
+                    source, crossing_kinds(geometry), max(tops, default=0.0)
+                )
+            else:
+                self._specs[path] = load_any_spec(path)
         return self._specs[path]
 
     def geometry(self, scenario: Scenario) -> ConflictGeometry:
@@ -112,7 +131,7 @@ class ShieldCache:
             scenario.network,
             scenario.ego.route,
             scenario.ego.width_m,
-            tuple((f.id, f.kind, f.route, f.width_m, f.length_m) for f in scenario.flows),
+            tuple((f.id, f.kind, f.route, f.vclass, f.width_m, f.length_m) for f in scenario.flows),
         )
         if key not in self._geometry:
             self._geometry[key] = conflict_geometry(scenario)
@@ -170,7 +189,16 @@ class ShieldCache:
             repr(game.params),
             game.scenario.network,
             tuple(
-                (f.id, f.route, f.depart_pos_m, f.length_m, f.width_m) for f in game.scenario.flows
+                (
+                    f.id,
+                    f.route,
+                    f.depart_pos_m,
+                    f.depart_pos_max_m,
+                    f.depart_speed_max_mps,
+                    f.length_m,
+                    f.width_m,
+                )
+                for f in game.scenario.flows
             ),
         )
         if key not in self._phantoms:
@@ -183,6 +211,8 @@ def shield_spec_for(scenario: Scenario, info_model: InfoModel, override: Path | 
     for the full-state model, whose knowledge states need a coarser grid)."""
     if override is not None:
         return override
+    if scenario.shield_auto:
+        return auto_spec_path(scenario.source.resolve())
     spec = scenario.shield
     if spec is None:
         raise ConfigError(
@@ -218,13 +248,14 @@ def bind_shield(
             f"The 'delay_steps' parameter of scenario {scenario.source.name} is {k}, above the "
             f"shield's bound {bound}; pass --allow-unsound to run it anyway."
         )
-    kinds = {f.kind for f in scenario.flows}
+    kinds = crossing_kinds(cache.geometry(scenario))
     spec = cache.spec(shield_spec_for(scenario, info_model, spec_override))
     ks = _kind_shield(spec, scenario, info_model, horizon, cache, quiet)
     if {ks.kind} != kinds:
         raise ConfigError(
             f"Shield spec {spec.path.name} covers {ks.kind.value}s, but scenario "
-            f"{scenario.source.name} has {', '.join(sorted(x.value for x in kinds))} flows."
+            f"{scenario.source.name} has {', '.join(sorted(x.value for x in kinds))} flows "
+            "crossing the ego's route."
         )
     return BoundShield(
         (ks,),
@@ -236,6 +267,16 @@ def bind_shield(
         horizon,
         tuple(sorted((k, v) for k, v in spec.assumptions.items() if k in _kinds_named(kinds))),
     )
+
+
+def crossing_kinds(geometry: ConflictGeometry) -> set[RoadUserKind]:
+    """The kinds of road user whose paths cross the ego's (the ones a shield must cover)."""
+    kinds = set()
+    if geometry.vehicles:
+        kinds.add(RoadUserKind.VEHICLE)
+    if geometry.crossings:
+        kinds.add(RoadUserKind.PERSON)
+    return kinds
 
 
 def _kinds_named(kinds: set[RoadUserKind]) -> set[str]:

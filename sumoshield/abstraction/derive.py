@@ -172,6 +172,8 @@ def derive(
             raise ConfigError(
                 f"No vehicle flow of scenario {scenario.source.name} meets the ego's route."
             )
+        # Only the streams that meet the ego are tracked (the session ignores the rest).
+        flows = [f for f in flows if geometry.vehicle_conflict(f.id) is not None]
         vehicle = VehicleAxis(
             extent_m=_up(max(extents)),
             max_distance_m=p.other_max_distance_m,

@@ -8,6 +8,7 @@ whose games are derived from the scenario a spec names (and its network).
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
@@ -18,13 +19,14 @@ from sumoshield.abstraction.derive import (
     SumoShieldParams,
     bind,
 )
+from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import GameSize
 from sumoshield.games.longitudinal import ABSTRACTION_VERSION
 from sumoshield.games.solve import InfoModel
-from sumoshield.games.spec import KINDS, GameKind, ShieldSpec, load_spec
+from sumoshield.games.spec import KINDS, GameKind, ShieldSpec, load_spec, parse_spec
 from sumoshield.sim.geometry import conflict_geometry
-from sumoshield.sim.scenario import Scenario, load_scenario
+from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 
 SUMO_GAMES = ("sumo-intersection", "sumo-crosswalk")
 
@@ -77,3 +79,83 @@ ALL_KINDS: dict[str, GameKind] = {**KINDS, **{g: _sumo_kind(g) for g in SUMO_GAM
 def load_any_spec(path: Path) -> ShieldSpec:
     """Read and validate a spec of any game kind (the paper's or a SUMO one)."""
     return load_spec(path, ALL_KINDS)
+
+
+AUTO_SUFFIX = ".auto-shield.toml"
+"""``<scenario stem>.auto-shield.toml``: the name of the spec ``shield = "auto"``
+derives in memory for a scenario file (no such file is read or written)."""
+
+AUTO_GAMES = {RoadUserKind.VEHICLE: "sumo-intersection", RoadUserKind.PERSON: "sumo-crosswalk"}
+"""The SUMO game kind of each kind of road user crossing the ego."""
+
+
+def auto_spec_path(scenario: Path) -> Path:
+    """Where the auto spec of a scenario file is said to live (its folder, for paths)."""
+    return scenario.with_name(scenario.stem + AUTO_SUFFIX)
+
+
+AUTO_OTHER_SPEED_CELLS = 17
+"""Speed cells of the other vehicles in an auto spec (the bundled intersection's:
+16.7 m/s top speed in 1 m/s cells); faster traffic gets wider cells, so that the
+game stays near the bundled one's 11.6M states (about 4 GiB to synthesise)."""
+
+
+def auto_spec(
+    scenario_path: Path, kinds: set[RoadUserKind], other_top_speed_mps: float = 0.0
+) -> ShieldSpec:
+    """The shield spec ``shield = "auto"`` stands for, built in memory.
+
+    The game kind follows the road users that cross the ego (vehicles: the
+    intersection game; pedestrians: the crosswalk game); the grid is the bundled
+    specs' (``shields/sumo-intersection.toml``, ``shields/sumo-crosswalk.toml``),
+    with tracked distances cut to the scenario's sensing range, the ego's speed
+    cells to what it can change in one decision period, and the other vehicles'
+    speed cells widened for fast traffic (:data:`AUTO_OTHER_SPEED_CELLS`). Its hash covers every
+    derived number, so the shield cache keeps one artifact per scenario physics.
+
+    Raises:
+        ConfigError: If both vehicles and pedestrians cross the ego (one shield per
+            run covers one kind) or neither does.
+    """
+    name = scenario_path.name
+    if len(kinds) != 1:
+        found = " and ".join(sorted(k.value + "s" for k in kinds)) or "no road users"
+        raise ConfigError(
+            f"The 'shield' parameter of scenario {name} is \"auto\", which derives a shield "
+            f"for one kind of road user crossing the ego; {found} cross it. Name a shield "
+            "spec for one kind, or keep one kind in the demand."
+        )
+    (kind,) = kinds
+    scenario = load_scenario(scenario_path)
+    ego = scenario.ego
+    step = min(1.0, min(ego.accel_mps2, ego.decel_mps2) * scenario.decision_period_s)
+    sensing = scenario.sensing_range_m
+    params: dict[str, Any] = {"scenario": name, "max_distance_m": 100.0, "speed_step_mps": step}
+    if kind is RoadUserKind.VEHICLE:
+        params |= {
+            "other_max_distance_m": min(250.0, sensing),
+            "distance_step_m": 1.0,
+            "other_distance_step_m": 2.0,
+            "other_speed_step_mps": max(
+                1.0, math.ceil(other_top_speed_mps / AUTO_OTHER_SPEED_CELLS * 10) / 10
+            ),
+        }
+        assumptions = {"vehicles": "route-following"}
+    else:
+        params |= {
+            "distance_step_m": 2.0,
+            "pedestrian_max_distance_m": min(30.0, sensing),
+            "pedestrian_distance_step_m": 0.5,
+            "pedestrian_speed_margin": 1.0,
+            "pedestrian_displacement_m": 0.75,
+        }
+        assumptions = {"pedestrians": "route-following"}
+    raw = {
+        "game": AUTO_GAMES[kind],
+        "description": f"Derived from scenario {name} (shield = \"auto\")",
+        "shield": {"info_model": "ego-exact", "heuristic": "robustness",
+                   "controllability_max_delay": 3},
+        "parameters": params,
+        "assumptions": assumptions,
+    }  # fmt: skip
+    return parse_spec(raw, auto_spec_path(scenario_path.resolve()), ALL_KINDS)

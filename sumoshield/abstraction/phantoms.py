@@ -11,8 +11,11 @@ traffic shield covers both with phantoms (at every age up to the delay):
 * **where SUMO inserts it**: every insertion position of the demand inside the
   sensing range (a flow's ``depart_pos_m`` on its first edge, or SUMO's default
   insertion at the start of it), at any speed SUMO may insert it with
-  (``departSpeed="max"``: anything up to the top speed). A flow inserted inside
-  its conflict zone cannot be covered and is refused.
+  (``departSpeed="max"``: anything up to the top speed; a demand stream's
+  ``departSpeed``, SUMO's default 0, bounds it). A demand stream
+  inserted anywhere on its first edge (``departPos="random"`` ...) has phantoms
+  at every distance of that stretch inside the sensing range. A flow inserted
+  inside its conflict zone cannot be covered and is refused.
 """
 
 from __future__ import annotations
@@ -62,6 +65,13 @@ def insertion_front_m(flow: FlowSpec) -> float:
     return flow.length_m
 
 
+def insertion_span_m(flow: FlowSpec) -> tuple[float, float]:
+    """The stretch of the first edge where a flow's fronts can be at insertion."""
+    lo = insertion_front_m(flow)
+    hi = flow.depart_pos_max_m if flow.depart_pos_max_m is not None else lo
+    return lo, max(lo, hi)
+
+
 def _vehicle_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
     axis = game.params.vehicle
     assert axis is not None
@@ -75,20 +85,36 @@ def _vehicle_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
         conflict = game.geometry.vehicle_conflict(flow.id)
         if conflict is None:
             continue
-        d = conflict.dist_to_zone(f"{flow.route[0]}_0", insertion_front_m(flow))
-        if d is None or d > sensing:
+        lo, hi = insertion_span_m(flow)
+        far = conflict.dist_to_zone(f"{flow.route[0]}_0", lo)
+        d = conflict.dist_to_zone(f"{flow.route[0]}_0", hi)  # the nearest to the zone
+        if far is None or d is None or d > sensing:
             continue  # not seen where it is inserted: it enters through the range's edge
-        if d < -(conflict.zone_length_m + flow.length_m):
+        if far < -(conflict.zone_length_m + flow.length_m):
             continue  # inserted past its zone: never a threat
         if d <= 0.0:
+            demand = game.scenario.demand
+            if flow.from_demand and demand is not None:
+                first = next(s.first for s in demand.streams if s.id == flow.id)
+                raise ConfigError(
+                    f"The 'departPos' of the {first} puts it inside its conflict zone with the "
+                    f"ego ({d:.1f} m to its entry; scenario {game.scenario.source.name}): the "
+                    "shield cannot cover a road user that appears there. Insert it before "
+                    "the zone."
+                )
             raise ConfigError(
                 f"The 'flows.depart_pos_m' parameter of scenario {game.scenario.source.name} "
                 f"puts flow {flow.id!r} inside its conflict zone ({d:.1f} m to its entry); "
                 "the shield cannot cover a road user that appears there. Insert it before "
                 "the zone."
             )
-        row = int(axis.cell(np.array(d), np.array(0.0))) // axis.n_v
-        cells.update(range(row * axis.n_v, (row + 1) * axis.n_v))
+        near_row = int(axis.cell(np.array(d), np.array(0.0))) // axis.n_v
+        far_row = int(axis.cell(np.array(min(far, sensing)), np.array(0.0))) // axis.n_v
+        speeds = axis.n_v  # any speed up to the top, unless the demand says less
+        if flow.depart_speed_max_mps is not None:
+            speeds = int(axis.speed_cell(np.array(flow.depart_speed_max_mps))) + 1
+        for row in range(near_row, far_row + 1):
+            cells.update(range(row * axis.n_v, row * axis.n_v + speeds))
     return edge, cells
 
 
@@ -106,13 +132,17 @@ def _pedestrian_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
             continue
         first = net.getEdge(flow.route[0])
         lane = next(la for la in first.getLanes() if la.allows("pedestrian"))
-        pos = flow.depart_pos_m if flow.depart_pos_m is not None else 0.0
-        x, y = positionAtShapeOffset(lane.getShape(), min(pos, lane.getLength()))
+        lo = flow.depart_pos_m if flow.depart_pos_m is not None else 0.0
+        hi = flow.depart_pos_max_m if flow.depart_pos_max_m is not None else lo
         size = max(flow.length_m, flow.width_m)
-        centre = nearest_crossing_distance(game.geometry.crossings, size, x, y)
-        if centre > game.scenario.sensing_range_m:
-            continue
-        # Anywhere across the sidewalk's width: take the nearest point to the region.
-        nearest = max(0.0, centre - lane.getWidth() / 2)
-        cells.add(axis.cells_of(nearest)[0])  # the nearest cell its smooth coordinate may be in
+        n = max(2, int((hi - lo) / 0.25) + 2)
+        half_gap = (max(lo, hi) - lo) / (n - 1) / 2  # between two samples
+        for pos in np.linspace(lo, max(lo, hi), n):
+            x, y = positionAtShapeOffset(lane.getShape(), min(float(pos), lane.getLength()))
+            centre = nearest_crossing_distance(game.geometry.crossings, size, x, y)
+            if centre > game.scenario.sensing_range_m:
+                continue
+            # Anywhere across the sidewalk's width: take the nearest point to the region.
+            nearest = max(0.0, centre - lane.getWidth() / 2 - half_gap)
+            cells.add(axis.cells_of(nearest)[0])  # the nearest cell its smooth coordinate may be in
     return edge, cells

@@ -257,7 +257,14 @@ def load_spec(path: Path, kinds: Mapping[str, GameKind] = KINDS) -> ShieldSpec:
             adds its own, so that this core module knows nothing of SUMO.
     """
     path = Path(path)
-    raw = read_toml(path, "Shield spec")
+    return parse_spec(read_toml(path, "Shield spec"), path, kinds)
+
+
+def parse_spec(
+    raw: Mapping[str, Any], path: Path, kinds: Mapping[str, GameKind] = KINDS
+) -> ShieldSpec:
+    """Validate an already parsed spec (see :func:`load_spec`); ``path`` places it
+    (its folder resolves relative paths) and names it in messages."""
     _check_keys(path, raw, {"game", "description", "shield", "parameters", "assumptions"}, "")
     game = raw.get("game")
     if not isinstance(game, str) or game not in kinds:
@@ -317,4 +324,4 @@ def spec_hash(
     return hashlib.sha256(blob).hexdigest()
 
 
-__all__ = ["KINDS", "TRAFFIC_LABELS", "Heuristic", "ShieldSpec", "load_spec"]
+__all__ = ["KINDS", "TRAFFIC_LABELS", "Heuristic", "ShieldSpec", "load_spec", "parse_spec"]

@@ -518,7 +518,7 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
     for flow in scenario.flows:
         if flow.kind is not RoadUserKind.VEHICLE:
             continue
-        chains = route_chains(net, flow.route)
+        chains = route_chains(net, flow.route, flow.vclass)
         conflict = stream_conflict(
             flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m
         )

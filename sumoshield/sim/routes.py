@@ -3,6 +3,9 @@
 Each flow is a Poisson process at its density (``per_h``), sampled with numpy from
 the scenario's seed, and written as explicit ``<vehicle>`` / ``<person>``
 elements sorted by departure time, so that a run depends only on the scenario.
+A scenario's demand files (:mod:`sumoshield.sim.demand`) are merged in: their
+vTypes (with the bound of each as its ``maxSpeed``) and routes first, their road
+users (the ego picked from them removed) in departure order among the others.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ def departures(scenario: Scenario) -> list[tuple[float, str, int]]:
     rng = np.random.default_rng(scenario.seed)
     result: list[tuple[float, str, int]] = []
     for flow in scenario.flows:
-        if flow.per_h <= 0:
+        if flow.per_h <= 0 or flow.from_demand:
             continue
         rate = flow.per_h / 3600.0
         t = flow.begin_s
@@ -54,7 +57,12 @@ def routes_xml(scenario: Scenario, ego_lane: int = 0) -> str:
         f'decel="{ego.decel_mps2}" emergencyDecel="{ego.emergency_decel_mps2}" '
         f'sigma="0" speedFactor="1" minGap="0.5"/>'
     )
+    demand = scenario.demand
+    if demand is not None:
+        lines += [f"  {d}" for d in demand.definitions]
     for f in scenario.flows:
+        if f.from_demand:
+            continue
         sf = _speed_factor(f.speed_dev, f.speed_factor_max)
         if f.kind is RoadUserKind.VEHICLE:
             lines.append(
@@ -102,6 +110,8 @@ def routes_xml(scenario: Scenario, ego_lane: int = 0) -> str:
                     f"<walk edges={edges}{arr}/></person>",
                 )
             )
+    if demand is not None:
+        events += [(t, f"  {xml}") for t, xml in demand.timed]
     events.sort(key=lambda e: e[0])
     lines += [e[1] for e in events]
     lines.append("</routes>")

@@ -25,6 +25,7 @@ from typing import Any, Final, NoReturn, TypeVar
 from sumoshield.errors import ConfigError
 from sumoshield.inputs import read_toml
 from sumoshield.sim import files
+from sumoshield.sim.demand import Demand, OwnEdgeTraffic, PickedEgo, Stream, read_demand
 from sumoshield.sim.network import NetworkFacts, read_network
 
 DEFAULT_SENSING_RANGE_M: Final[float] = 250.0
@@ -137,6 +138,17 @@ class FlowSpec:
     emergency_decel_mps2: float
     sigma: float
     ignore_foe_prob: float = 0.0
+    depart_pos_max_m: float | None = None
+    """The farthest insertion position on the first edge (demand streams inserted
+    anywhere on it); None: only ``depart_pos_m``."""
+    depart_speed_max_mps: float | None = None
+    """The fastest insertion speed (demand streams); None: any up to the top speed
+    (TOML flows insert with ``departSpeed="max"``)."""
+    vclass: str = "passenger"
+    """SUMO vehicle class: which lanes its route's lane chains may use."""
+    from_demand: bool = False
+    """A stream of the scenario's demand files: SUMO inserts its road users as the
+    files say (``per_h`` is not used)."""
 
     @property
     def top_speed_mps(self) -> float:
@@ -167,6 +179,10 @@ class Scenario:
             Beyond it a road user is not observed at all.
         max_consecutive_losses: Lost frames in a row the shield is sound under
             (``drop`` mode); it is solved for delays up to ``delay_steps`` plus this.
+        demand: The road users of the scenario's ``demand`` route files (their
+            streams are among :attr:`flows`), or None.
+        shield_auto: ``shield = "auto"``: the shield spec is derived from the
+            scenario itself (:func:`sumoshield.abstraction.binding.auto_spec`).
     """
 
     name: str
@@ -184,6 +200,8 @@ class Scenario:
     shield: Path | None
     sensing_range_m: float = DEFAULT_SENSING_RANGE_M
     max_consecutive_losses: int = DEFAULT_MAX_CONSECUTIVE_LOSSES
+    demand: Demand | None = None
+    shield_auto: bool = False
 
     @property
     def steps_per_decision(self) -> int:
@@ -221,7 +239,10 @@ class Scenario:
             changes["seed"] = seed
         if density_scale is not None:
             _check_float(label, "density_scale", density_scale, 0.0, 100.0, lo_open=False)
-            changes["flows"] = tuple(replace(f, per_h=f.per_h * density_scale) for f in self.flows)
+            changes["flows"] = tuple(
+                f if f.from_demand else replace(f, per_h=f.per_h * density_scale)
+                for f in self.flows
+            )
         if delay_mode is not None:
             changes["delay_mode"] = delay_mode
         if shield is not None:
@@ -253,7 +274,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     """Validate an already parsed TOML document (see :func:`load_scenario`)."""
     label = f"scenario {source.name}"
     top = _Table(label, "", raw)
-    network = _resolve_network(label, top.get_str("network"))
+    network = _resolve_network(label, top.get_str("network"), source)
     step = top.get_float("step_length_s", 0.001, 1.0, default=0.1)
     period = top.get_float("decision_period_s", 0.001, 10.0, default=0.5)
     ratio = period / step
@@ -271,11 +292,27 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         "max_consecutive_losses", 0, MAX_DELAY_STEPS, default=DEFAULT_MAX_CONSECUTIVE_LOSSES
     )
     shield_raw = top.get_str("shield", default="")
-    shield = (files.REPO_ROOT / shield_raw) if shield_raw else None
+    shield_auto = shield_raw == AUTO_SHIELD
+    shield = (files.REPO_ROOT / shield_raw) if shield_raw and not shield_auto else None
     sensing = top.get_float("sensing_range_m", 1.0, 10000.0, default=DEFAULT_SENSING_RANGE_M)
-    ego = _parse_ego(label, top.get_table("ego"))
+    demand_paths = tuple(source.parent / d for d in top.get_path_list("demand"))
+    own_edges = top.get_enum("own_edge_traffic", OwnEdgeTraffic, default=OwnEdgeTraffic.REFUSE)
+    ego_table = top.get_table("ego")
+    demand: Demand | None = None
+    picked: PickedEgo | None = None
+    ego_id = ego_table.get_optional_str("id")
+    if ego_id is not None and not demand_paths:
+        ego_table.fail(
+            "id", "absent unless the scenario has 'demand' files to pick it from", ego_id
+        )
+    if demand_paths:
+        ego_route = None if ego_id is not None else ego_table.get_str_list("route")
+        demand, picked = read_demand(demand_paths, network, ego_id, ego_route, own_edges, label)
+    ego = _parse_ego(label, ego_table, picked)
     flows_raw = top.get_array_of_tables("flows")
     flows = tuple(_parse_flow(label, i, t) for i, t in enumerate(flows_raw))
+    if demand is not None:
+        flows += tuple(_stream_flow(s) for s in demand.streams)
     ids = [f.id for f in flows]
     for i, fid in enumerate(ids):
         if fid in ids[:i] or fid == "ego":
@@ -301,7 +338,43 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         shield=shield,
         sensing_range_m=sensing,
         max_consecutive_losses=losses,
+        demand=demand,
+        shield_auto=shield_auto,
     )
+
+
+AUTO_SHIELD: Final[str] = "auto"
+"""``shield = "auto"``: derive the shield spec from the scenario itself."""
+
+
+def _stream_flow(stream: Stream) -> FlowSpec:
+    """A demand stream as the abstraction knows a flow (module :mod:`~sumoshield.sim.demand`)."""
+    t = stream.type
+    person = stream.person
+    return FlowSpec(
+        id=stream.id,
+        kind=RoadUserKind.PERSON if person else RoadUserKind.VEHICLE,
+        route=stream.route,
+        per_h=0.0,
+        begin_s=stream.begin_s,
+        depart_pos_m=stream.depart_pos_lo_m,
+        arrival_pos_m=None,
+        length_m=t.length_m,
+        width_m=t.width_m,
+        max_speed_mps=min(t.desired_max_speed_mps, stream.top_speed_mps) if person else
+        stream.top_speed_mps,
+        speed_factor_max=stream.top_speed_mps / min(t.desired_max_speed_mps, stream.top_speed_mps)
+        if person else 1.0,
+        speed_dev=0.0,
+        accel_mps2=math.inf if person else t.accel_mps2,
+        decel_mps2=math.inf if person else t.decel_mps2,
+        emergency_decel_mps2=math.inf if person else max(t.decel_mps2, t.emergency_decel_mps2),
+        sigma=0.0,
+        depart_pos_max_m=stream.depart_pos_hi_m,
+        depart_speed_max_mps=None if person else stream.depart_speed_max_mps,
+        vclass=t.vclass,
+        from_demand=True,
+    )  # fmt: skip
 
 
 def _check_departures(
@@ -369,18 +442,57 @@ def check_against_network(scenario: Scenario, net: NetworkFacts) -> None:
         check_pos(f"flows[{i}].arrival_pos_m", f.arrival_pos_m, f.route[-1])
 
 
-def _resolve_network(label: str, value: str) -> Path:
-    path = files.network_path(value) if value in files.NETWORK_NAMES else files.REPO_ROOT / value
+def _resolve_network(label: str, value: str, source: Path) -> Path:
+    """A bundled network's name, or a path relative to the scenario file's folder
+    (or, as before, to the repository)."""
+    if value in files.NETWORK_NAMES:
+        path = files.network_path(value)
+    else:
+        path = source.parent / value
+        if not path.is_file():
+            path = files.REPO_ROOT / value
     if not path.is_file():
         raise ConfigError(
             f"The 'network' parameter of {label} must be a bundled network "
             f"({', '.join(files.NETWORK_NAMES)}) or an existing .net.xml path relative "
-            f"to the repository. Got {value!r} instead."
+            f"to the scenario file. Got {value!r} instead."
         )
     return path
 
 
-def _parse_ego(label: str, t: _Table) -> EgoSpec:
+def _parse_ego(label: str, t: _Table, picked: PickedEgo | None = None) -> EgoSpec:
+    """The ego from its table; with ``picked`` (``id`` names a demand vehicle) its route,
+    departure and vType bounds come from the demand, and the table may override the
+    harness's speeds (``max_speed_mps``, ``target_speed_mps``, ``depart_speed_mps``)."""
+    if picked is not None:
+        for key in ("route", "depart_s", "length_m", "width_m", "accel_mps2", "decel_mps2",
+                    "emergency_decel_mps2"):  # fmt: skip
+            if key in t.raw:
+                t.fail(key, f"absent when ego.id picks vehicle {picked.id!r} from the demand "
+                       "(its vType gives it)", t.raw[key])  # fmt: skip
+        pt = picked.type
+        cap = min(pt.max_speed_mps, 70.0)
+        default_top = min(cap, picked.route_speed_mps)
+        max_speed = t.get_float("max_speed_mps", 0.0, 70.0, default=default_top)
+        ego = EgoSpec(
+            route=picked.route,
+            depart_s=picked.depart_s,
+            depart_speed_mps=t.get_float(
+                "depart_speed_mps", 0.0, 70.0, default=min(picked.depart_speed_mps, max_speed),
+                lo_open=False,
+            ),
+            length_m=pt.length_m,
+            width_m=pt.width_m,
+            max_speed_mps=max_speed,
+            accel_mps2=pt.accel_mps2,
+            decel_mps2=pt.decel_mps2,
+            emergency_decel_mps2=max(pt.decel_mps2, pt.emergency_decel_mps2),
+            target_speed_mps=t.get_float(
+                "target_speed_mps", 0.0, max_speed, default=min(default_top, max_speed)
+            ),
+        )  # fmt: skip
+        t.finish()
+        return ego
     route = t.get_str_list("route")
     max_speed = t.get_float("max_speed_mps", 0.0, 70.0)
     ego = EgoSpec(
@@ -547,6 +659,23 @@ class _Table:
             self.fail(key, "a string", value)
         assert isinstance(value, str)
         return value
+
+    def get_optional_str(self, key: str) -> str | None:
+        if key not in self.raw:
+            self.seen.add(key)
+            return None
+        value = self.get_str(key)
+        if not value:
+            self.fail(key, "a non-empty string", value)
+        return value
+
+    def get_path_list(self, key: str) -> tuple[str, ...]:
+        """An optional list of file paths (default empty)."""
+        value = self._get(key, [], "a list of file paths")
+        if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+            self.fail(key, "a list of file paths relative to the scenario file", value)
+        assert isinstance(value, list)
+        return tuple(value)
 
     def get_str_list(self, key: str) -> tuple[str, ...]:
         value = self._get(key, _MISSING, "a non-empty list of edge ids")

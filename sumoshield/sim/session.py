@@ -319,6 +319,13 @@ class SumoSession:
             self._tracked.pop(pid, None)
 
     def _flow_of(self, sumo_id: str) -> FlowSpec | None:
+        """The flow (or demand stream) a SUMO id belongs to: TOML flows name their road
+        users ``<flow id>.<n>``; the demand keeps its files' ids
+        (:meth:`~sumoshield.sim.demand.Demand.stream_of`)."""
+        demand = self.scenario.demand
+        stream = None if demand is None else demand.stream_of(sumo_id)
+        if stream is not None:
+            return self._flows[stream]
         return self._flows.get(sumo_id.rpartition(".")[0])
 
     def observe(self) -> Snapshot | None:

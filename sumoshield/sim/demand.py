@@ -1,0 +1,649 @@
+"""Traffic from SUMO route files (``.rou.xml``): road users grouped into streams.
+
+A scenario's ``demand = ["traffic.rou.xml", ...]`` names route files as
+``randomTrips.py -r`` or ``duarouter`` write them. Every road user in them ends
+up in a *stream*: the road users that share a route and a vehicle type. The
+abstraction knows a stream by its route, its kind (vehicle or person) and the
+bounds of its type, exactly as it knows a TOML ``[[flows]]`` entry.
+
+What is read (anything else is refused with one line naming the file and the
+element): ``<vType>`` (with ``<param>`` children only), ``<route id edges>``,
+``<vehicle>``, ``<trip>`` and ``<flow>`` with a route (a ``route`` attribute or a
+``<route edges>`` child), ``<person>`` and ``<personFlow>`` whose plan is one
+``<walk edges>``. Departures must be numbers; unrouted trips (``from``/``to``
+only) are refused: SUMO would route them at insertion, so their route is not
+known beforehand (run ``duarouter``, or ``randomTrips.py -r``).
+
+Bounds (over-approximating SUMO, written down here and in ``docs/own-network.md``):
+
+* A vType's unset ``length``, ``width``, ``maxSpeed``, ``accel``, ``decel``,
+  ``emergencyDecel`` and ``speedDev`` take SUMO's defaults for its ``vClass``
+  (:data:`CLASS_DEFAULTS`, checked against libsumo by the tests); an unset
+  ``emergencyDecel`` is at least ``decel``.
+* Speed factor: SUMO draws it from ``normc(mean, dev * mean, 0.2, 2)``
+  (mean ``speedFactor``, default 1; ``dev`` the ``speedDev``, default by class),
+  so by default a vehicle may drive up to **twice** the lane's speed limit. The
+  largest factor assumed is ``max(2, mean * (1 + 4 dev))`` for a random factor,
+  the mean for ``speedDev = 0``, the upper cut of an explicit
+  ``normc(m, d, lo, hi)`` or ``uniform(lo, hi)``, and a vehicle's own
+  ``speedFactor`` attribute where it has one.
+* A stream's top speed is ``min(maxSpeed, factor * fastest lane of its route)``
+  (vehicles; internal lanes of the junctions it passes included) or
+  ``min(maxSpeed, factor * max(desiredMaxSpeed, walk speeds))`` (persons, whose
+  default walking speed is 1.39 m/s), raised to any numeric ``departSpeed``. A
+  type's bound is the largest over its streams, and the route file SUMO runs
+  carries it as that vType's ``maxSpeed`` (SUMO's hard cap): the bound holds by
+  construction, even where SUMO's speed factor semantics differ from the above.
+  Implicit types (``DEFAULT_VEHTYPE``, ``DEFAULT_PEDTYPE``) are redefined with it.
+* Insertion: ``departPos`` unset or ``base`` puts a vehicle's front at its length;
+  a number at that position (negative: from the end of the edge); ``random``,
+  ``free``, ``random_free``, ``last``, ``stop`` and ``splitFront`` anywhere on the
+  first edge. A person's default is the start of its first edge; ``random``
+  anywhere on it. The phantoms for road users not seen yet cover every such
+  position (:mod:`sumoshield.abstraction.phantoms`).
+
+Road users whose routes never meet the ego's conflict zones are simply not
+tracked. Vehicles driving on an edge of the ego's own route (following,
+leading or adjacent traffic) are not modelled by the games: they are refused
+with one line naming the file and the vehicle, unless the scenario sets
+``own_edge_traffic = "drop"``, which drops them from the demand (counted in
+:attr:`Demand.dropped`). Persons may walk along the ego's edges (sidewalks).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Final, NoReturn
+
+from sumoshield.errors import ConfigError
+from sumoshield.inputs import parse_file
+
+
+class OwnEdgeTraffic(enum.Enum):
+    """What to do with demand vehicles that drive on an edge of the ego's route."""
+
+    REFUSE = "refuse"
+    """One line naming the file and the vehicle (the default)."""
+    DROP = "drop"
+    """Drop them from the demand the others drive (counted, never silent)."""
+
+
+@dataclass(frozen=True, slots=True)
+class _Class:
+    length_m: float
+    width_m: float
+    max_speed_mps: float
+    accel_mps2: float
+    decel_mps2: float
+    emergency_decel_mps2: float
+    speed_dev: float
+
+
+CLASS_DEFAULTS: Final[dict[str, _Class]] = {
+    "passenger": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.1),
+    "private": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.1),
+    "taxi": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.05),
+    "bus": _Class(12.0, 2.5, 27.77777777777778, 1.2, 4.0, 7.0, 0.0),
+    "coach": _Class(14.0, 2.6, 27.77777777777778, 2.0, 4.0, 7.0, 0.05),
+    "delivery": _Class(6.5, 2.16, 55.55555555555556, 2.6, 4.5, 9.0, 0.05),
+    "truck": _Class(7.1, 2.4, 36.11111111111111, 1.3, 4.0, 7.0, 0.05),
+    "trailer": _Class(16.5, 2.55, 36.11111111111111, 1.1, 4.0, 7.0, 0.05),
+    "emergency": _Class(6.5, 2.16, 55.55555555555556, 2.6, 4.5, 9.0, 0.0),
+    "motorcycle": _Class(2.2, 0.9, 55.55555555555556, 6.0, 10.0, 10.0, 0.1),
+    "moped": _Class(2.1, 0.78, 16.666666666666668, 1.1, 7.0, 10.0, 0.1),
+    "bicycle": _Class(1.6, 0.65, 13.88888888888889, 1.2, 3.0, 7.0, 0.1),
+    "pedestrian": _Class(0.215, 0.478, 10.438888888888888, 1.5, 2.0, 5.0, 0.1),
+    "evehicle": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.1),
+    "hov": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.1),
+    "authority": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.0),
+    "army": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.0),
+    "vip": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.1),
+    "custom1": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.1),
+    "custom2": _Class(5.0, 1.8, 55.55555555555556, 2.6, 4.5, 9.0, 0.1),
+}
+"""SUMO 1.28's vType defaults per vehicle class (``tests/sim/test_demand.py`` checks them
+against libsumo)."""
+
+PEDESTRIAN_SPEED_MPS: Final[float] = 5.0 / 3.6
+"""SUMO's default ``desiredMaxSpeed`` of pedestrians (DEFAULT_PEDESTRIAN_SPEED)."""
+
+DEFAULT_VEHTYPE: Final[str] = "DEFAULT_VEHTYPE"
+DEFAULT_PEDTYPE: Final[str] = "DEFAULT_PEDTYPE"
+
+_ANYWHERE: Final[frozenset[str]] = frozenset(
+    {"random", "free", "random_free", "last", "stop", "splitFront"}
+)
+_ROAD_USERS: Final[frozenset[str]] = frozenset({"vehicle", "trip", "flow", "person", "personFlow"})
+
+
+@dataclass(frozen=True, slots=True)
+class TypeBounds:
+    """A vType's physical parameters, SUMO's class defaults filled in.
+
+    Attributes:
+        id: The vType id.
+        vclass: Its vehicle class.
+        length_m, width_m: Body size.
+        max_speed_mps: SUMO's ``maxSpeed`` as given (or the class default).
+        desired_max_speed_mps: ``desiredMaxSpeed`` (persons: their walking speed).
+        accel_mps2, decel_mps2, emergency_decel_mps2: Acceleration bounds.
+        speed_factor_max: The largest speed factor SUMO may draw (module docstring).
+    """
+
+    id: str
+    vclass: str
+    length_m: float
+    width_m: float
+    max_speed_mps: float
+    desired_max_speed_mps: float
+    accel_mps2: float
+    decel_mps2: float
+    emergency_decel_mps2: float
+    speed_factor_max: float
+
+
+@dataclass(frozen=True, slots=True)
+class Stream:
+    """Road users of the demand sharing a route and a type.
+
+    Attributes:
+        id: Stream id (``demand<k>``), the flow id the abstraction knows it by.
+        person: Persons (walking) rather than vehicles.
+        route: Edges driven or walked.
+        type: The vType.
+        first: The first road user's id and file (for messages).
+        top_speed_mps: Largest speed (the type's bound, written as its ``maxSpeed``).
+        depart_pos_lo_m, depart_pos_hi_m: Where on the first edge its road users'
+            fronts can be at insertion (the nearest and the farthest from its start).
+        begin_s: Earliest departure.
+        depart_speed_max_mps: The fastest insertion speed: SUMO's default
+            ``departSpeed`` is 0, a number is that speed; None: any speed up to
+            the top speed (``max``, ``desired``, ``random``, ...).
+    """
+
+    id: str
+    person: bool
+    route: tuple[str, ...]
+    type: TypeBounds
+    first: str
+    top_speed_mps: float
+    depart_pos_lo_m: float
+    depart_pos_hi_m: float
+    begin_s: float
+    depart_speed_max_mps: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class PickedEgo:
+    """A vehicle of the demand chosen as the ego (``[ego] id = ...``)."""
+
+    id: str
+    route: tuple[str, ...]
+    depart_s: float
+    depart_speed_mps: float
+    type: TypeBounds
+    route_speed_mps: float
+    """The fastest lane speed limit along its route."""
+
+
+@dataclass(frozen=True, slots=True)
+class Demand:
+    """The demand files of a scenario, read and grouped into streams.
+
+    Attributes:
+        files: The route files read.
+        streams: Every stream (the abstraction's flows).
+        members: ``(SUMO id, stream id)`` of each explicit road user.
+        flow_members: ``(flow id, stream id)`` of each ``<flow>``/``<personFlow>``;
+            SUMO names their road users ``<flow id>.<n>``.
+        dropped: Vehicles dropped for driving on the ego's edges
+            (``own_edge_traffic = "drop"``).
+        definitions: vType and route elements SUMO must load first (XML lines).
+        timed: ``(departure, XML)`` of every road user left, in file order.
+    """
+
+    files: tuple[Path, ...]
+    streams: tuple[Stream, ...]
+    members: tuple[tuple[str, str], ...]
+    flow_members: tuple[tuple[str, str], ...]
+    dropped: tuple[str, ...]
+    definitions: tuple[str, ...]
+    timed: tuple[tuple[float, str], ...]
+    _lookup: dict[str, str] = field(default_factory=dict, compare=False, repr=False)
+
+    def stream_of(self, sumo_id: str) -> str | None:
+        """The stream of a SUMO vehicle or person id (None: not from the demand)."""
+        if not self._lookup:
+            self._lookup.update({f"flow:{k}": v for k, v in self.flow_members})
+            self._lookup.update(self.members)
+        found = self._lookup.get(sumo_id)
+        if found is None and "." in sumo_id:
+            found = self._lookup.get(f"flow:{sumo_id.rpartition('.')[0]}")
+        return found
+
+
+@dataclass(slots=True)
+class _User:
+    id: str
+    file: str
+    tag: str
+    person: bool
+    type: str
+    route: tuple[str, ...]
+    depart_s: float
+    element: ET.Element
+    speed_factor: float | None
+    depart_speed: float | None
+    """A numeric ``departSpeed`` (0 when unset), None for a keyword (any speed)."""
+    walk_speed: float | None
+
+
+@dataclass(slots=True)
+class _Parsed:
+    types: dict[str, tuple[ET.Element, TypeBounds]] = field(default_factory=dict)
+    routes: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    route_elements: list[ET.Element] = field(default_factory=list)
+    users: list[_User] = field(default_factory=list)
+
+
+def _fail(file: str, what: str, allowed: str, got: object) -> NoReturn:
+    raise ConfigError(f"The {what} in demand file {file} must be {allowed}. Got {got!r} instead.")
+
+
+def _float(file: str, what: str, value: str | None, default: float, lo: float = 0.0) -> float:
+    if value is None:
+        return default
+    try:
+        x = float(value)
+    except ValueError:
+        _fail(file, what, f"a number >= {lo:g}", value)
+    if not math.isfinite(x) or x < lo:
+        _fail(file, what, f"a number >= {lo:g}", value)
+    return x
+
+
+def _speed_factor_max(file: str, what: str, value: str | None, dev: float) -> float:
+    """The largest speed factor of a vType's ``speedFactor`` (module docstring)."""
+    if value is None:
+        return 2.0 if dev > 0 else 1.0
+    text = value.replace(" ", "")
+    m = re.fullmatch(r"(normc|uniform)\(([^)]*)\)", text)
+    if m is not None:
+        args = [_float(file, what, a, 0.0) for a in m.group(2).split(",")]
+        if (m.group(1) == "normc" and len(args) == 4) or (
+            m.group(1) == "uniform" and len(args) == 2
+        ):
+            return args[-1]
+    else:
+        mean = _float(file, what, value, 1.0)
+        return mean if dev == 0 else max(2.0, mean * (1 + 4 * dev))
+    _fail(file, what, "a number, normc(mean,dev,min,max) or uniform(min,max)", value)
+
+
+def _type_bounds(file: str, el: ET.Element) -> TypeBounds:
+    tid = el.get("id")
+    if not tid:
+        _fail(file, "'id' of a <vType>", "a non-empty string", tid)
+    what = f"vType {tid!r}"
+    vclass = el.get("vClass", "passenger")
+    if vclass not in CLASS_DEFAULTS:
+        _fail(file, f"'vClass' of {what}", f"one of {', '.join(CLASS_DEFAULTS)}", vclass)
+    for child in el:
+        if child.tag != "param":
+            _fail(file, f"child of {what}", "a <param> (car-following children are not read)",
+                  f"<{child.tag}>")  # fmt: skip
+    d = CLASS_DEFAULTS[vclass]
+
+    def num(key: str, default: float) -> float:
+        return _float(file, f"{key!r} of {what}", el.get(key), default)
+
+    decel = num("decel", d.decel_mps2)
+    dev = num("speedDev", d.speed_dev)
+    desired = PEDESTRIAN_SPEED_MPS if vclass == "pedestrian" else math.inf
+    return TypeBounds(
+        id=tid,
+        vclass=vclass,
+        length_m=num("length", d.length_m),
+        width_m=num("width", d.width_m),
+        max_speed_mps=num("maxSpeed", d.max_speed_mps),
+        desired_max_speed_mps=num("desiredMaxSpeed", desired),
+        accel_mps2=num("accel", d.accel_mps2),
+        decel_mps2=decel,
+        emergency_decel_mps2=num("emergencyDecel", max(d.emergency_decel_mps2, decel)),
+        speed_factor_max=_speed_factor_max(
+            file, f"'speedFactor' of {what}", el.get("speedFactor"), dev
+        ),
+    )
+
+
+def _default_type(tid: str) -> TypeBounds:
+    el = ET.Element("vType", {"id": tid})
+    if tid == DEFAULT_PEDTYPE:
+        el.set("vClass", "pedestrian")
+    return _type_bounds("(SUMO defaults)", el)
+
+
+def _edges(file: str, what: str, value: str | None) -> tuple[str, ...]:
+    edges = tuple((value or "").split())
+    if not edges:
+        _fail(file, what, "a non-empty list of edge ids", value)
+    return edges
+
+
+def _route_of(file: str, el: ET.Element, what: str, parsed: _Parsed) -> tuple[str, ...]:
+    ref = el.get("route")
+    children = [c for c in el if c.tag == "route"]
+    if ref is not None:
+        if ref not in parsed.routes:
+            _fail(file, f"'route' of {what}", "the id of a <route> defined before it", ref)
+        return parsed.routes[ref]
+    if len(children) == 1:
+        return _edges(file, f"'edges' of the route of {what}", children[0].get("edges"))
+    if el.get("from") is not None or el.get("to") is not None:
+        raise ConfigError(
+            f"The {what} in demand file {file} has no route (only 'from'/'to'): SUMO would "
+            "route it at insertion. Route the demand first (duarouter, or randomTrips.py -r)."
+        )
+    _fail(file, f"route of {what}", "a 'route' attribute or one <route edges=...> child", None)
+
+
+def _walk_of(file: str, el: ET.Element, what: str) -> tuple[tuple[str, ...], float | None]:
+    plan = list(el)
+    if len(plan) != 1 or plan[0].tag != "walk":
+        tags = [f"<{c.tag}>" for c in plan]
+        _fail(file, f"plan of {what}", "exactly one <walk edges=...>", " ".join(tags) or None)
+    walk = plan[0]
+    for key in ("duration", "route", "from", "to", "busStop"):
+        if walk.get(key) is not None:
+            _fail(file, f"walk of {what}", "a <walk> with 'edges' (no 'duration', 'route', "
+                  "'from'/'to' or stops)", f"{key}={walk.get(key)!r}")  # fmt: skip
+    speed = walk.get("speed")
+    return (
+        _edges(file, f"'edges' of the walk of {what}", walk.get("edges")),
+        None if speed is None else _float(file, f"'speed' of the walk of {what}", speed, 0.0),
+    )
+
+
+def _read_file(path: Path, parsed: _Parsed) -> None:
+    file = path.name
+    root = parse_file(path, "Demand file", lambda p: ET.parse(p).getroot(), "a SUMO route file")
+    if root.tag not in ("routes", "additional"):
+        _fail(file, "root element", "<routes> or <additional>", f"<{root.tag}>")
+    for el in root:
+        tag = el.tag
+        if tag == "vType":
+            bounds = _type_bounds(file, el)
+            if bounds.id in parsed.types:
+                _fail(file, "'id' of a <vType>", "unique over the demand files", bounds.id)
+            parsed.types[bounds.id] = (el, bounds)
+        elif tag == "route":
+            rid = el.get("id")
+            if not rid:
+                _fail(file, "'id' of a top-level <route>", "a non-empty string", rid)
+            parsed.routes[rid] = _edges(file, f"'edges' of route {rid!r}", el.get("edges"))
+            parsed.route_elements.append(el)
+        elif tag in _ROAD_USERS:
+            parsed.users.append(_user(file, el, parsed))
+        else:
+            allowed = "one of <vType>, <route>, <vehicle>, <trip>, <flow>, <person>, <personFlow>"
+            _fail(file, "element", allowed, f"<{tag}>")
+
+
+def _user(file: str, el: ET.Element, parsed: _Parsed) -> _User:
+    tag = el.tag
+    uid = el.get("id")
+    if not uid:
+        _fail(file, f"'id' of a <{tag}>", "a non-empty string", uid)
+    what = f"{tag} {uid!r}"
+    person = tag in ("person", "personFlow")
+    is_flow = tag in ("flow", "personFlow")
+    time_key = "begin" if is_flow else "depart"
+    depart = _float(file, f"{time_key!r} of {what}", el.get(time_key), 0.0)
+    if person:
+        route, walk_speed = _walk_of(file, el, what)
+    else:
+        walk_speed = None
+        route = _route_of(file, el, what, parsed)
+        for child in el:
+            if child.tag not in ("route", "param"):
+                _fail(file, f"child of {what}", "a <route> or <param> (stops are not modelled)",
+                      f"<{child.tag}>")  # fmt: skip
+    vtype = el.get("type", DEFAULT_PEDTYPE if person else DEFAULT_VEHTYPE)
+    if vtype not in parsed.types and vtype not in (DEFAULT_VEHTYPE, DEFAULT_PEDTYPE):
+        _fail(file, f"'type' of {what}", "a vType defined before it", vtype)
+    speed = el.get("departSpeed", "0")
+    numeric_speed = re.fullmatch(r"[0-9.eE+-]+", speed) is not None
+    sf = el.get("speedFactor")
+    return _User(
+        id=uid,
+        file=file,
+        tag=tag,
+        person=person,
+        type=vtype,
+        route=route,
+        depart_s=depart,
+        element=el,
+        speed_factor=None if sf is None else _float(file, f"'speedFactor' of {what}", sf, 0.0),
+        depart_speed=(
+            _float(file, f"'departSpeed' of {what}", speed, 0.0) if numeric_speed else None
+        ),
+        walk_speed=walk_speed,
+    )
+
+
+@lru_cache(maxsize=4)
+def _net(path: Path) -> Any:
+    import sumolib
+
+    return sumolib.net.readNet(str(path), withInternal=True)
+
+
+def _check_edges(net: Any, route: tuple[str, ...], file: str, who: str) -> None:
+    for eid in route:
+        if not net.hasEdge(eid):
+            _fail(file, f"route of {who}", "a list of edges of the scenario's network",
+                  " ".join(route))  # fmt: skip
+
+
+def _route_speed(net: Any, route: tuple[str, ...], file: str, who: str) -> float:
+    """The fastest lane along a route, junction internal lanes included."""
+    _check_edges(net, route, file, who)
+    fastest = 0.0
+    for eid in route:
+        edge = net.getEdge(eid)
+        fastest = max([fastest, *(lane.getSpeed() for lane in edge.getLanes())])
+        for conn_list in edge.getOutgoing().values():
+            for conn in conn_list:
+                via = conn.getViaLaneID()
+                if via:
+                    fastest = max(fastest, net.getLane(via).getSpeed())
+    return fastest
+
+
+def _insertion(user: _User, bounds: TypeBounds, edge_length_m: float) -> tuple[float, float]:
+    """Where a road user's front can be on its first edge at insertion."""
+    value = user.element.get("departPos")
+    what = f"'departPos' of {user.tag} {user.id!r}"
+    if user.person:
+        if value is None:
+            return 0.0, 0.0
+        if value == "random":
+            return 0.0, edge_length_m
+    else:
+        front = min(bounds.length_m, edge_length_m)
+        if value is None or value == "base":
+            return front, front
+        if value in _ANYWHERE:
+            return front, edge_length_m
+    try:
+        pos = float(value)
+    except ValueError:
+        allowed = (
+            "a number or random"
+            if user.person
+            else "a number, base, " + ", ".join(sorted(_ANYWHERE))
+        )
+        _fail(user.file, what, allowed, value)
+    if pos < 0:
+        pos += edge_length_m
+    return min(max(pos, 0.0), edge_length_m), min(max(pos, 0.0), edge_length_m)
+
+
+def read_demand(
+    files: Sequence[Path],
+    network: Path,
+    ego_id: str | None,
+    ego_route: tuple[str, ...] | None,
+    own_edges: OwnEdgeTraffic,
+    scenario_label: str,
+) -> tuple[Demand, PickedEgo | None]:
+    """Read route files into streams; pick the ego from them if ``ego_id`` is given.
+
+    Args:
+        files: The route files, in the order SUMO would load them.
+        network: The scenario's ``.net.xml``.
+        ego_id: A vehicle of the demand to take as the ego (removed from the
+            demand), or None when the scenario defines the ego itself.
+        ego_route: The scenario's own ego route (when ``ego_id`` is None).
+        own_edges: What to do with vehicles on the ego's edges.
+        scenario_label: ``scenario my.toml``, for messages.
+
+    Raises:
+        ConfigError: One line naming the file and the element on anything not
+            understood, unroutable, or driving on the ego's edges (unless dropped).
+    """
+    parsed = _Parsed()
+    for path in files:
+        _read_file(Path(path), parsed)
+    net = _net(Path(network))
+    ids = [u.id for u in parsed.users]
+    for i, uid in enumerate(ids):
+        if uid in ids[:i] or uid == "ego":
+            u = parsed.users[i]
+            _fail(u.file, f"'id' of {u.tag} {uid!r}", "unique over the demand files and not 'ego'",
+                  uid)  # fmt: skip
+    picked = None
+    users = parsed.users
+    if ego_id is not None:
+        found = [u for u in users if u.id == ego_id]
+        if not found or found[0].tag not in ("vehicle", "trip"):
+            raise ConfigError(
+                f"The 'ego.id' parameter of {scenario_label} must be the id of a <vehicle> or "
+                f"<trip> of its demand files. Got {ego_id!r} instead."
+            )
+        ego = found[0]
+        users = [u for u in users if u is not ego]
+        tb = _bounds_of(ego.type, parsed)
+        picked = PickedEgo(
+            id=ego.id,
+            route=ego.route,
+            depart_s=ego.depart_s,
+            depart_speed_mps=ego.depart_speed or 0.0,
+            type=tb,
+            route_speed_mps=_route_speed(net, ego.route, ego.file, f"vehicle {ego.id!r}"),
+        )
+        ego_route = ego.route
+    assert ego_route is not None
+    own = set(ego_route)
+    kept, dropped = [], []
+    for u in users:
+        shared = sorted(own & set(u.route))
+        if u.person or not shared:
+            kept.append(u)
+        elif own_edges is OwnEdgeTraffic.DROP:
+            dropped.append(u.id)
+        else:
+            raise ConfigError(
+                f"The {u.tag} {u.id!r} in demand file {u.file} drives on edge {shared[0]} of the "
+                "ego's route: following and adjacent traffic is not modelled. Set "
+                f'own_edge_traffic = "drop" in {scenario_label} to drop such vehicles from '
+                "the demand."
+            )
+    demand = _group(kept, parsed, net, Path(network))
+    return replace(demand, files=tuple(Path(f) for f in files), dropped=tuple(dropped)), picked
+
+
+def _bounds_of(tid: str, parsed: _Parsed) -> TypeBounds:
+    if tid in parsed.types:
+        return parsed.types[tid][1]
+    return _default_type(tid)
+
+
+def _group(users: list[_User], parsed: _Parsed, net: Any, network: Path) -> Demand:
+    """Streams by (route, type); type caps; the XML SUMO runs."""
+    keys: dict[tuple[tuple[str, ...], str, bool], list[_User]] = {}
+    for u in users:
+        keys.setdefault((u.route, u.type, u.person), []).append(u)
+    tops: dict[str, float] = {}
+    per_stream: list[tuple[str, list[_User], TypeBounds, float, float, float, float | None]] = []
+    for k, ((route, tid, person), members) in enumerate(keys.items()):
+        tb = _bounds_of(tid, parsed)
+        first = members[0]
+        factor = max([tb.speed_factor_max, *(u.speed_factor or 0.0 for u in members)])
+        if person:
+            walk = max([tb.desired_max_speed_mps, *(u.walk_speed or 0.0 for u in members)])
+            top = min(tb.max_speed_mps, factor * walk)
+            _check_edges(net, route, first.file, f"{first.tag} {first.id!r}")
+        else:
+            lane = _route_speed(net, route, first.file, f"{first.tag} {first.id!r}")
+            top = min(tb.max_speed_mps, factor * lane)
+        top = max([top, *(u.depart_speed or 0.0 for u in members)])
+        tops[tid] = max(tops.get(tid, 0.0), top)
+        length = float(net.getEdge(route[0]).getLength())
+        spans = [_insertion(u, tb, length) for u in members]
+        lo, hi = min(s[0] for s in spans), max(s[1] for s in spans)
+        speeds = [u.depart_speed for u in members]
+        fastest = None if None in speeds else max(s or 0.0 for s in speeds)
+        begin = min(u.depart_s for u in members)
+        per_stream.append((f"demand{k}", members, tb, lo, hi, begin, fastest))
+    streams = tuple(
+        Stream(
+            id=sid,
+            person=members[0].person,
+            route=members[0].route,
+            type=tb,
+            first=f"{members[0].tag} {members[0].id!r} of {members[0].file}",
+            top_speed_mps=tops[tb.id],
+            depart_pos_lo_m=lo,
+            depart_pos_hi_m=hi,
+            begin_s=begin,
+            depart_speed_max_mps=fastest,
+        )
+        for sid, members, tb, lo, hi, begin, fastest in per_stream
+    )
+    of = {u.id: sid for sid, members, *_ in per_stream for u in members}
+    definitions = []
+    for tid, top in tops.items():
+        if tid in parsed.types:
+            el = _copy(parsed.types[tid][0])
+        else:
+            el = ET.Element("vType", {"id": tid})
+            if tid == DEFAULT_PEDTYPE:
+                el.set("vClass", "pedestrian")
+        el.set("maxSpeed", repr(top))
+        definitions.append(ET.tostring(el, encoding="unicode").strip())
+    definitions += [ET.tostring(r, encoding="unicode").strip() for r in parsed.route_elements]
+    return Demand(
+        files=(),
+        streams=streams,
+        members=tuple((u.id, of[u.id]) for u in users if u.tag not in ("flow", "personFlow")),
+        flow_members=tuple((u.id, of[u.id]) for u in users if u.tag in ("flow", "personFlow")),
+        dropped=(),
+        definitions=tuple(definitions),
+        timed=tuple(
+            (u.depart_s, ET.tostring(u.element, encoding="unicode").strip()) for u in users
+        ),
+    )
+
+
+def _copy(el: ET.Element) -> ET.Element:
+    out = ET.Element(el.tag, dict(el.attrib))
+    out.extend(list(el))
+    return out
