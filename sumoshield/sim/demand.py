@@ -274,16 +274,14 @@ def _speed_factor_max(file: str, what: str, value: str | None, dev: float) -> fl
     if value is None:
         return 2.0 if dev > 0 else 1.0
     text = value.replace(" ", "")
+    if re.fullmatch(r"[0-9.eE+]+", text) is not None:
+        mean = _float(file, what, value, 1.0)
+        return mean if dev == 0 else max(2.0, mean * (1 + 4 * dev))
     m = re.fullmatch(r"(normc|uniform)\(([^)]*)\)", text)
     if m is not None:
         args = [_float(file, what, a, 0.0) for a in m.group(2).split(",")]
-        if (m.group(1) == "normc" and len(args) == 4) or (
-            m.group(1) == "uniform" and len(args) == 2
-        ):
+        if (m.group(1), len(args)) in (("normc", 4), ("uniform", 2)):
             return args[-1]
-    else:
-        mean = _float(file, what, value, 1.0)
-        return mean if dev == 0 else max(2.0, mean * (1 + 4 * dev))
     _fail(file, what, "a number, normc(mean,dev,min,max) or uniform(min,max)", value)
 
 

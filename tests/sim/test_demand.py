@@ -1,0 +1,227 @@
+"""Demand from SUMO route files: streams, bounds, the picked ego, refusals (real SUMO)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sumoshield.abstraction.kinds import auto_spec
+from sumoshield.errors import ConfigError
+from sumoshield.sim.demand import CLASS_DEFAULTS
+from sumoshield.sim.routes import write_routes
+from sumoshield.sim.scenario import RoadUserKind, load_scenario
+from sumoshield.sim.session import import_libsumo, sumo_options
+from tests.conftest import run_cli
+
+NETGENERATE = Path(sys.executable).parent / "netgenerate"
+
+SCENARIO = """network = "grid.net.xml"
+demand = ["traffic.rou.xml"]
+duration_s = 200.0
+{extra}
+[ego]
+{ego}
+"""
+
+EGO = """route = ["B0B1", "B1B2"]
+depart_s = 20.0
+max_speed_mps = 20.0
+accel_mps2 = 3.0
+decel_mps2 = 4.5
+emergency_decel_mps2 = 9.0
+target_speed_mps = 13.9
+"""
+
+ROUTES = """<routes>
+    <vType id="slow" speedDev="0" accel="2.0"/>
+    <vType id="walker" vClass="pedestrian"/>
+    <route id="we" edges="A1B1 B1C1"/>
+    <vehicle id="v0" depart="0" route="we"/>
+    <vehicle id="v1" depart="1" type="slow" departPos="random"><route edges="C1B1 B1A1"/></vehicle>
+    <vehicle id="v2" depart="2" route="we" departSpeed="5"/>
+    <vehicle id="own" depart="3"><route edges="A0B0 B0B1"/></vehicle>
+    <flow id="f" begin="0" end="100" period="10" route="we"/>
+    <person id="p0" depart="0" type="walker"><walk edges="A1B1 B1C1"/></person>
+</routes>
+"""
+
+
+@pytest.fixture(scope="module")
+def net(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("demand")
+    subprocess.run(
+        [str(NETGENERATE), "--grid", "--grid.number", "3", "--grid.length", "150",
+         "--default.speed", "13.89", "-j", "priority", "-o", str(folder / "grid.net.xml")],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    return folder / "grid.net.xml"
+
+
+def scenario_file(
+    net: Path, routes: str = ROUTES, extra: str = 'own_edge_traffic = "drop"', ego: str = EGO
+) -> Path:
+    (net.parent / "traffic.rou.xml").write_text(routes, encoding="utf-8")
+    path = net.parent / "my.toml"
+    path.write_text(SCENARIO.format(extra=extra, ego=ego), encoding="utf-8")
+    return path
+
+
+def test_class_defaults_are_sumos(tmp_path: Path, net: Path) -> None:
+    """The vClass table the bounds rest on is what libsumo fills in."""
+    types = "".join(f'<vType id="{c}" vClass="{c}"/>' for c in CLASS_DEFAULTS)
+    routes = tmp_path / "types.rou.xml"
+    routes.write_text(f"<routes>{types}</routes>", encoding="utf-8")
+    ls = import_libsumo()
+    ls.start(["sumo", "-n", str(net), "-r", str(routes), "--no-step-log", "--no-warnings"])
+    try:
+        vt = ls.vehicletype
+        for c, d in CLASS_DEFAULTS.items():
+            got = (vt.getLength(c), vt.getWidth(c), vt.getMaxSpeed(c), vt.getAccel(c),
+                   vt.getDecel(c), vt.getEmergencyDecel(c), vt.getSpeedDeviation(c))  # fmt: skip
+            want = (d.length_m, d.width_m, d.max_speed_mps, d.accel_mps2, d.decel_mps2,
+                    d.emergency_decel_mps2, d.speed_dev)  # fmt: skip
+            assert got == pytest.approx(want), c
+    finally:
+        ls.close()
+
+
+def test_streams_group_by_route_and_type(net: Path) -> None:
+    s = load_scenario(scenario_file(net))
+    assert s.demand is not None
+    assert s.demand.dropped == ("own",)
+    by_route = {(f.route, f.kind): f for f in s.flows}
+    we = by_route[(("A1B1", "B1C1"), RoadUserKind.VEHICLE)]
+    # v0, v2 and the flow share route and (default) type: one stream.
+    assert {s.demand.stream_of(i) for i in ("v0", "v2", "f.0", "f.17")} == {we.id}
+    assert we.top_speed_mps == pytest.approx(2 * 13.89)  # SUMO's default speed factor: up to 2
+    assert we.depart_speed_max_mps == 5.0  # SUMO's default departSpeed is 0; v2 departs at 5
+    assert (we.depart_pos_m, we.depart_pos_max_m) == (5.0, 5.0)  # base: front at its length
+    slow = by_route[(("C1B1", "B1A1"), RoadUserKind.VEHICLE)]
+    assert slow.top_speed_mps == pytest.approx(13.89)  # speedDev 0: exactly the limit
+    assert slow.accel_mps2 == 2.0
+    assert slow.depart_pos_m == 5.0 and slow.depart_pos_max_m == pytest.approx(150.0, abs=15)
+    walker = by_route[(("A1B1", "B1C1"), RoadUserKind.PERSON)]
+    assert walker.top_speed_mps == pytest.approx(2 * 5 / 3.6)
+    assert s.demand.stream_of("own") is None and s.demand.stream_of("nobody") is None
+
+
+def test_route_file_caps_every_type(net: Path, tmp_path: Path) -> None:
+    """SUMO runs the bounds: each vType's maxSpeed is its streams' top speed."""
+    s = load_scenario(scenario_file(net))
+    text = write_routes(s, tmp_path / "r.rou.xml").read_text(encoding="utf-8")
+    assert re.search(r'<vType id="slow"[^>]*maxSpeed="13.89"', text)
+    assert re.search(r'<vType id="DEFAULT_VEHTYPE" maxSpeed="27.78"', text)
+    assert 'id="own"' not in text and 'id="v1"' in text
+
+
+def test_sumo_stays_within_the_stream_bounds(net: Path, tmp_path: Path) -> None:
+    """Every demand vehicle's speed over a real run is within its stream's top speed.
+
+    Fails if the speed factor assumed were SUMO's mean ``1.2`` instead of its cut
+    at 2 and the cap were not written (mutation checked by hand; see the report).
+    """
+    routes = "<routes>\n" + "".join(
+        f'<flow id="f{i}" begin="0" end="600" period="3" departLane="random">'
+        f'<route edges="{r}"/></flow>\n'
+        for i, r in enumerate(["A1B1 B1C1", "C1B1 B1A1", "A2B2 B2C2", "C0B0 B0A0"])
+    ) + "</routes>\n"  # fmt: skip
+    s = load_scenario(scenario_file(net, routes))
+    path = write_routes(s, tmp_path / "r.rou.xml")
+    top = {f.id: f.top_speed_mps for f in s.flows}
+    demand = s.demand
+    assert demand is not None
+    ls = import_libsumo()
+    ls.start(["sumo", *sumo_options(s, path)])
+    fastest: dict[str, float] = {}
+    try:
+        while ls.simulation.getTime() < 600:
+            ls.simulationStep()
+            for vid in ls.vehicle.getIDList():
+                sid = demand.stream_of(vid)
+                if sid is not None:
+                    fastest[sid] = max(fastest.get(sid, 0.0), ls.vehicle.getSpeed(vid))
+    finally:
+        ls.close()
+    assert len(fastest) == 4
+    assert all(v <= top[sid] + 1e-9 for sid, v in fastest.items())
+    assert max(fastest.values()) > 1.2 * 13.89  # the bound is needed, not vacuous
+
+
+def test_ego_picked_from_the_demand(net: Path) -> None:
+    s = load_scenario(scenario_file(net, ego='id = "own"\ntarget_speed_mps = 12.0\n'))
+    assert s.ego.route == ("A0B0", "B0B1")
+    assert (s.ego.depart_s, s.ego.length_m, s.ego.accel_mps2) == (3.0, 5.0, 2.6)
+    assert s.ego.max_speed_mps == pytest.approx(13.89)
+    assert s.ego.target_speed_mps == 12.0
+    assert s.demand is not None and s.demand.stream_of("own") is None
+
+
+@pytest.mark.parametrize(
+    ("routes", "extra", "ego", "message"),
+    [
+        (ROUTES, "", EGO,
+         "The vehicle 'own' in demand file traffic.rou.xml drives on edge B0B1 of the ego's "
+         "route: following and adjacent traffic is not modelled. Set own_edge_traffic = "
+         '"drop" in scenario my.toml to drop such vehicles from the demand.'),
+        ('<routes><trip id="t" depart="0" from="A1B1" to="B1C1"/></routes>', "", EGO,
+         "The trip 't' in demand file traffic.rou.xml has no route (only 'from'/'to'): SUMO "
+         "would route it at insertion. Route the demand first (duarouter, or randomTrips.py -r)."),
+        ('<routes><vehicle id="v" depart="0"><route edges="A1B1 B1C1"/><stop lane="B1C1_0"/>'
+         "</vehicle></routes>", "", EGO,
+         "The child of vehicle 'v' in demand file traffic.rou.xml must be a <route> or <param> "
+         "(stops are not modelled). Got '<stop>' instead."),
+        ('<routes><vehicle id="v" depart="0" departPos="middle"><route edges="A1B1 B1C1"/>'
+         "</vehicle></routes>", "", EGO,
+         "The 'departPos' of vehicle 'v' in demand file traffic.rou.xml must be a number, base, "
+         "free, last, random, random_free, splitFront, stop. Got 'middle' instead."),
+        ('<routes><vehicle id="v" depart="0" type="bus"><route edges="A1B1 B1C1"/></vehicle>'
+         "</routes>", "", EGO,
+         "The 'type' of vehicle 'v' in demand file traffic.rou.xml must be a vType defined "
+         "before it. Got 'bus' instead."),
+        ('<routes><vType id="c" speedFactor="lognorm(1,2)"/></routes>', "", EGO,
+         "The 'speedFactor' of vType 'c' in demand file traffic.rou.xml must be a number, "
+         "normc(mean,dev,min,max) or uniform(min,max). Got 'lognorm(1,2)' instead."),
+        ("<routes><interval begin='0'/></routes>", "", EGO,
+         "The element in demand file traffic.rou.xml must be one of <vType>, <route>, <vehicle>,"
+         " <trip>, <flow>, <person>, <personFlow>. Got '<interval>' instead."),
+        ("<routes><vehicle id='v' depart='0'><route edges='A1B1 nowhere'/></vehicle></routes>",
+         "", EGO,
+         "The route of vehicle 'v' in demand file traffic.rou.xml must be a list of edges of the "
+         "scenario's network. Got 'A1B1 nowhere' instead."),
+        ("<routes", "", EGO, "Demand file "),
+        (ROUTES, 'own_edge_traffic = "drop"', 'id = "nobody"',
+         "The 'ego.id' parameter of scenario my.toml must be the id of a <vehicle> or <trip> of "
+         "its demand files. Got 'nobody' instead."),
+        (ROUTES, 'own_edge_traffic = "drop"', 'id = "own"\nroute = ["A0B0"]',
+         "The 'ego.route' parameter of scenario my.toml must be absent when ego.id picks "
+         "vehicle 'own' from the demand (its vType gives it). Got ['A0B0'] instead."),
+        (ROUTES, 'own_edge_traffic = "keep"', EGO,
+         "The 'own_edge_traffic' parameter of scenario my.toml must be one of 'refuse', 'drop'. "
+         "Got 'keep' instead."),
+    ],
+)  # fmt: skip
+def test_bad_demand_is_one_line_and_exit_2(
+    net: Path, routes: str, extra: str, ego: str, message: str
+) -> None:
+    path = scenario_file(net, routes, extra, ego)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        load_scenario(path)
+    out = run_cli("run", str(path), "--json")
+    assert out.returncode == 2
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith("sumoshield: error: " + message)
+
+
+def test_auto_shield_refuses_two_kinds(net: Path) -> None:
+    """Vehicles and pedestrians both crossing the ego: one line, not a guess."""
+    path = scenario_file(net, extra='own_edge_traffic = "drop"\nshield = "auto"')
+    message = (
+        "The 'shield' parameter of scenario my.toml is \"auto\", which derives a shield for "
+        "one kind of road user crossing the ego; persons and vehicles cross it."
+    )
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        auto_spec(path, {RoadUserKind.VEHICLE, RoadUserKind.PERSON})
