@@ -311,8 +311,6 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     ego = _parse_ego(label, ego_table, picked)
     flows_raw = top.get_array_of_tables("flows")
     flows = tuple(_parse_flow(label, i, t) for i, t in enumerate(flows_raw))
-    if demand is not None:
-        flows += tuple(_stream_flow(s) for s in demand.streams)
     ids = [f.id for f in flows]
     for i, fid in enumerate(ids):
         if fid in ids[:i] or fid == "ego":
@@ -320,6 +318,9 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
                 f"The 'flows[{i}].id' parameter of {label} must be unique and not 'ego'. "
                 f"Got {fid!r} instead."
             )
+    if demand is not None:
+        _check_demand_names(label, ids, demand)
+        flows += tuple(_stream_flow(s) for s in demand.streams)
     top.finish()
     _check_departures(label, duration, ego, flows)
     return Scenario(
@@ -341,6 +342,32 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         demand=demand,
         shield_auto=shield_auto,
     )
+
+
+def _check_demand_names(label: str, flow_ids: list[str], demand: Demand) -> None:
+    """TOML flows and the demand share one route file: their names must not collide.
+
+    TOML flows name their road users ``<id>.<n>`` and their types ``<id>_type``; the
+    ego's type is ``ego_type``; demand streams are called ``demand<k>``.
+    """
+    streams = {s.id for s in demand.streams}
+    prefixes = {uid.rpartition(".")[0] for uid, _ in demand.members} | {
+        fid for fid, _ in demand.flow_members
+    }
+    for i, fid in enumerate(flow_ids):
+        if fid in streams or fid in prefixes:
+            raise ConfigError(
+                f"The 'flows[{i}].id' parameter of {label} must differ from the demand's "
+                f"stream names (demand<k>) and from the prefix of every road user id in its "
+                f"demand files (SUMO would see two road users of one name). Got {fid!r} instead."
+            )
+    reserved = {"ego_type", *(f"{fid}_type" for fid in flow_ids)}
+    for stream in demand.streams:
+        if stream.type.id in reserved:
+            raise ConfigError(
+                f"The vType {stream.type.id!r} of the {stream.first} is a name the harness "
+                f"uses (ego_type, <flow id>_type); rename it ({label})."
+            )
 
 
 AUTO_SHIELD: Final[str] = "auto"

@@ -50,6 +50,18 @@ ROUTES = """<routes>
 """
 
 
+TOML_FLOW = """[[flows]]
+id = "f"
+kind = "vehicle"
+route = ["A2B2", "B2C2"]
+veh_per_h = 100.0
+max_speed_mps = 13.89
+accel_mps2 = 2.6
+decel_mps2 = 4.5
+emergency_decel_mps2 = 9.0
+"""
+
+
 @pytest.fixture(scope="module")
 def net(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("demand")
@@ -199,6 +211,14 @@ def test_ego_picked_from_the_demand(net: Path) -> None:
         (ROUTES, 'own_edge_traffic = "drop"', 'id = "own"\nroute = ["A0B0"]',
          "The 'ego.route' parameter of scenario my.toml must be absent when ego.id picks "
          "vehicle 'own' from the demand (its vType gives it). Got ['A0B0'] instead."),
+        (ROUTES, 'own_edge_traffic = "drop"\n' + TOML_FLOW, EGO,
+         "The 'flows[0].id' parameter of scenario my.toml must differ from the demand's stream "
+         "names (demand<k>) and from the prefix of every road user id in its demand files (SUMO "
+         "would see two road users of one name). Got 'f' instead."),
+        ('<routes><vType id="ego_type"/><vehicle id="v" depart="0" type="ego_type">'
+         '<route edges="A1B1 B1C1"/></vehicle></routes>', "", EGO,
+         "The vType 'ego_type' of the vehicle 'v' of traffic.rou.xml is a name the harness uses "
+         "(ego_type, <flow id>_type); rename it (scenario my.toml)."),
         (ROUTES, 'own_edge_traffic = "keep"', EGO,
          "The 'own_edge_traffic' parameter of scenario my.toml must be one of 'refuse', 'drop'. "
          "Got 'keep' instead."),
