@@ -306,7 +306,7 @@ def _kind_shield(
     if not isinstance(spec.parameters, SumoShieldParams):
         raise ConfigError(
             f"Shield spec {spec.path.name} is a {spec.game} game, not a SUMO shield; "
-            "use shields/sumo-intersection.toml or shields/sumo-crosswalk.toml."
+            "use a sumo-vehicles or sumo-pedestrians spec (e.g. shields/sumo-intersection.toml)."
         )
     game = bind(spec.game, spec.parameters, scenario, geometry)
     check_matches(spec.path.name, cache.built_for(spec).params, game.params)

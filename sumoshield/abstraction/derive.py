@@ -201,8 +201,16 @@ def _up(x: float) -> float:
     return math.ceil(x * 100 - 1e-9) / 100
 
 
+VEHICLE_GAMES = ("sumo-vehicles", "sumo-intersection")
+"""The SUMO game of the ego against crossing vehicles, under its name and the name
+of the bundled scenario it was first written for (the same game)."""
+
+PEDESTRIAN_GAMES = ("sumo-pedestrians", "sumo-crosswalk")
+"""The SUMO game of the ego against pedestrians on crossings (likewise)."""
+
+
 def spec_kind(game: str) -> RoadUserKind:
-    return RoadUserKind.VEHICLE if game == "sumo-intersection" else RoadUserKind.PERSON
+    return RoadUserKind.VEHICLE if game in VEHICLE_GAMES else RoadUserKind.PERSON
 
 
 @dataclass(frozen=True, slots=True)

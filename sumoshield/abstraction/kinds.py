@@ -1,8 +1,11 @@
 """The SUMO game kinds a shield spec can name, and the loader that knows them.
 
 The game core's :func:`sumoshield.games.spec.load_spec` knows the paper's games
-only; :func:`load_any_spec` adds ``sumo-intersection`` and ``sumo-crosswalk``,
-whose games are derived from the scenario a spec names (and its network).
+only; :func:`load_any_spec` adds the SUMO games, whose games are derived from the
+scenario a spec names (and its network): ``sumo-vehicles`` (the ego against
+crossing vehicles, also called ``sumo-intersection`` after the bundled scenario)
+and ``sumo-pedestrians`` (against pedestrians on crossings, also ``sumo-crosswalk``).
+A spec's hash covers the name it uses, so each name has its own cached artifacts.
 """
 
 from __future__ import annotations
@@ -14,7 +17,9 @@ from typing import Any
 
 from sumoshield.abstraction.derive import (
     ASSUMPTIONS,
+    PEDESTRIAN_GAMES,
     SUMO_BOUNDS,
+    VEHICLE_GAMES,
     SumoGame,
     SumoShieldParams,
     bind,
@@ -28,7 +33,7 @@ from sumoshield.games.spec import KINDS, GameKind, ShieldSpec, load_spec, parse_
 from sumoshield.sim.geometry import conflict_geometry
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 
-SUMO_GAMES = ("sumo-intersection", "sumo-crosswalk")
+SUMO_GAMES = (*VEHICLE_GAMES, *PEDESTRIAN_GAMES)
 
 
 def scenario_game(game: str, p: SumoShieldParams, scenario: Scenario) -> SumoGame:
@@ -85,7 +90,7 @@ AUTO_SUFFIX = ".auto-shield.toml"
 """``<scenario stem>.auto-shield.toml``: the name of the spec ``shield = "auto"``
 derives in memory for a scenario file (no such file is read or written)."""
 
-AUTO_GAMES = {RoadUserKind.VEHICLE: "sumo-intersection", RoadUserKind.PERSON: "sumo-crosswalk"}
+AUTO_GAMES = {RoadUserKind.VEHICLE: VEHICLE_GAMES[0], RoadUserKind.PERSON: PEDESTRIAN_GAMES[0]}
 """The SUMO game kind of each kind of road user crossing the ego."""
 
 
@@ -105,13 +110,14 @@ def auto_spec(
 ) -> ShieldSpec:
     """The shield spec ``shield = "auto"`` stands for, built in memory.
 
-    The game kind follows the road users that cross the ego (vehicles: the
-    intersection game; pedestrians: the crosswalk game); the grid is the bundled
+    The game kind follows the road users that cross the ego (vehicles:
+    ``sumo-vehicles``; pedestrians: ``sumo-pedestrians``); the grid is the bundled
     specs' (``shields/sumo-intersection.toml``, ``shields/sumo-crosswalk.toml``),
     with tracked distances cut to the scenario's sensing range, the ego's speed
     cells to what it can change in one decision period, and the other vehicles'
-    speed cells widened for fast traffic (:data:`AUTO_OTHER_SPEED_CELLS`). Its hash covers every
-    derived number, so the shield cache keeps one artifact per scenario physics.
+    speed cells widened for fast traffic (:data:`AUTO_OTHER_SPEED_CELLS`). Its
+    hash covers every derived number, so the shield cache keeps one artifact per
+    scenario physics.
 
     Raises:
         ConfigError: If both vehicles and pedestrians cross the ego (one shield per

@@ -110,7 +110,7 @@ target_speed_mps = 13.9
         text += VEHICLE.format(density=density)
     scenario.write_text(text, encoding="utf-8")
     spec.write_text(
-        f'game = "sumo-intersection"\n\n[parameters]\nscenario = "{scenario.name}"\n'
+        f'game = "sumo-vehicles"\n\n[parameters]\nscenario = "{scenario.name}"\n'
         "max_distance_m = 80.0\nother_max_distance_m = 150.0\n",
         encoding="utf-8",
     )
