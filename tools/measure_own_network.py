@@ -14,6 +14,7 @@ import dataclasses
 import statistics
 import time
 
+from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.runtime.loop import EgoDriver, RunConfig, run
 from sumoshield.sim.scenario import load_scenario
 
@@ -25,6 +26,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[10, 11, 12])
     args = parser.parse_args()
     base = load_scenario(args.scenario)
+    cache = ShieldCache()  # one load (and certificate check) of the shield for every run
     drivers = {
         "shielded": {},
         "sumo-driver": {"ego_driver": EgoDriver.SUMO},
@@ -37,7 +39,9 @@ def main() -> None:
             ego = dataclasses.replace(base.ego, depart_s=t)
             sc = dataclasses.replace(base, ego=ego, duration_s=t + 90.0)
             for seed in args.seeds:
-                rows.append(run(RunConfig(sc.with_overrides(seed=seed), **kw), quiet=True))
+                rows.append(
+                    run(RunConfig(sc.with_overrides(seed=seed), **kw), quiet=True, cache=cache)
+                )
         travel = [r.ego_travel_time_s for r in rows if r.ego_travel_time_s is not None]
         median = statistics.median(travel) if travel else float("nan")
         print(
