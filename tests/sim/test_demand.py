@@ -11,6 +11,7 @@ import pytest
 
 from sumoshield.abstraction.kinds import auto_spec
 from sumoshield.errors import ConfigError
+from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.demand import CLASS_DEFAULTS
 from sumoshield.sim.routes import write_routes
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
@@ -245,3 +246,45 @@ def test_auto_shield_refuses_two_kinds(net: Path) -> None:
     )
     with pytest.raises(ConfigError, match=re.escape(message)):
         auto_spec(path, {RoadUserKind.VEHICLE, RoadUserKind.PERSON})
+
+
+PEOPLE = """<routes>
+    <personFlow id="sn" begin="0" end="180" period="20" departPos="205">
+        <walk edges="W2X X2W" arrivalPos="4"/>
+    </personFlow>
+    <person id="p1" depart="45"><walk edges="E2X X2E"/></person>
+    <personFlow id="ns" begin="5" end="180" probability="0.05" departPos="205">
+        <walk edges="E2X X2E" arrivalPos="4"/>
+    </personFlow>
+</routes>
+"""
+
+CROSSWALK = """network = "crosswalk"
+demand = ["people.rou.xml"]
+duration_s = 180.0
+delay_steps = 2
+shield = "auto"
+
+[ego]
+route = ["W2X", "X2E"]
+depart_s = 40.0
+depart_speed_mps = 10.0
+max_speed_mps = 20.0
+accel_mps2 = 3.0
+decel_mps2 = 4.5
+emergency_decel_mps2 = 9.0
+target_speed_mps = 13.9
+"""
+
+
+def test_person_demand_gets_an_auto_pedestrian_shield(tmp_path: Path) -> None:
+    """Walkers from a route file on the bundled crosswalk: the auto spec is the
+    pedestrian game, every walker is tracked, and the shielded ego is never hit."""
+    (tmp_path / "people.rou.xml").write_text(PEOPLE, encoding="utf-8")
+    path = tmp_path / "cw.toml"
+    path.write_text(CROSSWALK, encoding="utf-8")
+    base = load_scenario(path)
+    results = [run(RunConfig(base.with_overrides(seed=s)), quiet=True) for s in (1, 2)]
+    assert [(r.collisions, r.empty_allowed_steps) for r in results] == [(0, 0), (0, 0)]
+    assert all(r.road_users_mean > 0 and r.arrived for r in results)
+    assert results[0].assumptions == "pedestrians=route-following"
