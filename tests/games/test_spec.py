@@ -53,8 +53,8 @@ def test_override_changes_hash(tmp_path: Path) -> None:
         (
             'game = ["x"]\n',
             "The 'game' parameter of shield spec s.toml must be one of paper-crosswalk, "
-            "paper-gridworld, paper-intersection, sumo-crosswalk, sumo-intersection. "
-            "Got ['x'] instead.",
+            "paper-gridworld, paper-intersection, sumo-crosswalk, sumo-intersection, "
+            "sumo-pedestrians, sumo-vehicles. Got ['x'] instead.",
         ),
         (
             'game = "paper-crosswalk"\nshield = 5\n',
