@@ -335,12 +335,12 @@ def _lane_path(lanes: list[Any]) -> LanePath:
     )
 
 
-def _distances(points: FloatArray, polyline: FloatArray) -> FloatArray:
-    """Distance from each point to a polyline (vectorised over points and segments)."""
-    a = polyline[:-1][None, :, :]
-    b = polyline[1:][None, :, :]
+def _distances(points: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
+    """Distance from each point to the nearest of the segments ``a[i]``-``b[i]``
+    (vectorised over points and segments)."""
+    a = a[None, :, :]
+    ab = b[None, :, :] - a
     p = points[:, None, :]
-    ab = b - a
     denom = np.maximum(np.sum(ab * ab, axis=2), 1e-12)
     t = np.clip(np.sum((p - a) * ab, axis=2) / denom, 0.0, 1.0)
     closest = a + t[..., None] * ab
@@ -348,8 +348,27 @@ def _distances(points: FloatArray, polyline: FloatArray) -> FloatArray:
 
 
 def _near_interval(path: LanePath, polyline: FloatArray, radius_m: float) -> Interval | None:
+    """The stretch of ``path`` whose samples come within ``radius_m`` of ``polyline``.
+
+    Exact, with two box tests first (a long route is mostly far away): a sample
+    outside the polyline's bounding box grown by the radius is farther than the
+    radius from every segment (each lies in that box), and so is a segment whose
+    box, grown by the radius, misses the box of the remaining samples.
+    """
     coords, points = path.samples()
-    near = _distances(points, polyline) <= radius_m
+    lo = polyline.min(axis=0) - radius_m
+    hi = polyline.max(axis=0) + radius_m
+    inside = np.all((points >= lo) & (points <= hi), axis=1)
+    if not inside.any():
+        return None
+    coords, points = coords[inside], points[inside]
+    a, b = polyline[:-1], polyline[1:]
+    reach_lo = points.min(axis=0) - radius_m
+    reach_hi = points.max(axis=0) + radius_m
+    keep = np.all((np.maximum(a, b) >= reach_lo) & (np.minimum(a, b) <= reach_hi), axis=1)
+    if not keep.any():
+        return None
+    near = _distances(points, a[keep], b[keep]) <= radius_m
     if not near.any():
         return None
     hit = coords[near]

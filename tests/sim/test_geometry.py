@@ -33,3 +33,34 @@ def test_crosswalk_zones() -> None:
     assert (c.ego_zone.entry_m, c.ego_zone.exit_m) == pytest.approx((246.35, 253.65))
     assert (c.pedestrian_zone.entry_m, c.pedestrian_zone.exit_m) == pytest.approx((0.2, 3.0))
     assert c.axial_direction(0.0) == 1 and c.axial_direction(180.0) == -1
+
+
+def test_near_interval_box_tests_lose_nothing() -> None:
+    """The box tests that skip far samples and segments give what checking every
+    sample against every segment gives (random paths and polylines)."""
+    import numpy as np
+
+    from sumoshield.sim.geometry import SAMPLE_M, Interval, LanePath, _near_interval
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        walk = np.cumsum(rng.normal(0.0, 20.0, size=(int(rng.integers(2, 6)), 2)), axis=0)
+        shape = tuple((float(x), float(y)) for x, y in walk)
+        length = float(np.sum(np.linalg.norm(np.diff(walk, axis=0), axis=1)))
+        path = LanePath(("e_0",), (0.0,), (length,), (3.2,), (shape,))
+        polyline = np.cumsum(rng.normal(0.0, 30.0, size=(int(rng.integers(2, 8)), 2)), axis=0)
+        radius = float(rng.uniform(0.5, 15.0))
+        coords, points = path.samples()
+        a, b = polyline[:-1], polyline[1:]
+        ab = b - a
+        t = np.clip(
+            np.einsum("pnk,nk->pn", points[:, None, :] - a, ab) / np.sum(ab * ab, axis=1), 0, 1
+        )
+        dist = np.linalg.norm(points[:, None, :] - (a + t[..., None] * ab), axis=2).min(axis=1)
+        near = coords[dist <= radius]
+        want = (
+            Interval(float(near.min()) - SAMPLE_M, float(near.max()) + SAMPLE_M)
+            if near.size
+            else None
+        )
+        assert _near_interval(path, polyline, radius) == want
