@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from sumoshield import inputs
+from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 
 DEFAULT_SCENARIO = "intersection"
@@ -34,12 +35,26 @@ def build_config(args: argparse.Namespace) -> Any:
         shielded=not args.no_shield,
         info_model=InfoModel(args.info_model),
         others=OthersMode(args.others),
-        shield_spec=Path(args.shield).resolve() if args.shield else None,
+        shield_spec=_shield_spec(args.shield) if args.shield else None,
         shield_delay=args.shield_delay,
         allow_unsound=args.allow_unsound,
         ego_driver=EgoDriver(args.ego),
         sumo=launch,
     )
+
+
+def _shield_spec(value: str) -> Path:
+    """``--shield``: a spec file, or a bundled spec's name or path (:func:`locate`)."""
+    from sumoshield.data import bundled_names, locate
+
+    path = locate(value, "shields")
+    if not path.is_file():
+        raise ConfigError(
+            f"--shield must be a shield spec TOML file or a bundled spec "
+            f"({', '.join(n for n in bundled_names('shields') if n.startswith('sumo-'))}). "
+            f"Got {value!r} instead."
+        )
+    return path.resolve()
 
 
 def build_launch(args: argparse.Namespace) -> Any:

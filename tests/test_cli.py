@@ -76,6 +76,10 @@ def _one_line(capsys: pytest.CaptureFixture[str]) -> str:
             ["sweep", "scenarios/sweep-smoke.toml", "--out", "README.md"],
             "sumoshield: error: The --out folder README.md needs README.md to be a folder",
         ),
+        (  # found by the fuzzer: a null byte once crashed Path.resolve()
+            ["run", "intersection", "--shield", "\x00"],
+            "sumoshield: error: --shield must be a shield spec TOML file or a bundled spec",
+        ),
     ],
 )
 def test_bad_values_are_one_line(
