@@ -28,7 +28,15 @@ def build_config(args: argparse.Namespace) -> Any:
     scenario = load_scenario(args.scenario)
     scenario = scenario.with_overrides(delay=args.delay, seed=args.seed)
     if args.density is not None:
-        flows = tuple(dataclasses.replace(f, per_h=args.density) for f in scenario.flows)
+        if all(f.from_demand for f in scenario.flows):
+            raise ConfigError(
+                f"--density sets the TOML flows' density, but the traffic of scenario "
+                f"{scenario.source.name} all comes from its demand files; leave it out."
+            )
+        flows = tuple(
+            f if f.from_demand else dataclasses.replace(f, per_h=args.density)
+            for f in scenario.flows
+        )
         scenario = dataclasses.replace(scenario, flows=flows)
     return RunConfig(
         scenario=scenario,

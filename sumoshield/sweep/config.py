@@ -282,17 +282,30 @@ def parse_sweep(raw: Mapping[str, Any], source: Path) -> SweepConfig:
     if not all(isinstance(d, str) and d in driver_names for d in drivers):
         raise fail("ego_drivers", f"a list of {', '.join(driver_names)}", raw["ego_drivers"])
 
+    densities = _densities(label, raw.get("density_per_h"), names, fail)
+    for sc in scenarios:
+        if any(d is not None for d in densities[sc.name]) and not _has_toml_flows(sc):
+            raise ConfigError(
+                f"The 'density_per_h' parameter of {label} sets a density for scenario "
+                f"{sc.name!r}, whose traffic all comes from its demand files, which no density "
+                "changes; leave it out for that scenario (a table keyed by scenario name)."
+            )
     return SweepConfig(
         source=source,
         scenarios=scenarios,
         delay_steps=tuple(delays),
-        density_per_h=_densities(label, raw.get("density_per_h"), names, fail),
+        density_per_h=densities,
         seeds=tuple(seeds),
         shielded=tuple(shielded),
         info_models=tuple(InfoModel(m) for m in infos),
         others=tuple(OthersMode(m) for m in others),
         ego_drivers=tuple(EgoDriver(d) for d in drivers),
     )
+
+
+def _has_toml_flows(scenario: Scenario) -> bool:
+    """Some traffic a density scales: flows of the TOML, not of demand files."""
+    return any(not f.from_demand for f in scenario.flows)
 
 
 def _is_int(value: Any) -> bool:

@@ -288,3 +288,27 @@ def test_person_demand_gets_an_auto_pedestrian_shield(tmp_path: Path) -> None:
     assert [(r.collisions, r.empty_allowed_steps) for r in results] == [(0, 0), (0, 0)]
     assert all(r.road_users_mean > 0 and r.arrived for r in results)
     assert results[0].assumptions == "pedestrians=route-following"
+
+
+def test_a_density_for_demand_only_traffic_is_refused(net: Path) -> None:
+    """No density changes a demand file's traffic: saying one is an error, not a no-op."""
+    path = scenario_file(net)
+    out = run_cli("run", str(path), "--density", "300")
+    assert out.returncode == 2
+    assert out.stderr.strip() == (
+        "sumoshield: error: --density sets the TOML flows' density, but the traffic of "
+        "scenario my.toml all comes from its demand files; leave it out."
+    )
+    sweep = net.parent / "sweep.toml"
+    sweep.write_text(
+        f'scenarios = ["{path}"]\ndelay_steps = [0]\ndensity_per_h = [300]\n', encoding="utf-8"
+    )
+    out = run_cli("sweep", str(sweep), "--out", str(net.parent / "out"))
+    assert out.returncode == 2
+    assert "sets a density for scenario 'my', whose traffic all comes from its demand" in (
+        out.stderr
+    )
+    mixed = scenario_file(
+        net, extra='own_edge_traffic = "drop"\n' + TOML_FLOW.replace('"f"', '"g"')
+    )
+    assert run_cli("run", str(mixed), "--density", "300", "--no-shield", "--json").returncode == 0
