@@ -16,9 +16,10 @@ from pathlib import Path
 from typing import NoReturn
 
 from sumoshield import inputs
-from sumoshield.data import SHIELDS_DIR
+from sumoshield.data import SHIELDS_DIR, locate
 from sumoshield.errors import ConfigError, SumoShieldError
 from sumoshield.games.solve import DelayedStrategy, InfoModel
+from sumoshield.games.spec import ShieldSpec
 from sumoshield.shield.artifact import (
     ShieldArtifact,
     cache_dir,
@@ -105,17 +106,33 @@ def claimed_spec(artifact: ShieldArtifact, path: Path) -> Path:
     if not spec.is_file():
         raise ConfigError(
             f"Shield artifact {path} claims spec {name}, which is not in {SHIELDS_DIR}; "
-            "pass --spec."
+            "pass --spec (the spec file, or the scenario of a shield = 'auto' shield)."
         )
     return spec
+
+
+def verify_spec(value: str, artifact: ShieldArtifact) -> ShieldSpec:
+    """``verify --spec``: a spec file, a bundled spec, or a scenario (its shield's spec,
+    derived in memory for ``shield = "auto"``)."""
+    from sumoshield.abstraction.binding import ShieldCache, shield_spec_for
+    from sumoshield.abstraction.kinds import load_any_spec
+    from sumoshield.sim.scenario import load_scenario
+
+    path = locate(value, "shields")
+    if path.suffix == ".toml" and {"network", "ego"} <= inputs.read_toml(path, "Spec").keys():
+        model = InfoModel(str(artifact.meta.get("info_model", InfoModel.EGO_EXACT.value)))
+        return ShieldCache().spec(shield_spec_for(load_scenario(path), model, None))
+    return load_any_spec(path)
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
     path = Path(args.shield)
     artifact = load_artifact(path)
-    from sumoshield.abstraction.kinds import load_any_spec  # SUMO specs read their network
+    spec = verify_spec(args.spec, artifact) if args.spec else None
+    if spec is None:
+        from sumoshield.abstraction.kinds import load_any_spec  # SUMO specs read their network
 
-    spec = load_any_spec(Path(args.spec) if args.spec else claimed_spec(artifact, path))
+        spec = load_any_spec(claimed_spec(artifact, path))
     report = verify_against_spec(artifact, spec, where=str(path))
     summary = {
         "artifact": str(path),
@@ -172,7 +189,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     verify.add_argument("shield", metavar="SHIELD.npz", help="a shield artifact")
     verify.add_argument(
-        "--spec", help="the spec it claims to implement (default: the one its metadata names)"
+        "--spec",
+        help="the spec it claims to implement, or the scenario of a shield = 'auto' shield "
+        "(default: the spec its metadata names)",
     )
     verify.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     verify.set_defaults(func=cmd_verify)

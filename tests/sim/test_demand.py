@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -12,6 +13,7 @@ import pytest
 from sumoshield.abstraction.kinds import auto_spec
 from sumoshield.errors import ConfigError
 from sumoshield.runtime.loop import RunConfig, run
+from sumoshield.shield.artifact import load_artifact
 from sumoshield.sim.demand import CLASS_DEFAULTS
 from sumoshield.sim.routes import write_routes
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
@@ -277,7 +279,7 @@ target_speed_mps = 13.9
 """
 
 
-def test_person_demand_gets_an_auto_pedestrian_shield(tmp_path: Path) -> None:
+def test_person_demand_gets_an_auto_pedestrian_shield(tmp_path: Path, shield_cache: Path) -> None:
     """Walkers from a route file on the bundled crosswalk: the auto spec is the
     pedestrian game, every walker is tracked, and the shielded ego is never hit."""
     (tmp_path / "people.rou.xml").write_text(PEOPLE, encoding="utf-8")
@@ -288,6 +290,18 @@ def test_person_demand_gets_an_auto_pedestrian_shield(tmp_path: Path) -> None:
     assert [(r.collisions, r.empty_allowed_steps) for r in results] == [(0, 0), (0, 0)]
     assert all(r.road_users_mean > 0 and r.arrived for r in results)
     assert results[0].assumptions == "pedestrians=route-following"
+    # Its artifact is a certificate for the spec derived from the scenario (verify
+    # --spec takes the scenario: an auto spec has no file).
+    (artifact,) = (
+        a
+        for a in shield_cache.glob("sumo-pedestrians-*.npz")
+        if load_artifact(a).meta.get("spec_file") == "cw.auto-shield.toml"
+    )
+    checked = run_cli("verify", str(artifact), "--spec", str(path), "--json")
+    assert checked.returncode == 0, checked.stderr
+    assert json.loads(checked.stdout)["game"] == "sumo-pedestrians"
+    claimed = run_cli("verify", str(artifact))
+    assert claimed.returncode == 2 and "pass --spec" in claimed.stderr
 
 
 def test_a_density_for_demand_only_traffic_is_refused(net: Path) -> None:
