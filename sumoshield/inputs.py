@@ -152,6 +152,23 @@ def check_output_dir(path: Path, what: str, of: Path | None = None) -> Path:
     return path
 
 
+def write_atomically(path: Path, write: Callable[[Path], None]) -> Path:
+    """Write ``path`` through ``write(tmp)`` on a temporary file beside it, then a rename.
+
+    A reader never sees half a file, and a failed or interrupted write leaves
+    nothing behind. The temporary file is ``.<name>.<pid>.tmp`` (hidden, and
+    recognisable by folders that clean up after a killed process).
+    """
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
 def make_dir(path: Path, what: str) -> Path:
     """Create a folder (and its parents), or say in one line why it cannot be."""
     check_output_dir(path, what)

@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sumoshield.errors import ArtifactError
-from sumoshield.inputs import check_output_path, make_dir
+from sumoshield.inputs import check_output_path, make_dir, write_atomically
 
 FORMAT = "sumoshield-shield"
 FORMAT_VERSION = 1
@@ -70,16 +69,12 @@ def save_artifact(artifact: ShieldArtifact, path: Path) -> Path:
         for name, a in artifact.arrays.items()
     }
     blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8)
-    fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
+
+    def write(tmp: Path) -> None:
+        with tmp.open("wb") as fh:  # a file object: np.savez would add ".npz" to a name
             np.savez(fh, meta=blob, **artifact.arrays)  # type: ignore[arg-type]
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+
+    return write_atomically(path, write)
 
 
 def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArtifact:

@@ -437,7 +437,8 @@ def _user(file: str, el: ET.Element, parsed: _Parsed) -> _User:
 
 
 @lru_cache(maxsize=4)
-def _net(path: Path) -> Any:
+def _net(path: Path, mtime_ns: int) -> Any:
+    """The network, read once per file version (``mtime_ns``: an edited file is read again)."""
     import sumolib
 
     return sumolib.net.readNet(str(path), withInternal=True)
@@ -520,7 +521,7 @@ def read_demand(
     parsed = _Parsed()
     for path in files:
         _read_file(Path(path), parsed)
-    net = _net(Path(network))
+    net = _net(Path(network), Path(network).stat().st_mtime_ns)
     ids = [u.id for u in parsed.users]
     for i, uid in enumerate(ids):
         if uid in ids[:i] or uid == "ego":

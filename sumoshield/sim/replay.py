@@ -18,8 +18,6 @@ are not written into it: give them to the replay's command line
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Final
@@ -50,20 +48,6 @@ def sumocfg_xml(options: Sequence[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_atomically(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def check_keep_dir(folder: Path) -> Path:
     """Check before any work that the replay files can be written into ``folder``."""
     inputs.check_output_dir(folder, "--keep-sumo-files folder")
@@ -84,11 +68,17 @@ def keep_sumo_files(folder: Path, options: Sequence[str], routes: Path) -> Path:
         routes: The run's route file.
     """
     inputs.make_dir(check_keep_dir(folder), "--keep-sumo-files folder")
-    write_atomically(folder / ROUTES_NAME, routes.read_text(encoding="utf-8"))
+    text = routes.read_text(encoding="utf-8")
+    inputs.write_atomically(folder / ROUTES_NAME, lambda tmp: _write_text(tmp, text))
     tokens = list(options)
     for i, name in enumerate(tokens[:-1]):
         if name == "--route-files":
             tokens[i + 1] = ROUTES_NAME
         elif name == "--net-file":
             tokens[i + 1] = str(Path(tokens[i + 1]).resolve())
-    return write_atomically(folder / CONFIG_NAME, sumocfg_xml(tokens))
+    config = sumocfg_xml(tokens)
+    return inputs.write_atomically(folder / CONFIG_NAME, lambda tmp: _write_text(tmp, config))
+
+
+def _write_text(path: Path, text: str) -> None:
+    path.write_text(text, encoding="utf-8")

@@ -14,9 +14,11 @@ its Agg backend: no display is needed or touched.
 
 from __future__ import annotations
 
-import os
+import functools
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
+
+from sumoshield.inputs import write_atomically
 
 if TYPE_CHECKING:
     import pandas as pd  # type: ignore[import-untyped]
@@ -73,13 +75,7 @@ def write_figures(summary: pd.DataFrame, out_dir: Path) -> list[Path]:
             stem = figure_name(scenario, info_model, others)
             for fmt in FORMATS:
                 path = out_dir / f"{stem}.{fmt}"
-                tmp = out_dir / f".{stem}.{os.getpid()}.tmp.{fmt}"
-                try:
-                    fig.savefig(tmp, format=fmt, dpi=110)
-                    os.replace(tmp, path)
-                except BaseException:
-                    tmp.unlink(missing_ok=True)
-                    raise
+                write_atomically(path, functools.partial(_save, fig, fmt))
                 written.append(path)
             plt.close(fig)
     return written
@@ -163,3 +159,7 @@ def _figure(plt: Any, cells: pd.DataFrame, reference: pd.DataFrame, title: str) 
     rows = -(-len(handles) // max(1, len(densities)))
     fig.tight_layout(rect=(0, 0.04 + 0.035 * rows, 1, 1))
     return fig
+
+
+def _save(fig: Any, fmt: str, path: Path) -> None:
+    fig.savefig(path, format=fmt, dpi=110)

@@ -19,7 +19,7 @@ from typing import Any, Final
 
 import pyarrow as pa  # type: ignore[import-untyped]
 
-from sumoshield.inputs import make_dir
+from sumoshield.inputs import make_dir, write_atomically
 from sumoshield.sweep.task import STATUS_OK
 
 SCHEMA: Final[pa.Schema] = pa.schema(
@@ -87,15 +87,8 @@ class ResultStore:
         import pyarrow.parquet as pq  # type: ignore[import-untyped]
 
         final = self.runs_dir / f"{row['key']}.parquet"
-        tmp = self.runs_dir / f".{row['key']}.{os.getpid()}.tmp"
         table = pa.Table.from_pylist([{name: row.get(name) for name in SCHEMA.names}], SCHEMA)
-        try:
-            pq.write_table(table, tmp)
-            os.replace(tmp, final)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
-        return final
+        return write_atomically(final, lambda tmp: pq.write_table(table, tmp))
 
     def read(self, keys: Iterable[str] | None = None) -> pa.Table:
         """All rows (or those of ``keys``), as one table with :data:`SCHEMA`."""

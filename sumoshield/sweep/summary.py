@@ -20,9 +20,10 @@ the cell's values relative to them (``arrived_vs_sumo``, ``travel_time_vs_sumo``
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
+
+from sumoshield.inputs import write_atomically
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -262,11 +263,4 @@ def format_table(summary: pd.DataFrame) -> str:
 
 def write_csv(summary: pd.DataFrame, path: Path) -> Path:
     """Write the summary as CSV atomically (temp file + rename)."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        summary.to_csv(tmp, index=False, float_format="%.6g")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomically(path, lambda tmp: summary.to_csv(tmp, index=False, float_format="%.6g"))
