@@ -19,36 +19,15 @@ import dataclasses
 import time
 from typing import Any
 
-from sumoshield.abstraction.binding import BoundShield, ShieldCache
-from sumoshield.runtime.loop import RunConfig, RunResult, StepRecord, run
+from sumoshield.abstraction.binding import ShieldCache
+from sumoshield.runtime.loop import DecisionLog, RunConfig, RunResult, run
 from sumoshield.sim.backend import Backend, SumoLaunch
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode
 
 
-class Decisions:
-    """A sink keeping every decision step's observation and action."""
-
-    def __init__(self) -> None:
-        self.steps: list[tuple[Any, ...]] = []
-
-    def start(
-        self, config: RunConfig, meta: dict[str, Any], shield: BoundShield | None = None
-    ) -> None:
-        pass
-
-    def record(self, step: StepRecord) -> None:
-        ego = step.snapshot.ego
-        others = tuple((u.id, u.dist_to_zone_m, u.speed_mps) for u in step.snapshot.others)
-        self.steps.append((step.time_s, step.proposed, step.applied, ego.dist_to_zone_m,
-                           ego.speed_mps, others))  # fmt: skip
-
-    def close(self, result: RunResult) -> None:
-        pass
-
-
 def timed(config: RunConfig, cache: ShieldCache) -> tuple[RunResult, list[Any], float]:
-    sink = Decisions()
+    sink = DecisionLog()
     t0 = time.perf_counter()
     result = run(config, sink, quiet=True, cache=cache)
     return result, sink.steps, time.perf_counter() - t0

@@ -159,6 +159,22 @@ class NullSink:
         pass
 
 
+class DecisionLog(NullSink):
+    """Keeps each decision step's time, proposed and applied action, and the ego's
+    and the other road users' observed distance and speed: two runs decided alike
+    exactly when their logs are equal (libsumo against TraCI, say)."""
+
+    def __init__(self) -> None:
+        self.steps: list[tuple[Any, ...]] = []
+
+    def record(self, step: StepRecord) -> None:
+        ego = step.snapshot.ego
+        others = tuple((u.id, u.dist_to_zone_m, u.speed_mps) for u in step.snapshot.others)
+        self.steps.append(
+            (step.time_s, step.proposed, step.applied, ego.dist_to_zone_m, ego.speed_mps, others)
+        )
+
+
 def check_shield_delay(shield_delay: int) -> None:
     """The shield's delay bound has the range of a scenario's ``delay_steps``."""
     if isinstance(shield_delay, bool) or not 0 <= shield_delay <= MAX_DELAY_STEPS:

@@ -16,9 +16,8 @@ from typing import Any
 
 import pytest
 
-from sumoshield.abstraction.binding import BoundShield
 from sumoshield.errors import SimulationError
-from sumoshield.runtime.loop import RunConfig, RunResult, StepRecord, run
+from sumoshield.runtime.loop import DecisionLog, RunConfig, RunResult, run
 from sumoshield.sim.backend import Backend, SumoLaunch, sumo_binary
 from sumoshield.sim.geometry import conflict_geometry
 from sumoshield.sim.scenario import load_scenario
@@ -26,28 +25,6 @@ from sumoshield.sim.session import OthersMode, SumoSession
 from tests.conftest import run_cli
 
 TRACI = SumoLaunch(backend=Backend.TRACI)
-
-
-class DecisionLog:
-    """A sink keeping what each decision step saw and did."""
-
-    def __init__(self) -> None:
-        self.steps: list[tuple[Any, ...]] = []
-
-    def start(
-        self, config: RunConfig, meta: dict[str, Any], shield: BoundShield | None = None
-    ) -> None:
-        pass
-
-    def record(self, step: StepRecord) -> None:
-        ego = step.snapshot.ego
-        others = tuple((u.id, u.dist_to_zone_m, u.speed_mps) for u in step.snapshot.others)
-        self.steps.append(
-            (step.time_s, step.proposed, step.applied, ego.dist_to_zone_m, ego.speed_mps, others)
-        )
-
-    def close(self, result: RunResult) -> None:
-        pass
 
 
 def _compare(config: RunConfig) -> tuple[RunResult, RunResult]:
