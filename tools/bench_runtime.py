@@ -18,14 +18,16 @@ import numpy as np
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import RunConfig, run
+from sumoshield.sim.geometry import conflict_geometry
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 
 
 def bare(scenario_name: str, seed: int, sumo_steps: int) -> float:
     sc = load_scenario(scenario_name).with_overrides(seed=seed)
+    geometry = conflict_geometry(sc)  # a shielded run takes it from its cache: not timed
     start = time.perf_counter()
-    with SumoSession(sc) as sim:
+    with SumoSession(sc, geometry=geometry) as sim:
         for _ in range(sumo_steps):
             sim.step()
     return time.perf_counter() - start
