@@ -22,18 +22,22 @@ from typing import Any
 
 from sumoshield.abstraction.cells import KindShield
 from sumoshield.abstraction.derive import (
+    EGO_LABELS,
     SumoGame,
     SumoShieldParams,
     bind,
     check_matches,
+    spec_kind,
 )
 from sumoshield.abstraction.kinds import (
+    AUTO_GAMES,
     AUTO_SUFFIX,
     auto_spec,
     auto_spec_path,
     load_any_spec,
     scenario_game,
 )
+from sumoshield.abstraction.occupancy import KindOccupancy
 from sumoshield.abstraction.phantoms import Phantoms, phantom_cells
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
@@ -54,7 +58,9 @@ class BoundShield:
     """A shield bound to one run: everything the loop, the recorder and a sweep read.
 
     Attributes:
-        kinds: One shield per kind of road user in the scenario.
+        kinds: One shield per kind of road user in the scenario: the solved
+            tables (:class:`KindShield`, the full-state model), or the occupancy
+            times the composed shield reads (:class:`KindOccupancy`, ego-exact).
         spec_path: The shield spec used.
         spec_hash: Its hash (also in the artifact's metadata).
         info_model: Ego-exact or full state.
@@ -63,9 +69,11 @@ class BoundShield:
         horizon: Delays the shield is solved for: ``0 .. horizon`` (more than
             ``bound`` when lost frames make observations older).
         assumptions: The environment assumptions the shield is sound under.
+        scenario: The scenario it is bound to.
+        geometry: Its conflict geometry.
     """
 
-    kinds: tuple[KindShield, ...]
+    kinds: tuple[KindShield | KindOccupancy, ...]
     spec_path: Path
     spec_hash: str
     info_model: InfoModel
@@ -73,6 +81,14 @@ class BoundShield:
     bound: int
     horizon: int
     assumptions: tuple[tuple[str, str], ...] = ()
+    scenario: Scenario | None = None
+    geometry: ConflictGeometry | None = None
+
+    @property
+    def composed(self) -> bool:
+        """Ego-exact: the composed shield over occupancy times
+        (:mod:`sumoshield.runtime.commitment`); else the tables, intersected."""
+        return all(isinstance(k, KindOccupancy) for k in self.kinds)
 
     @property
     def assumptions_text(self) -> str:
@@ -86,7 +102,8 @@ class BoundShield:
 
     @property
     def labels(self) -> tuple[str, ...]:
-        return self.kinds[0].shield.labels
+        first = self.kinds[0] if self.kinds else None
+        return first.shield.labels if isinstance(first, KindShield) else EGO_LABELS
 
 
 @dataclass
@@ -104,6 +121,7 @@ class ShieldCache:
     _geometry: dict[tuple[Any, ...], ConflictGeometry] = field(default_factory=dict)
     _built_for: dict[Path, SumoGame] = field(default_factory=dict)
     _phantoms: dict[tuple[Any, ...], Phantoms] = field(default_factory=dict)
+    _occupancy: dict[tuple[Any, ...], KindOccupancy] = field(default_factory=dict)
 
     def spec(self, path: Path) -> ShieldSpec:
         """A shield spec, parsed once (an auto spec's path: derived from its scenario)."""
@@ -205,6 +223,17 @@ class ShieldCache:
             self._phantoms[key] = phantom_cells(game)
         return self._phantoms[key]
 
+    def occupancy(self, game: SumoGame) -> KindOccupancy:
+        """Occupancy times of a game's cells and phantoms, computed once."""
+        phantoms = self.phantoms(game)
+        key = (repr(game.params), game.scenario.network, phantoms)
+        if key not in self._occupancy:
+            self._occupancy[key] = KindOccupancy.build(game, phantoms)
+        found = self._occupancy[key]
+        if found.game is not game:  # the same numbers; this run's scenario and geometry
+            found = KindOccupancy(found.kind, game, phantoms, found.times)
+        return found
+
 
 def shield_spec_for(scenario: Scenario, info_model: InfoModel, override: Path | None) -> Path:
     """The spec to use: ``--shield``, else the scenario's (its ``-full`` sibling
@@ -248,8 +277,11 @@ def bind_shield(
             f"The 'delay_steps' parameter of scenario {scenario.source.name} is {k}, above the "
             f"shield's bound {bound}; pass --allow-unsound to run it anyway."
         )
-    kinds = crossing_kinds(cache.geometry(scenario))
+    geometry = cache.geometry(scenario)
+    kinds = crossing_kinds(geometry)
     spec = cache.spec(shield_spec_for(scenario, info_model, spec_override))
+    if info_model is InfoModel.EGO_EXACT and isinstance(spec.parameters, SumoShieldParams):
+        return _bind_composed(spec, scenario, geometry, kinds, bound, horizon, cache)
     ks = _kind_shield(spec, scenario, info_model, horizon, cache, quiet)
     if {ks.kind} != kinds:
         raise ConfigError(
@@ -266,6 +298,47 @@ def bind_shield(
         bound,
         horizon,
         tuple(sorted((k, v) for k, v in spec.assumptions.items() if k in _kinds_named(kinds))),
+    )
+
+
+def _bind_composed(
+    spec: ShieldSpec,
+    scenario: Scenario,
+    geometry: ConflictGeometry,
+    kinds: set[RoadUserKind],
+    bound: int,
+    horizon: int,
+    cache: ShieldCache,
+) -> BoundShield:
+    """The composed shield: one game per kind of road user crossing the ego, all at once.
+
+    The spec's own kind is checked against the scenario as for a solved shield;
+    the other kind, if the scenario has it too, takes the same grid parameters.
+    Nothing is synthesised: the composed shield reads the games' occupancy times
+    (:class:`~sumoshield.abstraction.occupancy.KindOccupancy`), computed here.
+    """
+    params = spec.parameters
+    assert isinstance(params, SumoShieldParams)
+    own = spec_kind(spec.game)
+    games = []
+    for kind in sorted(kinds, key=lambda k: k.value):
+        name = spec.game if kind is own else AUTO_GAMES[kind]
+        game = bind(name, params, scenario, geometry)
+        if kind is own:
+            check_matches(spec.path.name, cache.built_for(spec).params, game.params)
+        games.append(cache.occupancy(game))
+    named = _kinds_named(kinds) | ({"vehicles"} if geometry.in_lane else set())
+    return BoundShield(
+        tuple(games),
+        spec.path,
+        spec.spec_hash,
+        InfoModel.EGO_EXACT,
+        scenario.delay_steps,
+        bound,
+        horizon,
+        tuple(sorted((k, v) for k, v in params.assumptions.items() if k in named)),
+        scenario,
+        geometry,
     )
 
 

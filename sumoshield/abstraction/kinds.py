@@ -119,25 +119,36 @@ def auto_spec(
     hash covers every derived number, so the shield cache keeps one artifact per
     scenario physics.
 
+    With both kinds crossing the ego, the spec is a ``sumo-vehicles`` one whose
+    parameters also carry the pedestrian grid: the composed shield binds one
+    game per kind from it (:func:`sumoshield.abstraction.binding.bind_shield`).
+
     Raises:
-        ConfigError: If both vehicles and pedestrians cross the ego (one shield per
-            run covers one kind) or neither does.
+        ConfigError: If no road user crosses the ego.
     """
     name = scenario_path.name
-    if len(kinds) != 1:
-        found = " and ".join(sorted(k.value + "s" for k in kinds)) or "no road users"
+    if not kinds:
         raise ConfigError(
             f"The 'shield' parameter of scenario {name} is \"auto\", which derives a shield "
-            f"for one kind of road user crossing the ego; {found} cross it. Name a shield "
-            "spec for one kind, or keep one kind in the demand."
+            "from the road users crossing the ego; none cross it."
         )
-    (kind,) = kinds
+    kind = RoadUserKind.VEHICLE if RoadUserKind.VEHICLE in kinds else RoadUserKind.PERSON
     scenario = load_scenario(scenario_path)
     ego = scenario.ego
     step = min(1.0, min(ego.accel_mps2, ego.decel_mps2) * scenario.decision_period_s)
     sensing = scenario.sensing_range_m
     params: dict[str, Any] = {"scenario": name, "max_distance_m": 100.0, "speed_step_mps": step}
-    if kind is RoadUserKind.VEHICLE:
+    assumptions: dict[str, str] = {}
+    if RoadUserKind.PERSON in kinds:
+        params |= {
+            "distance_step_m": 2.0,
+            "pedestrian_max_distance_m": min(30.0, sensing),
+            "pedestrian_distance_step_m": 0.5,
+            "pedestrian_speed_margin": 1.0,
+            "pedestrian_displacement_m": 0.75,
+        }
+        assumptions["pedestrians"] = "route-following"
+    if RoadUserKind.VEHICLE in kinds:
         params |= {
             "other_max_distance_m": min(250.0, sensing),
             "distance_step_m": 1.0,
@@ -146,16 +157,7 @@ def auto_spec(
                 1.0, math.ceil(other_top_speed_mps / AUTO_OTHER_SPEED_CELLS * 10) / 10
             ),
         }
-        assumptions = {"vehicles": "route-following"}
-    else:
-        params |= {
-            "distance_step_m": 2.0,
-            "pedestrian_max_distance_m": min(30.0, sensing),
-            "pedestrian_distance_step_m": 0.5,
-            "pedestrian_speed_margin": 1.0,
-            "pedestrian_displacement_m": 0.75,
-        }
-        assumptions = {"pedestrians": "route-following"}
+        assumptions["vehicles"] = "route-following"
     raw = {
         "game": AUTO_GAMES[kind],
         "description": f"Derived from scenario {name} (shield = \"auto\")",

@@ -23,6 +23,7 @@ from sumoshield.abstraction.binding import BoundShield, ShieldCache, bind_shield
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import RecklessAgent
+from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.delay import DelayedObservation, DelayInjector, history_horizon
 from sumoshield.runtime.traffic import TrafficShield, Verdict
 from sumoshield.sim.backend import DEFAULT_LAUNCH, EgoVerdict, SumoLaunch, backend_binary
@@ -271,7 +272,9 @@ def drive(
     k = sc.delay_steps
     shielded = shield is not None
     shield_delay = k if shield is None else shield.bound
-    traffic = None if shield is None else TrafficShield(shield)
+    traffic: TrafficShield | CommitmentShield | None = None
+    if shield is not None:
+        traffic = CommitmentShield(shield) if shield.composed else TrafficShield(shield)
     agent = RecklessAgent(sc.ego.target_speed_mps)
     injector = DelayInjector(
         k,

@@ -139,8 +139,8 @@ class TrafficShield:
             found = set(ks.phantoms.edge)
             # A plain loop: a few dozen road users, where numpy's per-call cost dominates.
             for obs in view.observations:
-                if obs.user.kind is not kind:
-                    continue
+                if obs.user.kind is not kind or obs.user.dist_to_zone_m == np.inf:
+                    continue  # another kind, or only ever in the ego's lanes
                 stale += obs.stale
                 cell = ks.other_cell(obs.user)
                 if cell != ks.passed:

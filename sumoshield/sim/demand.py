@@ -69,8 +69,11 @@ from sumoshield.inputs import parse_file
 class OwnEdgeTraffic(enum.Enum):
     """What to do with demand vehicles that drive on an edge of the ego's route."""
 
+    KEEP = "keep"
+    """Keep them (the default): in the ego's lanes they are the car-following
+    rule's road users, where they cross or merge into its path a conflict zone's."""
     REFUSE = "refuse"
-    """One line naming the file and the vehicle (the default)."""
+    """One line naming the file and the vehicle."""
     DROP = "drop"
     """Drop them from the demand the others drive (counted, never silent)."""
 
@@ -554,16 +557,15 @@ def read_demand(
     kept, dropped = [], []
     for u in users:
         shared = sorted(own & set(u.route))
-        if u.person or not shared:
+        if u.person or not shared or own_edges is OwnEdgeTraffic.KEEP:
             kept.append(u)
         elif own_edges is OwnEdgeTraffic.DROP:
             dropped.append(u.id)
         else:
             raise ConfigError(
                 f"The {u.tag} {u.id!r} in demand file {u.file} drives on edge {shared[0]} of the "
-                "ego's route: following and adjacent traffic is not modelled. Set "
-                f'own_edge_traffic = "drop" in {scenario_label} to drop such vehicles from '
-                "the demand."
+                "ego's route, and own_edge_traffic is \"refuse\" in "
+                f'{scenario_label}; set it to "keep" (the default) or "drop".'
             )
     demand = _group(kept, parsed, net, Path(network))
     return replace(demand, files=tuple(Path(f) for f in files), dropped=tuple(dropped)), picked

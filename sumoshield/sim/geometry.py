@@ -225,6 +225,8 @@ class ConflictGeometry:
             first: sample positions along the edge's sidewalk and, from each, the
             least planar distance of the rest of the route to a conflict region
             (:meth:`clearance`).
+        in_lane: Vehicle flows that drive on a lane of the ego's path somewhere
+            (ahead of or behind it: the car-following rule's road users).
     """
 
     ego_path: LanePath
@@ -233,6 +235,7 @@ class ConflictGeometry:
     crossings: tuple[CrossingConflict, ...]
     walking_directions: tuple[tuple[str, int], ...] = ()
     walk_clearance: tuple[tuple[str, str, tuple[float, ...], tuple[float, ...]], ...] = ()
+    in_lane: tuple[str, ...] = ()
 
     def clearance(self, flow_id: str, edge_id: str, pos_m: float) -> float | None:
         """How close the rest of a pedestrian's route comes to a conflict region.
@@ -347,7 +350,9 @@ def _distances(points: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
     return np.asarray(np.min(np.linalg.norm(p - closest, axis=2), axis=1), dtype=np.float64)
 
 
-def _near_interval(path: LanePath, polyline: FloatArray, radius_m: float) -> Interval | None:
+def _near_interval(
+    path: LanePath, polyline: FloatArray, radius_m: float, skip: frozenset[str] = frozenset()
+) -> Interval | None:
     """The stretch of ``path`` whose samples come within ``radius_m`` of ``polyline``.
 
     Exact, with two box tests first (a long route is mostly far away): a sample
@@ -356,6 +361,12 @@ def _near_interval(path: LanePath, polyline: FloatArray, radius_m: float) -> Int
     box, grown by the radius, misses the box of the remaining samples.
     """
     coords, points = path.samples()
+    for lid, off, length in zip(path.lane_ids, path.offsets_m, path.lengths_m, strict=True):
+        if lid in skip:  # samples on a skipped lane (its end belongs to the next lane)
+            keep_s = (coords < off) | (coords >= off + length)
+            coords, points = coords[keep_s], points[keep_s]
+    if len(coords) == 0:
+        return None
     lo = polyline.min(axis=0) - radius_m
     hi = polyline.max(axis=0) + radius_m
     inside = np.all((points >= lo) & (points <= hi), axis=1)
@@ -388,10 +399,24 @@ def vehicle_conflict(
     other_width_m: float,
     margin_m: float = DEFAULT_MARGIN_M,
 ) -> VehicleConflict | None:
-    """Zones where the ego's body and a stream's bodies can overlap, or None."""
+    """Zones where the ego's body and a stream's bodies can overlap, or None.
+
+    Lanes the stream shares with the ego's path (it follows the ego, or drives
+    ahead of it, there) are left out on the stream's side: there the two are in one
+    lane, one behind the other, which is the car-following rule's business
+    (:mod:`sumoshield.runtime.commitment`). What remains is where the stream
+    merges into, or diverges from, the ego's lane, or crosses it.
+    """
+    shared = frozenset(ego_path.lane_ids) & frozenset(other_path.lane_ids)
     radius = ego_width_m / 2 + max(other_width_m, other_path.max_width_m) / 2 + margin_m
-    ego_zone = _near_interval(ego_path, _polyline(other_path), radius)
-    other_zone = _near_interval(other_path, _polyline(ego_path), radius)
+    own = [i for i, lid in enumerate(other_path.lane_ids) if lid not in shared]
+    if not own:
+        return None
+    polyline = np.array(
+        [pt for i in own for pt in other_path.shapes[i]], dtype=np.float64
+    )
+    ego_zone = _near_interval(ego_path, polyline, radius)
+    other_zone = _near_interval(other_path, _polyline(ego_path), radius, skip=shared)
     if ego_zone is None or other_zone is None:
         return None
     return VehicleConflict(stream_id, other_path, ego_zone, other_zone)
@@ -411,19 +436,12 @@ def stream_conflict(
 ) -> VehicleConflict | None:
     """The conflict of a stream over every lane chain of its route, or None.
 
-    Raises:
-        ConfigError: If the stream drives on an edge of the ego's route: following
-            and adjacent traffic is not modelled (only crossing conflicts are).
+    A stream that drives in the ego's lane somewhere meets it there as a leader or
+    a follower, not in a zone (:func:`vehicle_conflict`); a stream that only does
+    that has no conflict (None) and is tracked for the car-following rule.
     """
-    ego_edges = {_edge_of(lid) for lid in ego_path.lane_ids if not lid.startswith(":")}
     per_chain = []
     for chain in chains:
-        shared = ego_edges & {_edge_of(lid) for lid in chain.lane_ids if not lid.startswith(":")}
-        if shared:
-            raise ConfigError(
-                f"Flow {stream_id!r} drives on edge {sorted(shared)[0]} of the ego's route: "
-                "following and adjacent traffic is not modelled, only crossing conflicts."
-            )
         c = vehicle_conflict(stream_id, ego_path, ego_width_m, chain, other_width_m, margin_m)
         if c is not None:
             per_chain.append(c)
@@ -532,12 +550,16 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
     """
     net = _read_net(scenario.network)
     ego_path = route_path(net, scenario.ego.route)
+    ego_lanes = set(ego_path.lane_ids)
+    in_lane: list[str] = []
     vehicles = []
     persons = [f for f in scenario.flows if f.kind is RoadUserKind.PERSON]
     for flow in scenario.flows:
         if flow.kind is not RoadUserKind.VEHICLE:
             continue
         chains = route_chains(net, flow.route, flow.vclass)
+        if any(set(ch.lane_ids) & ego_lanes for ch in chains):
+            in_lane.append(flow.id)
         conflict = stream_conflict(
             flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m
         )
@@ -548,6 +570,8 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
         size = max(max(f.length_m, f.width_m) for f in persons)
         crossings = crossing_conflicts(net, ego_path, scenario.ego.width_m, size, margin_m)
     zones = [c.ego_zone for c in vehicles] + [c.ego_zone for c in crossings]
+    if not zones and in_lane:
+        zones = [Interval(ego_path.length_m, ego_path.length_m)]  # only car following
     if not zones:
         raise ConfigError(
             f"The ego route {list(scenario.ego.route)} of scenario {scenario.source.name} "
@@ -558,7 +582,9 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
         hull = hull.hull(z)
     directions = _walking_directions(net, persons, crossings[0]) if crossings else ()
     clearance = _walk_clearance(net, persons, crossings) if crossings else ()
-    return ConflictGeometry(ego_path, hull, tuple(vehicles), crossings, directions, clearance)
+    return ConflictGeometry(
+        ego_path, hull, tuple(vehicles), crossings, directions, clearance, tuple(in_lane)
+    )
 
 
 WALK_SAMPLE_M: Final[float] = 0.5

@@ -298,7 +298,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     shield = _resolve_shield(source.parent, shield_raw) if shield_raw and not shield_auto else None
     sensing = top.get_float("sensing_range_m", 1.0, 10000.0, default=DEFAULT_SENSING_RANGE_M)
     demand_paths = tuple(source.parent / d for d in top.get_path_list("demand"))
-    own_edges = top.get_enum("own_edge_traffic", OwnEdgeTraffic, default=OwnEdgeTraffic.REFUSE)
+    own_edges = top.get_enum("own_edge_traffic", OwnEdgeTraffic, default=OwnEdgeTraffic.KEEP)
     ego_table = top.get_table("ego")
     demand: Demand | None = None
     picked: PickedEgo | None = None

@@ -14,6 +14,7 @@ calls :meth:`SumoSession.step` ``steps_per_decision`` times.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -163,6 +164,7 @@ class SumoSession:
         self._time = 0.0
         self._last: tuple[CollisionRecord, ...] = ()
         self._stress: Any = None
+        self._ego_path_m = 0.0
 
     # -- lifecycle ---------------------------------------------------------
     def __enter__(self) -> SumoSession:
@@ -323,12 +325,17 @@ class SumoSession:
                     ls.gui.setZoom(GUI_VIEW, GUI_ZOOM)
                 continue
             flow = self._flow_of(vid)
-            if flow is not None and self.geometry.vehicle_conflict(flow.id) is not None:
+            if flow is None:
+                continue
+            crossing = self.geometry.vehicle_conflict(flow.id) is not None
+            if crossing or flow.id in self.geometry.in_lane:
                 self._tracked[vid] = _Tracked(flow)
                 ls.vehicle.subscribe(vid, vvars)
                 if self.connection.has_gui:
                     ls.vehicle.setColor(vid, OTHERS_COLOUR)
-                if self._stress is not None:
+                # Stress drives crossing traffic only: a stress-driven follower would
+                # run into the ego, which no shield of the ego can prevent.
+                if self._stress is not None and crossing:
                     self._stress.on_depart(ls, vid, flow)
         if self.geometry.crossings:
             for pid in sub.get(c.VAR_DEPARTED_PERSONS_IDS, ()):
@@ -369,8 +376,9 @@ class SumoSession:
         if ego_vars is None:
             return None
         ego = self._vehicle_user(EGO_ID, "ego", self.scenario.ego.length_m, ego_vars, c)
-        if ego is None:
+        if ego is None or ego.path_m is None:
             raise SimulationError(f"The ego left its route (lane {ego_vars[c.VAR_LANE_ID]}).")
+        self._ego_path_m = ego.path_m
         others: list[RoadUser] = []
         for uid in sorted(self._tracked):
             flow = self._tracked[uid].flow
@@ -392,6 +400,8 @@ class SumoSession:
         """Within the scenario's sensing range of its conflict zone."""
         limit = self.scenario.sensing_range_m
         if user.kind is RoadUserKind.VEHICLE:
+            if user.path_m is not None and abs(user.path_m - self._ego_path_m) <= limit:
+                return True  # in the ego's lane, within the range of the ego
             return user.dist_to_zone_m <= limit
         size = max(flow.length_m, flow.width_m)
         return nearest_crossing_distance(self.geometry.crossings, size, user.x_m, user.y_m) <= limit
@@ -400,17 +410,20 @@ class SumoSession:
         self, uid: str, stream: str, length: float, values: dict[int, Any], c: Any
     ) -> RoadUser | None:
         lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
+        path_m = self.geometry.ego_path.coordinate(lane, pos)
         if stream == "ego":
             zone = self.geometry.ego_zone
-            s = self.geometry.ego_path.coordinate(lane, pos)
-            dist = None if s is None else zone.entry_m - s
+            dist = None if path_m is None else zone.entry_m - path_m
             zone_length = zone.length_m
         else:
             conflict = self.geometry.vehicle_conflict(stream)
             if conflict is None:
-                return None
-            dist = conflict.dist_to_zone(lane, pos)
-            zone_length = conflict.zone_length_m
+                if stream not in self.geometry.in_lane:
+                    return None
+                dist, zone_length = math.inf, 0.0  # only ever in the ego's lanes
+            else:
+                dist = conflict.dist_to_zone(lane, pos)
+                zone_length = conflict.zone_length_m
             if dist is None:
                 raise SimulationError(
                     f"Vehicle {uid} of flow {stream!r} is on lane {lane}, which is on none "
@@ -430,6 +443,7 @@ class SumoSession:
             length_m=length,
             dist_to_zone_m=dist,
             zone_length_m=zone_length,
+            path_m=path_m,
         )
 
     def _person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:

@@ -47,6 +47,11 @@ class RoadUser:
         edge_id: Pedestrians: the edge SUMO has them on (walking areas and
             crossings included); else None.
         edge_pos_m: Pedestrians: their position along that edge; else None.
+        path_m: Vehicles on a lane of the ego's path: their front's coordinate on
+            it (the ego's own included); else None. Such a vehicle is ahead of or
+            behind the ego in its lane. A vehicle whose stream has no conflict
+            zone with the ego (it only drives in the ego's lanes) has
+            ``dist_to_zone_m = inf``: it never reaches one.
     """
 
     id: str
@@ -63,6 +68,7 @@ class RoadUser:
     direction: int = 1
     edge_id: str | None = None
     edge_pos_m: float | None = None
+    path_m: float | None = None
 
     @property
     def before_zone(self) -> bool:

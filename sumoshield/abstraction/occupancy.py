@@ -1,0 +1,133 @@
+"""Road users' occupancy over time, per conflict zone: what the composed shield reads.
+
+A :class:`KindOccupancy` holds, for one kind of road user, the occupancy times
+(:func:`sumoshield.games.occupancy.occupancy_times`) of every cell of its
+game's other part, the phantoms' (road users not seen yet), and maps an
+observed road user to the conflict zones of the ego's route it may occupy and
+when. The ego's part of the game is not used: the ego's own state is known
+exactly (ego-exact), so the ego's plans are simulated as SUMO will drive them
+(:mod:`sumoshield.runtime.commitment`).
+
+Zones are per conflict, not one hull: a crossing vehicle stream meets the ego
+in its own zone (its :class:`~sumoshield.sim.geometry.VehicleConflict`'s
+``ego_zone``), a crossing in its own; between two junctions the ego is in none.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from sumoshield.abstraction.derive import SumoGame
+from sumoshield.abstraction.phantoms import Phantoms
+from sumoshield.games.longitudinal import LongitudinalParams
+from sumoshield.games.occupancy import occupancy_times, shift, upward
+from sumoshield.sim.geometry import ConflictGeometry, nearest_crossing_distance
+from sumoshield.sim.scenario import RoadUserKind
+from sumoshield.sim.snapshot import RoadUser
+
+
+@dataclass(frozen=True, slots=True)
+class EgoZone:
+    """One conflict zone on the ego's path.
+
+    Attributes:
+        key: The crossing vehicle stream's id, or the crossing's lane id.
+        kind: Who the ego meets there.
+        entry_m: Ego front path coordinate at which its body may first touch the zone.
+        exit_m: Ego front path coordinate from which its back has left it.
+    """
+
+    key: str
+    kind: RoadUserKind
+    entry_m: float
+    exit_m: float
+
+
+def ego_zones(geometry: ConflictGeometry, ego_length_m: float) -> tuple[EgoZone, ...]:
+    """Every conflict zone of the ego's route, ordered along it."""
+    zones = [
+        EgoZone(c.stream_id, RoadUserKind.VEHICLE, c.ego_zone.entry_m,
+                c.ego_zone.exit_m + ego_length_m)
+        for c in geometry.vehicles
+    ] + [
+        EgoZone(c.crossing_lane_id, RoadUserKind.PERSON, c.ego_zone.entry_m,
+                c.ego_zone.exit_m + ego_length_m)
+        for c in geometry.crossings
+    ]  # fmt: skip
+    return tuple(sorted(zones, key=lambda z: (z.entry_m, z.key)))
+
+
+@dataclass(frozen=True, eq=False)
+class KindOccupancy:
+    """Occupancy times of one kind's game, bound to a scenario.
+
+    Attributes:
+        kind: Vehicles or pedestrians.
+        game: The game (its other part's cells and moves; the scenario's geometry).
+        phantoms: Cells of road users not seen yet.
+        times: Per other cell (and the passed state, last), its occupancy times.
+    """
+
+    kind: RoadUserKind
+    game: SumoGame
+    phantoms: Phantoms
+    times: tuple[int, ...]
+    _phantom: dict[int, int] = field(default_factory=dict)
+
+    @staticmethod
+    def build(game: SumoGame, phantoms: Phantoms) -> KindOccupancy:
+        """Occupancy times of every cell of the game's other part."""
+        p = game.params
+        if p.vehicle is not None:
+            moves = p.vehicle.moves(-p.vehicle.decel_mps2, p.vehicle.accel_mps2, p.timing)
+            occupying = p.vehicle.occupying(p.timing)
+        else:
+            assert p.pedestrian is not None
+            moves, occupying = p.pedestrian.moves(p.timing), p.pedestrian.occupying(p.timing)
+        times = occupancy_times(moves, occupying)
+        return KindOccupancy(game.kind, game, phantoms, tuple(times))
+
+    @property
+    def params(self) -> LongitudinalParams:
+        """The game's parameters (what the recorder reads)."""
+        return self.game.params
+
+    @property
+    def everything(self) -> int:
+        """Occupancy times of a road user that may be in any cell (nothing known)."""
+        out = 0
+        for t in self.times:
+            out |= t
+        return out
+
+    def phantom(self, age: int) -> int:
+        """A road user not seen yet, in a frame ``age`` periods old: any phantom cell,
+        appearing then or at any later time (upward closed)."""
+        if age not in self._phantom:
+            o = 0
+            for c in (*self.phantoms.edge, *self.phantoms.inserted):
+                o |= self.times[c]
+            self._phantom[age] = upward(shift(o, age))
+        return self._phantom[age]
+
+    def user_times(self, user: RoadUser, age: int) -> list[tuple[str, int]]:
+        """Per zone key, when a road user observed ``age`` periods ago may occupy it."""
+        game = self.game
+        if self.kind is RoadUserKind.VEHICLE:
+            axis = game.params.vehicle
+            assert axis is not None
+            cell = axis.cell_of(user.dist_to_zone_m, user.speed_mps)
+            return [(user.stream_id, shift(self.times[cell], age))]
+        axis_p = game.params.pedestrian
+        assert axis_p is not None
+        if axis_p.route_following and game.walked_past(user):
+            return []
+        out = []
+        for c in game.geometry.crossings:
+            q = nearest_crossing_distance((c,), user.length_m, user.x_m, user.y_m)
+            # The nearest cell its smooth coordinate may be in: occupancy times are
+            # monotone in the distance (a nearer pedestrian may do all a farther one may).
+            cell = axis_p.cells_of(q)[0]
+            out.append((c.crossing_lane_id, shift(self.times[cell], age)))
+        return out
+

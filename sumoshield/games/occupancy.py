@@ -1,0 +1,136 @@
+"""Occupancy over time: how per-road-user games compose soundly.
+
+The traffic shield faces many road users at once, each in a factored game of
+its own kind against the ego (:mod:`sumoshield.games.factored`). Intersecting
+the maximally permissive strategies of those games is not sound as a
+composition: each game's strategy assumes the ego may do what that game needs
+(slow down for one road user, hurry for another), and the intersection can run
+empty. This module gives the composition that cannot (``docs/soundness.md``).
+
+**Occupancy times.** Number the decision periods from now ``0, 1, 2, …``. For a
+cell ``o`` of a road user's part, :func:`occupancy_times` gives the set of
+periods in which a road user that is in ``o`` now *may* occupy its conflict zone
+(some path of its moves reaches an occupying cell after exactly ``t`` moves).
+Sets are Python ints used as bit sets over :data:`HORIZON` periods; the last
+bit is a bucket "at period ``HORIZON - 1`` or later".
+
+**Delay.** A road user observed ``k`` periods ago in cell ``o`` is now in one of
+the cells its moves reach in ``k`` moves; its occupancy times from now are
+those from ``o`` less ``k``: :func:`shift` ``(O[o], k)``.
+
+**Commitment.** A *commitment* is an ego plan fixed from now on: a sequence of
+actions that ends with the ego stopped outside every zone or past them. Its
+occupancy times ``E`` (per conflict zone) are known exactly when the ego's own
+state is (the ego-exact model). Against a road user with occupancy times ``O``
+the plan is safe whatever the road user does iff ``E & O == 0``: the two can
+only meet in a period both may occupy their zones in. For many road users the
+plan is safe iff it is safe against each: the plan does not depend on what
+they do, so the per-user arguments do not interfere.
+
+**The composed shield** allows action ``a`` iff some commitment that starts with
+``a`` is safe against every road user in view and every phantom. Non-emptiness
+is an invariant: if the commitment ``c = (a, c')`` was safe at one step, then at
+the next step ``c'`` (the rest of it) is safe, because every road user's new
+observation lies in the cells its old one reaches in one move (its occupancy
+times can only lose their first period) and a lost frame only ages an
+observation (the same). A road user not seen yet is a phantom whose occupancy
+times are *upward closed* (:func:`upward`): it may appear at any later time, so
+anything it may do from a later start it may do from now on. So from a state
+where a safe commitment exists, its first action is allowed, and taking any
+allowed action leads to a state where a safe commitment exists again: the
+allowed set is never empty while the assumptions hold.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+from sumoshield.games.game import BoolArray, Csr
+
+HORIZON = 160
+"""Decision periods tracked exactly (80 s at 0.5 s); the last bit is "or later"."""
+
+FULL = (1 << HORIZON) - 1
+TAIL = 1 << (HORIZON - 1)
+
+
+def occupancy_times(moves: Csr, occupying: BoolArray, horizon: int = HORIZON) -> list[int]:
+    """Per cell, the periods (bit ``t``) in which a road user there now may occupy its zone.
+
+    Args:
+        moves: The part's moves; targets may include a passed state ``n`` (the
+            number of cells), which is absorbing and never occupying.
+        occupying: Per cell (``n`` entries), whether it occupies the zone.
+        horizon: Bits; the last is the bucket "at ``horizon - 1`` or later".
+
+    Returns:
+        ``n + 1`` bit sets (the passed state's is 0).
+    """
+    n = len(occupying)
+    succ = moves.padded(fill=-1) if moves.n else np.full((0, 1), -1, dtype=np.int64)
+    valid = succ >= 0
+    idx = np.where(valid, succ, n)  # column n: padding / passed, never occupying
+    cur = np.concatenate([np.asarray(occupying, dtype=bool), [False]])
+    rows = np.empty((horizon, n + 1), dtype=bool)
+
+    def pre(x: BoolArray) -> BoolArray:
+        out = np.zeros(n + 1, dtype=bool)
+        out[:n] = (x[idx] & valid).any(axis=1)
+        return out
+
+    for t in range(horizon - 1):
+        rows[t] = cur
+        cur = pre(cur)
+    # The bucket: some path reaches an occupying cell after horizon - 1 moves or more,
+    # i.e. after horizon - 1 moves it is where occupancy is still reachable.
+    ever = np.concatenate([np.asarray(occupying, dtype=bool), [False]])
+    while True:
+        grown = ever | pre(ever)
+        if np.array_equal(grown, ever):
+            break
+        ever = grown
+    bucket = ever
+    for _ in range(horizon - 1):
+        bucket = pre(bucket)
+    rows[horizon - 1] = bucket
+    packed = np.packbits(rows.T, axis=1, bitorder="little")
+    return [int.from_bytes(row.tobytes(), "little") for row in packed]
+
+
+def shift(times: int, k: int) -> int:
+    """Occupancy times ``k`` periods later in the road user's life: ``times`` less ``k``.
+
+    The bucket bit stands for every period from ``HORIZON - 1`` on; shifted, it
+    covers ``HORIZON - 1 - k`` onwards.
+    """
+    if k <= 0:
+        return times
+    out = times >> k
+    if times & TAIL:
+        out |= FULL ^ ((1 << max(HORIZON - 1 - k, 0)) - 1)
+    return out
+
+
+def upward(times: int) -> int:
+    """Every period from the first of ``times`` on (a road user that may start later)."""
+    if times == 0:
+        return 0
+    low = times & -times
+    return FULL ^ (low - 1)
+
+
+def later(times: int) -> int:
+    """``times`` one period later (bit ``t`` moves to ``t + 1``; the bucket stays)."""
+    return ((times << 1) & FULL) | (times & TAIL)
+
+
+def safe_against(plan: int, others: Iterable[int]) -> bool:
+    """A plan with occupancy times ``plan`` meets none of ``others``."""
+    return all(plan & o == 0 for o in others)
+
+
+def first_period(times: int) -> int | None:
+    """The first period of ``times`` (None if empty)."""
+    return None if times == 0 else (times & -times).bit_length() - 1

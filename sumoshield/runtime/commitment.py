@@ -1,0 +1,265 @@
+"""The composed traffic shield: allow an action only if a safe commitment starts with it.
+
+Every road user around the ego is in a game of its own kind (crossing vehicles,
+pedestrians on crossings, the car ahead). Intersecting what each game's own
+strategy allows is not a sound composition (it can run empty; measured). This
+shield composes them through *commitments* (``docs/soundness.md``,
+:mod:`sumoshield.games.occupancy`):
+
+* a commitment is a plan of the ego fixed from now on: the candidate action for
+  the next period, then ``X`` (keep speed, or accelerate) until the ego's back
+  has left a *release point* (the end of a cluster of conflict zones ahead),
+  then braking (``D``) to a standstill; or the candidate action and braking at
+  once. Its trajectory is what SUMO will do (the harness sets the ego's speed
+  exactly, step by step), so its occupancy of every conflict zone is known;
+* against the crossing road users of a zone, a plan is safe iff its occupancy
+  periods miss every period in which one of them (seen, ``age`` periods old,
+  or a phantom not seen yet) may occupy the zone;
+* against the car ahead, a plan is safe iff the ego's front stays behind the
+  leader's back at every SUMO step even if the leader, from its observed
+  state ``age`` periods ago, brakes as hard as it can (its ``emergencyDecel``):
+  no leader trajectory is behind that one, and it is the worst case at every
+  instant at once (the RSS argument, with the delay as the response time);
+* an action is allowed iff some plan that starts with it is safe against all.
+
+If a plan was safe at one step, its remainder is safe at the next (what the road
+users may do only shrinks as they are seen again; phantoms are upward closed;
+the leader's worst case is the same trajectory), so its next action is allowed:
+the allowed set does not run empty while the assumptions hold. New road users
+that the phantoms do not cover (a vehicle cutting into the ego's lane ahead)
+can still empty it; such a step is counted, and the ego's fail-safe brakes.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from sumoshield.abstraction.binding import BoundShield
+from sumoshield.abstraction.occupancy import EgoZone, KindOccupancy, ego_zones
+from sumoshield.games.occupancy import FULL, HORIZON
+from sumoshield.runtime.delay import DelayedView
+from sumoshield.runtime.traffic import Verdict
+from sumoshield.sim.scenario import RoadUserKind
+from sumoshield.sim.snapshot import RoadUser
+
+EPS_M = 1e-6
+"""Slack on every position comparison: a boundary counts as touching."""
+
+LEADER_GAP_M = 0.25
+"""The least gap kept to the leader's worst-case back (SUMO reports a collision
+at a negative gap; ``--collision.mingap-factor 0``)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Leader:
+    """A vehicle ahead of the ego on its lanes, as observed ``age`` periods ago."""
+
+    back_m: float
+    speed_mps: float
+    age: int
+
+
+@dataclass(frozen=True, slots=True)
+class Plans:
+    """Candidate commitments and their simulated trajectories.
+
+    Attributes:
+        first: Per plan, the index of its first action.
+        fronts: ``(plans, steps + 1)``: the ego's front path coordinate at every
+            SUMO step from now (index 0: now).
+        settled: Per plan, the ego is at a standstill for good by the last step.
+    """
+
+    first: np.ndarray
+    fronts: np.ndarray
+    settled: np.ndarray
+
+
+class CommitmentShield:
+    """Decides the ego's action from the delayed view of every road user (ego-exact)."""
+
+    def __init__(self, bound: BoundShield) -> None:
+        occupancy = [k for k in bound.kinds if isinstance(k, KindOccupancy)]
+        sc, geometry = bound.scenario, bound.geometry
+        if not bound.composed or sc is None or geometry is None:
+            raise TypeError("CommitmentShield needs a composed shield (ego-exact)")
+        self.bound = bound
+        self.kinds: dict[RoadUserKind, KindOccupancy] = {k.kind: k for k in occupancy}
+        ego = sc.ego
+        self.zones: tuple[EgoZone, ...] = tuple(
+            z for z in ego_zones(geometry, ego.length_m) if z.kind in self.kinds
+        )
+        self.vehicle_zones = {z.key for z in self.zones if z.kind is RoadUserKind.VEHICLE}
+        self.hull_entry_m = geometry.ego_zone.entry_m
+        self.accel = np.array([-ego.decel_mps2, 0.0, ego.accel_mps2])
+        self.brake_mps2 = ego.decel_mps2
+        self.max_speed_mps = ego.max_speed_mps
+        self.dt = sc.step_length_s
+        self.n_sub = sc.steps_per_decision
+        vehicles = [f for f in sc.flows if f.kind is RoadUserKind.VEHICLE]
+        self.leader_decel_mps2 = max(
+            (max(f.decel_mps2, f.emergency_decel_mps2) for f in vehicles), default=0.0
+        )
+        self.lengths = {f.id: f.length_m for f in vehicles}
+        self.k = bound.bound
+        self.horizon = bound.horizon
+        self.trust_stale = bound.unsound
+        self.labels = bound.labels
+        self.full_mask = (1 << len(self.labels)) - 1
+
+    # -- the environment: zones' occupancy and leaders -------------------------
+    def environment(
+        self, ego_front_m: float, view: DelayedView | None
+    ) -> tuple[dict[str, int], list[Leader], int] | None:
+        """Per zone, when crossing road users may occupy it; the leaders; stale count.
+
+        None: the view is older than the shield is solved for (fail closed).
+        """
+        if view is None:  # nothing known: anyone may be anywhere (leaders: see docs)
+            return {z.key: self.kinds[z.kind].everything for z in self.zones}, [], 0
+        age = min(view.age, self.k) if self.trust_stale else view.age
+        if age > self.horizon:
+            return None
+        occupied = {z.key: self.kinds[z.kind].phantom(age) for z in self.zones}
+        leaders: list[Leader] = []
+        stale = 0
+        for obs in view.observations:
+            user = obs.user
+            stale += obs.stale
+            if user.kind is RoadUserKind.VEHICLE:
+                if user.path_m is not None and user.path_m > ego_front_m:
+                    back = user.path_m - self.lengths.get(user.stream_id, user.length_m)
+                    leaders.append(Leader(back, user.speed_mps, age))
+                if user.stream_id not in self.vehicle_zones:
+                    continue
+            kind = self.kinds.get(user.kind)
+            if kind is None:
+                continue
+            for key, times in kind.user_times(user, age):
+                if key in occupied:
+                    occupied[key] |= times
+        return occupied, leaders, stale
+
+    # -- the ego's plans ---------------------------------------------------------
+    def releases(self, ego_front_m: float) -> list[float]:
+        """Ends of the clusters of (overlapping) zones ahead of the ego."""
+        out: list[float] = []
+        end = -np.inf
+        for z in self.zones:
+            if z.exit_m <= ego_front_m:
+                continue
+            if out and z.entry_m <= end:
+                end = max(end, z.exit_m)
+                out[-1] = end
+            else:
+                end = z.exit_m
+                out.append(end)
+        return out
+
+    def plans(self, front_m: float, speed_mps: float) -> Plans:
+        """Every candidate commitment from the ego's state, simulated as SUMO drives it."""
+        releases = self.releases(front_m)
+        first, then, release = [], [], []
+        for a in range(len(self.labels)):
+            first.append(a)
+            then.append(-self.brake_mps2)
+            release.append(-np.inf)  # the action, then brake at once
+            for x in (1, 2):  # keep speed / accelerate until a release point, then brake
+                for r in releases:
+                    first.append(a)
+                    then.append(self.accel[x])
+                    release.append(r)
+        first_a = np.array(first)
+        acc0 = self.accel[first_a]
+        then_a, rel = np.array(then), np.array(release)
+        ramp = np.arange(1, self.n_sub + 1) * self.dt
+        s = np.full(len(first_a), front_m)
+        v = np.full(len(first_a), speed_mps)
+        chunks = [s[:, None].copy()]
+        settled = np.zeros(len(first_a), dtype=bool)
+        for t in range(HORIZON):
+            acc = acc0 if t == 0 else np.where(s < rel, then_a, -self.brake_mps2)
+            vs = np.clip(v[:, None] + acc[:, None] * ramp, 0.0, self.max_speed_mps)
+            ss = s[:, None] + self.dt * np.cumsum(vs, axis=1)
+            chunks.append(ss)
+            s, v = ss[:, -1], vs[:, -1]
+            nxt = np.where(s < rel, then_a, -self.brake_mps2)
+            settled = (v <= 0.0) & (nxt <= 0.0)
+            if settled.all():
+                break
+        return Plans(first_a, np.hstack(chunks), settled)
+
+    def zone_times(self, plans: Plans, zone: EgoZone) -> list[int]:
+        """Per plan, the periods in which the ego may occupy ``zone`` (bit sets)."""
+        b = plans.fronts[:, :: self.n_sub]  # (plans, periods + 1)
+        n = b.shape[1] - 1
+        touch = (b[:, 1:] >= zone.entry_m - EPS_M) & (b[:, :-1] <= zone.exit_m + EPS_M)
+        last = b[:, -1]
+        inside_last = (last >= zone.entry_m - EPS_M) & (last <= zone.exit_m + EPS_M)
+        # Settled: it stays where it is; unsettled at the horizon: it may still come.
+        forever = np.where(plans.settled, inside_last, last <= zone.exit_m + EPS_M)
+        out = []
+        for row, tail in zip(touch, forever, strict=True):
+            bits = int.from_bytes(np.packbits(row, bitorder="little").tobytes(), "little")
+            if tail:  # every period from the last simulated one on (the bucket at least)
+                bits |= FULL ^ ((1 << min(n, HORIZON - 1)) - 1)
+            out.append(bits & FULL)
+        return out
+
+    def behind_leaders(self, plans: Plans, leaders: list[Leader]) -> np.ndarray:
+        """Per plan: the ego stays behind every leader's worst case at every step."""
+        ok = plans.settled.copy()
+        if not leaders:
+            return np.ones(len(plans.first), dtype=bool)
+        steps = plans.fronts.shape[1] - 1
+        for lead in leaders:
+            skip = lead.age * self.n_sub
+            j = np.arange(1, skip + steps + 1)
+            v = np.maximum(lead.speed_mps - self.leader_decel_mps2 * self.dt * j, 0.0)
+            back = lead.back_m + self.dt * np.concatenate([[0.0], np.cumsum(v)])
+            worst = back[skip : skip + steps + 1]
+            ok &= (plans.fronts <= worst[None, :] - LEADER_GAP_M).all(axis=1)
+        return ok
+
+    # -- the verdict -------------------------------------------------------------
+    def allowed(self, ego: RoadUser, view: DelayedView | None) -> tuple[int, int]:
+        """The allowed mask and the number of stale observations."""
+        front = self.hull_entry_m - ego.dist_to_zone_m
+        env = self.environment(front, view)
+        if env is None:
+            return 0, 0
+        occupied, leaders, stale = env
+        plans = self.plans(front, ego.speed_mps)
+        safe = self.behind_leaders(plans, leaders)
+        for zone in self.zones:
+            if zone.exit_m <= front or not occupied[zone.key]:
+                continue
+            times = occupied[zone.key]
+            for i, bits in enumerate(self.zone_times(plans, zone)):
+                if bits & times:
+                    safe[i] = False
+        mask = 0
+        for a in plans.first[safe]:
+            mask |= 1 << int(a)
+        return mask, stale
+
+    def decide(self, ego: RoadUser, view: DelayedView | None, proposed: int) -> Verdict:
+        """The verdict on ``proposed``; ``view`` None means nothing is known."""
+        start = time.perf_counter_ns()
+        mask, stale = self.allowed(ego, view)
+        action = proposed
+        if not mask >> proposed & 1:
+            action = -1 if mask == 0 else least_change(mask, proposed)
+        return Verdict(proposed, action, mask, None, stale, time.perf_counter_ns() - start)
+
+
+def least_change(mask: int, proposed: int) -> int:
+    """The allowed action nearest the proposed one, the slower on a tie (actions are
+    ordered by acceleration: ``D < S < A``)."""
+    below = [a for a in range(proposed, -1, -1) if mask >> a & 1]
+    if below:
+        return below[0]
+    return next(a for a in range(proposed, mask.bit_length()) if mask >> a & 1)
