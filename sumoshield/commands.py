@@ -11,6 +11,7 @@ from typing import Any
 from sumoshield import inputs
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
+from sumoshield.sim.files import SCENARIO_NAMES
 
 DEFAULT_SCENARIO = "intersection"
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
@@ -156,7 +157,7 @@ def register(sub: Any) -> None:
         "scenario",
         nargs="?",
         default=DEFAULT_SCENARIO,
-        help="bundled scenario name (intersection, crosswalk) or TOML path",
+        help=f"bundled scenario name ({', '.join(SCENARIO_NAMES)}) or TOML path",
     )
     run.add_argument(
         "--delay", type=inputs.int_in(0), help="injected observation delay, decision steps"

@@ -37,6 +37,8 @@ def test_wheel_holds_the_bundled_files(wheel: Path) -> None:
     for name in (
         "sumoshield/data/networks/intersection/intersection.net.xml",
         "sumoshield/data/networks/crosswalk/crosswalk.net.xml",
+        "sumoshield/data/networks/junction/junction.net.xml",
+        "sumoshield/data/scenarios/junction.toml",
         "sumoshield/data/scenarios/intersection.toml",
         "sumoshield/data/scenarios/sweep-smoke.toml",
         "sumoshield/data/shields/sumo-crosswalk.toml",

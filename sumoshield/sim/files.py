@@ -12,10 +12,10 @@ from typing import Final
 
 from sumoshield.data import NETWORKS_DIR, SCENARIOS_DIR
 
-NETWORK_NAMES: Final[tuple[str, ...]] = ("intersection", "crosswalk")
+NETWORK_NAMES: Final[tuple[str, ...]] = ("intersection", "crosswalk", "junction")
 """The bundled networks; each lives in ``networks/<name>/<name>.net.xml``."""
 
-SCENARIO_NAMES: Final[tuple[str, ...]] = ("intersection", "crosswalk")
+SCENARIO_NAMES: Final[tuple[str, ...]] = ("intersection", "crosswalk", "junction")
 """The bundled scenarios; each lives in ``scenarios/<name>.toml``."""
 
 

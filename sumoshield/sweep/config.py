@@ -204,7 +204,8 @@ def load_sweep(path: str | Path) -> SweepConfig:
     """Read and validate a sweep file.
 
     Scenario paths are resolved against the sweep file's folder, then the
-    working directory; bundled names (``intersection``, ``crosswalk``) need no path.
+    working directory; bundled names (``intersection``, ``crosswalk``, ``junction``) need
+    no path.
     ``path`` may name a bundled sweep (``sweep-smoke``; see
     :func:`sumoshield.data.locate`).
 

@@ -30,6 +30,9 @@ def test_bundled_scenarios_load() -> None:
     c = load_scenario("crosswalk")
     assert {f.kind for f in c.flows} == {RoadUserKind.PERSON}
     assert c.flows[0].top_speed_mps == pytest.approx(1.39 * 1.3)
+    j = load_scenario("junction")
+    assert {f.kind for f in j.flows} == {RoadUserKind.VEHICLE, RoadUserKind.PERSON}
+    assert j.shield_auto
 
 
 def test_delay_out_of_range() -> None:
