@@ -39,6 +39,7 @@ def test_wheel_holds_the_bundled_files(wheel: Path) -> None:
         "sumoshield/data/networks/crosswalk/crosswalk.net.xml",
         "sumoshield/data/networks/junction/junction.net.xml",
         "sumoshield/data/scenarios/junction.toml",
+        "sumoshield/data/scenarios/intersection-following.toml",
         "sumoshield/data/scenarios/intersection.toml",
         "sumoshield/data/scenarios/sweep-smoke.toml",
         "sumoshield/data/shields/sumo-crosswalk.toml",

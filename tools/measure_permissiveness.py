@@ -31,14 +31,18 @@ _CACHE: ShieldCache | None = None
 
 
 def one(
-    job: tuple[str, float, int | None, int, str, str, str, str | None, float | None],
+    job: tuple[str, float | None, int | None, int, str, str, str, str | None, float | None],
 ) -> dict[str, Any]:
     global _CACHE
     _CACHE = _CACHE or ShieldCache()
     name, density, delay, seed, mode, info, others, shield, pos = job
     sc = load_scenario(name)
     flows = tuple(
-        replace(f, per_h=density, depart_pos_m=f.depart_pos_m if pos is None else pos)
+        replace(
+            f,
+            per_h=f.per_h if density is None else density,
+            depart_pos_m=f.depart_pos_m if pos is None else pos,
+        )
         for f in sc.flows
     )
     sc = replace(sc, flows=flows)
@@ -62,6 +66,10 @@ def one(
         "time": r.ego_travel_time_s if arrived else None,
         "collided": r.collisions > 0,
         "empty": r.empty_allowed_steps,
+        # In-lane collisions (SUMO's type "collision", not "junction"/"crossing"): the
+        # ego ran into a vehicle ahead, or one behind ran into the ego.
+        "rear": any(c[3] == "collision" and c[1] != "ego" for c in r.collision_records),
+        "ego_rear": any(c[3] == "collision" and c[1] == "ego" for c in r.collision_records),
     }
 
 
@@ -92,7 +100,7 @@ def main() -> None:
     jobs = []
     pos = args.depart_pos
     for name in args.scenario:
-        densities = args.density or [load_scenario(name).flows[0].per_h]
+        densities: list[float | None] = list(args.density or [None])  # None: the scenario's
         for density in densities:
             for seed in args.seeds:
                 base = (name, density)
@@ -120,17 +128,22 @@ def main() -> None:
     )
     print(
         f"{'scenario':12s} {'density':>7s} {'ego':8s} {'delay':>5s} {'runs':>4s} "
-        f"{'arrive':>6s} {'time_s':>6s} {'collide':>7s} {'empty':>5s}"
+        f"{'arrive':>6s} {'time_s':>6s} {'collide':>7s} {'empty':>5s} {'hit_ahd':>7s} "
+        f"{'hit_bhd':>7s}"
     )
-    for key in sorted(rows, key=lambda k: (k[0], k[1], k[2], -1 if k[3] is None else k[3])):
+    for key in sorted(
+        rows, key=lambda k: (k[0], k[1] or 0, k[2], -1 if k[3] is None else k[3])
+    ):
         rs = rows[key]
         times = [r["time"] for r in rs if r["time"] is not None]
         mean = f"{sum(times) / len(times):6.1f}" if times else "     -"
         name, density, mode, delay = key
+        per_h = "own" if density is None else f"{density:.0f}"
         print(
-            f"{name:12s} {density:7.0f} {mode:8s} {'-' if delay is None else delay:>5} "
+            f"{name:12s} {per_h:>7s} {mode:8s} {'-' if delay is None else delay:>5} "
             f"{len(rs):4d} {sum(r['arrived'] for r in rs) / len(rs):6.0%} {mean} "
-            f"{sum(r['collided'] for r in rs) / len(rs):7.0%} {sum(r['empty'] for r in rs):5d}"
+            f"{sum(r['collided'] for r in rs) / len(rs):7.0%} {sum(r['empty'] for r in rs):5d} "
+            f"{sum(r['ego_rear'] for r in rs):7d} {sum(r['rear'] for r in rs):7d}"
         )
 
 

@@ -263,8 +263,14 @@ def bind_shield(
     allow_unsound: bool,
     cache: ShieldCache,
     quiet: bool = False,
+    composed: bool = True,
 ) -> BoundShield:
     """The shield for a run of ``scenario`` with delay bound ``bound``, solved to ``horizon``.
+
+    Ego-exact SUMO shields are composed (:func:`_bind_composed`) unless
+    ``composed`` is False: then the solved tables of the spec's one kind are
+    bound, as the full-state model always does (and their intersection over road
+    users is not promised to stay non-empty).
 
     Raises:
         ConfigError: If the injected delay exceeds the bound (without
@@ -280,7 +286,8 @@ def bind_shield(
     geometry = cache.geometry(scenario)
     kinds = crossing_kinds(geometry)
     spec = cache.spec(shield_spec_for(scenario, info_model, spec_override))
-    if info_model is InfoModel.EGO_EXACT and isinstance(spec.parameters, SumoShieldParams):
+    sumo = isinstance(spec.parameters, SumoShieldParams)
+    if composed and info_model is InfoModel.EGO_EXACT and sumo:
         return _bind_composed(spec, scenario, geometry, kinds, bound, horizon, cache)
     ks = _kind_shield(spec, scenario, info_model, horizon, cache, quiet)
     if {ks.kind} != kinds:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from sumoshield.abstraction.derive import SumoGame
 from sumoshield.abstraction.phantoms import Phantoms
 from sumoshield.games.longitudinal import LongitudinalParams
-from sumoshield.games.occupancy import occupancy_times, shift, upward
+from sumoshield.games.occupancy import appearing, occupancy_times, shift
 from sumoshield.sim.geometry import ConflictGeometry, nearest_crossing_distance
 from sumoshield.sim.scenario import RoadUserKind
 from sumoshield.sim.snapshot import RoadUser
@@ -101,13 +101,13 @@ class KindOccupancy:
         return out
 
     def phantom(self, age: int) -> int:
-        """A road user not seen yet, in a frame ``age`` periods old: any phantom cell,
-        appearing then or at any later time (upward closed)."""
+        """A road user not seen yet, in a frame ``age`` periods old: in any phantom
+        cell, appearing then or at any later time (:func:`appearing`)."""
         if age not in self._phantom:
             o = 0
             for c in (*self.phantoms.edge, *self.phantoms.inserted):
                 o |= self.times[c]
-            self._phantom[age] = upward(shift(o, age))
+            self._phantom[age] = appearing(o, age)
         return self._phantom[age]
 
     def user_times(self, user: RoadUser, age: int) -> list[tuple[str, int]]:

@@ -121,6 +121,21 @@ def upward(times: int) -> int:
     return FULL ^ (low - 1)
 
 
+def appearing(times: int, age: int) -> int:
+    """A road user that may appear in a cell with occupancy times ``times`` at any
+    moment from ``age`` periods ago on (a phantom): its occupancy times from now.
+
+    Appeared ``j <= age`` periods ago: ``shift(times, j)``; appearing ``m`` periods
+    from now: ``times`` ``m`` periods later. The union of the first, upward closed,
+    covers the second; being upward closed, it also covers itself a period later
+    (the invariant's step).
+    """
+    seen = 0
+    for j in range(age + 1):
+        seen |= shift(times, j)
+    return upward(seen)
+
+
 def later(times: int) -> int:
     """``times`` one period later (bit ``t`` moves to ``t + 1``; the bucket stays)."""
     return ((times << 1) & FULL) | (times & TAIL)

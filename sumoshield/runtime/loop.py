@@ -207,8 +207,11 @@ def ego_verdict(verdict: Verdict | None) -> EgoVerdict:
     return EgoVerdict.INTERVENED if verdict.intervened else EgoVerdict.KEPT
 
 
-def bind(config: RunConfig, cache: ShieldCache, quiet: bool = False) -> BoundShield | None:
-    """The shield of a run (None for an unshielded one, or SUMO's driver)."""
+def bind(
+    config: RunConfig, cache: ShieldCache, quiet: bool = False, composed: bool = True
+) -> BoundShield | None:
+    """The shield of a run (None for an unshielded one, or SUMO's driver); ``composed``
+    False binds an ego-exact run's solved tables instead (:func:`bind_shield`)."""
     if not config.shielded or config.ego_driver is EgoDriver.SUMO:
         return None
     sc = config.scenario
@@ -223,6 +226,7 @@ def bind(config: RunConfig, cache: ShieldCache, quiet: bool = False) -> BoundShi
         config.allow_unsound,
         cache,
         quiet,
+        composed,
     )
 
 

@@ -1,0 +1,126 @@
+"""The composed shield (runtime/commitment.py) against real SUMO runs and by hand."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from sumoshield.abstraction.binding import ShieldCache
+from sumoshield.runtime.commitment import CommitmentShield, least_change
+from sumoshield.runtime.delay import DelayedObservation, DelayedView
+from sumoshield.runtime.loop import NullSink, RunConfig, StepRecord, bind, run
+from sumoshield.sim.scenario import RoadUserKind, load_scenario
+from sumoshield.sim.session import OthersMode
+from sumoshield.sim.snapshot import RoadUser
+
+
+class Steps(NullSink):
+    def __init__(self) -> None:
+        self.steps: list[StepRecord] = []
+
+    def record(self, step: StepRecord) -> None:
+        self.steps.append(step)
+
+
+def shield_for(name: str, **overrides: Any) -> CommitmentShield:
+    bound = bind(RunConfig(load_scenario(name).with_overrides(**overrides)), ShieldCache(), True)
+    assert bound is not None and bound.composed
+    return CommitmentShield(bound)
+
+
+def ego_at(shield: CommitmentShield, front_m: float, speed_mps: float) -> RoadUser:
+    return RoadUser(
+        "ego", RoadUserKind.VEHICLE, "ego", 0.0, 0.0, 0.0, speed_mps, 5.0,
+        shield.hull_entry_m - front_m, 0.0, path_m=front_m,
+    )  # fmt: skip
+
+
+def leader(front_m: float, speed_mps: float) -> RoadUser:
+    return RoadUser(
+        "ahead.0", RoadUserKind.VEHICLE, "ahead", 0.0, 0.0, 0.0, speed_mps, 5.0,
+        math.inf, 0.0, path_m=front_m,
+    )  # fmt: skip
+
+
+def test_the_plans_are_what_sumo_does() -> None:
+    """The shield predicts the ego's trajectory; SUMO must drive it exactly so."""
+    sink = Steps()
+    sc = load_scenario("intersection").with_overrides(seed=1)
+    run(RunConfig(sc), sink=sink, quiet=True)
+    shield = shield_for("intersection", seed=1)
+    dt, n = sc.step_length_s, sc.steps_per_decision
+    checked = 0
+    for before, after in zip(sink.steps, sink.steps[1:], strict=False):
+        if before.applied < 0:
+            continue
+        ego = before.snapshot.ego
+        front = shield.hull_entry_m - ego.dist_to_zone_m
+        plans = shield.plans(front, ego.speed_mps)
+        row = int(np.flatnonzero(plans.first == before.applied)[0])  # "a, then brake"
+        predicted = plans.fronts[row, n]
+        observed = shield.hull_entry_m - after.snapshot.ego.dist_to_zone_m
+        assert abs(predicted - observed) < 1e-6, (before.time_s, predicted, observed)
+        checked += 1
+    assert checked > 50 and dt > 0
+
+
+def test_the_car_ahead_holds_the_ego_back() -> None:
+    """A leader close ahead that may brake as hard as it can: no accelerating into it."""
+    shield = shield_for("intersection-following", delay=2)
+    ego = ego_at(shield, 100.0, 10.0)
+    near = DelayedView(2, (DelayedObservation(leader(112.0, 10.0), 2, False),))
+    far = DelayedView(2, (DelayedObservation(leader(190.0, 10.0), 2, False),))
+    mask_near, _ = shield.allowed(ego, near)
+    mask_far, _ = shield.allowed(ego, far)
+    assert mask_far >> 2 & 1  # far ahead: accelerating is fine
+    assert not mask_near >> 2 & 1  # close: not
+    assert mask_near & 1  # and braking stays allowed
+    # A leader behind the ego is a follower: not the ego's shield's business.
+    behind = DelayedView(2, (DelayedObservation(leader(90.0, 10.0), 2, False),))
+    assert shield.allowed(ego, behind)[0] == shield.allowed(ego, DelayedView(2, ()))[0]
+
+
+def test_crossing_traffic_holds_the_ego_back() -> None:
+    """A crossing car about to enter its zone: the ego near the junction may not go."""
+    shield = shield_for("intersection", delay=0)
+    zone = next(z for z in shield.zones if z.key == "west_east")
+    ego = ego_at(shield, zone.entry_m - 12.0, 10.0)
+    car = RoadUser(
+        "west_east.0", RoadUserKind.VEHICLE, "west_east", 0.0, 0.0, 90.0, 13.0, 5.0,
+        10.0, 10.0,
+    )  # fmt: skip
+    busy = DelayedView(0, (DelayedObservation(car, 0, False),))
+    mask, _ = shield.allowed(ego, busy)
+    assert mask == 0b001  # only braking keeps a way out
+    empty, _ = shield.allowed(ego, DelayedView(0, ()))
+    assert empty == 0b111
+
+
+def test_least_change() -> None:
+    assert least_change(0b011, 2) == 1
+    assert least_change(0b001, 2) == 0
+    assert least_change(0b100, 0) == 2
+
+
+def test_two_cars_one_leaving_one_coming_do_not_empty_the_set() -> None:
+    """The configuration that once emptied the intersection of per-car shields
+    (intersection, flows inserted 100 m on, stress, delay 0, seed 20953)."""
+    sc = load_scenario("intersection").with_overrides(delay=0, seed=20953)
+    flows = tuple(dataclasses.replace(f, depart_pos_m=100.0) for f in sc.flows)
+    sc = dataclasses.replace(sc, flows=flows)
+    r = run(RunConfig(sc, others=OthersMode.STRESS), quiet=True)
+    assert (r.collisions, r.empty_allowed_steps) == (0, 0)
+
+
+def test_intersection_following_is_shielded() -> None:
+    """The car ahead and crossing traffic at once, real SUMO: no collision, no empty
+    set, and the reckless ego alone runs into the car ahead."""
+    for seed in (0, 1):
+        sc = load_scenario("intersection-following").with_overrides(seed=seed)
+        r = run(RunConfig(sc), quiet=True)
+        assert (r.collisions, r.empty_allowed_steps) == (0, 0)
+    reckless = run(RunConfig(sc, shielded=False), quiet=True)
+    assert any(c[2].startswith("ahead.") for c in reckless.collision_records)
