@@ -33,6 +33,7 @@ can still empty it; such a step is counted, and the ego's fail-safe brakes.
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,11 +105,13 @@ class CommitmentShield:
             (max(f.decel_mps2, f.emergency_decel_mps2) for f in vehicles), default=0.0
         )
         self.lengths = {f.id: f.length_m for f in vehicles}
+        self.in_lane = bool(geometry.in_lane)
         self.k = bound.bound
         self.horizon = bound.horizon
         self.trust_stale = bound.unsound
         self.labels = bound.labels
         self.full_mask = (1 << len(self.labels)) - 1
+        self._fronts: deque[float] = deque(maxlen=64)
 
     # -- the environment: zones' occupancy and leaders -------------------------
     def environment(
@@ -118,6 +121,9 @@ class CommitmentShield:
 
         None: the view is older than the shield is solved for (fail closed).
         """
+        # The ego's front when the view was taken: a vehicle ahead of it then is
+        # ahead of it now (one lane: nobody overtakes without a collision).
+        then = self._fronts[max(-len(self._fronts), -1 - (view.age if view else 0))]
         if view is None:  # nothing known: anyone may be anywhere (leaders: see docs)
             return {z.key: self.kinds[z.kind].everything for z in self.zones}, [], 0
         age = min(view.age, self.k) if self.trust_stale else view.age
@@ -130,7 +136,7 @@ class CommitmentShield:
             user = obs.user
             stale += obs.stale
             if user.kind is RoadUserKind.VEHICLE:
-                if user.path_m is not None and user.path_m > ego_front_m:
+                if user.path_m is not None and user.path_m > then:
                     back = user.path_m - self.lengths.get(user.stream_id, user.length_m)
                     leaders.append(Leader(back, user.speed_mps, age))
                 if user.stream_id not in self.vehicle_zones:
@@ -221,6 +227,12 @@ class CommitmentShield:
             v = np.maximum(lead.speed_mps - self.leader_decel_mps2 * self.dt * j, 0.0)
             back = lead.back_m + self.dt * np.concatenate([[0.0], np.cumsum(v)])
             worst = back[skip : skip + steps + 1]
+            # It is ahead of the ego now (no collision so far): at least at the ego's
+            # front, at least as fast as its hardest braking since it was seen.
+            v_now = max(lead.speed_mps - self.leader_decel_mps2 * self.dt * skip, 0.0)
+            v2 = np.maximum(v_now - self.leader_decel_mps2 * self.dt * j[:steps], 0.0)
+            floor = plans.fronts[0, 0] + self.dt * np.concatenate([[0.0], np.cumsum(v2)])
+            worst = np.maximum(worst, floor)
             ok &= (plans.fronts <= worst[None, :] - LEADER_GAP_M).all(axis=1)
         return ok
 
@@ -228,11 +240,16 @@ class CommitmentShield:
     def allowed(self, ego: RoadUser, view: DelayedView | None) -> tuple[int, int]:
         """The allowed mask and the number of stale observations."""
         front = self.hull_entry_m - ego.dist_to_zone_m
+        self._fronts.append(front)
         env = self.environment(front, view)
         if env is None:
             return 0, 0
         occupied, leaders, stale = env
         plans = self.plans(front, ego.speed_mps)
+        if view is None and self.in_lane:
+            # Nothing known yet, and a car may be just ahead (SUMO inserted the ego
+            # behind it with SUMO's own gap): brake until the first view arrives.
+            plans = Plans(plans.first[:1], plans.fronts[:1], plans.settled[:1])
         safe = self.behind_leaders(plans, leaders)
         for zone in self.zones:
             if zone.exit_m <= front or not occupied[zone.key]:
