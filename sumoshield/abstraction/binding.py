@@ -14,6 +14,7 @@ sweep worker keeps one for all its runs.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -331,8 +332,9 @@ def _bind_composed(
     for kind in sorted(kinds, key=lambda k: k.value):
         name = spec.game if kind is own else AUTO_GAMES[kind]
         game = bind(name, params, scenario, geometry)
-        if kind is own:
-            check_matches(spec.path.name, cache.built_for(spec).params, game.params)
+        if kind is own:  # the ego's axis is not used here (its plans are simulated)
+            built = dataclasses.replace(cache.built_for(spec).params, ego=game.params.ego)
+            check_matches(spec.path.name, built, game.params)
         games.append(cache.occupancy(game))
     named = _kinds_named(kinds) | ({"vehicles"} if geometry.in_lane else set())
     return BoundShield(

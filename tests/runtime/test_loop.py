@@ -90,7 +90,7 @@ def test_sumo_driver_runs_are_not_recorded() -> None:
 
 
 def test_a_stopped_ego_is_counted_as_waiting() -> None:
-    r = run(RunConfig(short("crosswalk", 90.0, seed=0)), quiet=True)
+    r = run(RunConfig(short("junction", 60.0, seed=1)), quiet=True)
     assert not r.arrived and r.ego_travel_time_s is None
     assert r.waited_s > 0 and r.waited_s == round(r.waited_s, 1)
     assert r.wall_s == round(r.wall_s, 2)
@@ -168,7 +168,7 @@ def test_a_shield_that_lost_frames_could_empty_is_refused_up_front() -> None:
 
 def traffic_shield(sc: Scenario, model: InfoModel, bound: int) -> TrafficShield:
     config = RunConfig(sc, info_model=model, shield_delay=bound)
-    shield = bind(config, ShieldCache(), quiet=True)
+    shield = bind(config, ShieldCache(), quiet=True, composed=False)
     assert shield is not None
     return TrafficShield(shield)
 

@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
+from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.abstraction.kinds import auto_spec
 from sumoshield.errors import ConfigError
-from sumoshield.runtime.loop import RunConfig, run
+from sumoshield.runtime.loop import bind, RunConfig, run
 from sumoshield.shield.artifact import load_artifact
 from sumoshield.sim.demand import CLASS_DEFAULTS
 from sumoshield.sim.routes import write_routes
@@ -178,10 +179,10 @@ def test_ego_picked_from_the_demand(net: Path) -> None:
 @pytest.mark.parametrize(
     ("routes", "extra", "ego", "message"),
     [
-        (ROUTES, "", EGO,
+        (ROUTES, 'own_edge_traffic = "refuse"', EGO,
          "The vehicle 'own' in demand file traffic.rou.xml drives on edge B0B1 of the ego's "
-         "route: following and adjacent traffic is not modelled. Set own_edge_traffic = "
-         '"drop" in scenario my.toml to drop such vehicles from the demand.'),
+         'route, and own_edge_traffic is "refuse" in scenario my.toml; set it to "keep" (the '
+         'default) or "drop".'),
         ('<routes><trip id="t" depart="0" from="A1B1" to="B1C1"/></routes>', "", EGO,
          "The trip 't' in demand file traffic.rou.xml has no route (only 'from'/'to'): SUMO "
          "would route it at insertion. Route the demand first (duarouter, or randomTrips.py -r)."),
@@ -222,9 +223,9 @@ def test_ego_picked_from_the_demand(net: Path) -> None:
          '<route edges="A1B1 B1C1"/></vehicle></routes>', "", EGO,
          "The vType 'ego_type' of the vehicle 'v' of traffic.rou.xml is a name the harness uses "
          "(ego_type, <flow id>_type); rename it (scenario my.toml)."),
-        (ROUTES, 'own_edge_traffic = "keep"', EGO,
-         "The 'own_edge_traffic' parameter of scenario my.toml must be one of 'refuse', 'drop'. "
-         "Got 'keep' instead."),
+        (ROUTES, 'own_edge_traffic = "follow"', EGO,
+         "The 'own_edge_traffic' parameter of scenario my.toml must be one of 'keep', 'refuse', "
+         "'drop'. Got 'follow' instead."),
     ],
 )  # fmt: skip
 def test_bad_demand_is_one_line_and_exit_2(
@@ -239,15 +240,15 @@ def test_bad_demand_is_one_line_and_exit_2(
     assert line.startswith("sumoshield: error: " + message)
 
 
-def test_auto_shield_refuses_two_kinds(net: Path) -> None:
-    """Vehicles and pedestrians both crossing the ego: one line, not a guess."""
+def test_auto_shield_covers_both_kinds(net: Path) -> None:
+    """Vehicles and pedestrians both crossing the ego: one spec with both grids and
+    both assumptions (the composed shield binds one game per kind from it)."""
     path = scenario_file(net, extra='own_edge_traffic = "drop"\nshield = "auto"')
-    message = (
-        "The 'shield' parameter of scenario my.toml is \"auto\", which derives a shield for "
-        "one kind of road user crossing the ego; persons and vehicles cross it."
-    )
-    with pytest.raises(ConfigError, match=re.escape(message)):
-        auto_spec(path, {RoadUserKind.VEHICLE, RoadUserKind.PERSON})
+    spec = auto_spec(path, {RoadUserKind.VEHICLE, RoadUserKind.PERSON})
+    assert spec.game == "sumo-vehicles"
+    assert spec.assumptions == {"pedestrians": "route-following", "vehicles": "route-following"}
+    with pytest.raises(ConfigError, match=re.escape("none cross it")):
+        auto_spec(path, set())
 
 
 PEOPLE = """<routes>
@@ -290,6 +291,8 @@ def test_person_demand_gets_an_auto_pedestrian_shield(tmp_path: Path, shield_cac
     assert [(r.collisions, r.empty_allowed_steps) for r in results] == [(0, 0), (0, 0)]
     assert all(r.road_users_mean > 0 and r.arrived for r in results)
     assert results[0].assumptions == "pedestrians=route-following"
+    # The composed shield synthesises nothing; the solved tables of the same spec do.
+    assert bind(RunConfig(base), ShieldCache(), quiet=True, composed=False) is not None
     # Its artifact is a certificate for the spec derived from the scenario (verify
     # --spec takes the scenario: an auto spec has no file).
     (artifact,) = (

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import re
+
 from pathlib import Path
 
 import pytest
@@ -65,15 +68,15 @@ def test_unshielded_runs_on_generated_networks_collide(name: str, nets: Path) ->
     assert hits >= 2
 
 
-def test_traffic_on_the_egos_own_edges_is_refused(nets: Path) -> None:
-    """Following and adjacent traffic is not modelled: one line at load, not a silent drop."""
+def test_traffic_on_the_egos_own_edges_is_followed(nets: Path) -> None:
+    """A flow that drives ahead of the ego on its first edge, then turns across it:
+    kept (the car-following rule and a conflict zone), and the run is safe."""
     scenario, _ = generate("grid2", nets)
     text = scenario.read_text(encoding="utf-8").replace('["A1B1", "B1C1"]', '["B0B1", "B1C1"]')
-    bad = scenario.with_name("grid2-follow.toml")
-    bad.write_text(text, encoding="utf-8")
-    out = run_cli("run", str(bad), "--json")
-    assert out.returncode == 2
-    assert out.stderr.strip().splitlines() == [
-        "sumoshield: error: Flow 'west_east' drives on edge B0B1 of the ego's route: "
-        "following and adjacent traffic is not modelled, only crossing conflicts."
-    ]
+    text = re.sub(r'(?m)^shield = .*$', 'shield = "auto"', text)  # its zones differ now
+    path = scenario.with_name("grid2-follow.toml")
+    path.write_text(text, encoding="utf-8")
+    out = run_cli("run", str(path), "--json")
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert (result["collisions"], result["empty_allowed_steps"]) == (0, 0)
