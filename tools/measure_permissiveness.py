@@ -131,9 +131,7 @@ def main() -> None:
         f"{'arrive':>6s} {'time_s':>6s} {'collide':>7s} {'empty':>5s} {'hit_ahd':>7s} "
         f"{'hit_bhd':>7s}"
     )
-    for key in sorted(
-        rows, key=lambda k: (k[0], k[1] or 0, k[2], -1 if k[3] is None else k[3])
-    ):
+    for key in sorted(rows, key=lambda k: (k[0], k[1] or 0, k[2], -1 if k[3] is None else k[3])):
         rs = rows[key]
         times = [r["time"] for r in rs if r["time"] is not None]
         mean = f"{sum(times) / len(times):6.1f}" if times else "     -"

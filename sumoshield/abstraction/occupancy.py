@@ -130,4 +130,3 @@ class KindOccupancy:
             cell = axis_p.cells_of(q)[0]
             out.append((c.crossing_lane_id, shift(self.times[cell], age)))
         return out
-

@@ -81,7 +81,9 @@ class TrafficShield:
                 a larger delay does); otherwise they fail closed.
         """
         self.bound = bound
-        self.kinds = {k.kind: k for k in bound.kinds}
+        if bound.composed:
+            raise TypeError("a composed shield is decided by runtime.commitment")
+        self.kinds = {k.kind: k for k in bound.kinds if isinstance(k, KindShield)}
         self.k = bound.bound
         self.horizon = bound.horizon
         first = min(bound.injected_delay, self.k)

@@ -564,7 +564,7 @@ def read_demand(
         else:
             raise ConfigError(
                 f"The {u.tag} {u.id!r} in demand file {u.file} drives on edge {shared[0]} of the "
-                "ego's route, and own_edge_traffic is \"refuse\" in "
+                'ego\'s route, and own_edge_traffic is "refuse" in '
                 f'{scenario_label}; set it to "keep" (the default) or "drop".'
             )
     demand = _group(kept, parsed, net, Path(network))

@@ -15,7 +15,12 @@ from sumoshield.data import NETWORKS_DIR, SCENARIOS_DIR
 NETWORK_NAMES: Final[tuple[str, ...]] = ("intersection", "crosswalk", "junction")
 """The bundled networks; each lives in ``networks/<name>/<name>.net.xml``."""
 
-SCENARIO_NAMES: Final[tuple[str, ...]] = ("intersection", "crosswalk", "junction", "intersection-following")
+SCENARIO_NAMES: Final[tuple[str, ...]] = (
+    "intersection",
+    "crosswalk",
+    "junction",
+    "intersection-following",
+)
 """The bundled scenarios; each lives in ``scenarios/<name>.toml``."""
 
 

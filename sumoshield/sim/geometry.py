@@ -412,9 +412,7 @@ def vehicle_conflict(
     own = [i for i, lid in enumerate(other_path.lane_ids) if lid not in shared]
     if not own:
         return None
-    polyline = np.array(
-        [pt for i in own for pt in other_path.shapes[i]], dtype=np.float64
-    )
+    polyline = np.array([pt for i in own for pt in other_path.shapes[i]], dtype=np.float64)
     ego_zone = _near_interval(ego_path, polyline, radius)
     other_zone = _near_interval(other_path, _polyline(ego_path), radius, skip=shared)
     if ego_zone is None or other_zone is None:

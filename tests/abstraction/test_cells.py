@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from sumoshield.abstraction.binding import ShieldCache
@@ -47,6 +49,6 @@ def test_pedestrian_occupancy_is_monotone_in_distance() -> None:
     ko = shield.kinds[0]
     assert isinstance(ko, KindOccupancy)
     times = ko.times[:-1]  # without the passed state
-    for near, far in zip(times[:-1], times[1:], strict=True):
+    for near, far in itertools.pairwise(times):
         assert far & ~near == 0
     assert times[0] != times[-1]  # not vacuous

@@ -192,9 +192,7 @@ def check(ego: Part, others: list[Part], k: int, rule) -> tuple[int, int, int]: 
         if not acts <= product.get(s, frozenset()):
             unsound += 1
         for a in acts:
-            outs = [ego.succ(a, s[0])] + [
-                o.succ(0, c) for o, c in zip(others, s[1:], strict=True)
-            ]
+            outs = [ego.succ(a, s[0])] + [o.succ(0, c) for o, c in zip(others, s[1:], strict=True)]
             if any(not rule(t) for t in itertools.product(*outs)):
                 blocking += 1
                 break

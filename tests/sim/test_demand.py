@@ -13,7 +13,7 @@ import pytest
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.abstraction.kinds import auto_spec
 from sumoshield.errors import ConfigError
-from sumoshield.runtime.loop import bind, RunConfig, run
+from sumoshield.runtime.loop import RunConfig, bind, run
 from sumoshield.shield.artifact import load_artifact
 from sumoshield.sim.demand import CLASS_DEFAULTS
 from sumoshield.sim.routes import write_routes

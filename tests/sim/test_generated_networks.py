@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import re
-
 from pathlib import Path
 
 import pytest
@@ -73,7 +72,7 @@ def test_traffic_on_the_egos_own_edges_is_followed(nets: Path) -> None:
     kept (the car-following rule and a conflict zone), and the run is safe."""
     scenario, _ = generate("grid2", nets)
     text = scenario.read_text(encoding="utf-8").replace('["A1B1", "B1C1"]', '["B0B1", "B1C1"]')
-    text = re.sub(r'(?m)^shield = .*$', 'shield = "auto"', text)  # its zones differ now
+    text = re.sub(r"(?m)^shield = .*$", 'shield = "auto"', text)  # its zones differ now
     path = scenario.with_name("grid2-follow.toml")
     path.write_text(text, encoding="utf-8")
     out = run_cli("run", str(path), "--json")
