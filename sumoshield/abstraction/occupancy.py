@@ -16,6 +16,7 @@ in its own zone (its :class:`~sumoshield.sim.geometry.VehicleConflict`'s
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from sumoshield.abstraction.derive import SumoGame
 from sumoshield.abstraction.phantoms import Phantoms
@@ -92,7 +93,7 @@ class KindOccupancy:
         """The game's parameters (what the recorder reads)."""
         return self.game.params
 
-    @property
+    @cached_property
     def everything(self) -> int:
         """Occupancy times of a road user that may be in any cell (nothing known)."""
         out = 0

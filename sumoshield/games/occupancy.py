@@ -144,8 +144,3 @@ def later(times: int) -> int:
 def safe_against(plan: int, others: Iterable[int]) -> bool:
     """A plan with occupancy times ``plan`` meets none of ``others``."""
     return all(plan & o == 0 for o in others)
-
-
-def first_period(times: int) -> int | None:
-    """The first period of ``times`` (None if empty)."""
-    return None if times == 0 else (times & -times).bit_length() - 1

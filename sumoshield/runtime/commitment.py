@@ -115,7 +115,7 @@ class CommitmentShield:
 
     # -- the environment: zones' occupancy and leaders -------------------------
     def environment(
-        self, ego_front_m: float, view: DelayedView | None
+        self, view: DelayedView | None
     ) -> tuple[dict[str, int], list[Leader], int] | None:
         """Per zone, when crossing road users may occupy it; the leaders; stale count.
 
@@ -241,7 +241,7 @@ class CommitmentShield:
         """The allowed mask and the number of stale observations."""
         front = self.hull_entry_m - ego.dist_to_zone_m
         self._fronts.append(front)
-        env = self.environment(front, view)
+        env = self.environment(view)
         if env is None:
             return 0, 0
         occupied, leaders, stale = env
