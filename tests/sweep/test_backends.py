@@ -60,11 +60,11 @@ def test_dask_local_cluster_gives_identical_rows(
 
 
 def test_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path: Path) -> None:
-    # The shield was derived for the bundled ego; a faster ego makes run() raise
+    # The shield was derived for the bundled walkers; faster ones make run() raise
     # (a real error inside the worker), only for the shielded run.
     text = (DATA_DIR / "scenarios" / "crosswalk.toml").read_text(encoding="utf-8")
     (tmp_path / "fast-ego.toml").write_text(
-        text.replace("max_speed_mps = 20.0", "max_speed_mps = 25.0", 1), encoding="utf-8"
+        text.replace("max_speed_mps = 1.39", "max_speed_mps = 1.6"), encoding="utf-8"
     )
     sweep = tmp_path / "sweep.toml"
     sweep.write_text('scenarios = ["fast-ego.toml"]\ndelay_steps = 0\n', encoding="utf-8")
@@ -73,7 +73,7 @@ def test_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path: Path) -> None:
     assert outcome.failed == 1
     assert rows.loc[True, "status"] == "failed"
     assert rows.loc[True, "error"].startswith(
-        "ConfigError: The 'ego.max_speed_mps' parameter of shield spec sumo-crosswalk.toml"
+        "ConfigError: The 'pedestrian.max_speed_mps' parameter of shield spec sumo-crosswalk.toml"
     )
     assert pd.isna(rows.loc[True, "steps"])
     assert rows.loc[False, "status"] == "ok"

@@ -38,7 +38,7 @@ def test_config_error_is_one_line_and_exit_2(
 def test_failed_run_exit_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     text = (DATA_DIR / "scenarios" / "crosswalk.toml").read_text(encoding="utf-8")
     (tmp_path / "fast-ego.toml").write_text(
-        text.replace("max_speed_mps = 20.0", "max_speed_mps = 25.0", 1), encoding="utf-8"
+        text.replace("max_speed_mps = 1.39", "max_speed_mps = 1.6"), encoding="utf-8"
     )
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(
