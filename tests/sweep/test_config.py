@@ -111,7 +111,8 @@ def test_density_table_per_scenario(tmp_path: Path) -> None:
         (
             'scenarios = ["nowhere"]\ndelay_steps = 0\n',
             "The 'scenarios' parameter of sweep s.toml names 'nowhere', which is neither a "
-            "bundled scenario (intersection, crosswalk, junction, intersection-following) nor a file.",
+            "bundled scenario (intersection, crosswalk, junction, intersection-following) "
+            "nor a file.",
         ),
         (
             'scenarios = ["crosswalk"]\ndelay_steps = 0\n[density_per_h]\nroundabout = [1]\n',
