@@ -124,3 +124,16 @@ def test_intersection_following_is_shielded() -> None:
         assert (r.collisions, r.empty_allowed_steps) == (0, 0)
     reckless = run(RunConfig(sc, shielded=False), quiet=True)
     assert any(c[2].startswith("ahead.") for c in reckless.collision_records)
+
+
+def test_compare_rss_tool_runs() -> None:
+    """tools/compare_rss.py (the shield's side; ad-rss is not a dependency)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "tools/compare_rss.py", "--no-rss", "--speeds", "10", "--delays", "1"],
+        capture_output=True, text=True, check=True, timeout=120,
+    )  # fmt: skip
+    row = out.stdout.strip().splitlines()[-1].split()
+    assert row[:3] == ["1", "10.0", "10.0"] and 0.0 < float(row[3]) < float(row[4])
