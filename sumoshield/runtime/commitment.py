@@ -112,6 +112,7 @@ class CommitmentShield:
         self.labels = bound.labels
         self.full_mask = (1 << len(self.labels)) - 1
         self._fronts: deque[float] = deque(maxlen=64)
+        self._last_plans: tuple[tuple[float, float], Plans] | None = None
 
     # -- the environment: zones' occupancy and leaders -------------------------
     def environment(
@@ -166,7 +167,17 @@ class CommitmentShield:
         return out
 
     def plans(self, front_m: float, speed_mps: float) -> Plans:
-        """Every candidate commitment from the ego's state, simulated as SUMO drives it."""
+        """Every candidate commitment from the ego's state, simulated as SUMO drives it.
+
+        The last result is kept: a waiting ego asks for the same state step after step.
+        """
+        if self._last_plans is not None and self._last_plans[0] == (front_m, speed_mps):
+            return self._last_plans[1]
+        plans = self._simulate(front_m, speed_mps)
+        self._last_plans = ((front_m, speed_mps), plans)
+        return plans
+
+    def _simulate(self, front_m: float, speed_mps: float) -> Plans:
         releases = self.releases(front_m)
         first, then, release = [], [], []
         for a in range(len(self.labels)):
@@ -188,7 +199,7 @@ class CommitmentShield:
         settled = np.zeros(len(first_a), dtype=bool)
         for t in range(HORIZON):
             acc = acc0 if t == 0 else np.where(s < rel, then_a, -self.brake_mps2)
-            vs = np.clip(v[:, None] + acc[:, None] * ramp, 0.0, self.max_speed_mps)
+            vs = np.minimum(np.maximum(v[:, None] + acc[:, None] * ramp, 0.0), self.max_speed_mps)
             ss = s[:, None] + self.dt * np.cumsum(vs, axis=1)
             chunks.append(ss)
             s, v = ss[:, -1], vs[:, -1]
