@@ -111,8 +111,43 @@ class KindOccupancy:
             self._phantom[age] = appearing(o, age)
         return self._phantom[age]
 
-    def user_times(self, user: RoadUser, age: int) -> list[tuple[str, int]]:
-        """Per zone key, when a road user observed ``age`` periods ago may occupy it."""
+    def crossings_walked(self, user: RoadUser, directions: dict[str, int]) -> list[str]:
+        """Crossings a pedestrian has walked over, given the direction it was seen
+        walking on each (``directions``, updated here while it is on one).
+
+        Walked over: its body more than ``2 J`` past the conflict region in that
+        direction (SUMO may report it ``J`` off), on the crossing or beyond it.
+        Under either pedestrian assumption its progress along its route never
+        decreases beyond that, and the rest of its route does not cross that
+        crossing again (one crossing of each crossing per route, as the bundled
+        and generated routes have), so it never comes back into the region.
+        """
+        axis = self.game.params.pedestrian
+        if axis is None:
+            return []
+        out = []
+        margin = 2 * axis.displacement_m
+        for c in self.game.geometry.crossings:
+            key = c.crossing_lane_id
+            if user.edge_id == key:
+                directions[key] = c.axial_direction(user.angle_deg)
+            if key not in directions:
+                continue
+            coord = c.crossing_coordinate(user.x_m, user.y_m)
+            half = user.length_m / 2
+            if directions[key] > 0:
+                past = coord - half > c.pedestrian_zone.exit_m + margin
+            else:
+                past = coord + half < c.pedestrian_zone.entry_m - margin
+            if past:
+                out.append(key)
+        return out
+
+    def user_times(
+        self, user: RoadUser, age: int, skip: frozenset[str] = frozenset()
+    ) -> list[tuple[str, int]]:
+        """Per zone key, when a road user observed ``age`` periods ago may occupy it
+        (``skip``: crossings it has walked over)."""
         game = self.game
         if self.kind is RoadUserKind.VEHICLE:
             axis = game.params.vehicle
@@ -125,6 +160,8 @@ class KindOccupancy:
             return []
         out = []
         for c in game.geometry.crossings:
+            if c.crossing_lane_id in skip:
+                continue
             q = nearest_crossing_distance((c,), user.length_m, user.x_m, user.y_m)
             # The nearest cell its smooth coordinate may be in: occupancy times are
             # monotone in the distance (a nearer pedestrian may do all a farther one may).

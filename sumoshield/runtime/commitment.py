@@ -113,6 +113,9 @@ class CommitmentShield:
         self.full_mask = (1 << len(self.labels)) - 1
         self._fronts: deque[float] = deque(maxlen=64)
         self._last_plans: tuple[tuple[float, float], Plans] | None = None
+        # Per pedestrian, the crossings it was seen past (it never comes back).
+        self._crossed: dict[str, set[str]] = {}
+        self._walking: dict[str, dict[str, int]] = {}  # and its direction on each
 
     # -- the environment: zones' occupancy and leaders -------------------------
     def environment(
@@ -145,7 +148,12 @@ class CommitmentShield:
             kind = self.kinds.get(user.kind)
             if kind is None:
                 continue
-            for key, times in kind.user_times(user, age):
+            skip: frozenset[str] = frozenset()
+            if user.kind is RoadUserKind.PERSON:
+                done = self._crossed.setdefault(user.id, set())
+                done.update(kind.crossings_walked(user, self._walking.setdefault(user.id, {})))
+                skip = frozenset(done)
+            for key, times in kind.user_times(user, age, skip):
                 if key in occupied:
                     occupied[key] |= times
         return occupied, leaders, stale
