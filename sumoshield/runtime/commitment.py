@@ -116,6 +116,7 @@ class CommitmentShield:
         # Per pedestrian, the crossings it was seen past (it never comes back).
         self._crossed: dict[str, set[str]] = {}
         self._walking: dict[str, dict[str, int]] = {}  # and its direction on each
+        self._leader_backs: list[float] = []  # the last verdict's, for the fail-safe
 
     # -- the environment: zones' occupancy and leaders -------------------------
     def environment(
@@ -255,6 +256,16 @@ class CommitmentShield:
             ok &= (plans.fronts <= worst[None, :] - LEADER_GAP_M).all(axis=1)
         return ok
 
+    def inside(self, ego: RoadUser) -> bool:
+        """For the fail-safe: the ego is in one of its conflict zones (per conflict,
+        not their hull) and no leader was seen within its stopping distance; then
+        it drives on out of the zone, else it brakes."""
+        front = self.hull_entry_m - ego.dist_to_zone_m
+        if not any(z.entry_m <= front <= z.exit_m for z in self.zones):
+            return False
+        stop = ego.speed_mps**2 / (2 * self.brake_mps2) + 2 * ego.speed_mps * self.dt * self.n_sub
+        return not any(0 <= back - front <= stop for back in self._leader_backs)
+
     # -- the verdict -------------------------------------------------------------
     def allowed(self, ego: RoadUser, view: DelayedView | None) -> tuple[int, int]:
         """The allowed mask and the number of stale observations."""
@@ -264,6 +275,7 @@ class CommitmentShield:
         if env is None:
             return 0, 0
         occupied, leaders, stale = env
+        self._leader_backs = [lead.back_m for lead in leaders]
         plans = self.plans(front, ego.speed_mps)
         if view is None and self.in_lane:
             # Nothing known yet, and a car may be just ahead (SUMO inserted the ego

@@ -185,15 +185,17 @@ def check_shield_delay(shield_delay: int) -> None:
         )
 
 
-def fail_safe_acceleration(ego: RoadUser, scenario: Scenario) -> float:
+def fail_safe_acceleration(ego: RoadUser, scenario: Scenario, inside: bool | None = None) -> float:
     """What the ego does when no action is allowed (an empty set, or knowing nothing).
 
     Before its conflict zone it brakes as hard as it can, to stop outside it.
     Inside the zone it accelerates out: stopping there leaves it in the way of
     every crossing road user until it moves again (measured: drop-mode runs
     beyond the loss bound parked the ego in the zone, and it was hit).
+    ``inside``: whether it is in a zone, as the shield sees it (default: in the
+    hull of its zones, :attr:`RoadUser.in_zone`).
     """
-    if ego.in_zone:
+    if ego.in_zone if inside is None else inside:
         return scenario.ego.accel_mps2
     return -scenario.ego.emergency_decel_mps2
 
@@ -342,7 +344,8 @@ def drive(
                 empty += verdict.empty
             stale += view is not None and view.age > k
         # actuate (SUMO's driver needs no command)
-        a = accel[applied] if applied >= 0 else fail_safe_acceleration(snap.ego, sc)
+        inside = traffic.inside(snap.ego) if isinstance(traffic, CommitmentShield) else None
+        a = accel[applied] if applied >= 0 else fail_safe_acceleration(snap.ego, sc, inside)
         if not by_sumo:
             sim.set_ego_speed_profile(a)
             sim.show_verdict(ego_verdict(verdict))

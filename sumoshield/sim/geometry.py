@@ -227,6 +227,9 @@ class ConflictGeometry:
             (:meth:`clearance`).
         in_lane: Vehicle flows that drive on a lane of the ego's path somewhere
             (ahead of or behind it: the car-following rule's road users).
+        diverging: The two lanes by which such a flow leaves the ego's lanes, and
+            the ego path coordinate each would start at had it stayed on the ego's
+            path: on them it is still a leader (:func:`diverging_lanes`).
     """
 
     ego_path: LanePath
@@ -236,6 +239,15 @@ class ConflictGeometry:
     walking_directions: tuple[tuple[str, int], ...] = ()
     walk_clearance: tuple[tuple[str, str, tuple[float, ...], tuple[float, ...]], ...] = ()
     in_lane: tuple[str, ...] = ()
+    diverging: tuple[tuple[str, float], ...] = ()
+
+    def diverging_at(self, lane_id: str) -> float | None:
+        """On a lane by which a vehicle leaves the ego's lanes: the ego path coordinate
+        where it leaves them (its front is taken to go on along the ego's path)."""
+        for lid, at in self.diverging:
+            if lid == lane_id:
+                return at
+        return None
 
     def clearance(self, flow_id: str, edge_id: str, pos_m: float) -> float | None:
         """How close the rest of a pedestrian's route comes to a conflict region.
@@ -408,16 +420,46 @@ def vehicle_conflict(
     merges into, or diverges from, the ego's lane, or crosses it.
     """
     shared = frozenset(ego_path.lane_ids) & frozenset(other_path.lane_ids)
+    # The two lanes on which it leaves the ego's lane are the car-following rule's too:
+    # there it is still ahead of the ego, beside its lane (ConflictGeometry.diverging).
+    shared |= frozenset(lane for lane, _ in diverging_lanes(ego_path, other_path))
     radius = ego_width_m / 2 + max(other_width_m, other_path.max_width_m) / 2 + margin_m
-    own = [i for i, lid in enumerate(other_path.lane_ids) if lid not in shared]
-    if not own:
-        return None
-    polyline = np.array([pt for i in own for pt in other_path.shapes[i]], dtype=np.float64)
-    ego_zone = _near_interval(ego_path, polyline, radius)
+    # Each run of consecutive lanes it does not share is a polyline of its own (joining
+    # a run before the shared lanes to one after them would draw a segment along them).
+    runs: list[list[int]] = []
+    for i, lid in enumerate(other_path.lane_ids):
+        if lid in shared:
+            continue
+        if runs and runs[-1][-1] == i - 1:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    ego_zone = None
+    for run in runs:
+        polyline = np.array([pt for i in run for pt in other_path.shapes[i]], dtype=np.float64)
+        near = _near_interval(ego_path, polyline, radius)
+        if near is not None:
+            ego_zone = near if ego_zone is None else ego_zone.hull(near)
     other_zone = _near_interval(other_path, _polyline(ego_path), radius, skip=shared)
     if ego_zone is None or other_zone is None:
         return None
     return VehicleConflict(stream_id, other_path, ego_zone, other_zone)
+
+
+def diverging_lanes(ego_path: LanePath, other_path: LanePath) -> list[tuple[str, float]]:
+    """The two lanes by which a chain leaves the ego's lanes, each with the ego path
+    coordinate of its start if the chain went on along the ego's path there."""
+    ego_lanes = set(ego_path.lane_ids)
+    lanes = other_path.lane_ids
+    out = []
+    for i in range(1, len(lanes)):
+        if lanes[i - 1] in ego_lanes and lanes[i] not in ego_lanes:
+            j = ego_path.lane_ids.index(lanes[i - 1])
+            split = ego_path.offsets_m[j] + ego_path.lengths_m[j]
+            out.append((lanes[i], split))
+            if i + 1 < len(lanes) and lanes[i + 1] not in ego_lanes:
+                out.append((lanes[i + 1], split + other_path.lengths_m[i]))
+    return out
 
 
 def _edge_of(lane_id: str) -> str:
@@ -550,6 +592,7 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
     ego_path = route_path(net, scenario.ego.route)
     ego_lanes = set(ego_path.lane_ids)
     in_lane: list[str] = []
+    diverging: dict[str, float] = {}
     vehicles = []
     persons = [f for f in scenario.flows if f.kind is RoadUserKind.PERSON]
     for flow in scenario.flows:
@@ -558,6 +601,9 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
         chains = route_chains(net, flow.route, flow.vclass)
         if any(set(ch.lane_ids) & ego_lanes for ch in chains):
             in_lane.append(flow.id)
+            for ch in chains:
+                for lane, at in diverging_lanes(ego_path, ch):
+                    diverging[lane] = min(at, diverging.get(lane, at))
         conflict = stream_conflict(
             flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m
         )
@@ -581,7 +627,14 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
     directions = _walking_directions(net, persons, crossings[0]) if crossings else ()
     clearance = _walk_clearance(net, persons, crossings) if crossings else ()
     return ConflictGeometry(
-        ego_path, hull, tuple(vehicles), crossings, directions, clearance, tuple(in_lane)
+        ego_path,
+        hull,
+        tuple(vehicles),
+        crossings,
+        directions,
+        clearance,
+        tuple(in_lane),
+        tuple(sorted(diverging.items())),
     )
 
 

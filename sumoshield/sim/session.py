@@ -411,6 +411,9 @@ class SumoSession:
     ) -> RoadUser | None:
         lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
         path_m = self.geometry.ego_path.coordinate(lane, pos)
+        if path_m is None and stream != "ego":
+            split = self.geometry.diverging_at(lane)
+            path_m = None if split is None else split + pos  # leaving the ego's lanes
         if stream == "ego":
             zone = self.geometry.ego_zone
             dist = None if path_m is None else zone.entry_m - path_m
