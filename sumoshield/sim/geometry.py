@@ -446,6 +446,37 @@ def vehicle_conflict(
     return VehicleConflict(stream_id, other_path, ego_zone, other_zone)
 
 
+def _check_joins_at_start(
+    scenario: Scenario, flow: FlowSpec, chains: tuple[LanePath, ...], ego_path: LanePath
+) -> None:
+    """Refuse a stream that drives into the ego's lanes after the ego's first lane.
+
+    Such a car may merge in just ahead of the ego: its merge zone keeps the two
+    from meeting there, but not the gap after it, which the car-following rule
+    only learns of once the car is in the lane (measured: on a random-trip grid
+    the shielded ego then ran into merging cars). Streams that start on the
+    ego's lanes, or join them on its first lane, are leaders or followers from
+    the start and are kept.
+    """
+    ego_lanes = set(ego_path.lane_ids)
+    for ch in chains:
+        for i, lane in enumerate(ch.lane_ids):
+            if lane in ego_lanes:
+                if i > 0 and lane != ego_path.lane_ids[0]:
+                    who = f"flow {flow.id!r}"
+                    demand = scenario.demand
+                    if flow.from_demand and demand is not None:
+                        who = next(f"the {s.first}" for s in demand.streams if s.id == flow.id)
+                    raise ConfigError(
+                        f"In scenario {scenario.source.name}, {who} drives into the ego's lane "
+                        f"on {lane} after the ego's first edge: a car merging in ahead of "
+                        'the ego is not modelled soundly yet. Set own_edge_traffic = "drop" '
+                        "to drop the demand's vehicles on the ego's edges, or choose a route "
+                        "for the ego that such traffic joins only on its first edge."
+                    )
+                break
+
+
 def diverging_lanes(ego_path: LanePath, other_path: LanePath) -> list[tuple[str, float]]:
     """The two lanes by which a chain leaves the ego's lanes, each with the ego path
     coordinate of its start if the chain went on along the ego's path there."""
@@ -600,6 +631,7 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
             continue
         chains = route_chains(net, flow.route, flow.vclass)
         if any(set(ch.lane_ids) & ego_lanes for ch in chains):
+            _check_joins_at_start(scenario, flow, chains, ego_path)
             in_lane.append(flow.id)
             for ch in chains:
                 for lane, at in diverging_lanes(ego_path, ch):

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -137,3 +139,38 @@ def test_compare_rss_tool_runs() -> None:
     )  # fmt: skip
     row = out.stdout.strip().splitlines()[-1].split()
     assert row[:3] == ["1", "10.0", "10.0"] and 0.0 < float(row[3]) < float(row[4])
+
+
+def test_traffic_merging_in_ahead_of_the_ego_is_refused(tmp_path: Any) -> None:
+    """A flow that turns into the ego's exit edge: its cars may merge in just ahead
+    of the ego, which the shield does not cover soundly yet: one line, exit 2."""
+    import shutil
+    import subprocess
+
+    from tests.conftest import run_cli
+
+    netgenerate = shutil.which("netgenerate") or str(Path(sys.executable).parent / "netgenerate")
+    subprocess.run(
+        [netgenerate, "--grid", "--grid.number", "3", "--grid.length", "150", "-j", "priority",
+         "-o", str(tmp_path / "g.net.xml")],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    (tmp_path / "merge.toml").write_text(
+        'network = "g.net.xml"\nshield = "auto"\nduration_s = 60.0\n'
+        '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 5.0\ndepart_speed_mps = 10.0\n'
+        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
+        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
+        '[[flows]]\nid = "turning"\nkind = "vehicle"\nroute = ["A1B1", "B1B2"]\n'
+        "veh_per_h = 300.0\nlength_m = 5.0\nwidth_m = 1.8\nmax_speed_mps = 13.89\n"
+        "accel_mps2 = 2.6\ndecel_mps2 = 4.5\nemergency_decel_mps2 = 9.0\n",
+        encoding="utf-8",
+    )
+    out = run_cli("run", str(tmp_path / "merge.toml"), "--no-shield", "--json")
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "sumoshield: error: In scenario merge.toml, flow 'turning' drives into the ego's "
+        "lane on B1B2_0 after the ego's first edge: a car merging in ahead of the ego is not "
+        'modelled soundly yet. Set own_edge_traffic = "drop" to drop the demand\'s vehicles '
+        "on the ego's edges, or choose a route for the ego that such traffic joins only on "
+        "its first edge."
+    ]
