@@ -23,7 +23,7 @@ from typing import Any
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import EgoDriver, RunConfig, run
-from sumoshield.sim.scenario import load_scenario
+from sumoshield.sim.scenario import PedestrianAssumption, load_scenario
 from sumoshield.sim.session import OthersMode
 
 _CACHE: ShieldCache | None = None
@@ -31,11 +31,13 @@ _CACHE: ShieldCache | None = None
 
 
 def one(
-    job: tuple[str, float | None, int | None, int, str, str, str, str | None, float | None],
+    job: tuple[
+        str, float | None, int | None, int, str, str, str, str | None, float | None, str, bool
+    ],
 ) -> dict[str, Any]:
     global _CACHE
     _CACHE = _CACHE or ShieldCache()
-    name, density, delay, seed, mode, info, others, shield, pos = job
+    name, density, delay, seed, mode, info, others, shield, pos, walkers, breaks = job
     sc = load_scenario(name)
     flows = tuple(
         replace(
@@ -46,7 +48,8 @@ def one(
         for f in sc.flows
     )
     sc = replace(sc, flows=flows)
-    sc = sc.with_overrides(delay=delay or 0, seed=seed)
+    assumed = PedestrianAssumption(walkers) if walkers else None
+    sc = sc.with_overrides(delay=delay or 0, seed=seed, pedestrians=assumed)
     r = run(
         RunConfig(
             sc,
@@ -55,6 +58,7 @@ def one(
             others=OthersMode(others),
             shield_spec=None if shield is None else Path(shield).resolve(),
             ego_driver=EgoDriver.SUMO if mode == "sumo" else EgoDriver.RECKLESS,
+            stress_breaks_assumptions=breaks,
         ),
         quiet=True,
         cache=_CACHE,
@@ -96,9 +100,20 @@ def main() -> None:
         default=None,
         help="every flow's depart_pos_m (m on its first edge)",
     )
+    parser.add_argument(
+        "--pedestrians",
+        default="",
+        help="the pedestrian assumption of a derived (shield = auto) shield",
+    )
+    parser.add_argument(
+        "--stress-breaks-assumptions",
+        action="store_true",
+        help="stress-mode pedestrians stop on crossings even under keep-walking",
+    )
     args = parser.parse_args()
     jobs = []
     pos = args.depart_pos
+    extra = (args.pedestrians, args.stress_breaks_assumptions)
     for name in args.scenario:
         densities: list[float | None] = list(args.density or [None])  # None: the scenario's
         for density in densities:
@@ -106,15 +121,18 @@ def main() -> None:
                 base = (name, density)
                 if args.sumo_driver:
                     jobs.append(
-                        (*base, None, seed, "sumo", args.info_model, args.others, None, pos)
+                        (*base, None, seed, "sumo", args.info_model, args.others, None, pos,
+                         *extra)
                     )
                 if args.unshielded:
                     jobs.append(
-                        (*base, None, seed, "reckless", args.info_model, args.others, None, pos)
+                        (*base, None, seed, "reckless", args.info_model, args.others, None, pos,
+                         *extra)
                     )
                 for k in args.delays:
                     jobs.append(
-                        (*base, k, seed, "shield", args.info_model, args.others, args.shield, pos)
+                        (*base, k, seed, "shield", args.info_model, args.others, args.shield, pos,
+                         *extra)
                     )
     start = time.perf_counter()
     rows: dict[Any, list[dict[str, Any]]] = {}

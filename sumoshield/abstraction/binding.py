@@ -97,6 +97,14 @@ class BoundShield:
         return ", ".join(f"{k}={v}" for k, v in self.assumptions)
 
     @property
+    def keep_walking_mps(self) -> float:
+        """The least speed ``keep-walking`` pedestrians keep on a crossing (0: the
+        shield does not assume it; only a composed shield reads it)."""
+        return max(
+            (k.keep_walking_mps for k in self.kinds if isinstance(k, KindOccupancy)), default=0.0
+        )
+
+    @property
     def unsound(self) -> bool:
         """The injected delay exceeds the bound (only with ``--allow-unsound``)."""
         return self.injected_delay > self.bound
@@ -117,17 +125,19 @@ class ShieldCache:
     """
 
     max_shields: int = 4
-    _specs: dict[Path, ShieldSpec] = field(default_factory=dict)
+    _specs: dict[tuple[Path, str | None], ShieldSpec] = field(default_factory=dict)
     _shields: OrderedDict[tuple[str, str, int], Shield] = field(default_factory=OrderedDict)
     _geometry: dict[tuple[Any, ...], ConflictGeometry] = field(default_factory=dict)
     _built_for: dict[Path, SumoGame] = field(default_factory=dict)
     _phantoms: dict[tuple[Any, ...], Phantoms] = field(default_factory=dict)
     _occupancy: dict[tuple[Any, ...], KindOccupancy] = field(default_factory=dict)
 
-    def spec(self, path: Path) -> ShieldSpec:
-        """A shield spec, parsed once (an auto spec's path: derived from its scenario)."""
+    def spec(self, path: Path, pedestrians: str | None = None) -> ShieldSpec:
+        """A shield spec, parsed once (an auto spec's path: derived from its scenario,
+        with ``pedestrians`` for the scenario's pedestrian assumption if given)."""
         path = Path(path).resolve()
-        if path not in self._specs:
+        key = (path, pedestrians)
+        if key not in self._specs:
             if path.name.endswith(AUTO_SUFFIX) and not path.is_file():
                 source = path.with_name(path.name.removesuffix(AUTO_SUFFIX) + ".toml")
                 scenario = load_scenario(source)
@@ -137,12 +147,12 @@ class ShieldCache:
                     for f in scenario.flows
                     if geometry.vehicle_conflict(f.id) is not None
                 ]
-                self._specs[path] = auto_spec(
-                    source, crossing_kinds(geometry), max(tops, default=0.0)
+                self._specs[key] = auto_spec(
+                    source, crossing_kinds(geometry), max(tops, default=0.0), pedestrians
                 )
             else:
-                self._specs[path] = load_any_spec(path)
-        return self._specs[path]
+                self._specs[key] = load_any_spec(path)
+        return self._specs[key]
 
     def geometry(self, scenario: Scenario) -> ConflictGeometry:
         """Conflict geometry, computed once per network and routes."""
@@ -286,7 +296,8 @@ def bind_shield(
         )
     geometry = cache.geometry(scenario)
     kinds = crossing_kinds(geometry)
-    spec = cache.spec(shield_spec_for(scenario, info_model, spec_override))
+    assumed = scenario.pedestrians.value if scenario.shield_auto and not spec_override else None
+    spec = cache.spec(shield_spec_for(scenario, info_model, spec_override), assumed)
     sumo = isinstance(spec.parameters, SumoShieldParams)
     if composed and info_model is InfoModel.EGO_EXACT and sumo:
         return _bind_composed(spec, scenario, geometry, kinds, bound, horizon, cache)

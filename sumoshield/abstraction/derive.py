@@ -22,10 +22,14 @@ everything physical comes from the scenario and the network geometry:
 
 The environment assumptions a shield is sound under are named in its spec's
 ``[assumptions]`` table (:data:`ASSUMPTIONS`): for pedestrians ``planar`` (they
-may turn and walk anywhere at any moment) or ``route-following`` (their progress
+may turn and walk anywhere at any moment), ``route-following`` (their progress
 along their walking route never decreases, beyond the displacement allowance:
 once past the conflict region they stay past it; they may stop and wait
-anywhere); for vehicles ``route-following`` (they follow their route's lanes
+anywhere) or ``keep-walking`` (route-following, and once on a crossing a
+pedestrian keeps walking towards its end at no less than
+``pedestrian_keep_walking_fraction`` of the least desired speed SUMO may draw
+for it, beyond the displacement allowance; opt-in, measured by
+``tools/measure_pedestrian_progress.py``); for vehicles ``route-following`` (they follow their route's lanes
 within their speed and acceleration bounds).
 
 :mod:`sumoshield.games.longitudinal` states why the resulting game is an
@@ -57,8 +61,13 @@ from sumoshield.sim.geometry import (
     nearest_crossing_distance,
     pedestrian_distance,
 )
-from sumoshield.sim.scenario import RoadUserKind, Scenario
+from sumoshield.sim.scenario import PedestrianAssumption, RoadUserKind, Scenario
 from sumoshield.sim.snapshot import RoadUser
+
+KEEP_WALKING_FRACTION = 0.5
+"""The least walking speed of ``keep-walking`` pedestrians on a crossing, over the
+least desired speed SUMO may draw for them (measured by
+``tools/measure_pedestrian_progress.py``; see ``docs/soundness.md``)."""
 
 EGO_LABELS = ("D", "S", "A")
 """Brake, keep, accelerate; also the tie-break order of corrective actions."""
@@ -83,6 +92,9 @@ class SumoShieldParams:
     pedestrian_distance_step_m: float = 0.5
     pedestrian_speed_margin: float = 1.0
     pedestrian_displacement_m: float = 1.0
+    pedestrian_keep_walking_fraction: float = KEEP_WALKING_FRACTION
+    """``keep-walking``: the least walking speed on a crossing, as a fraction of the
+    least desired speed SUMO can draw for the scenario's pedestrians."""
     pedestrians: str = "route-following"
     """The pedestrian assumption (the spec's ``[assumptions]`` table)."""
     vehicles: str = "route-following"
@@ -94,7 +106,7 @@ class SumoShieldParams:
 
 
 ASSUMPTIONS: dict[str, tuple[str, ...]] = {
-    "pedestrians": ("route-following", "planar"),
+    "pedestrians": tuple(a.value for a in PedestrianAssumption),
     "vehicles": ("route-following",),
 }
 """The ``[assumptions]`` a SUMO spec may declare; the first value is the default."""
@@ -111,6 +123,7 @@ SUMO_BOUNDS = {
     "pedestrian_distance_step_m": (0.05, 10.0),
     "pedestrian_speed_margin": (1.0, 3.0),
     "pedestrian_displacement_m": (0.0, 10.0),
+    "pedestrian_keep_walking_fraction": (0.05, 1.0),
 }
 
 
@@ -185,12 +198,24 @@ def derive(
             jump_m=_up(max(jumps)),
         )
         return LongitudinalParams(timing, ego_axis, accel, vehicle=vehicle)
+    keep_walking = 0.0
+    if p.pedestrians == "keep-walking":
+        slowest = min(flows, key=lambda f: f.slowest_desired_mps)
+        if slowest.slowest_desired_mps <= 0.0:
+            raise ConfigError(
+                f"Scenario {scenario.source.name}: the pedestrian assumption \"keep-walking\" "
+                f"needs a least walking speed, and the speed factor of person stream "
+                f"{slowest.id!r} (from a demand file) has no known lower bound; use "
+                '"route-following"'
+            )
+        keep_walking = _down(p.pedestrian_keep_walking_fraction * slowest.slowest_desired_mps)
     pedestrian = PedestrianAxis(
         max_distance_m=p.pedestrian_max_distance_m,
         distance_step_m=p.pedestrian_distance_step_m,
         max_speed_mps=_up(max(f.top_speed_mps for f in flows) * p.pedestrian_speed_margin),
         displacement_m=p.pedestrian_displacement_m,
-        route_following=p.pedestrians == "route-following",
+        route_following=p.pedestrians in ("route-following", "keep-walking"),
+        keep_walking_mps=keep_walking,
     )
 
     return LongitudinalParams(timing, ego_axis, accel, pedestrian=pedestrian)
@@ -199,6 +224,11 @@ def derive(
 def _up(x: float) -> float:
     """Round up to a centimetre, so that derived numbers hash stably."""
     return math.ceil(x * 100 - 1e-9) / 100
+
+
+def _down(x: float) -> float:
+    """Round down to a centimetre (a lower bound stays one)."""
+    return math.floor(x * 100 + 1e-9) / 100
 
 
 VEHICLE_GAMES = ("sumo-vehicles", "sumo-intersection")

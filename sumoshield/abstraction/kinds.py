@@ -106,7 +106,10 @@ game stays near the bundled one's 11.6M states (about 4 GiB to synthesise)."""
 
 
 def auto_spec(
-    scenario_path: Path, kinds: set[RoadUserKind], other_top_speed_mps: float = 0.0
+    scenario_path: Path,
+    kinds: set[RoadUserKind],
+    other_top_speed_mps: float = 0.0,
+    pedestrians: str | None = None,
 ) -> ShieldSpec:
     """The shield spec ``shield = "auto"`` stands for, built in memory.
 
@@ -122,6 +125,9 @@ def auto_spec(
     With both kinds crossing the ego, the spec is a ``sumo-vehicles`` one whose
     parameters also carry the pedestrian grid: the composed shield binds one
     game per kind from it (:func:`sumoshield.abstraction.binding.bind_shield`).
+
+    ``pedestrians`` replaces the scenario file's pedestrian assumption (a run's
+    scenario with another one, :meth:`~sumoshield.sim.scenario.Scenario.with_overrides`).
 
     Raises:
         ConfigError: If no road user crosses the ego.
@@ -147,7 +153,7 @@ def auto_spec(
             "pedestrian_speed_margin": 1.0,
             "pedestrian_displacement_m": 0.75,
         }
-        assumptions["pedestrians"] = "route-following"
+        assumptions["pedestrians"] = pedestrians or scenario.pedestrians.value
     if RoadUserKind.VEHICLE in kinds:
         params |= {
             "other_max_distance_m": min(250.0, sensing),

@@ -21,8 +21,8 @@ from functools import cached_property
 from sumoshield.abstraction.derive import SumoGame
 from sumoshield.abstraction.phantoms import Phantoms
 from sumoshield.games.longitudinal import LongitudinalParams
-from sumoshield.games.occupancy import appearing, occupancy_times, shift
-from sumoshield.sim.geometry import ConflictGeometry, nearest_crossing_distance
+from sumoshield.games.occupancy import appearing, occupancy_times, passing_times, shift
+from sumoshield.sim.geometry import ConflictGeometry, CrossingConflict, nearest_crossing_distance
 from sumoshield.sim.scenario import RoadUserKind
 from sumoshield.sim.snapshot import RoadUser
 
@@ -129,7 +129,7 @@ class KindOccupancy:
         margin = 2 * axis.displacement_m
         for c in self.game.geometry.crossings:
             key = c.crossing_lane_id
-            if user.edge_id == key:
+            if user.edge_id == c.crossing_edge_id:
                 directions[key] = c.axial_direction(user.angle_deg)
             if key not in directions:
                 continue
@@ -143,11 +143,49 @@ class KindOccupancy:
                 out.append(key)
         return out
 
+    @property
+    def keep_walking_mps(self) -> float:
+        """The ``keep-walking`` pedestrians' least speed on a crossing (0: not assumed)."""
+        axis = self.game.params.pedestrian
+        return 0.0 if axis is None else axis.keep_walking_mps
+
+    @staticmethod
+    def walked(c: CrossingConflict, user: RoadUser) -> float:
+        """A pedestrian's coordinate along a crossing in the direction it walks."""
+        return c.axial_direction(user.angle_deg) * c.crossing_coordinate(user.x_m, user.y_m)
+
+    def keeping_on(self, c: CrossingConflict, user: RoadUser) -> int:
+        """``keep-walking``: when a pedestrian seen on crossing ``c`` may occupy its
+        region (from the observation; :func:`passing_times`).
+
+        Its coordinate in its walking direction ``u`` is within ``J`` of a smooth one
+        that grows at ``[v_min, v_max]``, so it is within ``2 J`` of ``u`` moved on
+        at those speeds; its body (half a largest dimension each side) overlaps the
+        region ``[entry, exit]`` (along the axis; across it, the crossing is no
+        wider than the region) iff it reaches it.
+        """
+        axis = self.game.params.pedestrian
+        assert axis is not None
+        d = c.axial_direction(user.angle_deg)
+        u = d * c.crossing_coordinate(user.x_m, user.y_m)
+        lo, hi = c.pedestrian_zone.entry_m, c.pedestrian_zone.exit_m
+        start, end = (lo, hi) if d > 0 else (-hi, -lo)
+        slack = user.length_m / 2 + 2 * axis.displacement_m
+        return passing_times(
+            start - slack - u, end + slack - u, axis.keep_walking_mps, axis.max_speed_mps,
+            self.game.params.timing.period_s,
+        )  # fmt: skip
+
     def user_times(
-        self, user: RoadUser, age: int, skip: frozenset[str] = frozenset()
+        self,
+        user: RoadUser,
+        age: int,
+        skip: frozenset[str] = frozenset(),
+        stopped: frozenset[str] = frozenset(),
     ) -> list[tuple[str, int]]:
         """Per zone key, when a road user observed ``age`` periods ago may occupy it
-        (``skip``: crossings it has walked over)."""
+        (``skip``: crossings it has walked over; ``stopped``: crossings on which it
+        was seen breaking ``keep-walking``, so that only ``route-following`` holds)."""
         game = self.game
         if self.kind is RoadUserKind.VEHICLE:
             axis = game.params.vehicle
@@ -161,6 +199,10 @@ class KindOccupancy:
         out = []
         for c in game.geometry.crossings:
             if c.crossing_lane_id in skip:
+                continue
+            if (axis_p.keep_walking_mps > 0 and user.edge_id == c.crossing_edge_id
+                    and c.crossing_lane_id not in stopped):  # fmt: skip
+                out.append((c.crossing_lane_id, shift(self.keeping_on(c, user), age)))
                 continue
             q = nearest_crossing_distance((c,), user.length_m, user.x_m, user.y_m)
             # The nearest cell its smooth coordinate may be in: occupancy times are

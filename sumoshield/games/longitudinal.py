@@ -202,6 +202,11 @@ class PedestrianAxis:
     """Progress along the walking route never decreases (beyond ``2 J``): a
     pedestrian past the region is in the passed state for good. (The game is the
     same; the mapping of observations differs.)"""
+    keep_walking_mps: float = 0.0
+    """``keep-walking``: on a crossing a pedestrian's progress in its walking
+    direction grows at least this fast (beyond ``2 J``); 0: it may stop anywhere.
+    (The game is the same; the composed shield reads it,
+    :func:`sumoshield.games.occupancy.passing_times`.)"""
 
     def reach(self, timing: Timing) -> float:
         """How close ``s`` must be for the body to reach the region within a period."""

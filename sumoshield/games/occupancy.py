@@ -27,6 +27,10 @@ only meet in a period both may occupy their zones in. For many road users the
 plan is safe iff it is safe against each: the plan does not depend on what
 they do, so the per-user arguments do not interfere.
 
+**Keeping on.** A road user that may not stop (a ``keep-walking`` pedestrian
+on a crossing) occupies its zone in one bounded run of periods
+(:func:`passing_times`) instead of "from some period on".
+
 **The composed shield** allows action ``a`` iff some commitment that starts with
 ``a`` is safe against every road user in view and every phantom. Non-emptiness
 is an invariant: if the commitment ``c = (a, c')`` was safe at one step, then at
@@ -43,6 +47,7 @@ allowed set is never empty while the assumptions hold.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 import numpy as np
@@ -97,6 +102,30 @@ def occupancy_times(moves: Csr, occupying: BoolArray, horizon: int = HORIZON) ->
     rows[horizon - 1] = bucket
     packed = np.packbits(rows.T, axis=1, bitorder="little")
     return [int.from_bytes(row.tobytes(), "little") for row in packed]
+
+
+def passing_times(to_enter_m: float, to_leave_m: float, v_min: float, v_max: float,
+                  period_s: float) -> int:
+    """Occupancy times of a road user that keeps moving on towards and over its zone.
+
+    Its coordinate ``u`` (along its way) grows at a rate in ``[v_min, v_max]``;
+    the zone is entered when ``u`` has grown by ``to_enter_m`` (0 or less: it may
+    be in it now) and left for good when it has grown by more than ``to_leave_m``.
+    Period ``t`` covers ``[t T, (t + 1) T]``: the road user may occupy the zone in
+    it iff ``v_max (t + 1) T >= to_enter_m`` and ``v_min t T <= to_leave_m``.
+    ``v_min = 0`` never leaves (every period from the first on).
+    """
+    if to_leave_m < 0:
+        return 0
+    step_hi = v_max * period_s
+    first = 0 if to_enter_m <= 0 else max(0, math.ceil(to_enter_m / step_hi - 1 - 1e-9))
+    last = math.inf if v_min <= 0 else math.floor(to_leave_m / (v_min * period_s) + 1e-9)
+    if first > last:
+        return 0
+    if last >= HORIZON - 1:  # up to the bucket ("or later") at least
+        return FULL ^ ((1 << min(first, HORIZON - 1)) - 1)
+    assert isinstance(last, int)
+    return ((1 << (last + 1)) - 1) ^ ((1 << first) - 1)
 
 
 def shift(times: int, k: int) -> int:

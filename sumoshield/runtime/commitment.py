@@ -40,7 +40,7 @@ import numpy as np
 
 from sumoshield.abstraction.binding import BoundShield
 from sumoshield.abstraction.occupancy import EgoZone, KindOccupancy, ego_zones
-from sumoshield.games.occupancy import FULL, HORIZON
+from sumoshield.games.occupancy import FULL, HORIZON, shift
 from sumoshield.runtime.delay import DelayedView
 from sumoshield.runtime.traffic import Verdict
 from sumoshield.sim.scenario import RoadUserKind
@@ -117,6 +117,16 @@ class CommitmentShield:
         self._crossed: dict[str, set[str]] = {}
         self._walking: dict[str, dict[str, int]] = {}  # and its direction on each
         self._leader_backs: list[float] = []  # the last verdict's, for the fail-safe
+        # keep-walking: per (pedestrian, crossing), its first sighting on the crossing
+        # (period, coordinate) and its last occupancy times (period, bits); the
+        # crossings on which it was seen breaking the assumption.
+        persons = self.kinds.get(RoadUserKind.PERSON)
+        self.keep_walking_mps = persons.keep_walking_mps if persons is not None else 0.0
+        self.period_s = self.dt * self.n_sub
+        self._decision = 0
+        self._first_on: dict[tuple[str, str], tuple[int, float]] = {}
+        self._last_times: dict[tuple[str, str], tuple[int, int]] = {}
+        self._broke: dict[str, set[str]] = {}
 
     # -- the environment: zones' occupancy and leaders -------------------------
     def environment(
@@ -150,14 +160,66 @@ class CommitmentShield:
             if kind is None:
                 continue
             skip: frozenset[str] = frozenset()
+            stopped: frozenset[str] = frozenset()
+            keeping = self.keep_walking_mps > 0 and user.kind is RoadUserKind.PERSON
             if user.kind is RoadUserKind.PERSON:
                 done = self._crossed.setdefault(user.id, set())
                 done.update(kind.crossings_walked(user, self._walking.setdefault(user.id, {})))
                 skip = frozenset(done)
-            for key, times in kind.user_times(user, age, skip):
+                if keeping:
+                    stopped = self._check_keep_walking(kind, user, age)
+            for key, times in kind.user_times(user, age, skip, stopped):
+                if keeping and key not in stopped:
+                    times = self._narrowed(user.id, key, times)
                 if key in occupied:
                     occupied[key] |= times
+        if self.keep_walking_mps > 0:
+            self._forget({o.user.id for o in view.observations})
         return occupied, leaders, stale
+
+    # -- keep-walking: the monitor and the invariant ---------------------------
+    def _check_keep_walking(self, kind: KindOccupancy, user: RoadUser, age: int) -> frozenset[str]:
+        """The crossings on which a pedestrian was seen breaking ``keep-walking``.
+
+        Broken: on a crossing, its progress in its walking direction since it was
+        first seen on it is less than the least speed allows (beyond ``2 J``).
+        From then on only ``route-following`` is assumed of it there.
+        """
+        broke = self._broke.setdefault(user.id, set())
+        axis = kind.game.params.pedestrian
+        assert axis is not None
+        for c in kind.game.geometry.crossings:
+            key = c.crossing_lane_id
+            if user.edge_id != c.crossing_edge_id or key in broke:
+                continue
+            seen, u = self._decision - age, kind.walked(c, user)
+            t0, u0 = self._first_on.setdefault((user.id, key), (seen, u))
+            slow = self.keep_walking_mps * (seen - t0) * self.period_s - 2 * axis.displacement_m
+            if u - u0 < slow - EPS_M:
+                broke.add(key)
+                self._last_times.pop((user.id, key), None)
+        return frozenset(broke)
+
+    def _narrowed(self, uid: str, key: str, times: int) -> int:
+        """Occupancy times also within what the last step's allowed, one period on.
+
+        Both are sound while the assumptions hold, so their intersection is; and it
+        keeps the invariant (a new observation never widens the times, which one
+        observation alone cannot promise: SUMO's ``J`` jitter).
+        """
+        last = self._last_times.get((uid, key))
+        if last is not None:
+            times &= shift(last[1], self._decision - last[0])
+        self._last_times[(uid, key)] = (self._decision, times)
+        return times
+
+    def _forget(self, present: set[str]) -> None:
+        """Drop the keep-walking memory of pedestrians no longer in view."""
+        for memory in (self._first_on, self._last_times):
+            for k in [k for k in memory if k[0] not in present]:
+                del memory[k]
+        for uid in [u for u in self._broke if u not in present]:
+            del self._broke[uid]
 
     # -- the ego's plans ---------------------------------------------------------
     def releases(self, ego_front_m: float) -> list[float]:
@@ -271,6 +333,7 @@ class CommitmentShield:
         """The allowed mask and the number of stale observations."""
         front = self.hull_entry_m - ego.dist_to_zone_m
         self._fronts.append(front)
+        self._decision += 1
         env = self.environment(view)
         if env is None:
             return 0, 0

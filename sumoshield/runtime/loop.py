@@ -62,6 +62,9 @@ class RunConfig:
         ego_driver: The reckless agent, or SUMO's driver (never shielded).
         sumo: Which SUMO runs it (libsumo, or ``sumo``/``sumo-gui`` through TraCI),
             SUMO options passed through, a folder for the replay files.
+        stress_breaks_assumptions: Stress mode drives road users past the shield's
+            assumptions too (``keep-walking`` pedestrians stop on a crossing): what
+            a broken assumption costs, measured.
     """
 
     scenario: Scenario
@@ -73,6 +76,7 @@ class RunConfig:
     allow_unsound: bool = False
     ego_driver: EgoDriver = EgoDriver.RECKLESS
     sumo: SumoLaunch = DEFAULT_LAUNCH
+    stress_breaks_assumptions: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -258,8 +262,18 @@ def run(
     cache = cache if cache is not None else ShieldCache()
     shield = bind(config, cache, quiet)
     geometry = cache.geometry(config.scenario)
+    # Stress mode drives pedestrians at the edge of the shield's assumption (on a
+    # crossing no slower than keep-walking's least speed), or past it if asked to.
+    walk_min = 0.0
+    if shield is not None and not config.stress_breaks_assumptions:
+        walk_min = shield.keep_walking_mps
     with SumoSession(
-        config.scenario, config.others, geometry=geometry, drive_ego=not by_sumo, launch=config.sumo
+        config.scenario,
+        config.others,
+        geometry=geometry,
+        drive_ego=not by_sumo,
+        launch=config.sumo,
+        stress_walk_min_mps=walk_min,
     ) as sim:
         return drive(config, shield, sim, sink or NullSink(), start_wall)
 

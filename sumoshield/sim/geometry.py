@@ -197,6 +197,11 @@ class CrossingConflict:
     pedestrian_zone: Interval
     width_m: float = 0.0
 
+    @property
+    def crossing_edge_id(self) -> str:
+        """The crossing's edge id (``:X_c0``): what SUMO reports as a person's road."""
+        return self.crossing_lane_id.rsplit("_", 1)[0]
+
     def crossing_coordinate(self, x_m: float, y_m: float) -> float:
         """Project a point onto the crossing axis (see the module docstring)."""
         return (x_m - self.origin[0]) * self.axis[0] + (y_m - self.origin[1]) * self.axis[1]

@@ -41,10 +41,10 @@ def departures(scenario: Scenario) -> list[tuple[float, str, int]]:
     return result
 
 
-def _speed_factor(dev: float, top: float) -> str:
+def _speed_factor(dev: float, low: float, top: float) -> str:
     if dev == 0.0:
         return "1"
-    return f"normc(1,{dev},0.2,{top})"
+    return f"normc(1,{dev},{low},{top})"
 
 
 def routes_xml(scenario: Scenario, ego_lane: int = 0) -> str:
@@ -63,7 +63,7 @@ def routes_xml(scenario: Scenario, ego_lane: int = 0) -> str:
     for f in scenario.flows:
         if f.from_demand:
             continue
-        sf = _speed_factor(f.speed_dev, f.speed_factor_max)
+        sf = _speed_factor(f.speed_dev, f.speed_factor_min, f.speed_factor_max)
         if f.kind is RoadUserKind.VEHICLE:
             lines.append(
                 f'  <vType id="{f.id}_type" vClass="passenger" length="{f.length_m}" '

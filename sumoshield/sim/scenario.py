@@ -61,6 +61,19 @@ class RoadUserKind(enum.Enum):
     PERSON = "person"
 
 
+class PedestrianAssumption(enum.Enum):
+    """What the shield assumes of pedestrians (``docs/soundness.md``)."""
+
+    ROUTE_FOLLOWING = "route-following"
+    """Their progress along their walking route never decreases (beyond the
+    displacement allowance); they may stop and wait anywhere."""
+    PLANAR = "planar"
+    """They may turn and walk anywhere at any moment."""
+    KEEP_WALKING = "keep-walking"
+    """Route-following, and on a crossing they keep walking towards its end at no
+    less than a least speed (opt-in; measured from SUMO)."""
+
+
 @dataclass(frozen=True, slots=True)
 class EgoSpec:
     """The ego vehicle: route, departure, vehicle type and reckless target speed.
@@ -95,7 +108,7 @@ class FlowSpec:
     """A stream of other road users along one route (one direction).
 
     Speeds: SUMO draws each road user's speed factor from
-    ``normc(1, speed_dev, 0.2, speed_factor_max)``; its desired speed is at most
+    ``normc(1, speed_dev, speed_factor_min, speed_factor_max)``; its desired speed is at most
     ``max_speed_mps * speed_factor_max``, and the vType's hard cap ``maxSpeed`` is
     set to exactly that value, so :attr:`top_speed_mps` bounds every speed SUMO
     (or the stress driver) can produce.
@@ -112,6 +125,8 @@ class FlowSpec:
         width_m: Body width.
         max_speed_mps: Nominal top speed (SUMO ``desiredMaxSpeed``).
         speed_factor_max: Largest speed factor.
+        speed_factor_min: Smallest speed factor (SUMO's default truncation 0.2;
+            a demand file's persons: 0, not known).
         speed_dev: Standard deviation of the speed factor distribution.
         accel_mps2: Largest acceleration (vehicles; persons change speed at once).
         decel_mps2: Normal deceleration (vehicles).
@@ -148,6 +163,7 @@ class FlowSpec:
     (TOML flows insert with ``departSpeed="max"``)."""
     vclass: str = "passenger"
     """SUMO vehicle class: which lanes its route's lane chains may use."""
+    speed_factor_min: float = 0.2
     from_demand: bool = False
     """A stream of the scenario's demand files: SUMO inserts its road users as the
     files say (``per_h`` is not used)."""
@@ -156,6 +172,14 @@ class FlowSpec:
     def top_speed_mps(self) -> float:
         """The largest speed this flow's road users can ever have."""
         return self.max_speed_mps * self.speed_factor_max
+
+    @property
+    def slowest_desired_mps(self) -> float:
+        """The least desired speed SUMO can draw for this flow's road users (0 for a
+        demand file's: its speed factor distribution is not read)."""
+        if self.from_demand:
+            return 0.0
+        return self.max_speed_mps * (1.0 if self.speed_dev == 0.0 else self.speed_factor_min)
 
 
 @dataclass(frozen=True, slots=True)
@@ -187,6 +211,8 @@ class Scenario:
             streams are among :attr:`flows`), or None.
         shield_auto: ``shield = "auto"``: the shield spec is derived from the
             scenario itself (:func:`sumoshield.abstraction.binding.auto_spec`).
+        pedestrians: What a derived (``auto``) shield assumes of pedestrians; a
+            named spec declares it in its ``[assumptions]``.
     """
 
     name: str
@@ -207,6 +233,7 @@ class Scenario:
     sumo_options: tuple[str, ...] = ()
     demand: Demand | None = None
     shield_auto: bool = False
+    pedestrians: PedestrianAssumption = PedestrianAssumption.ROUTE_FOLLOWING
 
     @property
     def steps_per_decision(self) -> int:
@@ -221,6 +248,7 @@ class Scenario:
         density_scale: float | None = None,
         delay_mode: DelayMode | None = None,
         shield: Path | None = None,
+        pedestrians: PedestrianAssumption | None = None,
     ) -> Scenario:
         """Return a copy with some parameters replaced.
 
@@ -230,6 +258,7 @@ class Scenario:
             density_scale: Factor applied to every flow's density.
             delay_mode: New delay mode.
             shield: New shield spec path.
+            pedestrians: New pedestrian assumption (of a derived shield).
 
         Raises:
             ConfigError: If an override is out of range.
@@ -252,6 +281,14 @@ class Scenario:
             changes["delay_mode"] = delay_mode
         if shield is not None:
             changes["shield"] = shield
+        if pedestrians is not None and pedestrians is not self.pedestrians:
+            if not self.shield_auto:
+                raise ConfigError(
+                    f"The 'pedestrians' override of {label} applies to shield = \"auto\"; "
+                    f"its shield spec {self.shield.name if self.shield else '?'} declares "
+                    "the assumption in its [assumptions]."
+                )
+            changes["pedestrians"] = pedestrians
         return replace(self, **changes)
 
 
@@ -297,6 +334,16 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     shield_auto = shield_raw == AUTO_SHIELD
     shield = _resolve_shield(source.parent, shield_raw) if shield_raw and not shield_auto else None
     sensing = top.get_float("sensing_range_m", 1.0, 10000.0, default=DEFAULT_SENSING_RANGE_M)
+    pedestrians = top.get_enum(
+        "pedestrians", PedestrianAssumption, default=PedestrianAssumption.ROUTE_FOLLOWING
+    )
+    if "pedestrians" in raw and not shield_auto:
+        top.fail(
+            "pedestrians",
+            'absent unless shield = "auto" (a named shield spec declares it in its '
+            "[assumptions])",
+            raw["pedestrians"],
+        )
     demand_paths = tuple(source.parent / d for d in top.get_path_list("demand"))
     own_edges = top.get_enum("own_edge_traffic", OwnEdgeTraffic, default=OwnEdgeTraffic.KEEP)
     ego_table = top.get_table("ego")
@@ -345,6 +392,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         sumo_options=sumo_options,
         demand=demand,
         shield_auto=shield_auto,
+        pedestrians=pedestrians,
     )
 
 
@@ -599,6 +647,7 @@ def _parse_flow(label: str, index: int, t: _Table) -> FlowSpec:
         width_m=width,
         max_speed_mps=max_speed,
         speed_factor_max=t.get_float("speed_factor_max", 1.0, 3.0, default=1.0, lo_open=False),
+        speed_factor_min=t.get_float("speed_factor_min", 0.2, 1.0, default=0.2, lo_open=False),
         speed_dev=t.get_float("speed_dev", 0.0, 1.0, default=0.0, lo_open=False),
         accel_mps2=accel,
         decel_mps2=decel,

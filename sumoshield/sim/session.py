@@ -138,6 +138,8 @@ class SumoSession:
         launch: Which SUMO (libsumo, the ``sumo`` binary or ``sumo-gui`` through
             TraCI), options passed through, and a folder to keep the run's
             ``.sumocfg`` and routes in.
+        stress_walk_min_mps: Stress mode: the least speed of a pedestrian on a
+            crossing (a ``keep-walking`` shield's; 0: it may stop there).
     """
 
     def __init__(
@@ -147,8 +149,10 @@ class SumoSession:
         geometry: ConflictGeometry | None = None,
         drive_ego: bool = True,
         launch: SumoLaunch = DEFAULT_LAUNCH,
+        stress_walk_min_mps: float = 0.0,
     ) -> None:
         self.scenario = scenario
+        self.stress_walk_min_mps = stress_walk_min_mps
         self.others = others
         self.drive_ego = drive_ego
         self.launch = launch
@@ -194,7 +198,9 @@ class SumoSession:
             except conn.errors as err:  # TraCI: SUMO stopped right after starting
                 raise SimulationError(f"SUMO failed to start: {conn.sumo_error() or err}") from None
             if self.others is OthersMode.STRESS:
-                self._stress = StressDriver(self.scenario, self.geometry)
+                self._stress = StressDriver(
+                    self.scenario, self.geometry, self.stress_walk_min_mps
+                )
         except BaseException:
             self._close()
             raise

@@ -11,7 +11,8 @@ its :class:`StressBounds` and holds it for the period:
   check alters it, so they also ignore the ego and each other);
 * pedestrians: stop, walk at the nominal speed, or run at the top speed
   (``person.setSpeed``; pedestrians change speed instantly in SUMO's striping
-  model).
+  model); on a crossing of the ego's route, under a ``keep-walking`` shield,
+  the slowest choice is its least speed instead of a stop.
 
 Turning back is NOT driven: libsumo has no way to reverse a walking stage in
 place (``person.moveToXY`` with free placement moves the body but leaves SUMO's
@@ -58,9 +59,9 @@ class StressBounds:
         """Vehicles' bang-bang choices, in m/s^2."""
         return (self.accel_mps2, 0.0, -self.decel_mps2, -self.emergency_decel_mps2)
 
-    def speeds(self, nominal_mps: float) -> tuple[float, ...]:
-        """Pedestrians' choices: stop, walk, run."""
-        return (0.0, min(nominal_mps, self.top_speed_mps), self.top_speed_mps)
+    def speeds(self, nominal_mps: float, slowest_mps: float = 0.0) -> tuple[float, ...]:
+        """Pedestrians' choices: stop (or the slowest allowed), walk, run."""
+        return (slowest_mps, min(nominal_mps, self.top_speed_mps), self.top_speed_mps)
 
 
 VEHICLE_CHOICE_WEIGHTS = (0.45, 0.35, 0.15, 0.05)
@@ -92,10 +93,13 @@ class StressDriver:
 
     Args:
         scenario: The scenario (its seed seeds the choices).
-        geometry: The conflict geometry (unused for now; kept for the interface).
+        geometry: The conflict geometry (its crossings).
+        walk_min_mps: The least speed of a pedestrian on a crossing (0: it may stop).
     """
 
-    def __init__(self, scenario: Scenario, geometry: ConflictGeometry) -> None:
+    def __init__(
+        self, scenario: Scenario, geometry: ConflictGeometry, walk_min_mps: float = 0.0
+    ) -> None:
         self._rng = np.random.default_rng([scenario.seed, 0x57E55])
         self._dt = scenario.step_length_s
         self._steps = scenario.steps_per_decision
@@ -104,6 +108,8 @@ class StressDriver:
         self._choice: dict[str, float] = {}
         self._step = 0
         self.geometry = geometry
+        self._walk_min = walk_min_mps
+        self._crossings = {c.crossing_lane_id for c in geometry.crossings}
 
     def on_depart(self, ls: Any, uid: str, flow: FlowSpec) -> None:
         """Take over a road user that just entered the network."""
@@ -128,7 +134,10 @@ class StressDriver:
                 self._speed[uid] = v
                 ls.vehicle.setSpeed(uid, v)
             elif new_period or uid not in self._choice:
-                options = bounds.speeds(flow.max_speed_mps)
+                slowest = 0.0
+                if self._walk_min > 0 and ls.person.getLaneID(uid) in self._crossings:
+                    slowest = self._walk_min
+                options = bounds.speeds(flow.max_speed_mps, slowest)
                 speed = options[int(self._rng.integers(len(options)))]
                 self._choice[uid] = speed
                 ls.person.setSpeed(uid, speed)
