@@ -58,7 +58,7 @@ def measure(name: str, per_h: float | None, seeds: range, others: OthersMode) ->
         crossings = {c.crossing_lane_id: c for c in geometry.crossings}
         traces: dict[tuple[str, str], list[tuple[float, float]]] = {}
         desired: dict[str, float] = {}
-        flows = {f.id: f for f in sc.flows}
+        by_id = {f.id: f for f in sc.flows}
         with SumoSession(sc, others, geometry=geometry, drive_ego=False) as sim:
             ls = sim.api
             while sim.time_s < sc.duration_s:
@@ -73,7 +73,7 @@ def measure(name: str, per_h: float | None, seeds: range, others: OthersMode) ->
                         (sim.time_s, d * c.crossing_coordinate(x, y))
                     )
                     if pid not in desired:
-                        flow = flows[pid.rpartition(".")[0]]
+                        flow = by_id[pid.rpartition(".")[0]]
                         desired[pid] = flow.max_speed_mps * ls.person.getSpeedFactor(pid)
                 sim.step()
         for (pid, lane), rows in traces.items():
@@ -82,8 +82,10 @@ def measure(name: str, per_h: float | None, seeds: range, others: OthersMode) ->
             if not np.isfinite(rate):
                 continue
             if rate < slowest[0]:
-                slowest = (rate, f"seed {seed} {pid} on {lane} from {arr[0, 0]:.1f} s "
-                                 f"to {arr[-1, 0]:.1f} s")
+                slowest = (
+                    rate,
+                    f"seed {seed} {pid} on {lane} from {arr[0, 0]:.1f} s to {arr[-1, 0]:.1f} s",
+                )
             rates.append(rate)
             ratios.append(rate / desired[pid])
             steps = np.diff(arr[:, 1])

@@ -121,18 +121,35 @@ def main() -> None:
                 base = (name, density)
                 if args.sumo_driver:
                     jobs.append(
-                        (*base, None, seed, "sumo", args.info_model, args.others, None, pos,
-                         *extra)
+                        (*base, None, seed, "sumo", args.info_model, args.others, None, pos, *extra)
                     )
                 if args.unshielded:
                     jobs.append(
-                        (*base, None, seed, "reckless", args.info_model, args.others, None, pos,
-                         *extra)
+                        (
+                            *base,
+                            None,
+                            seed,
+                            "reckless",
+                            args.info_model,
+                            args.others,
+                            None,
+                            pos,
+                            *extra,
+                        )
                     )
                 for k in args.delays:
                     jobs.append(
-                        (*base, k, seed, "shield", args.info_model, args.others, args.shield, pos,
-                         *extra)
+                        (
+                            *base,
+                            k,
+                            seed,
+                            "shield",
+                            args.info_model,
+                            args.others,
+                            args.shield,
+                            pos,
+                            *extra,
+                        )
                     )
     start = time.perf_counter()
     rows: dict[Any, list[dict[str, Any]]] = {}

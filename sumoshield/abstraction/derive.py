@@ -29,8 +29,8 @@ anywhere) or ``keep-walking`` (route-following, and once on a crossing a
 pedestrian keeps walking towards its end at no less than
 ``pedestrian_keep_walking_fraction`` of the least desired speed SUMO may draw
 for it, beyond the displacement allowance; opt-in, measured by
-``tools/measure_pedestrian_progress.py``); for vehicles ``route-following`` (they follow their route's lanes
-within their speed and acceleration bounds).
+``tools/measure_pedestrian_progress.py``); for vehicles ``route-following``
+(they follow their route's lanes within their speed and acceleration bounds).
 
 :mod:`sumoshield.games.longitudinal` states why the resulting game is an
 over-approximation; ``tests/sim/test_containment.py`` checks it against SUMO.
@@ -203,7 +203,7 @@ def derive(
         slowest = min(flows, key=lambda f: f.slowest_desired_mps)
         if slowest.slowest_desired_mps <= 0.0:
             raise ConfigError(
-                f"Scenario {scenario.source.name}: the pedestrian assumption \"keep-walking\" "
+                f'Scenario {scenario.source.name}: the pedestrian assumption "keep-walking" '
                 f"needs a least walking speed, and the speed factor of person stream "
                 f"{slowest.id!r} (from a demand file) has no known lower bound; use "
                 '"route-following"'

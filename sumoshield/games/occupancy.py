@@ -104,8 +104,9 @@ def occupancy_times(moves: Csr, occupying: BoolArray, horizon: int = HORIZON) ->
     return [int.from_bytes(row.tobytes(), "little") for row in packed]
 
 
-def passing_times(to_enter_m: float, to_leave_m: float, v_min: float, v_max: float,
-                  period_s: float) -> int:
+def passing_times(
+    to_enter_m: float, to_leave_m: float, v_min: float, v_max: float, period_s: float
+) -> int:
     """Occupancy times of a road user that keeps moving on towards and over its zone.
 
     Its coordinate ``u`` (along its way) grows at a rate in ``[v_min, v_max]``;

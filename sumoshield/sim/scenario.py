@@ -340,8 +340,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     if "pedestrians" in raw and not shield_auto:
         top.fail(
             "pedestrians",
-            'absent unless shield = "auto" (a named shield spec declares it in its '
-            "[assumptions])",
+            'absent unless shield = "auto" (a named shield spec declares it in its [assumptions])',
             raw["pedestrians"],
         )
     demand_paths = tuple(source.parent / d for d in top.get_path_list("demand"))

@@ -198,9 +198,7 @@ class SumoSession:
             except conn.errors as err:  # TraCI: SUMO stopped right after starting
                 raise SimulationError(f"SUMO failed to start: {conn.sumo_error() or err}") from None
             if self.others is OthersMode.STRESS:
-                self._stress = StressDriver(
-                    self.scenario, self.geometry, self.stress_walk_min_mps
-                )
+                self._stress = StressDriver(self.scenario, self.geometry, self.stress_walk_min_mps)
         except BaseException:
             self._close()
             raise

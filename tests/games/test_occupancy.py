@@ -23,6 +23,7 @@ import itertools
 import random
 from dataclasses import dataclass
 
+import numpy as np
 import pytest
 
 from sumoshield.games.game import Csr
@@ -32,6 +33,7 @@ from sumoshield.games.occupancy import (
     appearing,
     later,
     occupancy_times,
+    passing_times,
     shift,
     upward,
 )
@@ -255,3 +257,43 @@ def test_phantoms_cover_every_appearance() -> None:
         assert upward(phantom) == phantom
         assert shift(times, age + 1) == shift(shift(times, age), 1)
         assert shift(times, age) & ~FULL == 0
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_passing_times_cover_every_walk_and_no_more(seed: int) -> None:
+    """Every walk at speeds in [v_min, v_max] occupies the zone only in the periods
+    ``passing_times`` holds; the fastest walk enters in its first period and the
+    slowest leaves in its last (the times are tight)."""
+    rng = np.random.default_rng(seed)
+    period, sub = 0.5, 50
+    for _ in range(40):
+        v_min = float(rng.uniform(0.2, 1.0))
+        v_max = v_min + float(rng.uniform(0.0, 1.5))
+        to_enter = float(rng.uniform(-3.0, 20.0))
+        to_leave = to_enter + float(rng.uniform(0.0, 8.0))
+        times = passing_times(to_enter, to_leave, v_min, v_max, period)
+        walks = [np.full(HORIZON * sub, v) for v in (v_min, v_max)]
+        walks += [rng.uniform(v_min, v_max, HORIZON * sub) for _ in range(5)]
+        walks += [np.repeat(rng.choice([v_min, v_max], HORIZON), sub) for _ in range(5)]
+        seen = 0
+        for speeds in walks:
+            u = np.concatenate([[0.0], np.cumsum(speeds) * period / sub])
+            inside = (u >= to_enter) & (u <= to_leave)
+            for i in np.flatnonzero(inside):
+                # A sample at t T lies in period t and in period t - 1.
+                periods = {int(i) // sub} | ({int(i) // sub - 1} if i % sub == 0 and i else set())
+                for t in periods:
+                    t = min(t, HORIZON - 1)
+                    assert times >> t & 1, (to_enter, to_leave, v_min, v_max, i)
+                    seen |= 1 << t
+        if times and to_leave < v_min * period * (HORIZON - 2):
+            first, last = (times & -times).bit_length() - 1, times.bit_length() - 1
+            assert seen >> first & 1 and seen >> last & 1
+
+
+def test_passing_times_edges() -> None:
+    assert passing_times(1.0, -0.1, 0.5, 1.0, 0.5) == 0  # already past
+    assert passing_times(-1.0, 0.1, 0.5, 1.0, 0.5) == 1  # in it now, out within a period
+    never_leaves = passing_times(5.0, 6.0, 0.0, 1.0, 0.5)
+    assert never_leaves == upward(never_leaves) and never_leaves & 1 << 9
+    assert not never_leaves & 1 << 8
