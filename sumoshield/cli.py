@@ -28,7 +28,7 @@ from sumoshield.shield.artifact import (
     save_artifact,
 )
 from sumoshield.shield.synth import stderr_log, synthesize
-from sumoshield.shield.verify import verify_against_spec
+from sumoshield.shield.verify import MAX_DELAY, verify_against_spec
 
 
 def peak_rss_mb() -> float:
@@ -170,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     synth = sub.add_parser("synth", help="solve a shield spec for delays 0..K, write an artifact")
     synth.add_argument("spec", help="shield spec TOML (e.g. shields/paper-intersection.toml)")
     synth.add_argument(
-        "--delay", type=inputs.int_in(0, 12), default=3, help="largest delay K in rounds"
+        "--delay", type=inputs.int_in(0, MAX_DELAY), default=3, help="largest delay K in rounds"
     )
     synth.add_argument("--info-model", choices=[m.value for m in InfoModel])
     synth.add_argument("--out", help="artifact path (default: the shield cache)")

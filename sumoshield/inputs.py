@@ -122,11 +122,18 @@ def check_output_path(path: Path, what: str) -> Path:
 
     The path must not be a directory, and each existing ancestor must be a
     directory (``README.md/x.npz`` is refused); missing folders are created when
-    the file is written. Nothing is created here.
+    the file is written. Nothing is created here. An existing path must be a
+    regular file: the atomic write renames over whatever the path names, so a
+    device (``/dev/full``, ``/dev/null``), pipe or socket would be replaced.
     """
     path = Path(path)
     if path.is_dir():
         raise ConfigError(f"The {what} {path} is a directory; a file path is required.")
+    if path.exists() and not path.is_file():
+        raise ConfigError(
+            f"The {what} {path} is not a regular file (a device, pipe or socket); "
+            "a regular file or a new path is required."
+        )
     check_output_dir(path.parent, what, of=path)
     return path
 
@@ -159,6 +166,8 @@ def write_atomically(path: Path, write: Callable[[Path], None]) -> Path:
     nothing behind. The temporary file is ``.<name>.<pid>.tmp`` (hidden, and
     recognisable by folders that clean up after a killed process).
     """
+    if path.exists() and not path.is_file():  # the rename would replace a device
+        raise ConfigError(f"{path} is not a regular file; it is not written over.")
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         write(tmp)

@@ -141,3 +141,11 @@ def test_verify_passes_a_synthesised_and_refuses_a_forged_shield(
         main(["verify", str(good), "--spec", str(DATA_DIR / "shields/paper-crosswalk.toml")]) == 2
     )
     assert "is a shield for game 'paper-gridworld', but spec" in _one_line(capsys)
+
+
+def test_synth_to_a_device_is_refused_before_any_work(capsys: pytest.CaptureFixture[str]) -> None:
+    spec = str(DATA_DIR / "shields" / "paper-intersection.toml")
+    assert main(["synth", spec, "--out", "/dev/full"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "/dev/full is not a regular file" in err[0]
+    assert Path("/dev/full").is_char_device()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import re
 from pathlib import Path
 
@@ -113,3 +114,22 @@ def test_scheduler_address_accepts(text: str) -> None:
 def test_scheduler_address_refuses(text: str) -> None:
     with pytest.raises(argparse.ArgumentTypeError, match=re.escape("must be a scheduler address")):
         inputs.scheduler_address(text)
+
+
+def test_output_path_that_is_not_a_regular_file_is_refused(tmp_path: Path) -> None:
+    """The atomic write renames over the path: a device must never be replaced."""
+    for device in (Path("/dev/null"), Path("/dev/full")):
+        if not device.exists():
+            continue
+        with pytest.raises(ConfigError, match="is not a regular file"):
+            inputs.check_output_path(device, "--out path")
+        with pytest.raises(ConfigError, match="not a regular file"):
+            inputs.write_atomically(device, lambda p: p.write_text("x"))
+        assert device.is_char_device()
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    with pytest.raises(ConfigError, match="is not a regular file"):
+        inputs.check_output_path(fifo, "--out path")
+    regular = tmp_path / "x.npz"
+    regular.write_text("old")
+    assert inputs.check_output_path(regular, "--out path") == regular

@@ -34,6 +34,11 @@ DEFAULT_SENSING_RANGE_M: Final[float] = 250.0
 """The sensing range of a scenario that names none (the bundled ones see this far)."""
 
 MAX_DELAY_STEPS: Final[int] = 8
+
+MAX_SHIELD_DELAY: Final[int] = 12
+"""The largest observation age a shield is solved for (``delay_steps``, plus
+``max_consecutive_losses`` in drop mode); equals ``shield.verify.MAX_DELAY``,
+the largest delay an artifact may hold (a test keeps them equal)."""
 """Largest observation delay (in decision steps) a scenario may ask for."""
 
 DEFAULT_MAX_CONSECUTIVE_LOSSES: Final[int] = 3
@@ -279,6 +284,12 @@ class Scenario:
             )
         if delay_mode is not None:
             changes["delay_mode"] = delay_mode
+        _check_history(
+            label,
+            changes.get("delay_steps", self.delay_steps),
+            changes.get("delay_mode", self.delay_mode),
+            self.max_consecutive_losses,
+        )
         if shield is not None:
             changes["shield"] = shield
         if pedestrians is not None and pedestrians is not self.pedestrians:
@@ -290,6 +301,16 @@ class Scenario:
                 )
             changes["pedestrians"] = pedestrians
         return replace(self, **changes)
+
+
+def _check_history(label: str, delay: int, mode: DelayMode, losses: int) -> None:
+    """Drop mode solves the shield for ``delay + losses``: at most :data:`MAX_SHIELD_DELAY`."""
+    if mode is DelayMode.DROP and delay + losses > MAX_SHIELD_DELAY:
+        raise ConfigError(
+            f"The 'delay_steps' ({delay}) and 'max_consecutive_losses' ({losses}) parameters "
+            f"of {label} add up to {delay + losses} in drop mode; they must add up to at most "
+            f"{MAX_SHIELD_DELAY}, the largest delay a shield is solved for."
+        )
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -330,6 +351,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     losses = top.get_int(
         "max_consecutive_losses", 0, MAX_DELAY_STEPS, default=DEFAULT_MAX_CONSECUTIVE_LOSSES
     )
+    _check_history(label, delay_steps, delay_mode, losses)
     shield_raw = top.get_str("shield", default="")
     shield_auto = shield_raw == AUTO_SHIELD
     shield = _resolve_shield(source.parent, shield_raw) if shield_raw and not shield_auto else None
