@@ -185,7 +185,12 @@ class KindOccupancy:
     ) -> list[tuple[str, int]]:
         """Per zone key, when a road user observed ``age`` periods ago may occupy it
         (``skip``: crossings it has walked over; ``stopped``: crossings on which it
-        was seen breaking ``keep-walking``, so that only ``route-following`` holds)."""
+        was seen breaking ``keep-walking``, so that only ``route-following`` holds).
+
+        A route-following pedestrian whose walk keeps more than ``2 J`` from a
+        crossing's region (it never walks over that crossing:
+        :meth:`~sumoshield.sim.geometry.ConflictGeometry.reach`) never occupies it.
+        """
         game = self.game
         if self.kind is RoadUserKind.VEHICLE:
             axis = game.params.vehicle
@@ -200,6 +205,10 @@ class KindOccupancy:
         for c in game.geometry.crossings:
             if c.crossing_lane_id in skip:
                 continue
+            if axis_p.route_following and (
+                game.geometry.reach(user.stream_id, c.crossing_lane_id) > 2 * axis_p.displacement_m
+            ):
+                continue  # its walk keeps clear of this crossing (it never uses it)
             if (axis_p.keep_walking_mps > 0 and user.edge_id == c.crossing_edge_id
                     and c.crossing_lane_id not in stopped):  # fmt: skip
                 out.append((c.crossing_lane_id, shift(self.keeping_on(c, user), age)))

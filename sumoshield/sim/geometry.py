@@ -36,6 +36,7 @@ only overlap where the centre lines come closer than the sum of these radii plus
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -235,6 +236,8 @@ class ConflictGeometry:
         diverging: The two lanes by which such a flow leaves the ego's lanes, and
             the ego path coordinate each would start at had it stayed on the ego's
             path: on them it is still a leader (:func:`diverging_lanes`).
+        walk_reach: Per pedestrian flow and crossing, how near its walk comes to
+            the crossing's region (:meth:`reach`).
     """
 
     ego_path: LanePath
@@ -245,6 +248,20 @@ class ConflictGeometry:
     walk_clearance: tuple[tuple[str, str, tuple[float, ...], tuple[float, ...]], ...] = ()
     in_lane: tuple[str, ...] = ()
     diverging: tuple[tuple[str, float], ...] = ()
+    walk_reach: tuple[tuple[str, str, float], ...] = ()
+
+    def reach(self, flow_id: str, crossing_lane_id: str) -> float:
+        """How near a pedestrian flow's walk comes to a crossing's conflict region.
+
+        0 if the walk may go over the crossing; else the least planar distance from
+        a walker's centre anywhere on the lanes of its walk (its route's sidewalks,
+        and the walking areas and crossings of the junctions between its route's
+        edges) to the region, less half a sample. A flow not known: 0.
+        """
+        for fid, key, near in self.walk_reach:
+            if fid == flow_id and key == crossing_lane_id:
+                return near
+        return 0.0
 
     def diverging_at(self, lane_id: str) -> float | None:
         """On a lane by which a vehicle leaves the ego's lanes: the ego path coordinate
@@ -663,6 +680,7 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
         hull = hull.hull(z)
     directions = _walking_directions(net, persons, crossings[0]) if crossings else ()
     clearance = _walk_clearance(net, persons, crossings) if crossings else ()
+    reach = _walk_reach(net, persons, crossings) if crossings else ()
     return ConflictGeometry(
         ego_path,
         hull,
@@ -672,11 +690,98 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
         clearance,
         tuple(in_lane),
         tuple(sorted(diverging.items())),
+        reach,
     )
 
 
 WALK_SAMPLE_M: Final[float] = 0.5
 """Sampling step along sidewalks for :meth:`ConflictGeometry.clearance`."""
+
+
+def _points(shape: Any, step_m: float = WALK_SAMPLE_M, closed: bool = False) -> FloatArray:
+    """Points every ``step_m`` along a polyline (a polygon's boundary if ``closed``)."""
+    pts = np.asarray(shape, dtype=np.float64)
+    if closed and len(pts) > 1:
+        pts = np.vstack([pts, pts[:1]])
+    out = [pts[:1]]
+    for a, b in itertools.pairwise(pts):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step_m)))
+        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        out.append(a + t * (b - a))
+    return np.vstack(out)
+
+
+def _walk_parts(net: Any, route: tuple[str, ...]) -> list[tuple[Any, bool]] | None:
+    """Every pedestrian lane a walk along ``route`` may set foot on, with whether it
+    is an area (a walking area's polygon) rather than a centre line.
+
+    Its route's sidewalks, and at each junction between two of its edges every
+    walking area and crossing connected to theirs there (the junction's part of the
+    pedestrian network: SUMO routes the walk through it, and no walk leaves it
+    without taking the next route edge). None: not known (an edge without a
+    pedestrian lane, two route edges without a junction in common).
+    """
+    lanes = []
+    for eid in route:
+        ped = [la for la in net.getEdge(eid).getLanes() if la.allows("pedestrian")]
+        if not ped:
+            return None
+        lanes.append(ped)
+    parts: list[tuple[Any, bool]] = [(la, False) for ped in lanes for la in ped]
+
+    def neighbours(lane: Any) -> list[Any]:
+        return [c.getToLane() for c in lane.getOutgoing()] + list(lane.getIncoming())
+
+    def internal(lane: Any, node: str) -> bool:
+        edge = lane.getEdge()
+        return edge.getFunction() in ("walkingarea", "crossing") and (
+            edge.getFromNode() is not None and edge.getFromNode().getID() == node
+        )
+
+    for i in range(len(route) - 1):
+        a, b = net.getEdge(route[i]), net.getEdge(route[i + 1])
+        common = {a.getFromNode().getID(), a.getToNode().getID()} & {
+            b.getFromNode().getID(),
+            b.getToNode().getID(),
+        }
+        if not common:
+            return None
+        for node in common:
+            todo = [
+                n for la in lanes[i] + lanes[i + 1] for n in neighbours(la) if internal(n, node)
+            ]
+            seen = {la.getID(): la for la in todo}
+            while todo:
+                for n in neighbours(todo.pop()):
+                    if internal(n, node) and n.getID() not in seen:
+                        seen[n.getID()] = n
+                        todo.append(n)
+            parts += [(la, la.getEdge().getFunction() == "walkingarea") for la in seen.values()]
+    return parts
+
+
+def _walk_reach(
+    net: Any, persons: list[FlowSpec], crossings: tuple[CrossingConflict, ...]
+) -> tuple[tuple[str, str, float], ...]:
+    """Per pedestrian flow and conflict crossing, how near its walk comes to the
+    crossing's region (0 if it may walk over it): :meth:`ConflictGeometry.reach`."""
+    out = []
+    for flow in persons:
+        parts = _walk_parts(net, flow.route)
+        size = max(flow.length_m, flow.width_m)
+        for c in crossings:
+            if parts is None or any(la.getID() == c.crossing_lane_id for la, _ in parts):
+                out.append((flow.id, c.crossing_lane_id, 0.0))
+                continue
+            near = np.inf
+            for lane, area in parts:
+                pts = _points(lane.getShape(), closed=area)
+                d = pedestrian_distance(c, c.width_m, size, pts[:, 0], pts[:, 1])
+                # A centre line: the walker's centre may be anywhere across the lane.
+                d = d if area else d - lane.getWidth() / 2
+                near = min(near, float(np.min(d)) - WALK_SAMPLE_M / 2)
+            out.append((flow.id, c.crossing_lane_id, max(near, 0.0)))
+    return tuple(out)
 
 
 def _walk_clearance(

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from sumoshield.abstraction.binding import ShieldCache
@@ -22,6 +23,7 @@ from sumoshield.games.occupancy import HORIZON, shift, upward
 from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.delay import DelayedObservation, DelayedView
 from sumoshield.runtime.loop import RunConfig, bind
+from sumoshield.sim.geometry import pedestrian_distance
 from sumoshield.sim.scenario import PedestrianAssumption, RoadUserKind, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.snapshot import RoadUser
@@ -167,3 +169,39 @@ def test_keep_walking_is_for_derived_shields_only(tmp_path) -> None:  # type: ig
     bad.write_text(text)
     with pytest.raises(ConfigError, match=r"'pedestrians'.*absent unless shield = \"auto\""):
         load_scenario(bad)
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_walkers_never_reach_a_crossing_their_walk_keeps_clear_of(others: OthersMode) -> None:
+    """``ConflictGeometry.reach``: on the junction a walker on the south side never
+    uses the north crossing (and vice versa); SUMO's walkers and stress walkers
+    never overlap the region of a crossing their walk keeps clear of, while they
+    do overlap their own crossing's (so the check can fail: a reach of 0 mistaken
+    for far would)."""
+    sc = dataclasses.replace(load_scenario("junction").with_overrides(seed=902), duration_s=90.0)
+    geometry = ShieldCache().geometry(sc)
+    far = {(f, k): r for f, k, r in geometry.walk_reach if r > 0}
+    assert len(far) == 4 and min(far.values()) > 2 * 0.75
+    closest_far, own_overlaps = float("inf"), 0
+    with SumoSession(sc, others, geometry=geometry) as sim:
+        while sim.time_s < sc.duration_s:
+            sim.set_ego_speed_profile(-4.5)
+            snap = sim.observe()
+            sim.step()
+            if snap is None:
+                continue
+            for u in snap.others:
+                if u.kind is not RoadUserKind.PERSON:
+                    continue
+                for c in geometry.crossings:
+                    d = float(
+                        pedestrian_distance(
+                            c, c.width_m, u.length_m, np.array([u.x_m]), np.array([u.y_m])
+                        )[0]
+                    )
+                    if (u.stream_id, c.crossing_lane_id) in far:
+                        closest_far = min(closest_far, d)
+                    elif d <= 0:
+                        own_overlaps += 1
+    assert own_overlaps > 0
+    assert closest_far > 0.0, "a walker overlapped a crossing its walk keeps clear of"
