@@ -38,7 +38,7 @@ from sumoshield.abstraction.kinds import (
     load_any_spec,
     scenario_game,
 )
-from sumoshield.abstraction.occupancy import KindOccupancy
+from sumoshield.abstraction.occupancy import KindOccupancy, near_jump
 from sumoshield.abstraction.phantoms import Phantoms, phantom_cells
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
@@ -237,7 +237,7 @@ class ShieldCache:
     def occupancy(self, game: SumoGame) -> KindOccupancy:
         """Occupancy times of a game's cells and phantoms, computed once."""
         phantoms = self.phantoms(game)
-        key = (repr(game.params), game.scenario.network, phantoms)
+        key = (repr(game.params), game.scenario.network, phantoms, near_jump(game.geometry))
         if key not in self._occupancy:
             self._occupancy[key] = KindOccupancy.build(game, phantoms)
         found = self._occupancy[key]

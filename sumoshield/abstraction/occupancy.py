@@ -15,6 +15,8 @@ in its own zone (its :class:`~sumoshield.sim.geometry.VehicleConflict`'s
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -58,6 +60,11 @@ def ego_zones(geometry: ConflictGeometry, ego_length_m: float) -> tuple[EgoZone,
     return tuple(sorted(zones, key=lambda z: (z.entry_m, z.key)))
 
 
+def near_jump(geometry: ConflictGeometry) -> float:
+    """The largest jump of ``d`` the composed shield's vehicle moves must allow."""
+    return math.ceil(max((c.near_jump_m for c in geometry.vehicles), default=0.0) * 100) / 100
+
+
 @dataclass(frozen=True, eq=False)
 class KindOccupancy:
     """Occupancy times of one kind's game, bound to a scenario.
@@ -77,11 +84,18 @@ class KindOccupancy:
 
     @staticmethod
     def build(game: SumoGame, phantoms: Phantoms) -> KindOccupancy:
-        """Occupancy times of every cell of the game's other part."""
+        """Occupancy times of every cell of the game's other part.
+
+        Vehicles move with the jumps of ``d`` only where they may no longer stop
+        before their zone (:attr:`~sumoshield.sim.geometry.VehicleConflict.
+        near_jump_m`): farther out a vehicle that is farther than mapped occupies
+        a subset of what the mapped one may (``docs/soundness.md``).
+        """
         p = game.params
         if p.vehicle is not None:
-            moves = p.vehicle.moves(-p.vehicle.decel_mps2, p.vehicle.accel_mps2, p.timing)
-            occupying = p.vehicle.occupying(p.timing)
+            axis = dataclasses.replace(p.vehicle, jump_m=near_jump(game.geometry))
+            moves = axis.moves(-axis.decel_mps2, axis.accel_mps2, p.timing)
+            occupying = axis.occupying(p.timing)
         else:
             assert p.pedestrian is not None
             moves, occupying = p.pedestrian.moves(p.timing), p.pedestrian.occupying(p.timing)
@@ -195,6 +209,8 @@ class KindOccupancy:
         if self.kind is RoadUserKind.VEHICLE:
             axis = game.params.vehicle
             assert axis is not None
+            if user.dist_to_zone_m == math.inf:  # its lanes never meet the ego from here
+                return []
             cell = axis.cell_of(user.dist_to_zone_m, user.speed_mps)
             return [(user.stream_id, shift(self.times[cell], age))]
         axis_p = game.params.pedestrian

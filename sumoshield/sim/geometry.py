@@ -55,6 +55,9 @@ SAMPLE_M: Final[float] = 0.05
 DEFAULT_MARGIN_M: Final[float] = 0.5
 """Extra clearance added to every zone on each side."""
 
+STOP_MARGIN_M: Final[float] = 5.0
+"""Added to a stream's stopping distance (and a period's travel) for ``stoppable_m``."""
+
 FloatArray = npt.NDArray[np.float64]
 
 
@@ -152,9 +155,15 @@ class VehicleConflict:
         ego_zone: Interval on the ego's path coordinate (hull over chains).
         other_zone: The zone on ``path``.
         lane_rem: Per edge (any of its lanes) and internal lane of any chain:
-            distance from its start to the zone entry.
+            distance from its start to the zone entry (``inf``: from there the
+            stream never meets the ego).
         zone_length_m: Length of the zone in ``d`` (covers every chain).
-        jump_m: Largest change of ``d`` when a vehicle switches chains.
+        jump_m: Largest change of ``d`` when a vehicle switches chains (``d`` only
+            jumps up: ``lane_rem`` is the least over every way on).
+        near_jump_m: The largest such jump where the vehicle may not be able to
+            stop before the zone any more (the composed shield's: farther out, a
+            vehicle farther than mapped can do no more than the mapped one, whose
+            occupancy is upward closed from its first period).
     """
 
     stream_id: str
@@ -164,6 +173,7 @@ class VehicleConflict:
     lane_rem: tuple[tuple[str, float], ...] = ()
     zone_length_m: float = 0.0
     jump_m: float = 0.0
+    near_jump_m: float = 0.0
 
     def dist_to_zone(self, lane_id: str, lane_pos_m: float) -> float | None:
         """``d`` of a vehicle's front on a lane, or None if the lane is on no chain."""
@@ -309,7 +319,7 @@ def route_path(net: Any, edges: tuple[str, ...], vclass: str = "passenger") -> L
     Raises:
         ConfigError: As :func:`route_chains`.
     """
-    return route_chains(net, edges, vclass)[0]
+    return route_chains(net, edges, vclass, lane_changes=False)[0]
 
 
 MAX_CHAINS: Final[int] = 256
@@ -317,9 +327,15 @@ MAX_CHAINS: Final[int] = 256
 
 
 def route_chains(
-    net: Any, edges: tuple[str, ...], vclass: str = "passenger"
+    net: Any, edges: tuple[str, ...], vclass: str = "passenger", lane_changes: bool = True
 ) -> tuple[LanePath, ...]:
     """Every chain of lanes a vehicle of ``vclass`` may drive along ``edges``.
+
+    With ``lane_changes`` (SUMO's drivers), a vehicle may be on any lane of a
+    route edge that allows it, also one that no connection from the previous edge
+    leads to: it got there by changing lanes. Without (the ego, whose lane changes
+    are off), only connections are followed, and the first chain is the lanes it
+    keeps to.
 
     Raises:
         ConfigError: If an edge is unknown or has no lane for ``vclass``, two
@@ -335,30 +351,61 @@ def route_chains(
     chains: list[list[Any]] = [[lane] for lane in starts]
     for nxt in edge_objs[1:]:
         grown: list[list[Any]] = []
+        seen: set[tuple[str, ...]] = set()
         for chain in chains:
             current = chain[-1]
-            for conn in current.getEdge().getConnections(nxt):
-                if conn.getFromLane() is not current or not conn.getToLane().allows(vclass):
-                    continue
-                lanes = list(chain)
-                via_id = conn.getViaLaneID()
-                while via_id:
-                    via = net.getLane(via_id)
-                    lanes.append(via)
-                    outs = via.getOutgoing()
-                    via_id = outs[0].getViaLaneID() if outs else ""
-                lanes.append(conn.getToLane())
-                grown.append(lanes)
+            ways = _connections(net, current, nxt, vclass)
+            if not ways and lane_changes:
+                # It changes lanes on this edge to one that leads on (the coordinates
+                # stay the chain's: as if it changed at the edge's start).
+                for other in current.getEdge().getLanes():
+                    if other.allows(vclass) and (ways := _connections(net, other, nxt, vclass)):
+                        chain = [*chain[:-1], other]
+                        break
+            for way in ways:
+                lanes = [*chain, *way]
+                ids = tuple(la.getID() for la in lanes)
+                if ids not in seen:
+                    seen.add(ids)
+                    grown.append(lanes)
         if not grown:
+            how = "" if lane_changes else " without a lane change (the ego keeps its lane)"
             raise ConfigError(
-                f"Route {list(edges)}: no connection for {vclass!r} to edge {nxt.getID()}."
+                f"Route {list(edges)}: no lane of edge {chains[0][-1].getEdge().getID()} "
+                f"leads to edge {nxt.getID()} for {vclass!r}{how}."
             )
+        # Lane changes: a vehicle may be on any lane of the edge that allows it, also
+        # one no connection leads to; such a lane continues a chain that reached the
+        # edge (its coordinates: the chain's, as if it changed lanes at the edge's start).
+        reached = {chain[-1].getID() for chain in grown}
+        for lane in nxt.getLanes() if lane_changes else ():
+            if lane.allows(vclass) and lane.getID() not in reached:
+                grown.append([*grown[0][:-1], lane])
         if len(grown) > MAX_CHAINS:
             raise ConfigError(
                 f"Route {list(edges)} has more than {MAX_CHAINS} lane chains; use a shorter route."
             )
         chains = grown
     return tuple(_lane_path(lanes) for lanes in chains)
+
+
+def _connections(net: Any, lane: Any, nxt: Any, vclass: str) -> list[list[Any]]:
+    """Per connection from ``lane`` to edge ``nxt`` for ``vclass``: its internal lanes
+    and the lane it leads to."""
+    out = []
+    for conn in lane.getEdge().getConnections(nxt):
+        if conn.getFromLane() is not lane or not conn.getToLane().allows(vclass):
+            continue
+        lanes = []
+        via_id = conn.getViaLaneID()
+        while via_id:
+            via = net.getLane(via_id)
+            lanes.append(via)
+            outs = via.getOutgoing()
+            via_id = outs[0].getViaLaneID() if outs else ""
+        lanes.append(conn.getToLane())
+        out.append(lanes)
+    return out
 
 
 def _lane_path(lanes: list[Any]) -> LanePath:
@@ -526,8 +573,14 @@ def stream_conflict(
     chains: tuple[LanePath, ...],
     other_width_m: float,
     margin_m: float = DEFAULT_MARGIN_M,
+    stoppable_m: float = math.inf,
 ) -> VehicleConflict | None:
     """The conflict of a stream over every lane chain of its route, or None.
+
+    ``stoppable_m``: from this distance to the zone on, the stream's vehicles can
+    surely stop before it (their stopping distance from the top speed, plus a
+    period's travel); a jump of ``d`` farther out is not in :attr:`VehicleConflict.
+    near_jump_m`.
 
     A stream that drives in the ego's lane somewhere meets it there as a leader or
     a follower, not in a zone (:func:`vehicle_conflict`); a stream that only does
@@ -541,21 +594,30 @@ def stream_conflict(
     if not per_chain:
         return None
     # Chains a vehicle on a lane may still follow: on an edge, every chain through
-    # any lane of that edge (lane changes); on an internal lane, those through it.
+    # any lane of that edge (lane changes); on an internal lane, those through it;
+    # and from there every chain it may switch to later (:func:`_nearest_ahead`).
     rem: dict[str, float] = {}
     top: dict[str, float] = {}
-    spread = 0.0
     for c in per_chain:
         for lid, off in zip(c.path.lane_ids, c.path.offsets_m, strict=True):
             key = lid if lid.startswith(":") else _edge_of(lid)
             r, t = c.other_zone.entry_m - off, c.other_zone.exit_m - off
             rem[key] = min(rem.get(key, r), r)
             top[key] = max(top.get(key, t), t)
+    _lanes_that_never_meet(chains, rem)
+    _nearest_ahead(chains, rem, {k for k, t in top.items() if t < 0})
+    # How much farther than mapped a vehicle on a lane may truly be (it follows a
+    # chain with a later zone): where it commits, ``d`` jumps up by that much.
+    spread_at: dict[str, float] = {}
+    key_length: dict[str, float] = {}
     for c in per_chain:
-        for lid, off in zip(c.path.lane_ids, c.path.offsets_m, strict=True):
+        for lid, off, ln in zip(c.path.lane_ids, c.path.offsets_m, c.path.lengths_m, strict=True):
             key = lid if lid.startswith(":") else _edge_of(lid)
-            spread = max(spread, c.other_zone.entry_m - off - rem[key])
-    length = max(top[k] - rem[k] for k in rem)
+            key_length[key] = max(key_length.get(key, ln), ln)
+            if c.other_zone.exit_m - off < 0:
+                continue  # past this chain's zone: a vehicle here has passed it
+            spread_at[key] = max(spread_at.get(key, 0.0), c.other_zone.entry_m - off - rem[key])
+    length = max(top[k] - rem[k] for k in top)
     # Lanes of an edge may differ in length (curved edges): a lane change keeps the
     # position, so add the difference to the jump.
     lengths: dict[str, list[float]] = {}
@@ -564,6 +626,12 @@ def stream_conflict(
             if not lid.startswith(":"):
                 lengths.setdefault(_edge_of(lid), []).append(ln)
     lane_slack = max((max(v) - min(v) for v in lengths.values()), default=0.0)
+    # Near the zone (where it may no longer be able to stop before it) a jump counts
+    # for the composed shield too; farther out it only makes the vehicle later.
+    near = max(
+        (s for k, s in spread_at.items() if s > 0 and rem[k] - key_length[k] < stoppable_m),
+        default=0.0,
+    )
     first = per_chain[0]
     hull = first.ego_zone
     for c in per_chain[1:]:
@@ -575,8 +643,57 @@ def stream_conflict(
         first.other_zone,
         lane_rem=tuple(sorted(rem.items())),
         zone_length_m=length,
-        jump_m=spread + lane_slack,
+        jump_m=max(spread_at.values(), default=0.0) + lane_slack,
+        near_jump_m=near + lane_slack,
     )
+
+
+def _nearest_ahead(chains: tuple[LanePath, ...], rem: dict[str, float], passed: set[str]) -> None:
+    """Make ``rem`` the least distance to a zone over every way on from each lane.
+
+    A vehicle on one chain may switch to another further on (a lane change on a
+    later edge), so a lane's distance is at most the next lane's plus its length,
+    over every chain (to a fixed point). Then ``d`` never drops when a vehicle
+    goes from one lane to the next: it can only jump up, where it commits to a
+    chain whose zone is farther than the nearest one. Lanes past the zone on
+    every chain (``passed``) lead to no zone: nothing is carried back from them.
+    """
+    changed = True
+    while changed:
+        changed = False
+        for chain in chains:
+            ids, lengths = chain.lane_ids, chain.lengths_m
+            keys = [lid if lid.startswith(":") else _edge_of(lid) for lid in ids]
+            for i in range(len(ids) - 2, -1, -1):
+                if keys[i + 1] in passed:
+                    continue
+                cand = rem[keys[i + 1]] + lengths[i]
+                if cand < rem[keys[i]] - 1e-9:
+                    rem[keys[i]] = cand
+                    changed = True
+
+
+def _lanes_that_never_meet(chains: tuple[LanePath, ...], rem: dict[str, float]) -> None:
+    """Give ``rem`` every lane of the stream's chains that no conflicting chain uses.
+
+    An edge no conflicting chain goes through: its vehicles never meet the ego
+    (every chain is a whole route, so one that meets the ego later went through
+    every edge before; ``inf``). An internal lane of a chain that does not meet
+    the ego (SUMO took a connection after a lane change): what is left of the
+    junction plus the next edge's distance (no lane changes inside a junction).
+    """
+    for chain in chains:
+        ids, lengths = chain.lane_ids, chain.lengths_m
+        for i, lid in enumerate(ids):
+            key = lid if lid.startswith(":") else _edge_of(lid)
+            if key in rem:
+                continue
+            if not lid.startswith(":"):
+                rem[key] = math.inf
+                continue
+            j = next((j for j in range(i, len(ids)) if not ids[j].startswith(":")), None)
+            after = rem.get(_edge_of(ids[j]), math.inf) if j is not None else math.inf
+            rem[key] = sum(lengths[i:j]) + after
 
 
 def crossing_conflicts(
@@ -658,8 +775,14 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
             for ch in chains:
                 for lane, at in diverging_lanes(ego_path, ch):
                     diverging[lane] = min(at, diverging.get(lane, at))
+        top = flow.top_speed_mps
+        stoppable = (
+            top**2 / (2 * max(flow.decel_mps2, flow.emergency_decel_mps2))
+            + top * scenario.decision_period_s
+            + STOP_MARGIN_M
+        )
         conflict = stream_conflict(
-            flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m
+            flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m, stoppable
         )
         if conflict is not None:
             vehicles.append(conflict)

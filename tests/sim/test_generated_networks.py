@@ -79,4 +79,3 @@ def test_traffic_on_the_egos_own_edges_is_followed(nets: Path) -> None:
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     assert (result["collisions"], result["empty_allowed_steps"]) == (0, 0)
-
