@@ -525,12 +525,12 @@ def read_demand(
     for path in files:
         _read_file(Path(path), parsed)
     net = _net(Path(network), Path(network).stat().st_mtime_ns)
-    ids = [u.id for u in parsed.users]
-    for i, uid in enumerate(ids):
-        if uid in ids[:i] or uid == "ego":
-            u = parsed.users[i]
-            _fail(u.file, f"'id' of {u.tag} {uid!r}", "unique over the demand files and not 'ego'",
-                  uid)  # fmt: skip
+    seen: set[str] = set()
+    for u in parsed.users:
+        if u.id in seen or u.id == "ego":
+            _fail(u.file, f"'id' of {u.tag} {u.id!r}", "unique over the demand files and not 'ego'",
+                  u.id)  # fmt: skip
+        seen.add(u.id)
     picked = None
     users = parsed.users
     if ego_id is not None:
