@@ -223,6 +223,11 @@ def test_ego_picked_from_the_demand(net: Path) -> None:
          '<route edges="A1B1 B1C1"/></vehicle></routes>', "", EGO,
          "The vType 'ego_type' of the vehicle 'v' of traffic.rou.xml is a name the harness uses "
          "(ego_type, <flow id>_type); rename it (scenario my.toml)."),
+        ('<routes><vehicle id="v" depart="0"><route edges="A1B1 B1C1"/></vehicle>'
+         '<vehicle id="w" depart="1"><route edges="A1B1 B1C1"/></vehicle>'
+         '<vehicle id="v" depart="2"><route edges="A1B1 B1C1"/></vehicle></routes>', "", EGO,
+         "The 'id' of vehicle 'v' in demand file traffic.rou.xml must be unique over the demand "
+         "files and not 'ego'. Got 'v' instead."),
         (ROUTES, 'own_edge_traffic = "follow"', EGO,
          "The 'own_edge_traffic' parameter of scenario my.toml must be one of 'keep', 'refuse', "
          "'drop'. Got 'follow' instead."),
