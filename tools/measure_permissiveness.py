@@ -110,6 +110,11 @@ def main() -> None:
         action="store_true",
         help="stress-mode pedestrians stop on crossings even under keep-walking",
     )
+    parser.add_argument(
+        "--total",
+        default=None,
+        help="also one row per ego and delay over all the scenarios given, under this name",
+    )
     args = parser.parse_args()
     jobs = []
     pos = args.depart_pos
@@ -166,11 +171,15 @@ def main() -> None:
         f"{'arrive':>6s} {'time_s':>6s} {'collide':>7s} {'empty':>5s} {'hit_ahd':>7s} "
         f"{'hit_bhd':>7s}"
     )
+    if args.total:
+        for key, rs in list(rows.items()):
+            rows.setdefault((args.total, *key[1:]), []).extend(rs)
     for key in sorted(rows, key=lambda k: (k[0], k[1] or 0, k[2], -1 if k[3] is None else k[3])):
         rs = rows[key]
         times = [r["time"] for r in rs if r["time"] is not None]
         mean = f"{sum(times) / len(times):6.1f}" if times else "     -"
         name, density, mode, delay = key
+        name = Path(name).stem if name.endswith(".toml") else name
         per_h = "own" if density is None else f"{density:.0f}"
         print(
             f"{name:12s} {per_h:>7s} {mode:8s} {'-' if delay is None else delay:>5} "

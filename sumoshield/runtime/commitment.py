@@ -32,8 +32,10 @@ can still empty it; such a step is counted, and the ego's fail-safe brakes.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,6 +46,7 @@ from sumoshield.games.occupancy import FULL, HORIZON, shift
 from sumoshield.runtime.delay import DelayedView
 from sumoshield.runtime.traffic import Verdict
 from sumoshield.sim.scenario import RoadUserKind
+from sumoshield.sim.signals import SignalPlan, held_until
 from sumoshield.sim.snapshot import RoadUser
 
 EPS_M = 1e-6
@@ -127,6 +130,16 @@ class CommitmentShield:
         self._first_on: dict[tuple[str, str], tuple[int, float]] = {}
         self._last_times: dict[tuple[str, str], tuple[int, int]] = {}
         self._broke: dict[str, set[str]] = {}
+        # Traffic lights (fixed-time programs: their future is known) and the time.
+        self.signals: Mapping[str, SignalPlan] = {}
+        self.now_s = 0.0
+        self.conflicts = {c.stream_id: c for c in geometry.vehicles}
+        self.stops = geometry.ego_stops
+        self.stop_decel_mps2 = {
+            f.id: max(f.decel_mps2, f.emergency_decel_mps2) for f in vehicles
+        }
+        cars = self.kinds.get(RoadUserKind.VEHICLE)
+        self._phantoms_can_stop = cars is not None and self._phantoms_stop(cars)
 
     # -- the environment: zones' occupancy and leaders -------------------------
     def environment(
@@ -175,7 +188,65 @@ class CommitmentShield:
                     occupied[key] |= times
         if self.keep_walking_mps > 0:
             self._forget({o.user.id for o in view.observations})
+        if self.signals:
+            self._hold_at_red(occupied, view, age)
         return occupied, leaders, stale
+
+    # -- traffic lights -----------------------------------------------------------
+    def _phantoms_stop(self, kind: KindOccupancy) -> bool:
+        """Whether every phantom vehicle cell can stop before any stream's stop line."""
+        axis = kind.game.params.vehicle
+        assert axis is not None
+        d_lo, _, _, v_hi = axis.bounds()
+        stop_d = max((c.stop_d_m for c in self.conflicts.values()), default=0.0)
+        decel = min(self.stop_decel_mps2.values(), default=0.0)
+        if decel <= 0:
+            return False
+        cells = (*kind.phantoms.edge, *kind.phantoms.inserted)
+        return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in cells)
+
+    def _hold_at_red(self, occupied: dict[str, int], view: DelayedView, age: int) -> None:
+        """Clear the periods in which a stream held at red cannot be in its zone.
+
+        Assumption (``docs/soundness.md``): SUMO's drivers do not cross a red stop
+        line they can stop before. A stream is held until its links' red ends if
+        they have all been red since the view's observations were made; in that
+        time none of its vehicles that was then before its stop line and able to
+        stop there (``d - stop_d`` at least its stopping distance) reaches the
+        zone, nor does a phantom (one that can stop, appearing meanwhile).
+        """
+        seen_s = self.now_s - age * self.period_s
+        held: dict[str, int] = {}
+        for sid, c in self.conflicts.items():
+            until = held_until(self.signals, c.signal_links, seen_s, self.now_s)
+            if until <= self.now_s:
+                continue
+            ahead = min(until - self.now_s, HORIZON * self.period_s)  # inf: red for good
+            periods = math.floor(ahead / self.period_s + 1e-9)
+            if periods >= 1:
+                held[sid] = (1 << min(periods, HORIZON - 1)) - 1
+        kind = self.kinds.get(RoadUserKind.VEHICLE)
+        if not held or kind is None:
+            return
+        mine: dict[str, int] = {}
+        for obs in view.observations:
+            u = obs.user
+            if u.kind is not RoadUserKind.VEHICLE or u.stream_id not in held:
+                continue
+            c = self.conflicts[u.stream_id]
+            decel = self.stop_decel_mps2.get(u.stream_id, 0.0)
+            can_stop = decel > 0 and u.dist_to_zone_m - c.stop_d_m >= u.speed_mps**2 / (
+                2 * decel
+            )
+            times = dict(kind.user_times(u, age)).get(u.stream_id, 0)
+            mine[u.stream_id] = mine.get(u.stream_id, 0) | (
+                times & ~held[u.stream_id] if can_stop else times
+            )
+        phantom = kind.phantom(age)
+        for sid, mask in held.items():
+            if sid not in occupied or not self._phantoms_can_stop:
+                continue
+            occupied[sid] = (phantom & ~mask) | mine.get(sid, 0)
 
     # -- keep-walking: the monitor and the invariant ---------------------------
     def _check_keep_walking(self, kind: KindOccupancy, user: RoadUser, age: int) -> frozenset[str]:
@@ -318,6 +389,22 @@ class CommitmentShield:
             ok &= (plans.fronts <= worst[None, :] - LEADER_GAP_M).all(axis=1)
         return ok
 
+    def obeys_signals(self, plans: Plans, front_m: float) -> np.ndarray:
+        """Per plan: the ego crosses each of its stop lines ahead only in a state that
+        lets it (green, yellow; :data:`~sumoshield.sim.signals.EGO_MAY_CROSS`)."""
+        ok = np.ones(len(plans.first), dtype=bool)
+        for tls, link, at in self.stops:
+            plan = self.signals.get(tls)
+            if plan is None or at <= front_m + EPS_M:
+                continue
+            crossed = plans.fronts > at + EPS_M
+            ever = crossed.any(axis=1)
+            first = np.argmax(crossed, axis=1)
+            for i in np.flatnonzero(ever):
+                if not plan.crossing_allowed(link, self.now_s + float(first[i]) * self.dt):
+                    ok[i] = False
+        return ok
+
     def inside(self, ego: RoadUser) -> bool:
         """For the fail-safe: the ego is in one of its conflict zones (per conflict,
         not their hull) and no leader was seen within its stopping distance; then
@@ -345,6 +432,8 @@ class CommitmentShield:
             # behind it with SUMO's own gap): brake until the first view arrives.
             plans = Plans(plans.first[:1], plans.fronts[:1], plans.settled[:1])
         safe = self.behind_leaders(plans, leaders)
+        if self.signals and self.stops:
+            safe &= self.obeys_signals(plans, front)
         for zone in self.zones:
             if zone.exit_m <= front or not occupied[zone.key]:
                 continue

@@ -327,6 +327,8 @@ def drive(
     depart_t: float | None = None
     arrive_t: float | None = None
     sink.start(config, meta, shield)
+    if isinstance(traffic, CommitmentShield):
+        traffic.signals = sim.signal_plans()
     n_steps = sc.steps_per_decision
     while sim.time_s < sc.duration_s and not sim.ego_arrived:
         if not sim.ego_departed:
@@ -346,6 +348,8 @@ def drive(
         verdict = None
         applied = proposed
         if traffic is not None:
+            if isinstance(traffic, CommitmentShield):
+                traffic.now_s = snap.time_s
             verdict = traffic.decide(snap.ego, view, proposed)
             applied = verdict.action
             decide_ns.append(verdict.decide_ns)

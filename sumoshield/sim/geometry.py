@@ -36,6 +36,7 @@ only overlap where the centre lines come closer than the sum of these radii plus
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
@@ -164,6 +165,11 @@ class VehicleConflict:
             stop before the zone any more (the composed shield's: farther out, a
             vehicle farther than mapped can do no more than the mapped one, whose
             occupancy is upward closed from its first period).
+        signal_links: The traffic-light links (light id, link index) by which the
+            stream's chains enter the junction of its zone; empty unless every
+            chain enters it through one, with its stop line before the zone.
+        stop_d_m: The largest ``d`` of those stop lines over the chains: a vehicle
+            with ``d`` above it is before its stop line, ``d - stop_d_m`` at least.
     """
 
     stream_id: str
@@ -174,6 +180,8 @@ class VehicleConflict:
     zone_length_m: float = 0.0
     jump_m: float = 0.0
     near_jump_m: float = 0.0
+    signal_links: tuple[tuple[str, int], ...] = ()
+    stop_d_m: float = 0.0
 
     def dist_to_zone(self, lane_id: str, lane_pos_m: float) -> float | None:
         """``d`` of a vehicle's front on a lane, or None if the lane is on no chain."""
@@ -248,6 +256,8 @@ class ConflictGeometry:
             path: on them it is still a leader (:func:`diverging_lanes`).
         walk_reach: Per pedestrian flow and crossing, how near its walk comes to
             the crossing's region (:meth:`reach`).
+        ego_stops: The ego's stop lines at traffic lights: light id, link index,
+            and the ego path coordinate of the stop line (its front's, there).
     """
 
     ego_path: LanePath
@@ -259,6 +269,7 @@ class ConflictGeometry:
     in_lane: tuple[str, ...] = ()
     diverging: tuple[tuple[str, float], ...] = ()
     walk_reach: tuple[tuple[str, str, float], ...] = ()
+    ego_stops: tuple[tuple[str, int, float], ...] = ()
 
     def reach(self, flow_id: str, crossing_lane_id: str) -> float:
         """How near a pedestrian flow's walk comes to a crossing's conflict region.
@@ -673,6 +684,59 @@ def _nearest_ahead(chains: tuple[LanePath, ...], rem: dict[str, float], passed: 
                     changed = True
 
 
+def _controlled(net: Any, chain: LanePath) -> list[tuple[int, tuple[str, int]]]:
+    """Per traffic-light connection a chain takes: the index of its lane before the
+    stop line, and the light's id and link index."""
+    out = []
+    ids = chain.lane_ids
+    for i in range(len(ids) - 1):
+        if ids[i].startswith(":"):
+            continue
+        lane = net.getLane(ids[i])
+        nxt = ids[i + 1]
+        for conn in lane.getOutgoing():
+            via = conn.getViaLaneID()
+            if (via == nxt if via else conn.getToLane().getID() == nxt) and conn.getTLSID():
+                out.append((i, (str(conn.getTLSID()), int(conn.getTLLinkIndex()))))
+                break
+    return out
+
+
+def _with_signal(
+    net: Any,
+    conflict: VehicleConflict,
+    chains: tuple[LanePath, ...],
+    ego_path: LanePath,
+    ego_width_m: float,
+    other_width_m: float,
+    margin_m: float,
+) -> VehicleConflict:
+    """The conflict with the traffic-light links its chains enter its zone's junction by.
+
+    Per chain that meets the ego: the last light-controlled connection whose stop
+    line is at or before the zone's entry, and none after it before the entry.
+    Every such chain must have one (else the stream is not held by a signal).
+    """
+    links: set[tuple[str, int]] = set()
+    stop_d = 0.0
+    for chain in chains:
+        c = vehicle_conflict(conflict.stream_id, ego_path, ego_width_m, chain, other_width_m,
+                             margin_m)  # fmt: skip
+        if c is None:
+            continue
+        before = [
+            (chain.offsets_m[i] + chain.lengths_m[i], link)
+            for i, link in _controlled(net, chain)
+            if chain.offsets_m[i] + chain.lengths_m[i] <= c.other_zone.entry_m + 1e-9
+        ]
+        if not before:
+            return conflict
+        at, link = max(before)
+        links.add(link)
+        stop_d = max(stop_d, c.other_zone.entry_m - at)
+    return dataclasses.replace(conflict, signal_links=tuple(sorted(links)), stop_d_m=stop_d)
+
+
 def _lanes_that_never_meet(chains: tuple[LanePath, ...], rem: dict[str, float]) -> None:
     """Give ``rem`` every lane of the stream's chains that no conflicting chain uses.
 
@@ -785,7 +849,8 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
             flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m, stoppable
         )
         if conflict is not None:
-            vehicles.append(conflict)
+            vehicles.append(_with_signal(net, conflict, chains, ego_path, scenario.ego.width_m,
+                                         flow.width_m, margin_m))  # fmt: skip
     crossings: tuple[CrossingConflict, ...] = ()
     if persons:
         size = max(max(f.length_m, f.width_m) for f in persons)
@@ -804,6 +869,11 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
     directions = _walking_directions(net, persons, crossings[0]) if crossings else ()
     clearance = _walk_clearance(net, persons, crossings) if crossings else ()
     reach = _walk_reach(net, persons, crossings) if crossings else ()
+    stops = tuple(
+        (tls, link, at)
+        for lane_index, (tls, link) in _controlled(net, ego_path)
+        for at in (ego_path.offsets_m[lane_index] + ego_path.lengths_m[lane_index],)
+    )
     return ConflictGeometry(
         ego_path,
         hull,
@@ -814,6 +884,7 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
         tuple(in_lane),
         tuple(sorted(diverging.items())),
         reach,
+        stops,
     )
 
 

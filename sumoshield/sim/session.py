@@ -16,7 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -42,6 +42,7 @@ from sumoshield.sim.modes import EGO_SPEED_MODE, STRESS_SPEED_MODE, OthersMode, 
 from sumoshield.sim.replay import keep_sumo_files
 from sumoshield.sim.routes import EGO_ID, write_routes
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
+from sumoshield.sim.signals import SignalPlan, read_plans
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
 from sumoshield.sim.stress import StressDriver
 from sumoshield.sim.sumo_args import output_paths
@@ -83,6 +84,10 @@ class Simulator(Protocol):
 
     def show_verdict(self, verdict: EgoVerdict) -> None:
         """Show this decision step's verdict (sumo-gui: the ego's colour; else nothing)."""
+        ...
+
+    def signal_plans(self) -> Mapping[str, SignalPlan]:
+        """The network's fixed-time traffic-light programs (:mod:`~sumoshield.sim.signals`)."""
         ...
 
 
@@ -169,6 +174,7 @@ class SumoSession:
         self._last: tuple[CollisionRecord, ...] = ()
         self._stress: Any = None
         self._ego_path_m = 0.0
+        self._signals: dict[str, SignalPlan] | None = None
 
     # -- lifecycle ---------------------------------------------------------
     def __enter__(self) -> SumoSession:
@@ -300,6 +306,12 @@ class SumoSession:
     def collisions(self) -> tuple[CollisionRecord, ...]:
         """The collisions of the last step."""
         return self._last
+
+    def signal_plans(self) -> Mapping[str, SignalPlan]:
+        """The fixed-time programs, read once (they run unchanged: nothing switches them)."""
+        if self._signals is None:
+            self._signals = read_plans(self.connection.api)
+        return self._signals
 
     def show_verdict(self, verdict: EgoVerdict) -> None:
         """Colour the ego by the shield's verdict in sumo-gui (nothing headless)."""
@@ -551,6 +563,10 @@ class FakeSession:
     def show_verdict(self, verdict: EgoVerdict) -> None:
         """Record the verdict shown with the time it was given."""
         self.verdicts.append((self._time, verdict))
+
+    def signal_plans(self) -> Mapping[str, SignalPlan]:
+        """No traffic lights."""
+        return {}
 
 
 def scripted_snapshots(snapshots: Sequence[Snapshot]) -> Callable[[float], Snapshot | None]:
