@@ -135,9 +135,7 @@ class CommitmentShield:
         self.now_s = 0.0
         self.conflicts = {c.stream_id: c for c in geometry.vehicles}
         self.stops = geometry.ego_stops
-        self.stop_decel_mps2 = {
-            f.id: max(f.decel_mps2, f.emergency_decel_mps2) for f in vehicles
-        }
+        self.stop_decel_mps2 = {f.id: max(f.decel_mps2, f.emergency_decel_mps2) for f in vehicles}
         cars = self.kinds.get(RoadUserKind.VEHICLE)
         self._phantoms_can_stop = cars is not None and self._phantoms_stop(cars)
 
@@ -205,7 +203,9 @@ class CommitmentShield:
         cells = (*kind.phantoms.edge, *kind.phantoms.inserted)
         return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in cells)
 
-    def _hold_at_red(self, occupied: dict[str, int], view: DelayedView, age: int) -> None:
+    def _hold_at_red(
+        self, occupied: dict[str, int], view: DelayedView, age: int
+    ) -> dict[str, float]:
         """Clear the periods in which a stream held at red cannot be in its zone.
 
         Assumption (``docs/soundness.md``): SUMO's drivers do not cross a red stop
@@ -214,9 +214,12 @@ class CommitmentShield:
         time none of its vehicles that was then before its stop line and able to
         stop there (``d - stop_d`` at least its stopping distance) reaches the
         zone, nor does a phantom (one that can stop, appearing meanwhile).
+
+        Returns:
+            Per vehicle held, the time its red ends (for checks).
         """
         seen_s = self.now_s - age * self.period_s
-        held: dict[str, int] = {}
+        held: dict[str, tuple[float, int]] = {}
         for sid, c in self.conflicts.items():
             until = held_until(self.signals, c.signal_links, seen_s, self.now_s)
             if until <= self.now_s:
@@ -224,29 +227,30 @@ class CommitmentShield:
             ahead = min(until - self.now_s, HORIZON * self.period_s)  # inf: red for good
             periods = math.floor(ahead / self.period_s + 1e-9)
             if periods >= 1:
-                held[sid] = (1 << min(periods, HORIZON - 1)) - 1
+                held[sid] = (until, (1 << min(periods, HORIZON - 1)) - 1)
         kind = self.kinds.get(RoadUserKind.VEHICLE)
         if not held or kind is None:
-            return
+            return {}
         mine: dict[str, int] = {}
+        out: dict[str, float] = {}
         for obs in view.observations:
             u = obs.user
             if u.kind is not RoadUserKind.VEHICLE or u.stream_id not in held:
                 continue
             c = self.conflicts[u.stream_id]
+            until, mask = held[u.stream_id]
             decel = self.stop_decel_mps2.get(u.stream_id, 0.0)
-            can_stop = decel > 0 and u.dist_to_zone_m - c.stop_d_m >= u.speed_mps**2 / (
-                2 * decel
-            )
+            can_stop = decel > 0 and u.dist_to_zone_m - c.stop_d_m >= u.speed_mps**2 / (2 * decel)
             times = dict(kind.user_times(u, age)).get(u.stream_id, 0)
-            mine[u.stream_id] = mine.get(u.stream_id, 0) | (
-                times & ~held[u.stream_id] if can_stop else times
-            )
+            if can_stop:
+                times &= ~mask
+                out[u.id] = until
+            mine[u.stream_id] = mine.get(u.stream_id, 0) | times
         phantom = kind.phantom(age)
-        for sid, mask in held.items():
-            if sid not in occupied or not self._phantoms_can_stop:
-                continue
-            occupied[sid] = (phantom & ~mask) | mine.get(sid, 0)
+        for sid, (_, mask) in held.items():
+            if sid in occupied and self._phantoms_can_stop:
+                occupied[sid] = (phantom & ~mask) | mine.get(sid, 0)
+        return out
 
     # -- keep-walking: the monitor and the invariant ---------------------------
     def _check_keep_walking(self, kind: KindOccupancy, user: RoadUser, age: int) -> frozenset[str]:
@@ -401,7 +405,11 @@ class CommitmentShield:
             ever = crossed.any(axis=1)
             first = np.argmax(crossed, axis=1)
             for i in np.flatnonzero(ever):
-                if not plan.crossing_allowed(link, self.now_s + float(first[i]) * self.dt):
+                # It crosses in the step that ends then: the state before and after it.
+                t = self.now_s + float(first[i]) * self.dt
+                if not (
+                    plan.crossing_allowed(link, t) and plan.crossing_allowed(link, t - self.dt)
+                ):
                     ok[i] = False
         return ok
 

@@ -63,8 +63,8 @@ class RunConfig:
         sumo: Which SUMO runs it (libsumo, or ``sumo``/``sumo-gui`` through TraCI),
             SUMO options passed through, a folder for the replay files.
         stress_breaks_assumptions: Stress mode drives road users past the shield's
-            assumptions too (``keep-walking`` pedestrians stop on a crossing): what
-            a broken assumption costs, measured.
+            assumptions too (``keep-walking`` pedestrians stop on a crossing,
+            vehicles run red lights): what a broken assumption costs, measured.
     """
 
     scenario: Scenario
@@ -274,6 +274,7 @@ def run(
         drive_ego=not by_sumo,
         launch=config.sumo,
         stress_walk_min_mps=walk_min,
+        stress_runs_red=config.stress_breaks_assumptions,
     ) as sim:
         return drive(config, shield, sim, sink or NullSink(), start_wall)
 

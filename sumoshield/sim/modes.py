@@ -37,8 +37,13 @@ junction and pedestrians, and no lane speed limit (the harness clamps at the
 ego's ``max_speed_mps``; SUMO's vType ``maxSpeed`` is the same value).
 """
 
-STRESS_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES
-"""Other vehicles in stress mode: SUMO applies the stress driver's speed as is."""
+STRESS_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES | SpeedMode.RED_LIGHT
+"""Other vehicles in stress mode: SUMO applies the stress driver's speed as is,
+except that they stop at a red light they can stop before (what the shield
+assumes of every driver at a traffic light, ``docs/soundness.md``)."""
+
+STRESS_RUNS_RED_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES
+"""Stress mode past the assumptions: red lights too are ignored."""
 
 
 class OthersMode(enum.Enum):

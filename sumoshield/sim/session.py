@@ -145,6 +145,7 @@ class SumoSession:
             ``.sumocfg`` and routes in.
         stress_walk_min_mps: Stress mode: the least speed of a pedestrian on a
             crossing (a ``keep-walking`` shield's; 0: it may stop there).
+        stress_runs_red: Stress mode: vehicles run red lights too.
     """
 
     def __init__(
@@ -155,9 +156,11 @@ class SumoSession:
         drive_ego: bool = True,
         launch: SumoLaunch = DEFAULT_LAUNCH,
         stress_walk_min_mps: float = 0.0,
+        stress_runs_red: bool = False,
     ) -> None:
         self.scenario = scenario
         self.stress_walk_min_mps = stress_walk_min_mps
+        self.stress_runs_red = stress_runs_red
         self.others = others
         self.drive_ego = drive_ego
         self.launch = launch

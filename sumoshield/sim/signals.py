@@ -26,6 +26,9 @@ EGO_MAY_CROSS: Final[frozenset[str]] = frozenset("GgyYsoO")
 """Link states in which the shielded ego may cross its own stop line (green, yellow,
 a stop sign or no signal; the conflicts decide whom it yields to)."""
 
+STEP_S: Final[float] = 1e-3
+"""Just after a phase's end (SUMO's steps are longer: the next phase is reported)."""
+
 LOOKAHEAD_S: Final[float] = 3600.0
 """How far ahead a red phase is followed to its end (a link red for ever: inf)."""
 
@@ -53,12 +56,19 @@ class SignalPlan:
         return sum(self.durations)
 
     def phase_at(self, t: float) -> tuple[int, float]:
-        """The phase at time ``t`` and the time it ends."""
+        """The phase SUMO reports at time ``t`` and the time it ends.
+
+        A phase that SUMO says ends at ``e`` (``getNextSwitch``) is still reported
+        at ``e`` itself and the next one from the following step: phase ``i``
+        covers ``(e - duration_i, e]``.
+        """
         n = len(self.durations)
         start = self.anchor_end_s - self.durations[self.anchor_phase]
         x = (t - start) % self.cycle_s
+        if x < 1e-6:  # at a phase's end: still that phase (the one before the anchor's
+            x += self.cycle_s  # start, a cycle on)
         i = self.anchor_phase
-        while x >= self.durations[i]:
+        while x > self.durations[i] + 1e-6:
             x -= self.durations[i]
             i = (i + 1) % n
         return i, t - x + self.durations[i]
@@ -68,16 +78,18 @@ class SignalPlan:
         return self.states[self.phase_at(t)[0]][link]
 
     def red_until(self, link: int, since_s: float, now_s: float) -> float:
-        """When the link's red ends, if it has been red since ``since_s`` to ``now_s``
-        (``-inf`` if it was not red all that while; ``inf`` if it never ends)."""
-        t = since_s
+        """When the link's red ends (the last time it is reported red), if it has been
+        red since ``since_s`` to ``now_s`` (``-inf`` if it was not red all that
+        while; ``inf`` if it never ends)."""
+        t, end = since_s, -math.inf
         while True:
-            i, end = self.phase_at(t)
+            i, phase_end = self.phase_at(t)
             if self.states[i][link] not in RED:
-                return -math.inf if t <= now_s else t
-            if end - since_s > LOOKAHEAD_S:
+                return -math.inf if t <= now_s else end
+            if phase_end - since_s > LOOKAHEAD_S:
                 return math.inf
-            t = end
+            end = phase_end
+            t = phase_end + STEP_S
 
     def crossing_allowed(self, link: int, t: float) -> bool:
         """Whether the ego may cross its stop line at time ``t``."""
@@ -109,7 +121,9 @@ def read_plans(ls: Any) -> dict[str, SignalPlan]:
 
 
 def held_until(
-    plans: Mapping[str, SignalPlan], links: tuple[tuple[str, int], ...], since_s: float,
+    plans: Mapping[str, SignalPlan],
+    links: tuple[tuple[str, int], ...],
+    since_s: float,
     now_s: float,
 ) -> float:
     """Until when every one of ``links`` stays red, if all were red since ``since_s``

@@ -7,7 +7,7 @@ its :class:`StressBounds` and holds it for the period:
 * vehicles: full acceleration, keep speed, normal braking or emergency braking
   (weighted by :data:`VEHICLE_CHOICE_WEIGHTS`, so that they stay fast);
   each SUMO step ``v <- clamp(v + a * dt, 0, top_speed_mps)`` is applied with
-  ``setSpeed`` and :data:`~sumoshield.sim.session.STRESS_SPEED_MODE` (no SUMO
+  ``setSpeed`` and :data:`~sumoshield.sim.modes.STRESS_SPEED_MODE` (no SUMO
   check alters it, so they also ignore the ego and each other);
 * pedestrians: stop, walk at the nominal speed, or run at the top speed
   (``person.setSpeed``; pedestrians change speed instantly in SUMO's striping
@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from sumoshield.sim.geometry import ConflictGeometry
-from sumoshield.sim.modes import STRESS_SPEED_MODE
+from sumoshield.sim.modes import STRESS_RUNS_RED_SPEED_MODE, STRESS_SPEED_MODE
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 
 
@@ -95,10 +95,15 @@ class StressDriver:
         scenario: The scenario (its seed seeds the choices).
         geometry: The conflict geometry (its crossings).
         walk_min_mps: The least speed of a pedestrian on a crossing (0: it may stop).
+        run_red: Vehicles ignore red lights too (past the shield's assumptions).
     """
 
     def __init__(
-        self, scenario: Scenario, geometry: ConflictGeometry, walk_min_mps: float = 0.0
+        self,
+        scenario: Scenario,
+        geometry: ConflictGeometry,
+        walk_min_mps: float = 0.0,
+        run_red: bool = False,
     ) -> None:
         self._rng = np.random.default_rng([scenario.seed, 0x57E55])
         self._dt = scenario.step_length_s
@@ -109,12 +114,13 @@ class StressDriver:
         self._step = 0
         self.geometry = geometry
         self._walk_min = walk_min_mps
+        self._mode = STRESS_RUNS_RED_SPEED_MODE if run_red else STRESS_SPEED_MODE
         self._crossings = {c.crossing_lane_id for c in geometry.crossings}
 
     def on_depart(self, ls: Any, uid: str, flow: FlowSpec) -> None:
         """Take over a road user that just entered the network."""
         if flow.kind is RoadUserKind.VEHICLE:
-            ls.vehicle.setSpeedMode(uid, int(STRESS_SPEED_MODE))
+            ls.vehicle.setSpeedMode(uid, int(self._mode))
             self._speed[uid] = float(ls.vehicle.getSpeed(uid))
 
     def before_step(self, ls: Any, tracked: dict[str, FlowSpec], time_s: float) -> None:

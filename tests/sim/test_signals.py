@@ -1,0 +1,241 @@
+"""Traffic lights: fixed-time programs predicted, streams held at red, the ego's own red.
+
+The generated grid (netgenerate's guessed traffic lights, static programs) is
+what a user brings; SUMO runs it, and the checks compare with what SUMO does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from sumoshield.abstraction.binding import ShieldCache
+from sumoshield.runtime import commitment
+from sumoshield.runtime.delay import DelayInjector
+from sumoshield.runtime.loop import NullSink, RunConfig, bind, drive
+from sumoshield.sim.scenario import DelayMode, load_scenario
+from sumoshield.sim.session import OthersMode, SumoSession
+from sumoshield.sim.signals import EGO_MAY_CROSS, SignalPlan, held_until, read_plans
+from tests.sim.generated import NETGENERATE
+
+PLAN = SignalPlan("J", (10.0, 3.0, 12.0), ("Gr", "yr", "rG"), anchor_phase=0, anchor_end_s=10.0)
+"""Link 0: green 0-10 s, yellow 10-13 s, red 13-25 s; link 1 red 0-13 s, green 13-25 s."""
+
+
+def test_a_fixed_time_plan_repeats_its_phases() -> None:
+    # SUMO reports a phase up to and including its end, the next one a step later.
+    assert PLAN.state(0, 0.1) == "G" and PLAN.state(0, 10.0) == "G"
+    assert PLAN.state(0, 10.1) == "y" and PLAN.state(0, 13.1) == "r"
+    assert PLAN.state(0, 25.0) == "r" and PLAN.state(0, 25.1) == "G"
+    assert PLAN.state(0, 25.0 + 14.0) == "r"
+    assert PLAN.state(1, -1.0) == "G"  # the past: 24 s into the cycle before
+    assert PLAN.phase_at(50.0 + 11.0) == (1, 63.0)
+
+
+def test_red_until() -> None:
+    assert PLAN.red_until(0, 14.0, 20.0) == 25.0  # red since 14 s: reported until 25 s
+    assert PLAN.red_until(0, 12.0, 20.0) == -math.inf  # yellow at 12 s: not held
+    assert PLAN.red_until(1, 1.0, 5.0) == 13.0
+    always = SignalPlan("K", (5.0, 5.0), ("r", "r"), 0, 5.0)
+    assert always.red_until(0, 0.0, 1.0) == math.inf
+    assert held_until({"J": PLAN}, (("J", 0), ("J", 1)), 14.0, 20.0) == -math.inf
+    assert held_until({"J": PLAN}, (("J", 0),), 14.0, 20.0) == 25.0
+    assert held_until({}, (("J", 0),), 14.0, 20.0) == -math.inf  # not a fixed-time light
+    assert held_until({"J": PLAN}, (), 14.0, 20.0) == -math.inf
+
+
+VEHICLE = """
+[[flows]]
+id = "{id}"
+kind = "vehicle"
+route = {route}
+veh_per_h = 700.0
+length_m = 5.0
+width_m = 1.8
+max_speed_mps = 13.89
+speed_factor_max = 1.2
+speed_dev = 0.1
+accel_mps2 = 2.6
+decel_mps2 = 4.5
+emergency_decel_mps2 = 9.0
+sigma = 0.5
+"""
+
+FLOWS = {"west_east": ["A1B1", "B1C1"], "east_west": ["C1B1", "B1A1"]}
+
+
+@pytest.fixture(scope="module")
+def tls_grid(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("tls")
+    subprocess.run(
+        [str(NETGENERATE), "--grid", "--grid.number", "3", "--grid.length", "150",
+         "--default.lanenumber", "2", "--tls.guess", "true", "--default.speed", "13.89",
+         "-o", str(root / "tls.net.xml")],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    text = (
+        'network = "tls.net.xml"\nduration_s = 150.0\ndelay_steps = 2\nshield = "auto"\n'
+        '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 20.0\ndepart_speed_mps = 10.0\n'
+        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
+        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
+    )
+    for fid, route in FLOWS.items():
+        text += VEHICLE.format(id=fid, route=str(route).replace("'", '"'))
+    (root / "tls.toml").write_text(text)
+    return root / "tls.toml"
+
+
+def test_plans_predict_sumo(tls_grid: Path) -> None:
+    sc = load_scenario(tls_grid)
+    with SumoSession(sc, OthersMode.SUMO) as sim:
+        plans = read_plans(sim.api)
+        assert "B1" in plans
+        checked = 0
+        while sim.time_s < 200.0:
+            sim.step()
+            for tid, plan in plans.items():
+                state = sim.api.trafficlight.getRedYellowGreenState(tid)
+                assert state == plan.states[plan.phase_at(sim.time_s)[0]], (tid, sim.time_s)
+                checked += 1
+    assert checked > 1000
+
+
+def test_the_geometry_knows_the_links(tls_grid: Path) -> None:
+    g = ShieldCache().geometry(load_scenario(tls_grid))
+    assert g.ego_stops and g.ego_stops[0][0] == "B1"
+    for c in g.vehicles:
+        assert c.signal_links and all(t == "B1" for t, _ in c.signal_links)
+        assert c.stop_d_m >= 0.0
+
+
+class Checked:
+    """A SumoSession that checks, every step, that the ego enters a junction only
+    on a state that lets it, and that no vehicle the shield holds at red is in its
+    zone before the red ends."""
+
+    def __init__(self, sim: SumoSession, shield_holder: list[Any]) -> None:
+        self.sim = sim
+        self.holder = shield_holder
+        self.lane = ""
+        self.crossings = 0
+        self.held_checked = 0
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.sim, name)
+
+    def step(self) -> Any:
+        out = self.sim.step()
+        ls = self.sim.api
+        if "ego" in ls.vehicle.getIDList():
+            lane = ls.vehicle.getLaneID("ego")
+            if lane.startswith(":") and not self.lane.startswith(":"):
+                for tid, link, _ in self.sim.geometry.ego_stops:
+                    plan = self.sim.signal_plans()[tid]
+                    state = plan.state(link, self.sim.time_s)
+                    if self.lane and lane.startswith(f":{tid}_"):
+                        assert state in EGO_MAY_CROSS, (self.sim.time_s, state)
+                        self.crossings += 1
+            self.lane = lane
+        for uid, until in list(HELD.items()):
+            if self.sim.time_s >= until or uid not in ls.vehicle.getIDList():
+                del HELD[uid]
+                continue
+            snap_d = self._d(uid)
+            self.held_checked += 1
+            assert snap_d is None or snap_d > 0.0, (uid, self.sim.time_s, until, snap_d)
+        return out
+
+    def _d(self, uid: str) -> float | None:
+        ls = self.sim.api
+        stream = uid.rpartition(".")[0]
+        c = self.sim.geometry.vehicle_conflict(stream)
+        if c is None:
+            return None
+        return c.dist_to_zone(ls.vehicle.getLaneID(uid), ls.vehicle.getLanePosition(uid))
+
+
+HELD: dict[str, float] = {}
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_shielded_ego_obeys_its_light_and_held_streams_stay_out(
+    tls_grid: Path, others: OthersMode, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Held vehicles (the shield cleared their zone's periods) never enter their zone
+    before the red ends; the ego enters its junction only on green or yellow."""
+    original = commitment.CommitmentShield._hold_at_red
+
+    def spy(
+        self: commitment.CommitmentShield, occupied: Any, view: Any, age: int
+    ) -> dict[str, float]:
+        out = original(self, occupied, view, age)
+        for uid, until in out.items():
+            HELD[uid] = min(until, HELD.get(uid, math.inf))
+        return out
+
+    monkeypatch.setattr(commitment.CommitmentShield, "_hold_at_red", spy)
+    crossings = held = 0
+    for seed in (0, 1, 2, 3):
+        sc = load_scenario(tls_grid).with_overrides(seed=seed, delay=4)
+        sc = dataclasses.replace(sc, duration_s=400.0)
+        config = RunConfig(sc, others=others)
+        bound = bind(config, ShieldCache(), quiet=True)
+        assert bound is not None
+        HELD.clear()
+        with SumoSession(sc, others, geometry=bound.geometry) as sim:
+            checked = Checked(sim, [])
+            result = drive(config, bound, checked, NullSink())
+        assert result.collisions == 0
+        crossings += checked.crossings
+        held += checked.held_checked
+    assert crossings >= 1
+    assert held > 100
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_vehicles_held_at_red_stay_out_of_their_zones(
+    tls_grid: Path, others: OthersMode, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The shield's hold, over long runs with a waiting ego and a 2 s delay: every
+    vehicle whose zone periods it cleared stays out of the zone until the red ends."""
+    original = commitment.CommitmentShield._hold_at_red
+
+    def spy(
+        self: commitment.CommitmentShield, occupied: Any, view: Any, age: int
+    ) -> dict[str, float]:
+        out = original(self, occupied, view, age)
+        for uid, until in out.items():
+            HELD[uid] = min(until, HELD.get(uid, math.inf))
+        return out
+
+    monkeypatch.setattr(commitment.CommitmentShield, "_hold_at_red", spy)
+    checked_total = 0
+    for seed in (0, 1):
+        sc = load_scenario(tls_grid).with_overrides(seed=seed, delay=4)
+        sc = dataclasses.replace(sc, duration_s=600.0)
+        bound = bind(RunConfig(sc, others=others), ShieldCache(), quiet=True)
+        assert bound is not None
+        shield = commitment.CommitmentShield(bound)
+        injector = DelayInjector(4, DelayMode.FIXED, 0.0, seed=seed)
+        HELD.clear()
+        step = 0
+        with SumoSession(sc, others, geometry=bound.geometry) as sim:
+            checked = Checked(sim, [])
+            shield.signals = sim.signal_plans()
+            while sim.time_s < sc.duration_s:
+                sim.set_ego_speed_profile(-4.5)  # it waits before its junction
+                snap = sim.observe()
+                if snap is not None:
+                    injector.send(step, snap.others)
+                    shield.now_s = snap.time_s
+                    shield.allowed(snap.ego, injector.view(step))
+                    step += 1
+                for _ in range(sc.steps_per_decision):
+                    checked.step()
+        checked_total += checked.held_checked
+    assert checked_total > 2000
