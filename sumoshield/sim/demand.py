@@ -166,9 +166,10 @@ class Stream:
         depart_pos_lo_m, depart_pos_hi_m: Where on the first edge its road users'
             fronts can be at insertion (the nearest and the farthest from its start).
         begin_s: Earliest departure.
-        depart_speed_max_mps: The fastest insertion speed: SUMO's default
-            ``departSpeed`` is 0, a number is that speed; None: any speed up to
-            the top speed (``max``, ``desired``, ``random``, ...).
+        depart_speed_max_mps: The fastest insertion speed: a number is that
+            speed; None: any speed up to the top speed (``max``, ``desired``,
+            ``random``, ..., and unset: SUMO inserts a vehicle without
+            ``departSpeed`` at its lane's speed, not at 0; measured on 1.28).
     """
 
     id: str
@@ -244,7 +245,7 @@ class _User:
     element: ET.Element
     speed_factor: float | None
     depart_speed: float | None
-    """A numeric ``departSpeed`` (0 when unset), None for a keyword (any speed)."""
+    """A numeric ``departSpeed``; None for a keyword or none (any speed)."""
     walk_speed: float | None
 
 
@@ -419,7 +420,9 @@ def _user(file: str, el: ET.Element, parsed: _Parsed) -> _User:
     vtype = el.get("type", DEFAULT_PEDTYPE if person else DEFAULT_VEHTYPE)
     if vtype not in parsed.types and vtype not in (DEFAULT_VEHTYPE, DEFAULT_PEDTYPE):
         _fail(file, f"'type' of {what}", "a vType defined before it", vtype)
-    speed = el.get("departSpeed", "0")
+    # Unset is not 0: SUMO 1.28 inserts such a vehicle at its lane's speed (measured),
+    # so it counts as any speed, like the keywords.
+    speed = el.get("departSpeed", "max")
     numeric_speed = re.fullmatch(r"[0-9.eE+-]+", speed) is not None
     sf = el.get("speedFactor")
     return _User(

@@ -114,7 +114,8 @@ def test_streams_group_by_route_and_type(net: Path) -> None:
     # v0, v2 and the flow share route and (default) type: one stream.
     assert {s.demand.stream_of(i) for i in ("v0", "v2", "f.0", "f.17")} == {we.id}
     assert we.top_speed_mps == pytest.approx(2 * 13.89)  # SUMO's default speed factor: up to 2
-    assert we.depart_speed_max_mps == 5.0  # SUMO's default departSpeed is 0; v2 departs at 5
+    # v0 and the flow have no departSpeed: SUMO inserts them at the lane's speed, not 0.
+    assert we.depart_speed_max_mps is None
     assert (we.depart_pos_m, we.depart_pos_max_m) == (5.0, 5.0)  # base: front at its length
     slow = by_route[(("C1B1", "B1A1"), RoadUserKind.VEHICLE)]
     assert slow.top_speed_mps == pytest.approx(13.89)  # speedDev 0: exactly the limit
@@ -148,14 +149,20 @@ def test_sumo_stays_within_the_stream_bounds(net: Path, tmp_path: Path) -> None:
     s = load_scenario(scenario_file(net, routes))
     path = write_routes(s, tmp_path / "r.rou.xml")
     top = {f.id: f.top_speed_mps for f in s.flows}
+    depart = {f.id: f.depart_speed_max_mps for f in s.flows}
     demand = s.demand
     assert demand is not None
     ls = import_libsumo()
     ls.start(["sumo", *sumo_options(s, path)])
     fastest: dict[str, float] = {}
+    inserted: dict[str, float] = {}
     try:
         while ls.simulation.getTime() < 600:
             ls.simulationStep()
+            for vid in ls.simulation.getDepartedIDList():
+                sid = demand.stream_of(vid)
+                if sid is not None:
+                    inserted[sid] = max(inserted.get(sid, 0.0), ls.vehicle.getSpeed(vid))
             for vid in ls.vehicle.getIDList():
                 sid = demand.stream_of(vid)
                 if sid is not None:
@@ -163,6 +170,12 @@ def test_sumo_stays_within_the_stream_bounds(net: Path, tmp_path: Path) -> None:
     finally:
         ls.close()
     assert len(fastest) == 4
+    # Insertion speeds within the bound the phantoms use (unset departSpeed: any speed;
+    # SUMO does insert these above 0, so a bound of 0 would fail here).
+    for sid, v in inserted.items():
+        bound = depart[sid]
+        assert bound is None or v <= bound + 1e-9, (sid, v, bound)
+    assert max(inserted.values()) > 0.0
     assert all(v <= top[sid] + 1e-9 for sid, v in fastest.items())
     assert max(fastest.values()) > 1.2 * 13.89  # the bound is needed, not vacuous
 
