@@ -192,7 +192,13 @@ class CommitmentShield:
 
     # -- traffic lights -----------------------------------------------------------
     def _phantoms_stop(self, kind: KindOccupancy) -> bool:
-        """Whether every phantom vehicle cell can stop before any stream's stop line."""
+        """Whether a phantom vehicle appearing while its stream is held can stop there.
+
+        One inserted by SUMO can: SUMO inserts a vehicle facing a red light only at a
+        speed it can stop from before the stop line (assumption 11, measured by
+        ``tools/measure_insertion.py``). One entering the sensing range must be far
+        enough: every such cell is checked against the nearest stop line.
+        """
         axis = kind.game.params.vehicle
         assert axis is not None
         d_lo, _, _, v_hi = axis.bounds()
@@ -200,8 +206,7 @@ class CommitmentShield:
         decel = min(self.stop_decel_mps2.values(), default=0.0)
         if decel <= 0:
             return False
-        cells = (*kind.phantoms.edge, *kind.phantoms.inserted)
-        return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in cells)
+        return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in kind.phantoms.edge)
 
     def _hold_at_red(
         self, occupied: dict[str, int], view: DelayedView, age: int

@@ -124,6 +124,7 @@ class Checked:
         self.lane = ""
         self.crossings = 0
         self.held_checked = 0
+        self.phantoms = 0
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.sim, name)
@@ -141,6 +142,17 @@ class Checked:
                         assert state in EGO_MAY_CROSS, (self.sim.time_s, state)
                         self.crossings += 1
             self.lane = lane
+        # Phantoms: a vehicle SUMO inserts while its stream is held is held too (the
+        # shield cleared its zone's periods for the phantoms).
+        for uid in ls.simulation.getDepartedIDList():
+            c = self.sim.geometry.vehicle_conflict(uid.rpartition(".")[0])
+            if c is None:
+                continue
+            now = self.sim.time_s
+            until = held_until(self.sim.signal_plans(), c.signal_links, now, now)
+            if until > now:
+                HELD[uid] = min(until, HELD.get(uid, math.inf))
+                self.phantoms += 1
         for uid, until in list(HELD.items()):
             if self.sim.time_s >= until or uid not in ls.vehicle.getIDList():
                 del HELD[uid]
@@ -202,7 +214,8 @@ def test_vehicles_held_at_red_stay_out_of_their_zones(
     tls_grid: Path, others: OthersMode, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The shield's hold, over long runs with a waiting ego and a 2 s delay: every
-    vehicle whose zone periods it cleared stays out of the zone until the red ends."""
+    vehicle whose zone periods it cleared stays out of the zone until the red ends,
+    and so does every vehicle SUMO inserts while its stream is held (phantoms)."""
     original = commitment.CommitmentShield._hold_at_red
 
     def spy(
@@ -214,7 +227,7 @@ def test_vehicles_held_at_red_stay_out_of_their_zones(
         return out
 
     monkeypatch.setattr(commitment.CommitmentShield, "_hold_at_red", spy)
-    checked_total = 0
+    checked_total = phantoms = 0
     for seed in (0, 1):
         sc = load_scenario(tls_grid).with_overrides(seed=seed, delay=4)
         sc = dataclasses.replace(sc, duration_s=600.0)
@@ -238,4 +251,6 @@ def test_vehicles_held_at_red_stay_out_of_their_zones(
                 for _ in range(sc.steps_per_decision):
                     checked.step()
         checked_total += checked.held_checked
+        phantoms += checked.phantoms
     assert checked_total > 2000
+    assert phantoms > 20
