@@ -25,8 +25,10 @@ def main() -> None:
     parser.add_argument("--end", type=float, default=3600.0)
     args = parser.parse_args()
     ls = import_libsumo()
-    ls.start(["sumo", "-n", args.network, "-r", args.routes, "--step-length", "0.1",
-              "--no-step-log", "true", "--no-warnings", "true", "--end", str(args.end)])  # fmt: skip
+    ls.start([
+        "sumo", "-n", args.network, "-r", args.routes, "--step-length", "0.1",
+        "--no-step-log", "true", "--no-warnings", "true", "--end", str(args.end),
+    ])  # fmt: skip
     inserted = red = too_fast = 0
     worst = ratio = 0.0
     try:
