@@ -133,9 +133,12 @@ class CommitmentShield:
         # Traffic lights (fixed-time programs: their future is known) and the time.
         self.signals: Mapping[str, SignalPlan] = {}
         self.now_s = 0.0
+        self._held: dict[str, float] = {}  # vehicles held at red, until the red ends
         self.conflicts = {c.stream_id: c for c in geometry.vehicles}
         self.stops = geometry.ego_stops
-        self.stop_decel_mps2 = {f.id: max(f.decel_mps2, f.emergency_decel_mps2) for f in vehicles}
+        # A driver stops at a red light only if its normal decel lets it (SUMO lets
+        # one that would have to brake harder pass: measured, the stress test).
+        self.stop_decel_mps2 = {f.id: f.decel_mps2 for f in vehicles}
         cars = self.kinds.get(RoadUserKind.VEHICLE)
         self._phantoms_can_stop = cars is not None and self._phantoms_stop(cars)
 
@@ -217,8 +220,9 @@ class CommitmentShield:
         line they can stop before. A stream is held until its links' red ends if
         they have all been red since the view's observations were made; in that
         time none of its vehicles that was then before its stop line and able to
-        stop there (``d - stop_d`` at least its stopping distance) reaches the
-        zone, nor does a phantom (one that can stop, appearing meanwhile).
+        stop there with its normal ``decel`` (``d - stop_d`` at least that
+        stopping distance; SUMO lets a driver who would have to brake harder pass)
+        reaches the zone, nor does a phantom (one that can stop, appearing meanwhile).
 
         Returns:
             Per vehicle held, the time its red ends (for checks).
@@ -234,6 +238,7 @@ class CommitmentShield:
             if periods >= 1:
                 held[sid] = (until, (1 << min(periods, HORIZON - 1)) - 1)
         kind = self.kinds.get(RoadUserKind.VEHICLE)
+        self._held = {k: t for k, t in self._held.items() if t > self.now_s}
         if not held or kind is None:
             return {}
         mine: dict[str, int] = {}
@@ -247,9 +252,12 @@ class CommitmentShield:
             decel = self.stop_decel_mps2.get(u.stream_id, 0.0)
             can_stop = decel > 0 and u.dist_to_zone_m - c.stop_d_m >= u.speed_mps**2 / (2 * decel)
             times = dict(kind.user_times(u, age)).get(u.stream_id, 0)
-            if can_stop:
+            # Held once, held until that red ends: a driver who could stop there with
+            # its decel does not pass it (even if it brakes late, as stress drivers do).
+            if can_stop or self._held.get(u.id, -math.inf) >= until:
                 times &= ~mask
                 out[u.id] = until
+                self._held[u.id] = until
             mine[u.stream_id] = mine.get(u.stream_id, 0) | times
         phantom = kind.phantom(age)
         for sid, (_, mask) in held.items():
