@@ -412,8 +412,8 @@ class CommitmentShield:
         ok = np.ones(len(plans.first), dtype=bool)
         for tls, link, at in self.stops:
             plan = self.signals.get(tls)
-            if plan is None or at <= front_m + EPS_M:
-                continue
+            if plan is None or at < front_m - EPS_M:
+                continue  # no light, or already past this stop line
             crossed = plans.fronts > at + EPS_M
             ever = crossed.any(axis=1)
             first = np.argmax(crossed, axis=1)
