@@ -87,7 +87,29 @@ def read_toml(path: Path, what: str) -> dict[str, Any]:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
+        if text.lstrip().startswith("<"):
+            raise ConfigError(_xml_hint(Path(path), text, what)) from None
         raise ConfigError(f"{what} {Path(path).name} is not valid TOML: {exc}.") from None
+
+
+def _xml_hint(path: Path, text: str, what: str) -> str:
+    """One line for an XML file given where a TOML scenario belongs (a ``.sumocfg``)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError:
+        return f"{what} {path.name} is XML, not a TOML scenario (docs/own-network.md)."
+    net = root.find("./input/net-file")
+    routes = root.find("./input/route-files")
+    if root.tag != "configuration" or net is None:
+        return f"{what} {path.name} is XML ({root.tag}), not a TOML scenario (docs/own-network.md)."
+    demand = [r for r in (routes.get("value", "") if routes is not None else "").split(",") if r]
+    return (
+        f"{what} {path.name} is a SUMO configuration, not a scenario: write a .toml with "
+        f'network = "{net.get("value")}", demand = {demand!r}, shield = "auto" and an [ego] '
+        '(id = "<a vehicle of the demand>"), next to it (docs/own-network.md).'
+    ).replace("'", '"')
 
 
 def parse_file(path: Path, what: str, parse: Callable[[Path], _T], allowed: str) -> _T:
