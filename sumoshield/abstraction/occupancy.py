@@ -108,6 +108,11 @@ class KindOccupancy:
         return self.game.params
 
     @cached_property
+    def _reach(self) -> dict[tuple[str, str], float]:
+        """:attr:`~sumoshield.sim.geometry.ConflictGeometry.walk_reach` as a lookup."""
+        return {(f, k): near for f, k, near in self.game.geometry.walk_reach}
+
+    @cached_property
     def everything(self) -> int:
         """Occupancy times of a road user that may be in any cell (nothing known)."""
         out = 0
@@ -203,7 +208,7 @@ class KindOccupancy:
 
         A route-following pedestrian whose walk keeps more than ``2 J`` from a
         crossing's region (it never walks over that crossing:
-        :meth:`~sumoshield.sim.geometry.ConflictGeometry.reach`) never occupies it.
+        :attr:`~sumoshield.sim.geometry.ConflictGeometry.walk_reach`) never occupies it.
         """
         game = self.game
         if self.kind is RoadUserKind.VEHICLE:
@@ -222,7 +227,8 @@ class KindOccupancy:
             if c.crossing_lane_id in skip:
                 continue
             if axis_p.route_following and (
-                game.geometry.reach(user.stream_id, c.crossing_lane_id) > 2 * axis_p.displacement_m
+                self._reach.get((user.stream_id, c.crossing_lane_id), 0.0)
+                > 2 * axis_p.displacement_m
             ):
                 continue  # its walk keeps clear of this crossing (it never uses it)
             if (axis_p.keep_walking_mps > 0 and user.edge_id == c.crossing_edge_id

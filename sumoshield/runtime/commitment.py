@@ -160,6 +160,7 @@ class CommitmentShield:
             return None
         occupied = {z.key: self.kinds[z.kind].phantom(age) for z in self.zones}
         leaders: list[Leader] = []
+        cars: list[tuple[RoadUser, int]] = []  # crossing vehicles and their zone's times
         stale = 0
         for obs in view.observations:
             user = obs.user
@@ -185,12 +186,14 @@ class CommitmentShield:
             for key, times in kind.user_times(user, age, skip, stopped):
                 if keeping and key not in stopped:
                     times = self._narrowed(user.id, key, times)
+                if user.kind is RoadUserKind.VEHICLE:
+                    cars.append((user, times))
                 if key in occupied:
                     occupied[key] |= times
         if self.keep_walking_mps > 0:
             self._forget({o.user.id for o in view.observations})
         if self.signals:
-            self._hold_at_red(occupied, view, age)
+            self._hold_at_red(occupied, cars, age)
         return occupied, leaders, stale
 
     # -- traffic lights -----------------------------------------------------------
@@ -212,7 +215,7 @@ class CommitmentShield:
         return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in kind.phantoms.edge)
 
     def _hold_at_red(
-        self, occupied: dict[str, int], view: DelayedView, age: int
+        self, occupied: dict[str, int], cars: list[tuple[RoadUser, int]], age: int
     ) -> dict[str, float]:
         """Clear the periods in which a stream held at red cannot be in its zone.
 
@@ -239,19 +242,17 @@ class CommitmentShield:
                 held[sid] = (until, (1 << min(periods, HORIZON - 1)) - 1)
         kind = self.kinds.get(RoadUserKind.VEHICLE)
         self._held = {k: t for k, t in self._held.items() if t > self.now_s}
-        if not held or kind is None:
-            return {}
+        if not held or kind is None or not self._phantoms_can_stop:
+            return {}  # (a phantom that cannot stop keeps the zone's times as they are)
         mine: dict[str, int] = {}
         out: dict[str, float] = {}
-        for obs in view.observations:
-            u = obs.user
-            if u.kind is not RoadUserKind.VEHICLE or u.stream_id not in held:
+        for u, times in cars:
+            if u.stream_id not in held:
                 continue
             c = self.conflicts[u.stream_id]
             until, mask = held[u.stream_id]
             decel = self.stop_decel_mps2.get(u.stream_id, 0.0)
             can_stop = decel > 0 and u.dist_to_zone_m - c.stop_d_m >= u.speed_mps**2 / (2 * decel)
-            times = dict(kind.user_times(u, age)).get(u.stream_id, 0)
             # Held once, held until that red ends: a driver who could stop there with
             # its decel does not pass it (even if it brakes late, as stress drivers do).
             if can_stop or self._held.get(u.id, -math.inf) >= until:
@@ -261,7 +262,7 @@ class CommitmentShield:
             mine[u.stream_id] = mine.get(u.stream_id, 0) | times
         phantom = kind.phantom(age)
         for sid, (_, mask) in held.items():
-            if sid in occupied and self._phantoms_can_stop:
+            if sid in occupied:
                 occupied[sid] = (phantom & ~mask) | mine.get(sid, 0)
         return out
 

@@ -36,7 +36,6 @@ only overlap where the centre lines come closer than the sum of these radii plus
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
@@ -255,7 +254,11 @@ class ConflictGeometry:
             the ego path coordinate each would start at had it stayed on the ego's
             path: on them it is still a leader (:func:`diverging_lanes`).
         walk_reach: Per pedestrian flow and crossing, how near its walk comes to
-            the crossing's region (:meth:`reach`).
+            the crossing's region: 0 if the walk may go over the crossing, else
+            the least planar distance from a walker's centre anywhere on the lanes
+            of its walk (its route's sidewalks, and the walking areas and crossings
+            of the junctions between its route's edges) to the region, less half a
+            sample. A pair not listed: 0.
         ego_stops: The ego's stop lines at traffic lights: light id, link index,
             and the ego path coordinate of the stop line (its front's, there).
     """
@@ -270,19 +273,6 @@ class ConflictGeometry:
     diverging: tuple[tuple[str, float], ...] = ()
     walk_reach: tuple[tuple[str, str, float], ...] = ()
     ego_stops: tuple[tuple[str, int, float], ...] = ()
-
-    def reach(self, flow_id: str, crossing_lane_id: str) -> float:
-        """How near a pedestrian flow's walk comes to a crossing's conflict region.
-
-        0 if the walk may go over the crossing; else the least planar distance from
-        a walker's centre anywhere on the lanes of its walk (its route's sidewalks,
-        and the walking areas and crossings of the junctions between its route's
-        edges) to the region, less half a sample. A flow not known: 0.
-        """
-        for fid, key, near in self.walk_reach:
-            if fid == flow_id and key == crossing_lane_id:
-                return near
-        return 0.0
 
     def diverging_at(self, lane_id: str) -> float | None:
         """On a lane by which a vehicle leaves the ego's lanes: the ego path coordinate
@@ -585,13 +575,15 @@ def stream_conflict(
     other_width_m: float,
     margin_m: float = DEFAULT_MARGIN_M,
     stoppable_m: float = math.inf,
+    net: Any = None,
 ) -> VehicleConflict | None:
     """The conflict of a stream over every lane chain of its route, or None.
 
     ``stoppable_m``: from this distance to the zone on, the stream's vehicles can
     surely stop before it (their stopping distance from the top speed, plus a
     period's travel); a jump of ``d`` farther out is not in :attr:`VehicleConflict.
-    near_jump_m`.
+    near_jump_m`. ``net``: the network, for the traffic lights its chains meet
+    (:func:`_signal`); None: no signals.
 
     A stream that drives in the ego's lane somewhere meets it there as a leader or
     a follower, not in a zone (:func:`vehicle_conflict`); a stream that only does
@@ -647,6 +639,7 @@ def stream_conflict(
     hull = first.ego_zone
     for c in per_chain[1:]:
         hull = hull.hull(c.ego_zone)
+    links, stop_d = (_signal(net, per_chain) if net is not None else None) or ((), 0.0)
     return VehicleConflict(
         stream_id,
         first.path,
@@ -656,6 +649,8 @@ def stream_conflict(
         zone_length_m=length,
         jump_m=max(spread_at.values(), default=0.0) + lane_slack,
         near_jump_m=near + lane_slack,
+        signal_links=links,
+        stop_d_m=stop_d,
     )
 
 
@@ -702,39 +697,32 @@ def _controlled(net: Any, chain: LanePath) -> list[tuple[int, tuple[str, int]]]:
     return out
 
 
-def _with_signal(
-    net: Any,
-    conflict: VehicleConflict,
-    chains: tuple[LanePath, ...],
-    ego_path: LanePath,
-    ego_width_m: float,
-    other_width_m: float,
-    margin_m: float,
-) -> VehicleConflict:
-    """The conflict with the traffic-light links its chains enter its zone's junction by.
+def _signal(
+    net: Any, per_chain: list[VehicleConflict]
+) -> tuple[tuple[tuple[str, int], ...], float] | None:
+    """The traffic-light links by which a stream's chains enter its zone's junction,
+    and the largest ``d`` of their stop lines (:attr:`VehicleConflict.signal_links`,
+    :attr:`VehicleConflict.stop_d_m`).
 
-    Per chain that meets the ego: the last light-controlled connection whose stop
-    line is at or before the zone's entry, and none after it before the entry.
-    Every such chain must have one (else the stream is not held by a signal).
+    Per chain that meets the ego (``per_chain``, each on its own chain): the last
+    light-controlled connection whose stop line is at or before the zone's entry.
+    None unless every such chain has one (the stream is not held by a signal).
     """
     links: set[tuple[str, int]] = set()
     stop_d = 0.0
-    for chain in chains:
-        c = vehicle_conflict(conflict.stream_id, ego_path, ego_width_m, chain, other_width_m,
-                             margin_m)  # fmt: skip
-        if c is None:
-            continue
+    for c in per_chain:
+        chain = c.path
         before = [
             (chain.offsets_m[i] + chain.lengths_m[i], link)
             for i, link in _controlled(net, chain)
             if chain.offsets_m[i] + chain.lengths_m[i] <= c.other_zone.entry_m + 1e-9
         ]
         if not before:
-            return conflict
+            return None
         at, link = max(before)
         links.add(link)
         stop_d = max(stop_d, c.other_zone.entry_m - at)
-    return dataclasses.replace(conflict, signal_links=tuple(sorted(links)), stop_d_m=stop_d)
+    return tuple(sorted(links)), stop_d
 
 
 def _lanes_that_never_meet(chains: tuple[LanePath, ...], rem: dict[str, float]) -> None:
@@ -846,11 +834,10 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
             + STOP_MARGIN_M
         )
         conflict = stream_conflict(
-            flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m, stoppable
+            flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m, stoppable, net
         )
         if conflict is not None:
-            vehicles.append(_with_signal(net, conflict, chains, ego_path, scenario.ego.width_m,
-                                         flow.width_m, margin_m))  # fmt: skip
+            vehicles.append(conflict)
     crossings: tuple[CrossingConflict, ...] = ()
     if persons:
         size = max(max(f.length_m, f.width_m) for f in persons)
@@ -958,7 +945,7 @@ def _walk_reach(
     net: Any, persons: list[FlowSpec], crossings: tuple[CrossingConflict, ...]
 ) -> tuple[tuple[str, str, float], ...]:
     """Per pedestrian flow and conflict crossing, how near its walk comes to the
-    crossing's region (0 if it may walk over it): :meth:`ConflictGeometry.reach`."""
+    crossing's region (0 if it may walk over it): :attr:`ConflictGeometry.walk_reach`."""
     out = []
     for flow in persons:
         parts = _walk_parts(net, flow.route)

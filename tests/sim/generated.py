@@ -62,6 +62,19 @@ ignore_foe_prob = 1.0
 """
 
 
+def vehicle_flow(fid: str, route: list[str], per_h: float, ignore_foe_prob: float = 1.0) -> str:
+    """A scenario's ``[[flows]]`` block of the generated networks' car traffic."""
+    block = f'\n[[flows]]\nid = "{fid}"\nroute = {route!r}\n'.replace("'", '"')
+    block += VEHICLE.format(density=per_h)
+    return block.replace("ignore_foe_prob = 1.0\n", f"ignore_foe_prob = {ignore_foe_prob}\n")
+
+
+def netgenerate(net: Path, *options: str) -> Path:
+    """Run netgenerate with ``options``, writing ``net``."""
+    subprocess.run([str(NETGENERATE), *options, "-o", str(net)], check=True, capture_output=True)
+    return net
+
+
 CENTRE_PATCH = {"spider": '<nodes><node id="A1" type="priority"/></nodes>'}
 
 
@@ -72,11 +85,7 @@ def generate(
     folder.mkdir(parents=True, exist_ok=True)
     net = folder / f"{name}.net.xml"
     if not net.is_file():
-        subprocess.run(
-            [str(NETGENERATE), *NETWORKS[name], "-o", str(net)],
-            check=True,
-            capture_output=True,
-        )
+        netgenerate(net, *NETWORKS[name])
         if name in CENTRE_PATCH:
             patch = folder / f"{name}-patch.nod.xml"
             patch.write_text(CENTRE_PATCH[name], encoding="utf-8")
@@ -106,8 +115,7 @@ emergency_decel_mps2 = 9.0
 target_speed_mps = 13.9
 '''.replace("'", '"')
     for fid, route in flows:
-        text += f'\n[[flows]]\nid = "{fid}"\nroute = {route!r}\n'.replace("'", '"')
-        text += VEHICLE.format(density=density)
+        text += vehicle_flow(fid, route, density)
     scenario.write_text(text, encoding="utf-8")
     spec.write_text(
         f'game = "sumo-vehicles"\n\n[parameters]\nscenario = "{scenario.name}"\n'

@@ -173,7 +173,7 @@ def test_keep_walking_is_for_derived_shields_only(tmp_path) -> None:  # type: ig
 
 @pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
 def test_walkers_never_reach_a_crossing_their_walk_keeps_clear_of(others: OthersMode) -> None:
-    """``ConflictGeometry.reach``: on the junction a walker on the south side never
+    """``ConflictGeometry.walk_reach``: on the junction a walker on the south side never
     uses the north crossing (and vice versa); SUMO's walkers and stress walkers
     never overlap the region of a crossing their walk keeps clear of, while they
     do overlap their own crossing's (so the check can fail: a reach of 0 mistaken

@@ -15,7 +15,6 @@ last one, a period on.
 from __future__ import annotations
 
 import itertools
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -27,7 +26,7 @@ from sumoshield.runtime.loop import RunConfig, bind
 from sumoshield.sim.geometry import LanePath, _edge_of, _nearest_ahead, _read_net, route_chains
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from tests.sim.generated import NETGENERATE
+from tests.sim.generated import netgenerate, vehicle_flow
 
 FLOWS = {
     # Right at C1 onto C1B1, then left at B1 (it needs C1B1's left lane): refused before.
@@ -38,34 +37,13 @@ FLOWS = {
     "east_west": ["C1B1", "B1A1"],
 }
 
-VEHICLE = """
-[[flows]]
-id = "{id}"
-kind = "vehicle"
-route = {route}
-veh_per_h = 500.0
-length_m = 5.0
-width_m = 1.8
-max_speed_mps = 13.89
-speed_factor_max = 1.2
-speed_dev = 0.1
-accel_mps2 = 2.6
-decel_mps2 = 4.5
-emergency_decel_mps2 = 9.0
-sigma = 0.5
-"""
-
 
 @pytest.fixture(scope="module")
 def grid3(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("grid3")
     net = root / "grid3.net.xml"
-    subprocess.run(
-        [str(NETGENERATE), "--grid", "--grid.number", "3", "--grid.length", "150",
-         "--default.lanenumber", "3", "--default.speed", "13.89", "-j", "priority",
-         "-o", str(net)],
-        check=True, capture_output=True,
-    )  # fmt: skip
+    grid = ("--grid", "--grid.number", "3", "--grid.length", "150", "--default.speed", "13.89")
+    netgenerate(net, *grid, "--default.lanenumber", "3", "-j", "priority")
     text = (
         'network = "grid3.net.xml"\nduration_s = 120.0\ndelay_steps = 1\nshield = "auto"\n'
         '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 30.0\ndepart_speed_mps = 10.0\n'
@@ -73,7 +51,7 @@ def grid3(tmp_path_factory: pytest.TempPathFactory) -> Path:
         "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
     )
     for fid, route in FLOWS.items():
-        text += VEHICLE.format(id=fid, route=str(route).replace("'", '"'))
+        text += vehicle_flow(fid, route, 500.0, ignore_foe_prob=0.0)
     scenario = root / "grid3.toml"
     scenario.write_text(text)
     return scenario

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +20,7 @@ from sumoshield.runtime.loop import NullSink, RunConfig, bind, drive
 from sumoshield.sim.scenario import DelayMode, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.signals import EGO_MAY_CROSS, SignalPlan, held_until, read_plans
-from tests.sim.generated import NETGENERATE
+from tests.sim.generated import netgenerate, vehicle_flow
 
 PLAN = SignalPlan("J", (10.0, 3.0, 12.0), ("Gr", "yr", "rG"), anchor_phase=0, anchor_end_s=10.0)
 """Link 0: green 0-10 s, yellow 10-13 s, red 13-25 s; link 1 red 0-13 s, green 13-25 s."""
@@ -49,35 +48,14 @@ def test_red_until() -> None:
     assert held_until({"J": PLAN}, (), 14.0, 20.0) == -math.inf
 
 
-VEHICLE = """
-[[flows]]
-id = "{id}"
-kind = "vehicle"
-route = {route}
-veh_per_h = 700.0
-length_m = 5.0
-width_m = 1.8
-max_speed_mps = 13.89
-speed_factor_max = 1.2
-speed_dev = 0.1
-accel_mps2 = 2.6
-decel_mps2 = 4.5
-emergency_decel_mps2 = 9.0
-sigma = 0.5
-"""
-
 FLOWS = {"west_east": ["A1B1", "B1C1"], "east_west": ["C1B1", "B1A1"]}
 
 
 @pytest.fixture(scope="module")
 def tls_grid(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("tls")
-    subprocess.run(
-        [str(NETGENERATE), "--grid", "--grid.number", "3", "--grid.length", "150",
-         "--default.lanenumber", "2", "--tls.guess", "true", "--default.speed", "13.89",
-         "-o", str(root / "tls.net.xml")],
-        check=True, capture_output=True,
-    )  # fmt: skip
+    grid = ("--grid", "--grid.number", "3", "--grid.length", "150", "--default.speed", "13.89")
+    netgenerate(root / "tls.net.xml", *grid, "--default.lanenumber", "2", "--tls.guess", "true")
     text = (
         'network = "tls.net.xml"\nduration_s = 150.0\ndelay_steps = 2\nshield = "auto"\n'
         '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 20.0\ndepart_speed_mps = 10.0\n'
@@ -85,7 +63,7 @@ def tls_grid(tmp_path_factory: pytest.TempPathFactory) -> Path:
         "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
     )
     for fid, route in FLOWS.items():
-        text += VEHICLE.format(id=fid, route=str(route).replace("'", '"'))
+        text += vehicle_flow(fid, route, 700.0, ignore_foe_prob=0.0)
     (root / "tls.toml").write_text(text)
     return root / "tls.toml"
 
@@ -118,9 +96,8 @@ class Checked:
     on a state that lets it, and that no vehicle the shield holds at red is in its
     zone before the red ends."""
 
-    def __init__(self, sim: SumoSession, shield_holder: list[Any]) -> None:
+    def __init__(self, sim: SumoSession) -> None:
         self.sim = sim
-        self.holder = shield_holder
         self.lane = ""
         self.crossings = 0
         self.held_checked = 0
@@ -172,25 +149,32 @@ class Checked:
 
 
 HELD: dict[str, float] = {}
+"""Per vehicle the shield held at red, when its red ends (filled by ``held_spy``)."""
 
 
-@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
-def test_shielded_ego_obeys_its_light_and_held_streams_stay_out(
-    tls_grid: Path, others: OthersMode, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """Held vehicles (the shield cleared their zone's periods) never enter their zone
-    before the red ends; the ego enters its junction only on green or yellow."""
+@pytest.fixture
+def held_spy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Record in :data:`HELD` every vehicle the composed shield holds at red."""
     original = commitment.CommitmentShield._hold_at_red
 
     def spy(
-        self: commitment.CommitmentShield, occupied: Any, view: Any, age: int
+        self: commitment.CommitmentShield, occupied: Any, cars: Any, age: int
     ) -> dict[str, float]:
-        out = original(self, occupied, view, age)
+        out = original(self, occupied, cars, age)
         for uid, until in out.items():
             HELD[uid] = min(until, HELD.get(uid, math.inf))
         return out
 
     monkeypatch.setattr(commitment.CommitmentShield, "_hold_at_red", spy)
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+@pytest.mark.usefixtures("held_spy")
+def test_shielded_ego_obeys_its_light_and_held_streams_stay_out(
+    tls_grid: Path, others: OthersMode
+) -> None:
+    """Held vehicles (the shield cleared their zone's periods) never enter their zone
+    before the red ends; the ego enters its junction only on green or yellow."""
     crossings = held = 0
     for seed in (0, 1, 2, 3):
         sc = load_scenario(tls_grid).with_overrides(seed=seed, delay=4)
@@ -200,7 +184,7 @@ def test_shielded_ego_obeys_its_light_and_held_streams_stay_out(
         assert bound is not None
         HELD.clear()
         with SumoSession(sc, others, geometry=bound.geometry) as sim:
-            checked = Checked(sim, [])
+            checked = Checked(sim)
             result = drive(config, bound, checked, NullSink())
         assert result.collisions == 0
         crossings += checked.crossings
@@ -210,23 +194,11 @@ def test_shielded_ego_obeys_its_light_and_held_streams_stay_out(
 
 
 @pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
-def test_vehicles_held_at_red_stay_out_of_their_zones(
-    tls_grid: Path, others: OthersMode, monkeypatch: pytest.MonkeyPatch
-) -> None:
+@pytest.mark.usefixtures("held_spy")
+def test_vehicles_held_at_red_stay_out_of_their_zones(tls_grid: Path, others: OthersMode) -> None:
     """The shield's hold, over long runs with a waiting ego and a 2 s delay: every
     vehicle whose zone periods it cleared stays out of the zone until the red ends,
     and so does every vehicle SUMO inserts while its stream is held (phantoms)."""
-    original = commitment.CommitmentShield._hold_at_red
-
-    def spy(
-        self: commitment.CommitmentShield, occupied: Any, view: Any, age: int
-    ) -> dict[str, float]:
-        out = original(self, occupied, view, age)
-        for uid, until in out.items():
-            HELD[uid] = min(until, HELD.get(uid, math.inf))
-        return out
-
-    monkeypatch.setattr(commitment.CommitmentShield, "_hold_at_red", spy)
     checked_total = phantoms = 0
     for seed in (0, 1):
         sc = load_scenario(tls_grid).with_overrides(seed=seed, delay=4)
@@ -238,7 +210,7 @@ def test_vehicles_held_at_red_stay_out_of_their_zones(
         HELD.clear()
         step = 0
         with SumoSession(sc, others, geometry=bound.geometry) as sim:
-            checked = Checked(sim, [])
+            checked = Checked(sim)
             shield.signals = sim.signal_plans()
             while sim.time_s < sc.duration_s:
                 sim.set_ego_speed_profile(-4.5)  # it waits before its junction
