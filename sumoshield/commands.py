@@ -26,7 +26,7 @@ def build_config(args: argparse.Namespace) -> Any:
 
     launch = build_launch(args)
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(_scenario_arg(args))
     scenario = scenario.with_overrides(delay=args.delay, seed=args.seed)
     if args.density is not None:
         if all(f.from_demand for f in scenario.flows):
@@ -50,6 +50,46 @@ def build_config(args: argparse.Namespace) -> Any:
         ego_driver=EgoDriver(args.ego),
         sumo=launch,
     )
+
+
+def _scenario_arg(args: argparse.Namespace) -> str | Path:
+    """``run``'s scenario: a name or TOML path, or a ``.sumocfg`` with ``--ego-id``."""
+    from sumoshield.sim.sumocfg import is_sumocfg, scenario_file
+
+    if is_sumocfg(args.scenario):
+        if not args.ego_id:
+            raise ConfigError(
+                f"--ego-id is required with a SUMO configuration ({Path(args.scenario).name}): "
+                "the id of the vehicle of its route files to drive as the ego."
+            )
+        return scenario_file(Path(args.scenario), args.ego_id)
+    if args.ego_id:
+        raise ConfigError(
+            "--ego-id picks the ego from a SUMO configuration's demand; with a TOML "
+            "scenario, set [ego] id in it instead."
+        )
+    return str(args.scenario)
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    """``sumoshield scenario CFG.sumocfg --ego-id ID``: the equivalent scenario TOML."""
+    from sumoshield.sim.scenario import load_scenario
+    from sumoshield.sim.sumocfg import read_sumocfg, scenario_toml
+
+    cfg = read_sumocfg(Path(args.config))
+    if args.out is None:
+        text = scenario_toml(cfg, args.ego_id)
+        print(text, end="")
+        return 0
+    out = inputs.check_output_path(Path(args.out), "--out path")
+    text = scenario_toml(cfg, args.ego_id, out.parent)
+    def write(part: Path) -> None:
+        part.write_text(text, encoding="utf-8")
+
+    inputs.write_atomically(out, write)
+    load_scenario(out)  # it loads (a bad ego or demand is one line now, not at the run)
+    print(f"wrote {out}: sumoshield run {out}")
+    return 0
 
 
 def _shield_spec(value: str) -> Path:
@@ -157,12 +197,18 @@ def register(sub: Any) -> None:
         "scenario",
         nargs="?",
         default=DEFAULT_SCENARIO,
-        help=f"bundled scenario name ({', '.join(SCENARIO_NAMES)}) or TOML path",
+        help=f"bundled scenario name ({', '.join(SCENARIO_NAMES)}), TOML path, or a SUMO "
+        "configuration (.sumocfg, with --ego-id)",
     )
     run.add_argument(
         "--delay", type=inputs.int_in(0), help="injected observation delay, decision steps"
     )
     run.add_argument("--seed", type=inputs.int_in(0, 2**31 - 1))
+    run.add_argument(
+        "--ego-id",
+        metavar="ID",
+        help="with a .sumocfg: the vehicle of its route files to drive as the ego",
+    )
     run.add_argument(
         "--density",
         type=inputs.float_in(0, 20000, " per hour"),
@@ -252,6 +298,16 @@ def register(sub: Any) -> None:
         "replays the traffic (SUMO drives the ego there, not the shield)",
     )
     run.set_defaults(func=cmd_run)
+
+    scen = sub.add_parser(
+        "scenario", help="write the scenario TOML of a SUMO configuration (.sumocfg) and an ego"
+    )
+    scen.add_argument("config", metavar="CFG.sumocfg", help="a SUMO configuration")
+    scen.add_argument(
+        "--ego-id", required=True, metavar="ID", help="the vehicle of its demand to be the ego"
+    )
+    scen.add_argument("--out", metavar="PATH.toml", help="write it there (default: stdout)")
+    scen.set_defaults(func=cmd_scenario)
 
     view = sub.add_parser("view", help="open a rerun recording (or say how, without a display)")
     view.add_argument("recording", metavar="PATH.rrd", help="a recording written by run --record")

@@ -101,15 +101,14 @@ def _xml_hint(path: Path, text: str, what: str) -> str:
     except ET.ParseError:
         return f"{what} {path.name} is XML, not a TOML scenario (docs/own-network.md)."
     net = root.find("./input/net-file")
-    routes = root.find("./input/route-files")
     if root.tag != "configuration" or net is None:
         return f"{what} {path.name} is XML ({root.tag}), not a TOML scenario (docs/own-network.md)."
-    demand = [r for r in (routes.get("value", "") if routes is not None else "").split(",") if r]
     return (
-        f"{what} {path.name} is a SUMO configuration, not a scenario: write a .toml with "
-        f'network = "{net.get("value")}", demand = {demand!r}, shield = "auto" and an [ego] '
-        '(id = "<a vehicle of the demand>"), next to it (docs/own-network.md).'
-    ).replace("'", '"')
+        f"{what} {path.name} is a SUMO configuration, not a scenario: "
+        f"`sumoshield scenario {path.name} --ego-id VEHICLE --out scenario.toml` writes its "
+        "scenario, with VEHICLE of its route files as the ego (a .sumocfg file name also runs "
+        "as it is: `sumoshield run CFG.sumocfg --ego-id VEHICLE`; docs/own-network.md)."
+    )
 
 
 def parse_file(path: Path, what: str, parse: Callable[[Path], _T], allowed: str) -> _T:

@@ -154,12 +154,12 @@ def test_synth_to_a_device_is_refused_before_any_work(capsys: pytest.CaptureFixt
 def test_a_sumocfg_given_as_scenario_says_how_to_write_one(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    cfg = tmp_path / "city.sumocfg"
+    cfg = tmp_path / "city.cfg.xml"  # not named .sumocfg: read as a TOML scenario
     cfg.write_text(
         '<configuration><input><net-file value="city.net.xml"/>'
         '<route-files value="a.rou.xml,b.rou.xml"/></input></configuration>'
     )
     assert main(["run", str(cfg)]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
-    assert "city.sumocfg is a SUMO configuration, not a scenario" in line
-    assert 'network = "city.net.xml", demand = ["a.rou.xml", "b.rou.xml"]' in line
+    assert "city.cfg.xml is a SUMO configuration, not a scenario" in line
+    assert "`sumoshield scenario city.cfg.xml --ego-id VEHICLE --out scenario.toml`" in line

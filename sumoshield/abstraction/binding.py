@@ -47,7 +47,11 @@ from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
 from sumoshield.shield.cache import load_cached
 from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import stderr_log, stderr_progress, synthesize
-from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry
+from sumoshield.sim.geometry import (
+    ConflictGeometry,
+    conflict_geometry,
+    merge_refusal,
+)
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 
 REFERENCE_GAMES = {"paper-intersection": "sumo-intersection", "paper-crosswalk": "sumo-crosswalk"}
@@ -301,6 +305,13 @@ def bind_shield(
     sumo = isinstance(spec.parameters, SumoShieldParams)
     if composed and info_model is InfoModel.EGO_EXACT and sumo:
         return _bind_composed(spec, scenario, geometry, kinds, bound, horizon, cache)
+    merging = next((c for c in geometry.vehicles if c.merges), None)
+    if merging is not None:
+        ego_lanes = set(geometry.ego_path.lane_ids)
+        lanes = merging.path.lane_ids
+        lane = next((la for la in lanes[1:] if la in ego_lanes), lanes[-1])
+        why = f"this run's shield is {info_model.value}{'' if composed else ', not composed'}"
+        raise merge_refusal(scenario, merging.stream_id, lane, why)
     ks = _kind_shield(spec, scenario, info_model, horizon, cache, quiet)
     if {ks.kind} != kinds:
         raise ConfigError(

@@ -23,7 +23,13 @@ from functools import cached_property
 from sumoshield.abstraction.derive import SumoGame
 from sumoshield.abstraction.phantoms import Phantoms
 from sumoshield.games.longitudinal import LongitudinalParams
-from sumoshield.games.occupancy import appearing, occupancy_times, passing_times, shift
+from sumoshield.games.occupancy import (
+    appearing,
+    occupancy_times,
+    passing_times,
+    shift,
+    upward,
+)
 from sumoshield.sim.geometry import ConflictGeometry, CrossingConflict, nearest_crossing_distance
 from sumoshield.sim.scenario import RoadUserKind
 from sumoshield.sim.snapshot import RoadUser
@@ -80,7 +86,7 @@ class KindOccupancy:
     game: SumoGame
     phantoms: Phantoms
     times: tuple[int, ...]
-    _phantom: dict[int, int] = field(default_factory=dict)
+    _phantom: dict[tuple[int, str | None], int] = field(default_factory=dict)
 
     @staticmethod
     def build(game: SumoGame, phantoms: Phantoms) -> KindOccupancy:
@@ -113,6 +119,12 @@ class KindOccupancy:
         return {(f, k): near for f, k, near in self.game.geometry.walk_reach}
 
     @cached_property
+    def _merging(self) -> frozenset[str]:
+        """Streams that merge into the ego's lanes ahead of it (their occupancy is
+        upward closed: :attr:`~sumoshield.sim.geometry.VehicleConflict.merges`)."""
+        return frozenset(c.stream_id for c in self.game.geometry.vehicles if c.merges)
+
+    @cached_property
     def everything(self) -> int:
         """Occupancy times of a road user that may be in any cell (nothing known)."""
         out = 0
@@ -120,15 +132,23 @@ class KindOccupancy:
             out |= t
         return out
 
-    def phantom(self, age: int) -> int:
+    def phantom(self, age: int, stream: str | None = None) -> int:
         """A road user not seen yet, in a frame ``age`` periods old: in any phantom
-        cell, appearing then or at any later time (:func:`appearing`)."""
-        if age not in self._phantom:
+        cell, appearing then or at any later time (:func:`appearing`).
+
+        ``stream``: one of that crossing vehicle stream's (its zone's own phantoms,
+        :attr:`~sumoshield.abstraction.phantoms.Phantoms.streams`); None, or a
+        stream without its own: any of the kind's.
+        """
+        own = None if stream is None else self.phantoms.streams.get(stream)
+        key = (age, None if own is None else stream)
+        if key not in self._phantom:
+            cells = (*self.phantoms.edge, *self.phantoms.inserted) if own is None else own
             o = 0
-            for c in (*self.phantoms.edge, *self.phantoms.inserted):
+            for c in cells:
                 o |= self.times[c]
-            self._phantom[age] = appearing(o, age)
-        return self._phantom[age]
+            self._phantom[key] = appearing(o, age)
+        return self._phantom[key]
 
     def crossings_walked(self, user: RoadUser, directions: dict[str, int]) -> list[str]:
         """Crossings a pedestrian has walked over, given the direction it was seen
@@ -217,7 +237,14 @@ class KindOccupancy:
             if user.dist_to_zone_m == math.inf:  # its lanes never meet the ego from here
                 return []
             cell = axis.cell_of(user.dist_to_zone_m, user.speed_mps)
-            return [(user.stream_id, shift(self.times[cell], age))]
+            times = self.times[cell]
+            if user.stream_id in self._merging:
+                # Once it may be in the zone it may stay there, or stop just past it
+                # (out of the zone but not yet seen in the ego's lane), until it is
+                # seen past it: closed upward before the delay, which may have
+                # taken it out of the zone.
+                times = upward(times)
+            return [(user.stream_id, shift(times, age))]
         axis_p = game.params.pedestrian
         assert axis_p is not None
         if axis_p.route_following and game.walked_past(user):

@@ -16,11 +16,23 @@ traffic shield covers both with phantoms (at every age up to the delay):
   inserted anywhere on its first edge (``departPos="random"`` ...) has phantoms
   at every distance of that stretch inside the sensing range. A flow inserted
   inside its conflict zone cannot be covered and is refused.
+
+**Per stream.** The composed shield keeps one zone per crossing vehicle stream
+(:mod:`sumoshield.abstraction.occupancy`), and a vehicle not seen yet belongs to
+a stream of the demand, so each zone gets only its own stream's phantoms
+(:attr:`Phantoms.streams`): its insertion cells, and the cells beyond the
+tracked distance only if its route reaches beyond the sensing range (``d`` at
+the start of its first edge, plus the largest jump of ``d`` at a lane change,
+more than the range). A stream whose route starts inside the range is seen
+from its insertion on: ``d`` only decreases along a route, up to those jumps.
+Before, every zone got the union over all streams, so a stream inserted 40 m
+before its zone put a phantom 40 m before every other zone too.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -39,19 +51,29 @@ class Phantoms:
             predecessor there (farther away), so what it reaches in ``j`` steps it
             reaches in ``k``: querying them at age ``k`` covers every ``j <= k``.
         inserted: Insertion cells inside the tracked distance: queried at every age.
+        streams: Per crossing vehicle stream, the cells its own road users not
+            seen yet may be in (the edge cells only if its route reaches beyond
+            the sensing range; its own insertion cells). Their union is within
+            ``edge + inserted``.
     """
 
     edge: tuple[int, ...]
     inserted: tuple[int, ...]
+    streams: Mapping[str, tuple[int, ...]] = field(default_factory=dict, hash=False)
 
 
 def phantom_cells(game: SumoGame) -> Phantoms:
     """Cells where a road user of the game's kind not seen yet may be."""
+    streams: dict[str, set[int]] = {}
     if game.params.vehicle is not None:
-        edge, inserted = _vehicle_phantoms(game)
+        edge, inserted = _vehicle_phantoms(game, streams)
     else:
         edge, inserted = _pedestrian_phantoms(game)
-    return Phantoms(tuple(sorted(edge)), tuple(sorted(inserted - edge)))
+    return Phantoms(
+        tuple(sorted(edge)),
+        tuple(sorted(inserted - edge)),
+        {sid: tuple(sorted(cells)) for sid, cells in streams.items()},
+    )
 
 
 def insertion_front_m(flow: FlowSpec) -> float:
@@ -72,7 +94,8 @@ def insertion_span_m(flow: FlowSpec) -> tuple[float, float]:
     return lo, max(lo, hi)
 
 
-def _vehicle_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
+def _vehicle_phantoms(game: SumoGame, streams: dict[str, set[int]]) -> tuple[set[int], set[int]]:
+    """The kind's edge and insertion cells; each stream's own into ``streams``."""
     axis = game.params.vehicle
     assert axis is not None
     top = (axis.n_d - 1) * axis.n_v
@@ -85,11 +108,16 @@ def _vehicle_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
         conflict = game.geometry.vehicle_conflict(flow.id)
         if conflict is None:
             continue
+        own = streams.setdefault(flow.id, set())
+        start = conflict.dist_to_zone(f"{flow.route[0]}_0", 0.0)
+        if start is None or start + conflict.jump_m > sensing:
+            own.update(edge)  # it may be unseen beyond the range, and come in
         lo, hi = insertion_span_m(flow)
         far = conflict.dist_to_zone(f"{flow.route[0]}_0", lo)
         d = conflict.dist_to_zone(f"{flow.route[0]}_0", hi)  # the nearest to the zone
         if far is None or d is None or d > sensing:
-            continue  # not seen where it is inserted: it enters through the range's edge
+            own.update(edge)  # not seen where it is inserted: it enters through the edge
+            continue
         if far < -(conflict.zone_length_m + flow.length_m):
             continue  # inserted past its zone: never a threat
         if d <= 0.0:
@@ -114,7 +142,8 @@ def _vehicle_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
         if flow.depart_speed_max_mps is not None:
             speeds = int(axis.speed_cell(np.array(flow.depart_speed_max_mps))) + 1
         for row in range(near_row, far_row + 1):
-            cells.update(range(row * axis.n_v, row * axis.n_v + speeds))
+            own.update(range(row * axis.n_v, row * axis.n_v + speeds))
+        cells |= own - edge
     return edge, cells
 
 

@@ -140,7 +140,9 @@ class CommitmentShield:
         # one that would have to brake harder pass: measured, the stress test).
         self.stop_decel_mps2 = {f.id: f.decel_mps2 for f in vehicles}
         cars = self.kinds.get(RoadUserKind.VEHICLE)
-        self._phantoms_can_stop = cars is not None and self._phantoms_stop(cars)
+        self._phantoms_can_stop = {
+            sid: cars is not None and self._phantoms_stop(cars, sid) for sid in self.conflicts
+        }
 
     # -- the environment: zones' occupancy and leaders -------------------------
     def environment(
@@ -158,7 +160,7 @@ class CommitmentShield:
         age = min(view.age, self.k) if self.trust_stale else view.age
         if age > self.horizon:
             return None
-        occupied = {z.key: self.kinds[z.kind].phantom(age) for z in self.zones}
+        occupied = {z.key: self.kinds[z.kind].phantom(age, z.key) for z in self.zones}
         leaders: list[Leader] = []
         cars: list[tuple[RoadUser, int]] = []  # crossing vehicles and their zone's times
         stale = 0
@@ -197,22 +199,24 @@ class CommitmentShield:
         return occupied, leaders, stale
 
     # -- traffic lights -----------------------------------------------------------
-    def _phantoms_stop(self, kind: KindOccupancy) -> bool:
-        """Whether a phantom vehicle appearing while its stream is held can stop there.
+    def _phantoms_stop(self, kind: KindOccupancy, stream: str) -> bool:
+        """Whether a phantom of ``stream`` appearing while it is held can stop there.
 
         One inserted by SUMO can: SUMO inserts a vehicle facing a red light only at a
         speed it can stop from before the stop line (assumption 11, measured by
         ``tools/measure_insertion.py``). One entering the sensing range must be far
-        enough: every such cell is checked against the nearest stop line.
+        enough: each of the stream's such cells is checked against its stop line.
         """
         axis = kind.game.params.vehicle
         assert axis is not None
         d_lo, _, _, v_hi = axis.bounds()
-        stop_d = max((c.stop_d_m for c in self.conflicts.values()), default=0.0)
-        decel = min(self.stop_decel_mps2.values(), default=0.0)
+        stop_d = self.conflicts[stream].stop_d_m
+        decel = self.stop_decel_mps2.get(stream, 0.0)
         if decel <= 0:
             return False
-        return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in kind.phantoms.edge)
+        edge = set(kind.phantoms.edge)
+        cells = [c for c in kind.phantoms.streams.get(stream, kind.phantoms.edge) if c in edge]
+        return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in cells)
 
     def _hold_at_red(
         self, occupied: dict[str, int], cars: list[tuple[RoadUser, int]], age: int
@@ -242,8 +246,9 @@ class CommitmentShield:
                 held[sid] = (until, (1 << min(periods, HORIZON - 1)) - 1)
         kind = self.kinds.get(RoadUserKind.VEHICLE)
         self._held = {k: t for k, t in self._held.items() if t > self.now_s}
-        if not held or kind is None or not self._phantoms_can_stop:
-            return {}  # (a phantom that cannot stop keeps the zone's times as they are)
+        held = {sid: h for sid, h in held.items() if self._phantoms_can_stop[sid]}
+        if not held or kind is None:
+            return {}  # (a phantom that cannot stop keeps its zone's times as they are)
         mine: dict[str, int] = {}
         out: dict[str, float] = {}
         for u, times in cars:
@@ -260,10 +265,9 @@ class CommitmentShield:
                 out[u.id] = until
                 self._held[u.id] = until
             mine[u.stream_id] = mine.get(u.stream_id, 0) | times
-        phantom = kind.phantom(age)
         for sid, (_, mask) in held.items():
             if sid in occupied:
-                occupied[sid] = (phantom & ~mask) | mine.get(sid, 0)
+                occupied[sid] = (kind.phantom(age, sid) & ~mask) | mine.get(sid, 0)
         return out
 
     # -- keep-walking: the monitor and the invariant ---------------------------

@@ -331,7 +331,7 @@ def drive(
     if isinstance(traffic, CommitmentShield):
         traffic.signals = sim.signal_plans()
     n_steps = sc.steps_per_decision
-    while sim.time_s < sc.duration_s and not sim.ego_arrived:
+    while sim.time_s < sc.end_s and not sim.ego_arrived:
         if not sim.ego_departed:
             sim.step()
             continue

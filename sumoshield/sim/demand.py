@@ -10,9 +10,10 @@ What is read (anything else is refused with one line naming the file and the
 element): ``<vType>`` (with ``<param>`` children only), ``<route id edges>``,
 ``<vehicle>``, ``<trip>`` and ``<flow>`` with a route (a ``route`` attribute or a
 ``<route edges>`` child), ``<person>`` and ``<personFlow>`` whose plan is one
-``<walk edges>``. Departures must be numbers; unrouted trips (``from``/``to``
-only) are refused: SUMO would route them at insertion, so their route is not
-known beforehand (run ``duarouter``, or ``randomTrips.py -r``).
+``<walk edges>``. Departures must be numbers. A file with trips given only by
+their ends (``from``/``to``) is routed first, once, as SUMO would route them at
+insertion (:mod:`sumoshield.sim.trips`: duarouter, the routed copy cached), and
+the run loads the routed copy.
 
 Bounds (over-approximating SUMO, written down here and in ``docs/own-network.md``):
 
@@ -64,6 +65,7 @@ from typing import Any, Final, NoReturn
 
 from sumoshield.errors import ConfigError
 from sumoshield.inputs import parse_file
+from sumoshield.sim.trips import routed
 
 
 class OwnEdgeTraffic(enum.Enum):
@@ -373,8 +375,7 @@ def _walk_of(file: str, el: ET.Element, what: str) -> tuple[tuple[str, ...], flo
     )
 
 
-def _read_file(path: Path, parsed: _Parsed) -> None:
-    file = path.name
+def _read_file(path: Path, parsed: _Parsed, file: str) -> None:
     root = parse_file(path, "Demand file", lambda p: ET.parse(p).getroot(), "a SUMO route file")
     if root.tag not in ("routes", "additional"):
         _fail(file, "root element", "<routes> or <additional>", f"<{root.tag}>")
@@ -526,7 +527,7 @@ def read_demand(
     """
     parsed = _Parsed()
     for path in files:
-        _read_file(Path(path), parsed)
+        _read_file(routed(Path(path), Path(network)), parsed, Path(path).name)
     net = _net(Path(network), Path(network).stat().st_mtime_ns)
     seen: set[str] = set()
     for u in parsed.users:

@@ -36,6 +36,7 @@ only overlap where the centre lines come closer than the sum of these radii plus
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
@@ -169,6 +170,9 @@ class VehicleConflict:
             chain enters it through one, with its stop line before the zone.
         stop_d_m: The largest ``d`` of those stop lines over the chains: a vehicle
             with ``d`` above it is before its stop line, ``d - stop_d_m`` at least.
+        merges: The stream drives on into the ego's lanes after the zone (beyond
+            the ego's first lane, :func:`merges_ahead`): once it may be in the zone
+            it may stay there, or stop just past it, until it is seen past it.
     """
 
     stream_id: str
@@ -181,6 +185,7 @@ class VehicleConflict:
     near_jump_m: float = 0.0
     signal_links: tuple[tuple[str, int], ...] = ()
     stop_d_m: float = 0.0
+    merges: bool = False
 
     def dist_to_zone(self, lane_id: str, lane_pos_m: float) -> float | None:
         """``d`` of a vehicle's front on a lane, or None if the lane is on no chain."""
@@ -443,9 +448,13 @@ def _near_interval(
     box, grown by the radius, misses the box of the remaining samples.
     """
     coords, points = path.samples()
-    for lid, off, length in zip(path.lane_ids, path.offsets_m, path.lengths_m, strict=True):
-        if lid in skip:  # samples on a skipped lane (its end belongs to the next lane)
-            keep_s = (coords < off) | (coords >= off + length)
+    last = len(path.lane_ids) - 1
+    for i, (lid, off, length) in enumerate(
+        zip(path.lane_ids, path.offsets_m, path.lengths_m, strict=True)
+    ):
+        if lid in skip:  # samples on a skipped lane (its end belongs to the next lane,
+            # if there is one: the end of the path's last lane is that lane's)
+            keep_s = (coords < off) | ((coords >= off + length) & (i < last))
             coords, points = coords[keep_s], points[keep_s]
     if len(coords) == 0:
         return None
@@ -516,35 +525,49 @@ def vehicle_conflict(
     return VehicleConflict(stream_id, other_path, ego_zone, other_zone)
 
 
-def _check_joins_at_start(
-    scenario: Scenario, flow: FlowSpec, chains: tuple[LanePath, ...], ego_path: LanePath
-) -> None:
-    """Refuse a stream that drives into the ego's lanes after the ego's first lane.
+def merges_ahead(chains: tuple[LanePath, ...], ego_path: LanePath, net: Any) -> str | None:
+    """The first ego lane a stream drives into after the ego's first lane, or None.
 
-    Such a car may merge in just ahead of the ego: its merge zone keeps the two
-    from meeting there, but not the gap after it, which the car-following rule
-    only learns of once the car is in the lane (measured: on a random-trip grid
-    the shielded ego then ran into merging cars). Streams that start on the
-    ego's lanes, or join them on its first lane, are leaders or followers from
-    the start and are kept.
+    Such a car may merge in just ahead of the ego, and stop there. Its merge zone
+    keeps the two from meeting in it; the composed shield also keeps the zone
+    occupied from the car's first possible arrival on, until the car is seen past
+    it (then it is a leader the car-following rule knows): so the ego passes a
+    merge only before the car can reach it, and the car is then behind it
+    (:attr:`VehicleConflict.merges`). Streams that start on the ego's lanes, or
+    join them on its first lane, are leaders or followers from the start; a chain
+    that joins the ego's lane by a lane change (no connection leads into it from
+    the lane before) is a lane changer, which keeps a safe gap to the ego behind
+    it (assumption 5, ``docs/soundness.md``).
     """
     ego_lanes = set(ego_path.lane_ids)
     for ch in chains:
         for i, lane in enumerate(ch.lane_ids):
             if lane in ego_lanes:
-                if i > 0 and lane != ego_path.lane_ids[0]:
-                    who = f"flow {flow.id!r}"
-                    demand = scenario.demand
-                    if flow.from_demand and demand is not None:
-                        who = next(f"the {s.first}" for s in demand.streams if s.id == flow.id)
-                    raise ConfigError(
-                        f"In scenario {scenario.source.name}, {who} drives into the ego's lane "
-                        f"on {lane} after the ego's first edge: a car merging in ahead of "
-                        'the ego is not modelled soundly yet. Set own_edge_traffic = "drop" '
-                        "to drop the demand's vehicles on the ego's edges, or choose a route "
-                        "for the ego that such traffic joins only on its first edge."
-                    )
+                first = lane == ego_path.lane_ids[0]
+                if i > 0 and not first and _connected(net, ch.lane_ids[i - 1], lane):
+                    return lane
                 break
+    return None
+
+
+def _connected(net: Any, lane: str, to: str) -> bool:
+    """Whether ``lane`` leads into ``to`` by a connection (not by a lane change)."""
+    return any(c.getToLane().getID() == to for c in net.getLane(lane).getOutgoing())
+
+
+def merge_refusal(scenario: Scenario, flow_id: str, lane: str, why: str) -> ConfigError:
+    """The one line for a stream merging in ahead of the ego where that is not modelled."""
+    who = f"flow {flow_id!r}"
+    demand = scenario.demand
+    if demand is not None:
+        who = next((f"the {s.first}" for s in demand.streams if s.id == flow_id), who)
+    return ConfigError(
+        f"In scenario {scenario.source.name}, {who} drives into the ego's lane on {lane} "
+        f"after the ego's first edge: a car merging in ahead of the ego is modelled only "
+        f'by the composed shield ({why}). Set own_edge_traffic = "drop" to drop the '
+        "demand's vehicles on the ego's edges, or choose a route for the ego that such "
+        "traffic joins only on its first edge."
+    )
 
 
 def diverging_lanes(ego_path: LanePath, other_path: LanePath) -> list[tuple[str, float]]:
@@ -821,8 +844,9 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
         if flow.kind is not RoadUserKind.VEHICLE:
             continue
         chains = route_chains(net, flow.route, flow.vclass)
+        merge = None
         if any(set(ch.lane_ids) & ego_lanes for ch in chains):
-            _check_joins_at_start(scenario, flow, chains, ego_path)
+            merge = merges_ahead(chains, ego_path, net)
             in_lane.append(flow.id)
             for ch in chains:
                 for lane, at in diverging_lanes(ego_path, ch):
@@ -836,6 +860,10 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
         conflict = stream_conflict(
             flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m, stoppable, net
         )
+        if merge is not None:
+            if conflict is None:
+                raise merge_refusal(scenario, flow.id, merge, "it has no merge zone here")
+            conflict = dataclasses.replace(conflict, merges=True)
         if conflict is not None:
             vehicles.append(conflict)
     crossings: tuple[CrossingConflict, ...] = ()

@@ -42,6 +42,13 @@ STRESS_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES | SpeedMode.RED_LIGHT
 except that they stop at a red light they can stop before (what the shield
 assumes of every driver at a traffic light, ``docs/soundness.md``)."""
 
+IN_LANE_SPEED_MODE = (
+    SpeedMode.SAFE_SPEED | SpeedMode.MAX_ACCEL | SpeedMode.RIGHT_OF_WAY | SpeedMode.RED_LIGHT
+)
+"""Stress-driven cars once they have merged into the ego's lanes: SUMO keeps their
+safe gap to the car ahead (the ego, when they merged behind it), as it does for
+every follower; they may still brake as hard as they like (no ``MAX_DECEL``)."""
+
 STRESS_RUNS_RED_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES
 """Stress mode past the assumptions: red lights too are ignored."""
 

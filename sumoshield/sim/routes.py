@@ -29,11 +29,11 @@ def departures(scenario: Scenario) -> list[tuple[float, str, int]]:
         if flow.per_h <= 0 or flow.from_demand:
             continue
         rate = flow.per_h / 3600.0
-        t = flow.begin_s
+        t = max(flow.begin_s, scenario.begin_s)
         n = 0
         while True:
             t += float(rng.exponential(1.0 / rate))
-            if t >= scenario.duration_s:
+            if t >= scenario.end_s:
                 break
             result.append((round(t, 1), flow.id, n))
             n += 1

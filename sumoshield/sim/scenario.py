@@ -197,7 +197,7 @@ class Scenario:
         network: Resolved path of the ``.net.xml``.
         step_length_s: SUMO step length.
         decision_period_s: Time between two shield decisions.
-        duration_s: Simulated time of a run.
+        duration_s: Simulated time of a run, from ``begin_s``.
         seed: Seed of SUMO and of every random choice of the harness.
         ego: The ego vehicle.
         flows: The other road users.
@@ -218,6 +218,9 @@ class Scenario:
             scenario itself (:func:`sumoshield.abstraction.binding.auto_spec`).
         pedestrians: What a derived (``auto``) shield assumes of pedestrians; a
             named spec declares it in its ``[assumptions]``.
+        begin_s: SUMO's begin time (``--begin``): a city demand starting at 7 am
+            (25,200 s) need not simulate seven empty hours. Departures are in
+            SUMO's time; a demand's road users departing before it are not inserted.
     """
 
     name: str
@@ -239,6 +242,12 @@ class Scenario:
     demand: Demand | None = None
     shield_auto: bool = False
     pedestrians: PedestrianAssumption = PedestrianAssumption.ROUTE_FOLLOWING
+    begin_s: float = 0.0
+
+    @property
+    def end_s(self) -> float:
+        """When the run ends (SUMO's ``--end``): ``begin_s + duration_s``."""
+        return self.begin_s + self.duration_s
 
     @property
     def steps_per_decision(self) -> int:
@@ -344,6 +353,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
             f"step_length_s={step}. Got {period} instead."
         )
     duration = top.get_float("duration_s", 0.0, 86400.0)
+    begin = top.get_float("begin_s", 0.0, 10 * 86400.0, default=0.0, lo_open=False)
     seed = top.get_int("seed", 0, 2**31 - 1, default=0)
     delay_steps = top.get_int("delay_steps", 0, MAX_DELAY_STEPS, default=0)
     delay_mode = top.get_enum("delay_mode", DelayMode, default=DelayMode.FIXED)
@@ -393,7 +403,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         _check_demand_names(label, ids, demand)
         flows += tuple(_stream_flow(s) for s in demand.streams)
     top.finish()
-    _check_departures(label, duration, ego, flows)
+    _check_departures(label, begin, begin + duration, ego, flows)
     return Scenario(
         name=source.stem,
         source=source,
@@ -414,6 +424,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         demand=demand,
         shield_auto=shield_auto,
         pedestrians=pedestrians,
+        begin_s=begin,
     )
 
 
@@ -478,20 +489,20 @@ def _stream_flow(stream: Stream) -> FlowSpec:
 
 
 def _check_departures(
-    label: str, duration_s: float, ego: EgoSpec, flows: tuple[FlowSpec, ...]
+    label: str, begin_s: float, end_s: float, ego: EgoSpec, flows: tuple[FlowSpec, ...]
 ) -> None:
     """Everyone departs within the run (a later departure would simulate nothing)."""
-    if ego.depart_s >= duration_s:
+    if not begin_s <= ego.depart_s < end_s:
         raise ConfigError(
-            f"The 'ego.depart_s' parameter of {label} must be a float in [0, {duration_s:g}) "
-            f"(before duration_s, or the run ends before the ego departs). "
-            f"Got {ego.depart_s!r} instead."
+            f"The 'ego.depart_s' parameter of {label} must be a float in [{begin_s:g}, "
+            f"{end_s:g}) (from begin_s, before begin_s + duration_s, or the ego never "
+            f"drives). Got {ego.depart_s!r} instead."
         )
     for i, f in enumerate(flows):
-        if f.per_h > 0 and f.begin_s >= duration_s:
+        if f.per_h > 0 and not f.from_demand and f.begin_s >= end_s:
             raise ConfigError(
                 f"The 'flows[{i}].begin_s' parameter of {label} must be a float in "
-                f"[0, {duration_s:g}) (before duration_s, or the flow never departs). "
+                f"[0, {end_s:g}) (before begin_s + duration_s, or the flow never departs). "
                 f"Got {f.begin_s!r} instead."
             )
 

@@ -98,8 +98,8 @@ def sumo_options(scenario: Scenario, route_file: Path) -> list[str]:
         "--route-files", str(route_file),
         "--step-length", repr(scenario.step_length_s),
         "--seed", str(scenario.seed),
-        "--begin", "0",
-        "--end", repr(scenario.duration_s),
+        "--begin", repr(scenario.begin_s),
+        "--end", repr(scenario.end_s),
         "--collision.check-junctions", "true",
         "--collision.action", "warn",
         "--intermodal-collision.action", "warn",
@@ -125,7 +125,7 @@ class SumoSession:
     Example::
 
         with SumoSession(scenario) as sim:
-            while sim.time_s < scenario.duration_s and not sim.ego_arrived:
+            while sim.time_s < scenario.end_s and not sim.ego_arrived:
                 snap = sim.observe()
                 sim.set_ego_speed_profile(1.0)
                 for _ in range(scenario.steps_per_decision):

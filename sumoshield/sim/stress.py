@@ -8,7 +8,10 @@ its :class:`StressBounds` and holds it for the period:
   (weighted by :data:`VEHICLE_CHOICE_WEIGHTS`, so that they stay fast);
   each SUMO step ``v <- clamp(v + a * dt, 0, top_speed_mps)`` is applied with
   ``setSpeed`` and :data:`~sumoshield.sim.modes.STRESS_SPEED_MODE` (no SUMO
-  check alters it, so they also ignore the ego and each other);
+  check alters it, so they also ignore the ego and each other); a car of a
+  stream that merges into the ego's lanes keeps SUMO's safe gap to the car
+  ahead once it is in them (:data:`~sumoshield.sim.modes.IN_LANE_SPEED_MODE`:
+  a follower of the ego is SUMO's driver, ``docs/soundness.md``);
 * pedestrians: stop, walk at the nominal speed, or run at the top speed
   (``person.setSpeed``; pedestrians change speed instantly in SUMO's striping
   model); on a crossing of the ego's route, under a ``keep-walking`` shield,
@@ -28,7 +31,11 @@ from typing import Any
 import numpy as np
 
 from sumoshield.sim.geometry import ConflictGeometry
-from sumoshield.sim.modes import STRESS_RUNS_RED_SPEED_MODE, STRESS_SPEED_MODE
+from sumoshield.sim.modes import (
+    IN_LANE_SPEED_MODE,
+    STRESS_RUNS_RED_SPEED_MODE,
+    STRESS_SPEED_MODE,
+)
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 
 
@@ -116,6 +123,12 @@ class StressDriver:
         self._walk_min = walk_min_mps
         self._mode = STRESS_RUNS_RED_SPEED_MODE if run_red else STRESS_SPEED_MODE
         self._crossings = {c.crossing_lane_id for c in geometry.crossings}
+        # Merging streams: once in the ego's lanes they keep SUMO's safe gap to the
+        # car ahead (assumption 6: followers are SUMO's drivers), braking as hard as
+        # they like (a leader may brake at its emergencyDecel, assumption 5).
+        self._merging = {c.stream_id for c in geometry.vehicles if c.merges}
+        self._ego_lanes = frozenset(geometry.ego_path.lane_ids)
+        self._in_lane: set[str] = set()
 
     def on_depart(self, ls: Any, uid: str, flow: FlowSpec) -> None:
         """Take over a road user that just entered the network."""
@@ -131,6 +144,10 @@ class StressDriver:
             flow = tracked[uid]
             bounds = self._bounds[flow.id]
             if flow.kind is RoadUserKind.VEHICLE:
+                if (flow.id in self._merging and uid not in self._in_lane
+                        and ls.vehicle.getLaneID(uid) in self._ego_lanes):  # fmt: skip
+                    self._in_lane.add(uid)
+                    ls.vehicle.setSpeedMode(uid, int(IN_LANE_SPEED_MODE))
                 if new_period or uid not in self._choice:
                     options = bounds.accelerations
                     pick = int(self._rng.choice(len(options), p=VEHICLE_CHOICE_WEIGHTS))
@@ -150,3 +167,4 @@ class StressDriver:
         for uid in [u for u in self._speed if u not in tracked]:
             del self._speed[uid]
             self._choice.pop(uid, None)
+            self._in_lane.discard(uid)

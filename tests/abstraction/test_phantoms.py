@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from pathlib import Path
 
@@ -11,9 +12,13 @@ import pytest
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.abstraction.derive import SumoShieldParams, bind
 from sumoshield.errors import ConfigError
+from sumoshield.games.occupancy import later
+from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.loop import RunConfig, run
-from sumoshield.sim.scenario import Scenario, load_scenario
-from sumoshield.sim.session import OthersMode
+from sumoshield.runtime.loop import bind as bind_run
+from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
+from sumoshield.sim.session import OthersMode, SumoSession
+from tests.sim.generated import PRIORITY_GRID, netgenerate, vehicle_flow
 
 
 def with_depart_pos(name: str, pos: float | None) -> Scenario:
@@ -91,3 +96,76 @@ def test_insertion_near_the_zone_is_safe(others: OthersMode) -> None:
         for seed in (20951, 3, 4)
     ]
     assert [(r.collisions, r.empty_allowed_steps) for r in results] == [(0, 0)] * 3
+
+
+# -- per stream: each zone gets only its own stream's phantoms --------------------
+
+STREAMS = {
+    # inserted 50 m before the junction, inside the sensing range: insertion only
+    "near": (["A1B1", "B1C1"], 100.0),
+    # from 300 m away, beyond the 250 m range: it comes in through the range's edge
+    "far": (["A0A1", "A1B1", "B1C1"], None),
+    # inserted at the start of its 150 m approach (default): insertion only
+    "other_way": (["C1B1", "B1A1"], None),
+}
+
+
+@pytest.fixture(scope="module")
+def two_streams(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("streams")
+    netgenerate(root / "g.net.xml", *PRIORITY_GRID)
+    text = (
+        'network = "g.net.xml"\nduration_s = 300.0\nshield = "auto"\n'
+        '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 1.0\ndepart_speed_mps = 10.0\n'
+        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
+        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
+    )
+    for fid, (route, pos) in STREAMS.items():
+        text += vehicle_flow(fid, route, 600.0, ignore_foe_prob=0.0)
+        if pos is not None:
+            text += f"depart_pos_m = {pos}\n"
+    (root / "s.toml").write_text(text)
+    return root / "s.toml"
+
+
+def test_each_stream_has_its_own_phantoms(two_streams: Path) -> None:
+    sc = load_scenario(two_streams)
+    bound = bind_run(RunConfig(sc), ShieldCache(), quiet=True)
+    assert bound is not None
+    kind = CommitmentShield(bound).kinds[RoadUserKind.VEHICLE]
+    edge = set(kind.phantoms.edge)
+    streams = {sid: set(cells) for sid, cells in kind.phantoms.streams.items()}
+    assert edge <= streams["far"]
+    for sid in ("near", "other_way"):
+        assert streams[sid] and not edge & streams[sid]  # its insertion only
+    assert kind.phantom(0, "near") != kind.phantom(0, "other_way")
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_every_vehicle_appears_inside_its_streams_phantoms(
+    two_streams: Path, others: OthersMode
+) -> None:
+    """Each vehicle's first observation (no delay, a decision period after the last
+    view without it) has occupancy times its own stream's phantom covers then."""
+    sc = load_scenario(two_streams).with_overrides(delay=0, seed=3)
+    bound = bind_run(RunConfig(sc, others=others), ShieldCache(), quiet=True)
+    assert bound is not None
+    kind = CommitmentShield(bound).kinds[RoadUserKind.VEHICLE]
+    axis = kind.game.params.vehicle
+    assert axis is not None
+    seen: set[str] = set()
+    appeared: dict[str, int] = {}
+    with SumoSession(sc, others, geometry=bound.geometry) as sim:
+        while sim.time_s < sc.duration_s:
+            sim.set_ego_speed_profile(-4.5)  # it waits before the junction
+            snap = sim.observe()
+            for u in () if snap is None else snap.others:
+                if u.id in seen or u.dist_to_zone_m == math.inf:
+                    continue
+                seen.add(u.id)
+                times = later(kind.times[axis.cell_of(u.dist_to_zone_m, u.speed_mps)])
+                assert times & ~kind.phantom(0, u.stream_id) == 0, (u.id, u.dist_to_zone_m)
+                appeared[u.stream_id] = appeared.get(u.stream_id, 0) + 1
+            for _ in range(sc.steps_per_decision):
+                sim.step()
+    assert all(appeared.get(s, 0) >= 10 for s in STREAMS), appeared

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.runtime.commitment import CommitmentShield, least_change
@@ -131,7 +132,6 @@ def test_intersection_following_is_shielded() -> None:
 def test_compare_rss_tool_runs() -> None:
     """tools/compare_rss.py (the shield's side; ad-rss is not a dependency)."""
     import subprocess
-    import sys
 
     out = subprocess.run(
         [sys.executable, "tools/compare_rss.py", "--no-rss", "--speeds", "10", "--delays", "1"],
@@ -141,36 +141,58 @@ def test_compare_rss_tool_runs() -> None:
     assert row[:3] == ["1", "10.0", "10.0"] and 0.0 < float(row[3]) < float(row[4])
 
 
-def test_traffic_merging_in_ahead_of_the_ego_is_refused(tmp_path: Any) -> None:
-    """A flow that turns into the ego's exit edge: its cars may merge in just ahead
-    of the ego, which the shield does not cover soundly yet: one line, exit 2."""
-    import shutil
-    import subprocess
+@pytest.fixture(scope="module")
+def merging(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A flow that turns into the ego's exit edge (its cars may merge in just ahead
+    of the ego, ignoring it) and a crossing flow, on a priority grid."""
+    from tests.sim.generated import PRIORITY_GRID, netgenerate, vehicle_flow
 
-    from tests.conftest import run_cli
-
-    netgenerate = shutil.which("netgenerate") or str(Path(sys.executable).parent / "netgenerate")
-    subprocess.run(
-        [netgenerate, "--grid", "--grid.number", "3", "--grid.length", "150", "-j", "priority",
-         "-o", str(tmp_path / "g.net.xml")],
-        check=True, capture_output=True,
-    )  # fmt: skip
-    (tmp_path / "merge.toml").write_text(
-        'network = "g.net.xml"\nshield = "auto"\nduration_s = 60.0\n'
+    root = tmp_path_factory.mktemp("merge")
+    netgenerate(root / "g.net.xml", *PRIORITY_GRID)
+    text = (
+        'network = "g.net.xml"\nshield = "auto"\nduration_s = 120.0\n'
         '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 5.0\ndepart_speed_mps = 10.0\n'
         "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
         "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
-        '[[flows]]\nid = "turning"\nkind = "vehicle"\nroute = ["A1B1", "B1B2"]\n'
-        "veh_per_h = 300.0\nlength_m = 5.0\nwidth_m = 1.8\nmax_speed_mps = 13.89\n"
-        "accel_mps2 = 2.6\ndecel_mps2 = 4.5\nemergency_decel_mps2 = 9.0\n",
-        encoding="utf-8",
     )
-    out = run_cli("run", str(tmp_path / "merge.toml"), "--no-shield", "--json")
+    text += vehicle_flow("turning", ["A1B1", "B1B2"], 600.0)
+    text += vehicle_flow("crossing", ["C1B1", "B1A1"], 400.0)
+    (root / "merge.toml").write_text(text, encoding="utf-8")
+    return root / "merge.toml"
+
+
+@pytest.mark.parametrize(
+    ("others", "delay", "seeds"),
+    [(OthersMode.SUMO, 0, (0, 1, 2)), (OthersMode.STRESS, 2, (8, 3, 2))],
+)
+def test_traffic_merging_in_ahead_of_the_ego_is_shielded(
+    merging: Path, others: OthersMode, delay: int, seeds: tuple[int, ...]
+) -> None:
+    """Cars that turn into the ego's lane ahead of it: the merge zone stays occupied
+    from a car's first possible arrival until it is seen past it (then it is the
+    car ahead), so the ego never meets one there nor runs empty behind one it did
+    not see merge yet (stress seed 8 runs empty without the upward closure)."""
+    for seed in seeds:
+        sc = load_scenario(merging).with_overrides(seed=seed, delay=delay)
+        r = run(RunConfig(sc, others=others), quiet=True)
+        assert (r.collisions, r.empty_allowed_steps) == (0, 0), (seed, r.collision_records)
+
+
+def test_merging_traffic_is_dangerous_and_refused_unless_composed(merging: Path) -> None:
+    from tests.conftest import run_cli
+
+    reckless = [
+        run(RunConfig(load_scenario(merging).with_overrides(seed=s), shielded=False), quiet=True)
+        for s in (0, 2, 3)
+    ]
+    assert any(c[1].startswith("turning.") or c[2].startswith("turning.")
+               for r in reckless for c in r.collision_records)  # fmt: skip
+    out = run_cli("run", str(merging), "--info-model", "full-state", "--json")
     assert out.returncode == 2
     assert out.stderr.strip().splitlines() == [
         "sumoshield: error: In scenario merge.toml, flow 'turning' drives into the ego's "
-        "lane on B1B2_0 after the ego's first edge: a car merging in ahead of the ego is not "
-        'modelled soundly yet. Set own_edge_traffic = "drop" to drop the demand\'s vehicles '
-        "on the ego's edges, or choose a route for the ego that such traffic joins only on "
-        "its first edge."
+        "lane on B1B2_0 after the ego's first edge: a car merging in ahead of the ego is "
+        "modelled only by the composed shield (this run's shield is full-state). Set "
+        "own_edge_traffic = \"drop\" to drop the demand's vehicles on the ego's edges, or "
+        "choose a route for the ego that such traffic joins only on its first edge."
     ]

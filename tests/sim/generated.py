@@ -75,6 +75,13 @@ def netgenerate(net: Path, *options: str) -> Path:
     return net
 
 
+PRIORITY_GRID = [
+    "--grid", "--grid.number", "3", "--grid.length", "150", "-j", "priority",
+    "--default.speed", "13.89",
+]  # fmt: skip
+"""A 3x3 grid of 150 m blocks, one lane per direction, priority junctions."""
+
+
 CENTRE_PATCH = {"spider": '<nodes><node id="A1" type="priority"/></nodes>'}
 
 

@@ -180,6 +180,33 @@ def test_sumo_stays_within_the_stream_bounds(net: Path, tmp_path: Path) -> None:
     assert max(fastest.values()) > 1.2 * 13.89  # the bound is needed, not vacuous
 
 
+TRIPS = """<routes>
+    <trip id="t0" depart="0" from="A1B1" to="B1C1"/>
+    <trip id="t1" depart="5" from="C1B1" to="B1A1"/>
+    <flow id="tf" begin="0" end="60" period="10" from="A1B1" to="B1C1"/>
+    <trip id="own" depart="3" from="B0B1" to="B1B2"/>
+</routes>
+"""
+
+
+def test_trips_are_routed_once_as_sumo_routes_them(net: Path) -> None:
+    """Trips given by their ends get SUMO's own routes (duarouter), cached: the next
+    load reads the routed copy; the run drives those routes."""
+    path = scenario_file(net, TRIPS, ego='id = "own"\ntarget_speed_mps = 12.0\n')
+    s = load_scenario(path)
+    assert s.ego.route == ("B0B1", "B1B2")
+    assert s.demand is not None
+    assert {st.route for st in s.demand.streams} == {("A1B1", "B1C1"), ("C1B1", "B1A1")}
+    from sumoshield.shield.artifact import cache_dir
+
+    (copy,) = (cache_dir() / "routes").glob("traffic-*.rou.xml")
+    stamp = copy.stat().st_mtime_ns
+    load_scenario(path)
+    assert copy.stat().st_mtime_ns == stamp  # read, not routed again
+    out = run_cli("run", str(path), "--json", "--ego", "sumo")
+    assert out.returncode == 0, out.stderr
+
+
 def test_ego_picked_from_the_demand(net: Path) -> None:
     s = load_scenario(scenario_file(net, ego='id = "own"\ntarget_speed_mps = 12.0\n'))
     assert s.ego.route == ("A0B0", "B0B1")
@@ -196,9 +223,9 @@ def test_ego_picked_from_the_demand(net: Path) -> None:
          "The vehicle 'own' in demand file traffic.rou.xml drives on edge B0B1 of the ego's "
          'route, and own_edge_traffic is "refuse" in scenario my.toml; set it to "keep" (the '
          'default) or "drop".'),
-        ('<routes><trip id="t" depart="0" from="A1B1" to="B1C1"/></routes>', "", EGO,
-         "The trip 't' in demand file traffic.rou.xml has no route (only 'from'/'to'): SUMO "
-         "would route it at insertion. Route the demand first (duarouter, or randomTrips.py -r)."),
+        ('<routes><trip id="t" depart="0" from="A1B1" to="nowhere"/></routes>', "", EGO,
+         "Demand file traffic.rou.xml has trips without routes, and SUMO's router cannot route "
+         "them on network grid.net.xml: Error: "),
         ('<routes><vehicle id="v" depart="0"><route edges="A1B1 B1C1"/><stop lane="B1C1_0"/>'
          "</vehicle></routes>", "", EGO,
          "The child of vehicle 'v' in demand file traffic.rou.xml must be a <route> or <param> "

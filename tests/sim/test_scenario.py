@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import tomllib
 from pathlib import Path
@@ -172,10 +173,33 @@ def test_ego_must_depart_within_the_duration() -> None:
     raw["ego"]["depart_s"] = 500.0
     msg = (
         "The 'ego.depart_s' parameter of scenario intersection.toml must be a float in [0, 120) "
-        "(before duration_s, or the run ends before the ego departs). Got 500.0 instead."
+        "(from begin_s, before begin_s + duration_s, or the ego never drives). Got 500.0 instead."
     )
     with pytest.raises(ConfigError, match=re.escape(msg)):
         _parse(raw)
+    raw["begin_s"] = 450.0  # 450 + 120 s: it departs within the run
+    assert parse_scenario(raw, Path("intersection.toml")).end_s == 570.0
+    raw["begin_s"] = 501.0
+    with pytest.raises(ConfigError, match=re.escape("must be a float in [501, 621)")):
+        _parse(raw)
+
+
+def test_begin_time_is_sumos(tmp_path: Path) -> None:
+    """SUMO starts at begin_s: the ego departs then, not 500 s of empty road later."""
+    from sumoshield.runtime.loop import EgoDriver, RunConfig, run
+
+    sc = load_scenario("intersection")
+    late = dataclasses.replace(
+        sc, begin_s=500.0, duration_s=120.0,
+        ego=dataclasses.replace(sc.ego, depart_s=sc.ego.depart_s + 500.0),
+    )  # fmt: skip
+    from sumoshield.sim.session import SumoSession
+
+    with SumoSession(late) as sim:
+        sim.step()
+        assert 500.0 < sim.time_s <= 500.2
+    r = run(RunConfig(late, shielded=False, ego_driver=EgoDriver.SUMO), quiet=True)
+    assert r.arrived and r.steps > 0 and r.road_users_mean > 0
 
 
 def test_flow_must_begin_within_the_duration() -> None:
