@@ -21,13 +21,17 @@ DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 def build_config(args: argparse.Namespace) -> Any:
     """A :class:`~sumoshield.runtime.loop.RunConfig` from ``run``'s arguments."""
     from sumoshield.runtime.loop import EgoDriver, RunConfig
-    from sumoshield.sim.scenario import load_scenario
+    from sumoshield.sim.scenario import RightOfWay, load_scenario
     from sumoshield.sim.session import OthersMode
 
     launch = build_launch(args)
 
     scenario = load_scenario(_scenario_arg(args))
-    scenario = scenario.with_overrides(delay=args.delay, seed=args.seed)
+    scenario = scenario.with_overrides(
+        delay=args.delay,
+        seed=args.seed,
+        right_of_way=None if args.right_of_way is None else RightOfWay(args.right_of_way),
+    )
     if args.density is not None:
         if all(f.from_demand for f in scenario.flows):
             raise ConfigError(
@@ -83,6 +87,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         return 0
     out = inputs.check_output_path(Path(args.out), "--out path")
     text = scenario_toml(cfg, args.ego_id, out.parent)
+
     def write(part: Path) -> None:
         part.write_text(text, encoding="utf-8")
 
@@ -217,6 +222,13 @@ def register(sub: Any) -> None:
     run.add_argument("--no-shield", action="store_true", help="let the reckless agent drive")
     run.add_argument("--info-model", choices=[m.value for m in InfoModel], default="ego-exact")
     run.add_argument("--others", choices=["sumo", "stress"], default="sumo")
+    run.add_argument(
+        "--right-of-way",
+        choices=["none", "minor-green"],
+        help="what the shield assumes of right of way (default: the scenario's "
+        "right_of_way, none): minor-green = at a traffic light, vehicles on a minor-green "
+        "link yield to the ego on a major-green one while they can stop (docs/soundness.md)",
+    )
     run.add_argument(
         "--ego",
         choices=["reckless", "sumo"],

@@ -52,7 +52,7 @@ from sumoshield.sim.geometry import (
     conflict_geometry,
     merge_refusal,
 )
-from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
+from sumoshield.sim.scenario import RightOfWay, RoadUserKind, Scenario, load_scenario
 
 REFERENCE_GAMES = {"paper-intersection": "sumo-intersection", "paper-crosswalk": "sumo-crosswalk"}
 """The paper's games that can shield a SUMO run, and the SUMO game giving their geometry."""
@@ -367,10 +367,19 @@ def _bind_composed(
         scenario.delay_steps,
         bound,
         horizon,
-        tuple(sorted((k, v) for k, v in params.assumptions.items() if k in named)),
+        tuple(sorted((k, v) for k, v in _composed_assumptions(params, scenario) if k in named)),
         scenario,
         geometry,
     )
+
+
+def _composed_assumptions(params: SumoShieldParams, scenario: Scenario) -> list[tuple[str, str]]:
+    """The spec's assumptions, the vehicles' with right of way where the scenario
+    assumes it (``vehicles=route-following+right-of-way:minor-green``)."""
+    out = dict(params.assumptions)
+    if scenario.right_of_way is not RightOfWay.NONE:
+        out["vehicles"] += f"+right-of-way:{scenario.right_of_way.value}"
+    return list(out.items())
 
 
 def crossing_kinds(geometry: ConflictGeometry) -> set[RoadUserKind]:

@@ -45,12 +45,17 @@ from sumoshield.abstraction.occupancy import EgoZone, KindOccupancy, ego_zones
 from sumoshield.games.occupancy import FULL, HORIZON, shift
 from sumoshield.runtime.delay import DelayedView
 from sumoshield.runtime.traffic import Verdict
-from sumoshield.sim.scenario import RoadUserKind
-from sumoshield.sim.signals import SignalPlan, held_until
+from sumoshield.sim.geometry import VehicleConflict
+from sumoshield.sim.scenario import RightOfWay, RoadUserKind
+from sumoshield.sim.signals import SignalPlan, held_until, yields_until
 from sumoshield.sim.snapshot import RoadUser
 
 EPS_M = 1e-6
 """Slack on every position comparison: a boundary counts as touching."""
+
+YIELD_REACTION_S = 0.2
+"""How much later than the ego's plan a yielding SUMO driver may react to it: it
+decides on the ego's approach of the step before (two 0.1 s steps)."""
 
 LEADER_GAP_M = 0.25
 """The least gap kept to the leader's worst-case back (SUMO reports a collision
@@ -134,11 +139,14 @@ class CommitmentShield:
         self.signals: Mapping[str, SignalPlan] = {}
         self.now_s = 0.0
         self._held: dict[str, float] = {}  # vehicles held at red, until the red ends
+        self._yielded: dict[str, float] = {}  # vehicles yielding to the ego, until when
         self.conflicts = {c.stream_id: c for c in geometry.vehicles}
         self.stops = geometry.ego_stops
         # A driver stops at a red light only if its normal decel lets it (SUMO lets
         # one that would have to brake harder pass: measured, the stress test).
         self.stop_decel_mps2 = {f.id: f.decel_mps2 for f in vehicles}
+        self.vehicle_bounds = {f.id: (f.accel_mps2, f.top_speed_mps) for f in vehicles}
+        self.yielding = sc.right_of_way is RightOfWay.MINOR_GREEN
         cars = self.kinds.get(RoadUserKind.VEHICLE)
         self._phantoms_can_stop = {
             sid: cars is not None and self._phantoms_stop(cars, sid) for sid in self.conflicts
@@ -221,54 +229,106 @@ class CommitmentShield:
     def _hold_at_red(
         self, occupied: dict[str, int], cars: list[tuple[RoadUser, int]], age: int
     ) -> dict[str, float]:
-        """Clear the periods in which a stream held at red cannot be in its zone.
+        """Clear the periods in which a held stream cannot be in its zone.
 
-        Assumption (``docs/soundness.md``): SUMO's drivers do not cross a red stop
-        line they can stop before. A stream is held until its links' red ends if
-        they have all been red since the view's observations were made; in that
-        time none of its vehicles that was then before its stop line and able to
-        stop there with its normal ``decel`` (``d - stop_d`` at least that
-        stopping distance; SUMO lets a driver who would have to brake harder pass)
-        reaches the zone, nor does a phantom (one that can stop, appearing meanwhile).
+        Red (assumption 11): SUMO's drivers do not cross a red stop line they can
+        stop before. A stream is held until its links' red ends if they have all
+        been red since the view's observations were made; in that time none of its
+        vehicles that was then before its stop line and able to stop there with its
+        normal ``decel`` (``d - stop_d`` at least that stopping distance; SUMO lets
+        a driver who would have to brake harder pass) reaches the zone, nor does a
+        phantom (one that can stop, appearing meanwhile).
+
+        Right of way (assumption 14, ``right_of_way = "minor-green"``): while a
+        stream's links are minor green and the ego's is major green at the same
+        light, a vehicle of it that can still stop before its zone now, from the
+        worst state its observation allows (full acceleration since then, and
+        :data:`YIELD_REACTION_S` more), yields to the ego until that ends; so do
+        its phantoms (that can stop).
 
         Returns:
-            Per vehicle held, the time its red ends (for checks).
+            Per vehicle held, the time its hold ends (for checks).
         """
         seen_s = self.now_s - age * self.period_s
-        held: dict[str, tuple[float, int]] = {}
+        red: dict[str, tuple[float, int]] = {}
+        yields: dict[str, tuple[float, int]] = {}
         for sid, c in self.conflicts.items():
+            if not self._phantoms_can_stop[sid]:
+                continue  # a phantom that cannot stop keeps its zone's times as they are
             until = held_until(self.signals, c.signal_links, seen_s, self.now_s)
-            if until <= self.now_s:
-                continue
-            ahead = min(until - self.now_s, HORIZON * self.period_s)  # inf: red for good
-            periods = math.floor(ahead / self.period_s + 1e-9)
-            if periods >= 1:
-                held[sid] = (until, (1 << min(periods, HORIZON - 1)) - 1)
+            if self._mask(until):
+                red[sid] = (until, self._mask(until))
+            if self.yielding:
+                ego = self._ego_link(c)
+                until = yields_until(self.signals, c.signal_links, ego, self.now_s)
+                if self._mask(until):
+                    yields[sid] = (until, self._mask(until))
         kind = self.kinds.get(RoadUserKind.VEHICLE)
         self._held = {k: t for k, t in self._held.items() if t > self.now_s}
-        held = {sid: h for sid, h in held.items() if self._phantoms_can_stop[sid]}
-        if not held or kind is None:
-            return {}  # (a phantom that cannot stop keeps its zone's times as they are)
+        self._yielded = {k: t for k, t in self._yielded.items() if t > self.now_s}
+        if not (red or yields) or kind is None:
+            return {}
         mine: dict[str, int] = {}
         out: dict[str, float] = {}
         for u, times in cars:
-            if u.stream_id not in held:
+            sid = u.stream_id
+            if sid not in red and sid not in yields:
                 continue
-            c = self.conflicts[u.stream_id]
-            until, mask = held[u.stream_id]
-            decel = self.stop_decel_mps2.get(u.stream_id, 0.0)
-            can_stop = decel > 0 and u.dist_to_zone_m - c.stop_d_m >= u.speed_mps**2 / (2 * decel)
-            # Held once, held until that red ends: a driver who could stop there with
-            # its decel does not pass it (even if it brakes late, as stress drivers do).
-            if can_stop or self._held.get(u.id, -math.inf) >= until:
-                times &= ~mask
-                out[u.id] = until
-                self._held[u.id] = until
-            mine[u.stream_id] = mine.get(u.stream_id, 0) | times
-        for sid, (_, mask) in held.items():
+            c = self.conflicts[sid]
+            decel = self.stop_decel_mps2.get(sid, 0.0)
+            if sid in red:
+                until, mask = red[sid]
+                can_stop = decel > 0 and u.dist_to_zone_m - c.stop_d_m >= u.speed_mps**2 / (
+                    2 * decel
+                )
+                # Held once, held until that red ends: a driver who could stop there with
+                # its decel does not pass it (even if it brakes late, as stress drivers do).
+                if can_stop or self._held.get(u.id, -math.inf) >= until:
+                    times &= ~mask
+                    out[u.id] = until
+                    self._held[u.id] = until
+            if sid in yields:
+                until, mask = yields[sid]
+                # Yielding once, yielding until that ends: a driver who could stop
+                # before the zone while it had to yield waits there (SUMO's drivers
+                # at their stop line or internal waiting position; stress drivers).
+                if self._yielded.get(u.id, -math.inf) >= until or self._can_yield(u, decel, age):
+                    times &= ~mask
+                    out[u.id] = max(out.get(u.id, -math.inf), until)
+                    self._yielded[u.id] = until
+            mine[sid] = mine.get(sid, 0) | times
+        for sid in red.keys() | yields.keys():
+            mask = red.get(sid, (0.0, 0))[1] | yields.get(sid, (0.0, 0))[1]
             if sid in occupied:
                 occupied[sid] = (kind.phantom(age, sid) & ~mask) | mine.get(sid, 0)
         return out
+
+    def _mask(self, until: float) -> int:
+        """The periods from now that end by ``until`` (bits; 0 if none)."""
+        if until <= self.now_s:
+            return 0
+        ahead = min(until - self.now_s, HORIZON * self.period_s)  # inf: for good
+        periods = math.floor(ahead / self.period_s + 1e-9)
+        return (1 << min(periods, HORIZON - 1)) - 1 if periods >= 1 else 0
+
+    def _ego_link(self, c: VehicleConflict) -> tuple[str, int] | None:
+        """The ego's link at the light of a stream's zone (None: none there)."""
+        lights = {t for t, _ in c.signal_links}
+        return next(((t, k) for t, k, _ in self.stops if t in lights), None)
+
+    def _can_yield(self, u: RoadUser, decel: float, age: int) -> bool:
+        """Whether a vehicle seen ``age`` periods ago may still stop before its zone
+        now, whatever it did since (full acceleration, up to its top speed).
+
+        Before the zone, not its stop line: a yielding SUMO driver waits at its stop
+        line, or, turning across oncoming traffic, past it at the junction's
+        internal waiting position, which is before the oncoming lane (measured on
+        the generated grid: 5 m before the zone)."""
+        accel, top = self.vehicle_bounds.get(u.stream_id, (math.inf, math.inf))
+        t = age * self.period_s + YIELD_REACTION_S
+        v = min(u.speed_mps + accel * t, top)
+        d = u.dist_to_zone_m - (u.speed_mps * t + accel * t * t / 2)
+        return decel > 0 and d >= v * v / (2 * decel)
 
     # -- keep-walking: the monitor and the invariant ---------------------------
     def _check_keep_walking(self, kind: KindOccupancy, user: RoadUser, age: int) -> frozenset[str]:

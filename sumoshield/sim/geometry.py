@@ -438,9 +438,14 @@ def _distances(points: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 def _near_interval(
-    path: LanePath, polyline: FloatArray, radius_m: float, skip: frozenset[str] = frozenset()
+    path: LanePath,
+    polyline: FloatArray,
+    radius_m: float,
+    skip: frozenset[str] = frozenset(),
+    after_m: float = -math.inf,
 ) -> Interval | None:
-    """The stretch of ``path`` whose samples come within ``radius_m`` of ``polyline``.
+    """The stretch of ``path`` whose samples come within ``radius_m`` of ``polyline``
+    (only samples beyond ``after_m`` along ``path``).
 
     Exact, with two box tests first (a long route is mostly far away): a sample
     outside the polyline's bounding box grown by the radius is farther than the
@@ -448,6 +453,8 @@ def _near_interval(
     box, grown by the radius, misses the box of the remaining samples.
     """
     coords, points = path.samples()
+    beyond = coords > after_m
+    coords, points = coords[beyond], points[beyond]
     last = len(path.lane_ids) - 1
     for i, (lid, off, length) in enumerate(
         zip(path.lane_ids, path.offsets_m, path.lengths_m, strict=True)
@@ -489,8 +496,14 @@ def vehicle_conflict(
     other_path: LanePath,
     other_width_m: float,
     margin_m: float = DEFAULT_MARGIN_M,
+    behind_m: float = -math.inf,
 ) -> VehicleConflict | None:
     """Zones where the ego's body and a stream's bodies can overlap, or None.
+
+    ``behind_m``: the ego's front at its insertion; a stretch where the stream
+    comes near the ego's path only behind it (a car joining the ego's first lane
+    behind where SUMO inserts the ego: it is a follower from then on,
+    assumption 6) is no zone.
 
     Lanes the stream shares with the ego's path (it follows the ego, or drives
     ahead of it, there) are left out on the stream's side: there the two are in one
@@ -516,7 +529,7 @@ def vehicle_conflict(
     ego_zone = None
     for run in runs:
         polyline = np.array([pt for i in run for pt in other_path.shapes[i]], dtype=np.float64)
-        near = _near_interval(ego_path, polyline, radius)
+        near = _near_interval(ego_path, polyline, radius, after_m=behind_m)
         if near is not None:
             ego_zone = near if ego_zone is None else ego_zone.hull(near)
     other_zone = _near_interval(other_path, _polyline(ego_path), radius, skip=shared)
@@ -599,8 +612,11 @@ def stream_conflict(
     margin_m: float = DEFAULT_MARGIN_M,
     stoppable_m: float = math.inf,
     net: Any = None,
+    behind_m: float = -math.inf,
 ) -> VehicleConflict | None:
     """The conflict of a stream over every lane chain of its route, or None.
+
+    ``behind_m``: the ego's front at insertion (:func:`vehicle_conflict`).
 
     ``stoppable_m``: from this distance to the zone on, the stream's vehicles can
     surely stop before it (their stopping distance from the top speed, plus a
@@ -614,7 +630,9 @@ def stream_conflict(
     """
     per_chain = []
     for chain in chains:
-        c = vehicle_conflict(stream_id, ego_path, ego_width_m, chain, other_width_m, margin_m)
+        c = vehicle_conflict(
+            stream_id, ego_path, ego_width_m, chain, other_width_m, margin_m, behind_m
+        )
         if c is not None:
             per_chain.append(c)
     if not per_chain:
@@ -858,8 +876,9 @@ def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) ->
             + STOP_MARGIN_M
         )
         conflict = stream_conflict(
-            flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m, stoppable, net
-        )
+            flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m, stoppable,
+            net, scenario.ego.length_m,
+        )  # fmt: skip
         if merge is not None:
             if conflict is None:
                 raise merge_refusal(scenario, flow.id, merge, "it has no merge zone here")

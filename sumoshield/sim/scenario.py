@@ -66,6 +66,17 @@ class RoadUserKind(enum.Enum):
     PERSON = "person"
 
 
+class RightOfWay(enum.Enum):
+    """What the composed shield assumes of right of way (``docs/soundness.md``)."""
+
+    NONE = "none"
+    """Nothing: any crossing vehicle may come whenever its bounds let it."""
+    MINOR_GREEN = "minor-green"
+    """At a fixed-time traffic light, a vehicle whose link is minor green ('g')
+    while the ego's is major green ('G') yields to the ego if it can still stop
+    before its stop line (opt-in: SUMO's junction model, assumption 14)."""
+
+
 class PedestrianAssumption(enum.Enum):
     """What the shield assumes of pedestrians (``docs/soundness.md``)."""
 
@@ -218,6 +229,7 @@ class Scenario:
             scenario itself (:func:`sumoshield.abstraction.binding.auto_spec`).
         pedestrians: What a derived (``auto``) shield assumes of pedestrians; a
             named spec declares it in its ``[assumptions]``.
+        right_of_way: What the composed shield assumes of right of way.
         begin_s: SUMO's begin time (``--begin``): a city demand starting at 7 am
             (25,200 s) need not simulate seven empty hours. Departures are in
             SUMO's time; a demand's road users departing before it are not inserted.
@@ -243,6 +255,7 @@ class Scenario:
     shield_auto: bool = False
     pedestrians: PedestrianAssumption = PedestrianAssumption.ROUTE_FOLLOWING
     begin_s: float = 0.0
+    right_of_way: RightOfWay = RightOfWay.NONE
 
     @property
     def end_s(self) -> float:
@@ -263,6 +276,7 @@ class Scenario:
         delay_mode: DelayMode | None = None,
         shield: Path | None = None,
         pedestrians: PedestrianAssumption | None = None,
+        right_of_way: RightOfWay | None = None,
     ) -> Scenario:
         """Return a copy with some parameters replaced.
 
@@ -273,6 +287,7 @@ class Scenario:
             delay_mode: New delay mode.
             shield: New shield spec path.
             pedestrians: New pedestrian assumption (of a derived shield).
+            right_of_way: New right-of-way assumption (of the composed shield).
 
         Raises:
             ConfigError: If an override is out of range.
@@ -309,6 +324,8 @@ class Scenario:
                     "the assumption in its [assumptions]."
                 )
             changes["pedestrians"] = pedestrians
+        if right_of_way is not None:
+            changes["right_of_way"] = right_of_way
         return replace(self, **changes)
 
 
@@ -375,6 +392,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
             'absent unless shield = "auto" (a named shield spec declares it in its [assumptions])',
             raw["pedestrians"],
         )
+    right_of_way = top.get_enum("right_of_way", RightOfWay, default=RightOfWay.NONE)
     demand_paths = tuple(source.parent / d for d in top.get_path_list("demand"))
     own_edges = top.get_enum("own_edge_traffic", OwnEdgeTraffic, default=OwnEdgeTraffic.KEEP)
     ego_table = top.get_table("ego")
@@ -425,6 +443,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         shield_auto=shield_auto,
         pedestrians=pedestrians,
         begin_s=begin,
+        right_of_way=right_of_way,
     )
 
 

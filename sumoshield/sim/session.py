@@ -207,7 +207,11 @@ class SumoSession:
             except conn.errors as err:  # TraCI: SUMO stopped right after starting
                 raise SimulationError(f"SUMO failed to start: {conn.sumo_error() or err}") from None
             if self.others is OthersMode.STRESS:
-                self._stress = StressDriver(self.scenario, self.geometry, self.stress_walk_min_mps)
+                self._stress = StressDriver(
+                    self.scenario, self.geometry, self.stress_walk_min_mps, self.stress_runs_red
+                )
+                if self._stress.yielding:
+                    self._stress.plans = self.signal_plans()
         except BaseException:
             self._close()
             raise

@@ -137,3 +137,34 @@ def held_until(
             return -math.inf
         until = min(until, plan.red_until(link, since_s, now_s))
     return until
+
+
+MINOR_GREEN: Final[str] = "g"
+"""A link that may pass only if no vehicle on a conflicting major link comes."""
+
+
+def yields_until(
+    plans: Mapping[str, SignalPlan],
+    links: tuple[tuple[str, int], ...],
+    ego: tuple[str, int] | None,
+    now_s: float,
+) -> float:
+    """Until when every one of ``links`` is minor green while the ego's link ``ego`` at
+    the same light is major green ('G'), from now (``-inf``: not so now; ``inf``:
+    for good). Under ``right_of_way = "minor-green"`` such a stream yields to the
+    ego (``docs/soundness.md``, assumption 14)."""
+    if not links or ego is None or any(tid != ego[0] for tid, _ in links):
+        return -math.inf
+    plan = plans.get(ego[0])
+    if plan is None:
+        return -math.inf
+    t, end = now_s, -math.inf
+    while True:
+        i, phase_end = plan.phase_at(t)
+        state = plan.states[i]
+        if state[ego[1]] != "G" or any(state[k] != MINOR_GREEN for _, k in links):
+            return end
+        if phase_end - now_s > LOOKAHEAD_S:
+            return math.inf
+        end = phase_end
+        t = phase_end + STEP_S

@@ -11,7 +11,11 @@ its :class:`StressBounds` and holds it for the period:
   check alters it, so they also ignore the ego and each other); a car of a
   stream that merges into the ego's lanes keeps SUMO's safe gap to the car
   ahead once it is in them (:data:`~sumoshield.sim.modes.IN_LANE_SPEED_MODE`:
-  a follower of the ego is SUMO's driver, ``docs/soundness.md``);
+  a follower of the ego is SUMO's driver, ``docs/soundness.md``); under
+  ``right_of_way = "minor-green"`` they also yield to the ego as the shield
+  assumes, at the edge of it: a vehicle of a stream that must yield, once it
+  could stop before its zone, drives as fast as still lets it stop there until
+  the yield ends (and SUMO's right-of-way check applies to its speed);
 * pedestrians: stop, walk at the nominal speed, or run at the top speed
   (``person.setSpeed``; pedestrians change speed instantly in SUMO's striping
   model); on a crossing of the ego's route, under a ``keep-walking`` shield,
@@ -25,8 +29,10 @@ may_turn_back` stays True, so the game must still assume it.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 
@@ -35,8 +41,13 @@ from sumoshield.sim.modes import (
     IN_LANE_SPEED_MODE,
     STRESS_RUNS_RED_SPEED_MODE,
     STRESS_SPEED_MODE,
+    STRESS_YIELD_SPEED_MODE,
 )
-from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
+from sumoshield.sim.scenario import FlowSpec, RightOfWay, RoadUserKind, Scenario
+from sumoshield.sim.signals import SignalPlan, yields_until
+
+YIELD_MARGIN_M: Final = 0.5
+"""How far before its zone a yielding stress vehicle stops."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,11 +133,19 @@ class StressDriver:
         self.geometry = geometry
         self._walk_min = walk_min_mps
         self._mode = STRESS_RUNS_RED_SPEED_MODE if run_red else STRESS_SPEED_MODE
+        if scenario.right_of_way is RightOfWay.MINOR_GREEN and not run_red:
+            # what the shield then assumes: they yield as SUMO's drivers do, to foes
+            # approaching and to foes already in the junction
+            self._mode = STRESS_YIELD_SPEED_MODE
         self._crossings = {c.crossing_lane_id for c in geometry.crossings}
         # Merging streams: once in the ego's lanes they keep SUMO's safe gap to the
         # car ahead (assumption 6: followers are SUMO's drivers), braking as hard as
         # they like (a leader may brake at its emergencyDecel, assumption 5).
         self._merging = {c.stream_id for c in geometry.vehicles if c.merges}
+        # Right of way (assumption 14): the signal programs, set by the session.
+        self.yielding = scenario.right_of_way is RightOfWay.MINOR_GREEN and not run_red
+        self.plans: Mapping[str, SignalPlan] = {}
+        self._yield_until: dict[str, float] = {}
         self._ego_lanes = frozenset(geometry.ego_path.lane_ids)
         self._in_lane: set[str] = set()
 
@@ -135,6 +154,33 @@ class StressDriver:
         if flow.kind is RoadUserKind.VEHICLE:
             ls.vehicle.setSpeedMode(uid, int(self._mode))
             self._speed[uid] = float(ls.vehicle.getSpeed(uid))
+
+    def _yield_cap(
+        self, ls: Any, uid: str, flow: FlowSpec, bounds: StressBounds, time_s: float
+    ) -> float:
+        """The fastest a vehicle may go while it yields to the ego (assumption 14, at
+        its edge): once it could stop before its zone while its stream had to yield,
+        it drives as fast as still lets it stop there with its ``decel``, until the
+        yield ends (inf: not yielding)."""
+        c = self.geometry.vehicle_conflict(flow.id)
+        if c is None or not c.signal_links:
+            return math.inf
+        lights = {t for t, _ in c.signal_links}
+        ego = next(((t, k) for t, k, _ in self.geometry.ego_stops if t in lights), None)
+        until = yields_until(self.plans, c.signal_links, ego, time_s)
+        if until <= time_s:
+            self._yield_until.pop(uid, None)
+            return math.inf
+        d = c.dist_to_zone(ls.vehicle.getLaneID(uid), ls.vehicle.getLanePosition(uid))
+        v = self._speed.get(uid, 0.0)
+        b = bounds.decel_mps2
+        if d is None or b <= 0:
+            return math.inf
+        room = d - YIELD_MARGIN_M
+        if self._yield_until.get(uid, -math.inf) < until and room < v * v / (2 * b):
+            return math.inf  # it cannot stop any more: it goes
+        self._yield_until[uid] = until
+        return math.sqrt(2 * b * max(room, 0.0))
 
     def before_step(self, ls: Any, tracked: dict[str, FlowSpec], time_s: float) -> None:
         """Draw new choices at decision boundaries and apply this step's speeds."""
@@ -152,8 +198,14 @@ class StressDriver:
                     options = bounds.accelerations
                     pick = int(self._rng.choice(len(options), p=VEHICLE_CHOICE_WEIGHTS))
                     self._choice[uid] = options[pick]
-                v = self._speed.get(uid, 0.0) + self._choice[uid] * self._dt
-                v = min(max(v, bounds.min_speed_mps), bounds.top_speed_mps)
+                v = self._speed.get(uid, 0.0)
+                if self.yielding:  # SUMO's right-of-way check may have slowed it
+                    v = min(v, float(ls.vehicle.getSpeed(uid)))
+                    self._speed[uid] = v
+                v = min(max(v + self._choice[uid] * self._dt, bounds.min_speed_mps),
+                        bounds.top_speed_mps)  # fmt: skip
+                if self.yielding:
+                    v = min(v, self._yield_cap(ls, uid, flow, bounds, time_s))
                 self._speed[uid] = v
                 ls.vehicle.setSpeed(uid, v)
             elif new_period or uid not in self._choice:
@@ -168,3 +220,4 @@ class StressDriver:
             del self._speed[uid]
             self._choice.pop(uid, None)
             self._in_lane.discard(uid)
+            self._yield_until.pop(uid, None)

@@ -16,10 +16,16 @@ import pytest
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.runtime import commitment
 from sumoshield.runtime.delay import DelayInjector
-from sumoshield.runtime.loop import NullSink, RunConfig, bind, drive
-from sumoshield.sim.scenario import DelayMode, load_scenario
+from sumoshield.runtime.loop import NullSink, RunConfig, bind, drive, run
+from sumoshield.sim.scenario import DelayMode, RightOfWay, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from sumoshield.sim.signals import EGO_MAY_CROSS, SignalPlan, held_until, read_plans
+from sumoshield.sim.signals import (
+    EGO_MAY_CROSS,
+    SignalPlan,
+    held_until,
+    read_plans,
+    yields_until,
+)
 from tests.sim.generated import netgenerate, vehicle_flow
 
 PLAN = SignalPlan("J", (10.0, 3.0, 12.0), ("Gr", "yr", "rG"), anchor_phase=0, anchor_end_s=10.0)
@@ -226,3 +232,74 @@ def test_vehicles_held_at_red_stay_out_of_their_zones(tls_grid: Path, others: Ot
         phantoms += checked.phantoms
     assert checked_total > 2000
     assert phantoms > 20
+
+
+# -- right of way: minor green yields to the ego's major green (assumption 14) -------
+
+PERMISSIVE = SignalPlan(
+    "J", (10.0, 3.0, 12.0), ("Gg", "yy", "rG"), anchor_phase=0, anchor_end_s=10.0
+)
+"""Link 0 (the ego's): green 0-10 s; link 1: minor green 0-10 s, major green 13-25 s."""
+
+
+def test_yields_until_the_states_change() -> None:
+    plans = {"J": PERMISSIVE}
+    assert yields_until(plans, (("J", 1),), ("J", 0), 2.0) == 10.0
+    assert yields_until(plans, (("J", 1),), ("J", 0), 11.0) == -math.inf  # yellow
+    assert yields_until(plans, (("J", 1),), ("J", 0), 14.0) == -math.inf  # it has priority
+    assert yields_until(plans, (("J", 1),), None, 2.0) == -math.inf  # no ego light there
+    assert yields_until(plans, (("K", 1),), ("J", 0), 2.0) == -math.inf  # another light
+    always = SignalPlan("J", (5.0,), ("Gg",), 0, 5.0)
+    assert yields_until({"J": always}, (("J", 1),), ("J", 0), 2.0) == math.inf
+
+
+@pytest.fixture(scope="module")
+def left_turns(tls_grid: Path) -> Path:
+    """Oncoming traffic turning left across the ego's path on a minor green."""
+    text = tls_grid.read_text().split("\n[[flows]]")[0]
+    text += vehicle_flow("left", ["B2B1", "B1C1"], 500.0, ignore_foe_prob=0.0)
+    text += vehicle_flow("west_east", ["A1B1", "B1C1"], 500.0, ignore_foe_prob=0.0)
+    path = tls_grid.with_name("left.toml")
+    path.write_text(text.replace("duration_s = 150.0", "duration_s = 110.0"))
+    return path
+
+
+def _left_runs(
+    path: Path,
+    others: OthersMode,
+    rw: RightOfWay,
+    runs: tuple[tuple[int, float], ...] = ((0, 20.0), (1, 47.0), (2, 74.0)),
+    **kw: Any,
+) -> list[Any]:
+    base = load_scenario(path)
+    out = []
+    for seed, depart in runs:
+        ego = dataclasses.replace(base.ego, depart_s=depart)
+        sc = dataclasses.replace(base, ego=ego, duration_s=depart + 90.0)
+        sc = sc.with_overrides(seed=seed, delay=2, right_of_way=rw)
+        out.append(run(RunConfig(sc, others=others, **kw), quiet=True))
+    return out
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_left_turners_yield_to_the_ego(left_turns: Path, others: OthersMode) -> None:
+    """Under right_of_way = "minor-green" the ego crosses on its green while
+    oncoming left turners wait (SUMO's drivers; stress drivers at the rule's
+    edge), with no collision and no empty set (without the hold-once memory SUMO's
+    drivers, who creep on to their waiting position, run it empty)."""
+    held = _left_runs(left_turns, others, RightOfWay.MINOR_GREEN)
+    assert [(r.collisions, r.empty_allowed_steps) for r in held] == [(0, 0)] * 3
+    assert sum(r.arrived for r in held) == 3
+    if others is OthersMode.SUMO:  # without it, the ego waits for them, and they for it
+        plain = _left_runs(left_turns, others, RightOfWay.NONE)
+        assert sum(r.arrived for r in plain) <= 1
+
+
+def test_stress_drivers_that_do_not_yield_are_a_danger(left_turns: Path) -> None:
+    """Past the assumptions (stress drivers that neither yield nor stop at red)
+    the same shield collides: the yielding the stress drivers do is what it rests on."""
+    (r,) = _left_runs(
+        left_turns, OthersMode.STRESS, RightOfWay.MINOR_GREEN, ((5, 47.0),),
+        stress_breaks_assumptions=True,
+    )  # fmt: skip
+    assert any("left." in c[1] + c[2] for c in r.collision_records), r.collision_records
