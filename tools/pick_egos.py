@@ -1,9 +1,11 @@
 """Pick ego vehicles from a SUMO configuration's demand: every n-th that crosses a junction.
 
 A vehicle whose route has two edges or more passes at least one junction; of those
-departing within ``--window`` seconds after the configuration's begin, sorted by
-departure, every ``--every``-th is printed with its departure and route (trips are
-routed first, as ``sumoshield run`` routes them)::
+departing within ``--window`` seconds after the configuration's begin whose route
+the ego can drive without a lane change (the shielded ego keeps its lane) and has
+at most ``--max-edges`` edges, sorted by departure, every ``--every``-th is printed
+with its departure and route (trips are routed first, as ``sumoshield run`` routes
+them)::
 
     uv run python tools/pick_egos.py resco/cologne1/cologne1.sumocfg --every 25 --count 10
     uv run sumoshield run resco/cologne1/cologne1.sumocfg --ego-id <one of them>
@@ -15,6 +17,8 @@ import argparse
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from sumoshield.errors import ConfigError
+from sumoshield.sim.geometry import _read_net, route_path
 from sumoshield.sim.sumocfg import read_sumocfg
 from sumoshield.sim.trips import routed
 
@@ -25,8 +29,11 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=25)
     parser.add_argument("--count", type=int, default=10)
     parser.add_argument("--window", type=float, default=1800.0)
+    parser.add_argument("--max-edges", type=int, default=4)
     args = parser.parse_args()
     cfg = read_sumocfg(args.config)
+    net = _read_net(cfg.network)
+    drivable: dict[tuple[str, ...], bool] = {}
     found: list[tuple[float, str, str]] = []
     for file in cfg.demand:
         for el in ET.parse(routed(file, cfg.network)).getroot():
@@ -35,7 +42,18 @@ def main() -> None:
                 continue
             depart = float(el.get("depart", "nan"))
             edges = route.get("edges", "").split()
-            if len(edges) >= 2 and cfg.begin_s <= depart < cfg.begin_s + args.window:
+            if not (2 <= len(edges) <= args.max_edges):
+                continue
+            if not cfg.begin_s <= depart < cfg.begin_s + args.window:
+                continue
+            key = tuple(edges)
+            if key not in drivable:
+                try:
+                    route_path(net, key)
+                    drivable[key] = True
+                except ConfigError:
+                    drivable[key] = False
+            if drivable[key]:
                 found.append((depart, el.get("id", ""), " ".join(edges)))
     found.sort()
     for depart, vid, edges in found[:: args.every][: args.count]:
