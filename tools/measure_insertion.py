@@ -6,7 +6,9 @@ inserts a vehicle facing a red light only at a speed from which it can stop
 before the stop line. For every insertion of a route file's vehicles on a
 network this prints how many faced a red light next, the largest deceleration
 they needed to stop at it, and how many needed more than their vType's
-``decel``; and the largest insertion speed over the lane's speed limit::
+``decel``; the same for those facing a minor green (``g``: under
+``right_of_way = "minor-green"`` their phantoms yield as observed vehicles do);
+and the largest insertion speed over the lane's speed limit::
 
     uv run python tools/measure_insertion.py NET.net.xml ROUTES.rou.xml [--end 3600]
 """
@@ -29,8 +31,8 @@ def main() -> None:
         "sumo", "-n", args.network, "-r", args.routes, "--step-length", "0.1",
         "--no-step-log", "true", "--no-warnings", "true", "--end", str(args.end),
     ])  # fmt: skip
-    inserted = red = too_fast = 0
-    worst = ratio = 0.0
+    inserted = red = too_fast = minor = minor_fast = 0
+    worst = ratio = minor_worst = 0.0
     try:
         while ls.simulation.getMinExpectedNumber() > 0 and ls.simulation.getTime() < args.end:
             ls.simulationStep()
@@ -39,6 +41,11 @@ def main() -> None:
                 speed = ls.vehicle.getSpeed(v)
                 ratio = max(ratio, speed / ls.lane.getMaxSpeed(ls.vehicle.getLaneID(v)))
                 lights = ls.vehicle.getNextTLS(v)
+                if lights and lights[0][3] == "g":  # minor green: it may have to yield
+                    minor += 1
+                    need = speed**2 / (2 * max(lights[0][2], 1e-6))
+                    minor_worst = max(minor_worst, need)
+                    minor_fast += need > ls.vehicle.getDecel(v) + 1e-6
                 if not lights or lights[0][3] not in "rR":
                     continue
                 red += 1
@@ -50,7 +57,9 @@ def main() -> None:
     print(
         f"{inserted} insertions; {red} facing a red light next; largest deceleration needed "
         f"to stop at it {worst:.2f} m/s2; needing more than their decel: {too_fast}; "
-        f"largest insertion speed / lane limit {ratio:.3f}"
+        f"largest insertion speed / lane limit {ratio:.3f}; {minor} facing a minor green "
+        f"(right of way, assumption 14), largest deceleration needed to stop at its stop "
+        f"line {minor_worst:.2f} m/s2, needing more than their decel: {minor_fast}"
     )
 
 
