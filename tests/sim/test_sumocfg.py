@@ -121,3 +121,22 @@ def test_a_step_length_the_shield_is_not_sound_for_is_refused(city: Path) -> Non
     cfg.write_text(cfg.read_text().replace('"0.1"', '"0.5"'), encoding="utf-8")
     with pytest.raises(ConfigError, match=re.escape("The option 'step-length' of SUMO")):
         read_sumocfg(cfg)
+
+
+def test_pick_egos_lists_vehicles_that_cross_a_junction(city: Path) -> None:
+    """tools/pick_egos.py on a configuration: every n-th routed vehicle with a route
+    of two edges or more the ego can drive, in departure order."""
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    cfg = write_config(city)
+    out = subprocess.run(
+        [sys.executable, "tools/pick_egos.py", str(cfg), "--every", "1", "--count", "3"],
+        capture_output=True, text=True, check=True, cwd=REPO,
+    )  # fmt: skip
+    rows = [line.split("\t") for line in out.stdout.strip().splitlines()]
+    assert [r[0] for r in rows] == ["we.0", "we0", "ew0"]  # a tie at 100 s: by id
+    assert [float(r[1]) for r in rows] == sorted(float(r[1]) for r in rows)
+    assert rows[0][2] == "A1B1 B1C1"
