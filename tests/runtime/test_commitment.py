@@ -196,3 +196,29 @@ def test_merging_traffic_is_dangerous_and_refused_unless_composed(merging: Path)
         "own_edge_traffic = \"drop\" to drop the demand's vehicles on the ego's edges, or "
         "choose a route for the ego that such traffic joins only on its first edge."
     ]
+
+
+def test_a_car_joining_behind_the_ego_start_is_a_follower(tmp_path: Path) -> None:
+    """A stream that U-turns onto the ego's first lane behind where SUMO inserts the
+    ego meets it only behind it: no zone there (the ego does not start inside one,
+    which made the fail-safe drive it into crossing traffic on cologne1), and the
+    shielded runs are safe."""
+    from sumoshield.abstraction.binding import ShieldCache
+    from tests.sim.generated import PRIORITY_GRID, netgenerate, vehicle_flow
+
+    netgenerate(tmp_path / "g.net.xml", *PRIORITY_GRID)
+    text = (
+        'network = "g.net.xml"\nshield = "auto"\nduration_s = 90.0\n'
+        '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 5.0\ndepart_speed_mps = 10.0\n'
+        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
+        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
+    )
+    text += vehicle_flow("uturn", ["B1B0", "B0B1"], 300.0, ignore_foe_prob=0.0)
+    text += vehicle_flow("crossing", ["C1B1", "B1A1"], 300.0)
+    (tmp_path / "u.toml").write_text(text, encoding="utf-8")
+    sc = load_scenario(tmp_path / "u.toml")
+    g = ShieldCache().geometry(sc)
+    assert "uturn" in g.in_lane and g.vehicle_conflict("uturn") is None
+    for seed in (0, 1):
+        r = run(RunConfig(sc.with_overrides(seed=seed, delay=2)), quiet=True)
+        assert (r.collisions, r.empty_allowed_steps) == (0, 0)
