@@ -90,9 +90,10 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 
     def write(part: Path) -> None:
         part.write_text(text, encoding="utf-8")
+        load_scenario(part)  # it loads: a bad ego or demand is one line now, and no file
 
+    out.parent.mkdir(parents=True, exist_ok=True)
     inputs.write_atomically(out, write)
-    load_scenario(out)  # it loads (a bad ego or demand is one line now, not at the run)
     print(f"wrote {out}: sumoshield run {out}")
     return 0
 

@@ -78,8 +78,9 @@ def test_run_a_configuration_and_write_its_scenario(city: Path, tmp_path: Path) 
     first = json.loads(out.stdout.strip().splitlines()[-1])
     assert first["arrived"] and first["road_users_mean"] > 0
     assert (city / "trips.xml").is_file()
-    toml = tmp_path / "edit" / "city.toml"
-    toml.parent.mkdir()
+    toml = tmp_path / "edit" / "city.toml"  # a new folder: made
+    bad = run_cli("scenario", str(cfg), "--ego-id", "nobody", "--out", str(toml))
+    assert bad.returncode == 2 and not toml.exists()
     out = run_cli("scenario", str(cfg), "--ego-id", "mine", "--out", str(toml))
     assert out.returncode == 0, out.stderr
     raw = tomllib.loads(toml.read_text(encoding="utf-8"))
