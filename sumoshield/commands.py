@@ -32,6 +32,14 @@ def build_config(args: argparse.Namespace) -> Any:
         seed=args.seed,
         right_of_way=None if args.right_of_way is None else RightOfWay(args.right_of_way),
     )
+    if args.duration is not None:
+        if scenario.ego.depart_s >= scenario.begin_s + args.duration:
+            raise ConfigError(
+                f"--duration must be more than {scenario.ego.depart_s - scenario.begin_s:g} s "
+                f"(the ego of scenario {scenario.source.name} departs then, after its begin). "
+                f"Got {args.duration:g} instead."
+            )
+        scenario = dataclasses.replace(scenario, duration_s=args.duration)
     if args.density is not None:
         if all(f.from_demand for f in scenario.flows):
             raise ConfigError(
@@ -212,6 +220,13 @@ def register(sub: Any) -> None:
         "--delay", type=inputs.int_in(0), help="injected observation delay, decision steps"
     )
     run.add_argument("--seed", type=inputs.int_in(0, 2**31 - 1))
+    run.add_argument(
+        "--duration",
+        type=inputs.float_in(0, 86400, " s", lo_open=True),
+        metavar="S",
+        help="simulated seconds from the scenario's begin (default: its duration_s; a "
+        ".sumocfg's end - begin)",
+    )
     run.add_argument(
         "--ego-id",
         metavar="ID",

@@ -117,6 +117,22 @@ def test_what_cannot_be_honoured_is_one_line(
     assert message in line, line
 
 
+def test_duration_shortens_a_configurations_run(city: Path) -> None:
+    """--duration counts from the configuration's begin; one before the ego's
+    departure is one line."""
+    cfg = write_config(city)
+    out = run_cli("run", str(cfg), "--ego-id", "mine", "--duration", "12", "--json")
+    assert out.returncode == 0, out.stderr
+    row = json.loads(out.stdout.strip().splitlines()[-1])
+    assert row["steps"] <= 4 and not row["arrived"]  # 2 s driven, not the run to 300 s
+    out = run_cli("run", str(cfg), "--ego-id", "mine", "--duration", "10", "--json")
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "sumoshield: error: --duration must be more than 10 s (the ego of scenario city.toml "
+        "departs then, after its begin). Got 10 instead."
+    ]
+
+
 def test_a_step_length_the_shield_is_not_sound_for_is_refused(city: Path) -> None:
     cfg = write_config(city)
     cfg.write_text(cfg.read_text().replace('"0.1"', '"0.5"'), encoding="utf-8")
