@@ -45,7 +45,6 @@ from sumoshield.abstraction.occupancy import EgoZone, KindOccupancy, ego_zones
 from sumoshield.games.occupancy import FULL, HORIZON, shift
 from sumoshield.runtime.delay import DelayedView
 from sumoshield.runtime.traffic import Verdict
-from sumoshield.sim.geometry import VehicleConflict
 from sumoshield.sim.scenario import RightOfWay, RoadUserKind
 from sumoshield.sim.signals import SignalPlan, held_until, yields_until
 from sumoshield.sim.snapshot import RoadUser
@@ -142,6 +141,7 @@ class CommitmentShield:
         self._yielded: dict[str, float] = {}  # vehicles yielding to the ego, until when
         self.conflicts = {c.stream_id: c for c in geometry.vehicles}
         self.stops = geometry.ego_stops
+        self.ego_links = {sid: geometry.ego_link(c) for sid, c in self.conflicts.items()}
         # A driver stops at a red light only if its normal decel lets it (SUMO lets
         # one that would have to brake harder pass: measured, the stress test).
         self.stop_decel_mps2 = {f.id: f.decel_mps2 for f in vehicles}
@@ -203,7 +203,7 @@ class CommitmentShield:
         if self.keep_walking_mps > 0:
             self._forget({o.user.id for o in view.observations})
         if self.signals:
-            self._hold_at_red(occupied, cars, age)
+            self._hold(occupied, cars, age)
         return occupied, leaders, stale
 
     # -- traffic lights -----------------------------------------------------------
@@ -226,7 +226,7 @@ class CommitmentShield:
         cells = [c for c in kind.phantoms.streams.get(stream, kind.phantoms.edge) if c in edge]
         return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in cells)
 
-    def _hold_at_red(
+    def _hold(
         self, occupied: dict[str, int], cars: list[tuple[RoadUser, int]], age: int
     ) -> dict[str, float]:
         """Clear the periods in which a held stream cannot be in its zone.
@@ -259,7 +259,7 @@ class CommitmentShield:
             if self._mask(until):
                 red[sid] = (until, self._mask(until))
             if self.yielding:
-                ego = self._ego_link(c)
+                ego = self.ego_links[sid]
                 until = yields_until(self.signals, c.signal_links, ego, self.now_s)
                 if self._mask(until):
                     yields[sid] = (until, self._mask(until))
@@ -310,11 +310,6 @@ class CommitmentShield:
         ahead = min(until - self.now_s, HORIZON * self.period_s)  # inf: for good
         periods = math.floor(ahead / self.period_s + 1e-9)
         return (1 << min(periods, HORIZON - 1)) - 1 if periods >= 1 else 0
-
-    def _ego_link(self, c: VehicleConflict) -> tuple[str, int] | None:
-        """The ego's link at the light of a stream's zone (None: none there)."""
-        lights = {t for t, _ in c.signal_links}
-        return next(((t, k) for t, k, _ in self.stops if t in lights), None)
 
     def _can_yield(self, u: RoadUser, decel: float, age: int) -> bool:
         """Whether a vehicle seen ``age`` periods ago may still stop before its zone

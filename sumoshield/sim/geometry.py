@@ -303,6 +303,12 @@ class ConflictGeometry:
         """:attr:`walking_directions` of one flow."""
         return dict(self.walking_directions).get(flow_id)
 
+    def ego_link(self, c: VehicleConflict) -> tuple[str, int] | None:
+        """The ego's link (light id, link index) at the light of a stream's zone, or
+        None if the ego meets no light there (the right-of-way rule's pair)."""
+        lights = {t for t, _ in c.signal_links}
+        return next(((t, k) for t, k, _ in self.ego_stops if t in lights), None)
+
     def vehicle_conflict(self, stream_id: str) -> VehicleConflict | None:
         """The conflict of a stream, or None if it never meets the ego."""
         for c in self.vehicles:

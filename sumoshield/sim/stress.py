@@ -146,6 +146,9 @@ class StressDriver:
         self.yielding = scenario.right_of_way is RightOfWay.MINOR_GREEN and not run_red
         self.plans: Mapping[str, SignalPlan] = {}
         self._yield_until: dict[str, float] = {}
+        self._yield_links = {
+            c.stream_id: (c, geometry.ego_link(c)) for c in geometry.vehicles if c.signal_links
+        }
         self._ego_lanes = frozenset(geometry.ego_path.lane_ids)
         self._in_lane: set[str] = set()
 
@@ -162,11 +165,9 @@ class StressDriver:
         its edge): once it could stop before its zone while its stream had to yield,
         it drives as fast as still lets it stop there with its ``decel``, until the
         yield ends (inf: not yielding)."""
-        c = self.geometry.vehicle_conflict(flow.id)
-        if c is None or not c.signal_links:
+        if flow.id not in self._yield_links:
             return math.inf
-        lights = {t for t, _ in c.signal_links}
-        ego = next(((t, k) for t, k, _ in self.geometry.ego_stops if t in lights), None)
+        c, ego = self._yield_links[flow.id]
         until = yields_until(self.plans, c.signal_links, ego, time_s)
         if until <= time_s:
             self._yield_until.pop(uid, None)

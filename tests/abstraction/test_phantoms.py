@@ -18,7 +18,7 @@ from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.runtime.loop import bind as bind_run
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from tests.sim.generated import PRIORITY_GRID, netgenerate, vehicle_flow
+from tests.sim.generated import PRIORITY_GRID, grid_scenario, netgenerate, vehicle_flow
 
 
 def with_depart_pos(name: str, pos: float | None) -> Scenario:
@@ -114,12 +114,7 @@ STREAMS = {
 def two_streams(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("streams")
     netgenerate(root / "g.net.xml", *PRIORITY_GRID)
-    text = (
-        'network = "g.net.xml"\nduration_s = 300.0\nshield = "auto"\n'
-        '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 1.0\ndepart_speed_mps = 10.0\n'
-        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
-        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
-    )
+    text = grid_scenario("g.net.xml", 300.0, 1.0)
     for fid, (route, pos) in STREAMS.items():
         text += vehicle_flow(fid, route, 600.0, ignore_foe_prob=0.0)
         if pos is not None:

@@ -145,16 +145,11 @@ def test_compare_rss_tool_runs() -> None:
 def merging(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A flow that turns into the ego's exit edge (its cars may merge in just ahead
     of the ego, ignoring it) and a crossing flow, on a priority grid."""
-    from tests.sim.generated import PRIORITY_GRID, netgenerate, vehicle_flow
+    from tests.sim.generated import PRIORITY_GRID, grid_scenario, netgenerate, vehicle_flow
 
     root = tmp_path_factory.mktemp("merge")
     netgenerate(root / "g.net.xml", *PRIORITY_GRID)
-    text = (
-        'network = "g.net.xml"\nshield = "auto"\nduration_s = 120.0\n'
-        '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 5.0\ndepart_speed_mps = 10.0\n'
-        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
-        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
-    )
+    text = grid_scenario("g.net.xml", 120.0, 5.0)
     text += vehicle_flow("turning", ["A1B1", "B1B2"], 600.0)
     text += vehicle_flow("crossing", ["C1B1", "B1A1"], 400.0)
     (root / "merge.toml").write_text(text, encoding="utf-8")
@@ -204,15 +199,10 @@ def test_a_car_joining_behind_the_ego_start_is_a_follower(tmp_path: Path) -> Non
     which made the fail-safe drive it into crossing traffic on cologne1), and the
     shielded runs are safe."""
     from sumoshield.abstraction.binding import ShieldCache
-    from tests.sim.generated import PRIORITY_GRID, netgenerate, vehicle_flow
+    from tests.sim.generated import PRIORITY_GRID, grid_scenario, netgenerate, vehicle_flow
 
     netgenerate(tmp_path / "g.net.xml", *PRIORITY_GRID)
-    text = (
-        'network = "g.net.xml"\nshield = "auto"\nduration_s = 90.0\n'
-        '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 5.0\ndepart_speed_mps = 10.0\n'
-        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
-        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
-    )
+    text = grid_scenario("g.net.xml", 90.0, 5.0)
     text += vehicle_flow("uturn", ["B1B0", "B0B1"], 300.0, ignore_foe_prob=0.0)
     text += vehicle_flow("crossing", ["C1B1", "B1A1"], 300.0)
     (tmp_path / "u.toml").write_text(text, encoding="utf-8")

@@ -69,6 +69,17 @@ def vehicle_flow(fid: str, route: list[str], per_h: float, ignore_foe_prob: floa
     return block.replace("ignore_foe_prob = 1.0\n", f"ignore_foe_prob = {ignore_foe_prob}\n")
 
 
+def grid_scenario(network: str, duration_s: float, depart_s: float, extra: str = "") -> str:
+    """A scenario on a generated grid up to its flows: the ego crosses B1 from south
+    to north (``extra``: more top-level keys, one per line)."""
+    return (
+        f'network = "{network}"\nduration_s = {duration_s}\n{extra}shield = "auto"\n'
+        f'[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = {depart_s}\ndepart_speed_mps = 10.0\n'
+        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
+        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
+    )
+
+
 def netgenerate(net: Path, *options: str) -> Path:
     """Run netgenerate with ``options``, writing ``net``."""
     subprocess.run([str(NETGENERATE), *options, "-o", str(net)], check=True, capture_output=True)

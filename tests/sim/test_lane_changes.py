@@ -26,7 +26,7 @@ from sumoshield.runtime.loop import RunConfig, bind
 from sumoshield.sim.geometry import LanePath, _edge_of, _nearest_ahead, _read_net, route_chains
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from tests.sim.generated import netgenerate, vehicle_flow
+from tests.sim.generated import grid_scenario, netgenerate, vehicle_flow
 
 FLOWS = {
     # Right at C1 onto C1B1, then left at B1 (it needs C1B1's left lane): refused before.
@@ -44,12 +44,7 @@ def grid3(tmp_path_factory: pytest.TempPathFactory) -> Path:
     net = root / "grid3.net.xml"
     grid = ("--grid", "--grid.number", "3", "--grid.length", "150", "--default.speed", "13.89")
     netgenerate(net, *grid, "--default.lanenumber", "3", "-j", "priority")
-    text = (
-        'network = "grid3.net.xml"\nduration_s = 120.0\ndelay_steps = 1\nshield = "auto"\n'
-        '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 30.0\ndepart_speed_mps = 10.0\n'
-        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
-        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
-    )
+    text = grid_scenario("grid3.net.xml", 120.0, 30.0, "delay_steps = 1\n")
     for fid, route in FLOWS.items():
         text += vehicle_flow(fid, route, 500.0, ignore_foe_prob=0.0)
     scenario = root / "grid3.toml"

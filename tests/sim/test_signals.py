@@ -26,7 +26,7 @@ from sumoshield.sim.signals import (
     read_plans,
     yields_until,
 )
-from tests.sim.generated import netgenerate, vehicle_flow
+from tests.sim.generated import grid_scenario, netgenerate, vehicle_flow
 
 PLAN = SignalPlan("J", (10.0, 3.0, 12.0), ("Gr", "yr", "rG"), anchor_phase=0, anchor_end_s=10.0)
 """Link 0: green 0-10 s, yellow 10-13 s, red 13-25 s; link 1 red 0-13 s, green 13-25 s."""
@@ -62,12 +62,7 @@ def tls_grid(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("tls")
     grid = ("--grid", "--grid.number", "3", "--grid.length", "150", "--default.speed", "13.89")
     netgenerate(root / "tls.net.xml", *grid, "--default.lanenumber", "2", "--tls.guess", "true")
-    text = (
-        'network = "tls.net.xml"\nduration_s = 150.0\ndelay_steps = 2\nshield = "auto"\n'
-        '[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = 20.0\ndepart_speed_mps = 10.0\n'
-        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
-        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
-    )
+    text = grid_scenario("tls.net.xml", 150.0, 20.0, "delay_steps = 2\n")
     for fid, route in FLOWS.items():
         text += vehicle_flow(fid, route, 700.0, ignore_foe_prob=0.0)
     (root / "tls.toml").write_text(text)
@@ -161,7 +156,7 @@ HELD: dict[str, float] = {}
 @pytest.fixture
 def held_spy(monkeypatch: pytest.MonkeyPatch) -> None:
     """Record in :data:`HELD` every vehicle the composed shield holds at red."""
-    original = commitment.CommitmentShield._hold_at_red
+    original = commitment.CommitmentShield._hold
 
     def spy(
         self: commitment.CommitmentShield, occupied: Any, cars: Any, age: int
@@ -171,7 +166,7 @@ def held_spy(monkeypatch: pytest.MonkeyPatch) -> None:
             HELD[uid] = min(until, HELD.get(uid, math.inf))
         return out
 
-    monkeypatch.setattr(commitment.CommitmentShield, "_hold_at_red", spy)
+    monkeypatch.setattr(commitment.CommitmentShield, "_hold", spy)
 
 
 @pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
