@@ -242,10 +242,12 @@ def register(sub: Any) -> None:
     run.add_argument("--others", choices=["sumo", "stress"], default="sumo")
     run.add_argument(
         "--right-of-way",
-        choices=["none", "minor-green"],
+        choices=["none", "minor-green", "priority"],  # RightOfWay's (not imported here)
         help="what the shield assumes of right of way (default: the scenario's "
         "right_of_way, none): minor-green = at a traffic light, vehicles on a minor-green "
-        "link yield to the ego on a major-green one while they can stop (docs/soundness.md)",
+        "link yield to the ego on a major-green one while they can stop; priority = that, "
+        "and at junctions without a light, vehicles whose link must yield to the ego's "
+        "(minor road, stop sign, left turn) do so while they can stop (docs/soundness.md)",
     )
     run.add_argument(
         "--ego",

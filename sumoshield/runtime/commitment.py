@@ -46,7 +46,7 @@ from sumoshield.games.occupancy import FULL, HORIZON, shift
 from sumoshield.runtime.delay import DelayedView
 from sumoshield.runtime.traffic import Verdict
 from sumoshield.sim.scenario import RightOfWay, RoadUserKind
-from sumoshield.sim.signals import SignalPlan, held_until, yields_until
+from sumoshield.sim.signals import SignalPlan, held_until, yield_until
 from sumoshield.sim.snapshot import RoadUser
 
 EPS_M = 1e-6
@@ -55,6 +55,11 @@ EPS_M = 1e-6
 YIELD_REACTION_S = 0.2
 """How much later than the ego's plan a yielding SUMO driver may react to it: it
 decides on the ego's approach of the step before (two 0.1 s steps)."""
+
+WAIT_SLACK_M = 0.25
+"""How far past where it waits a yielding vehicle may be seen (SUMO stops it at
+the waiting position to within a step's travel at a crawl); half the zone's margin
+(``DEFAULT_MARGIN_M``)."""
 
 LEADER_GAP_M = 0.25
 """The least gap kept to the leader's worst-case back (SUMO reports a collision
@@ -146,7 +151,7 @@ class CommitmentShield:
         # one that would have to brake harder pass: measured, the stress test).
         self.stop_decel_mps2 = {f.id: f.decel_mps2 for f in vehicles}
         self.vehicle_bounds = {f.id: (f.accel_mps2, f.top_speed_mps) for f in vehicles}
-        self.yielding = sc.right_of_way is RightOfWay.MINOR_GREEN
+        self.right_of_way = sc.right_of_way
         cars = self.kinds.get(RoadUserKind.VEHICLE)
         self._phantoms_can_stop = {
             sid: cars is not None and self._phantoms_stop(cars, sid) for sid in self.conflicts
@@ -202,8 +207,8 @@ class CommitmentShield:
                     occupied[key] |= times
         if self.keep_walking_mps > 0:
             self._forget({o.user.id for o in view.observations})
-        if self.signals:
-            self._hold(occupied, cars, age)
+        if self.signals or self.right_of_way is RightOfWay.PRIORITY:
+            self._hold(occupied, cars, age, then)
         return occupied, leaders, stale
 
     # -- traffic lights -----------------------------------------------------------
@@ -227,7 +232,11 @@ class CommitmentShield:
         return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in cells)
 
     def _hold(
-        self, occupied: dict[str, int], cars: list[tuple[RoadUser, int]], age: int
+        self,
+        occupied: dict[str, int],
+        cars: list[tuple[RoadUser, int]],
+        age: int,
+        then: float,
     ) -> dict[str, float]:
         """Clear the periods in which a held stream cannot be in its zone.
 
@@ -239,12 +248,20 @@ class CommitmentShield:
         a driver who would have to brake harder pass) reaches the zone, nor does a
         phantom (one that can stop, appearing meanwhile).
 
-        Right of way (assumption 14, ``right_of_way = "minor-green"``): while a
-        stream's links are minor green and the ego's is major green at the same
-        light, a vehicle of it that can still stop before its zone now, from the
-        worst state its observation allows (full acceleration since then, and
-        :data:`YIELD_REACTION_S` more), yields to the ego until that ends; so do
-        its phantoms (that can stop).
+        Right of way (assumption 14, ``right_of_way = "minor-green"`` or
+        ``"priority"``): while a stream's links are minor green and the ego's is
+        major green at the same light (or, under ``priority``, for good where the
+        right-of-way table of a junction without a light makes it yield to the
+        ego), a vehicle of it that can still stop where it waits (its stop line,
+        or an internal waiting position: :attr:`VehicleConflict.wait_d_m`), from
+        the worst state its observation allows (full acceleration since then, and
+        :data:`YIELD_REACTION_S` more; for a yield for good, from the state seen),
+        yields to the ego until that ends; so do its phantoms (that can stop). One
+        seen past where it waits (beyond :data:`WAIT_SLACK_M`) before the ego's
+        front reached that zone (``then``: the ego's front when the view was
+        taken) did not yield: it is taken as it is seen. One seen there after that
+        follows the ego through (SUMO's drivers keep their gap to a foe inside the
+        junction as to a leader): it still yields.
 
         Returns:
             Per vehicle held, the time its hold ends (for checks).
@@ -258,9 +275,9 @@ class CommitmentShield:
             until = held_until(self.signals, c.signal_links, seen_s, self.now_s)
             if self._mask(until):
                 red[sid] = (until, self._mask(until))
-            if self.yielding:
+            if self.right_of_way is not RightOfWay.NONE:
                 ego = self.ego_links[sid]
-                until = yields_until(self.signals, c.signal_links, ego, self.now_s)
+                until = yield_until(self.right_of_way, self.signals, c, ego, self.now_s)
                 if self._mask(until):
                     yields[sid] = (until, self._mask(until))
         kind = self.kinds.get(RoadUserKind.VEHICLE)
@@ -292,7 +309,15 @@ class CommitmentShield:
                 # Yielding once, yielding until that ends: a driver who could stop
                 # before the zone while it had to yield waits there (SUMO's drivers
                 # at their stop line or internal waiting position; stress drivers).
-                if self._yielded.get(u.id, -math.inf) >= until or self._can_yield(u, decel, age):
+                # One seen past where it waits before the ego got there did not. A
+                # yield for good (a junction's right-of-way table) held when it was
+                # seen too: judged on the state seen, not the worst one since.
+                since = 0 if until == math.inf else age
+                if u.dist_to_zone_m < c.wait_d_m - WAIT_SLACK_M and then < c.ego_zone.entry_m:
+                    self._yielded.pop(u.id, None)
+                elif self._yielded.get(u.id, -math.inf) >= until or self._can_yield(
+                    u, decel, since, c.wait_d_m
+                ):
                     times &= ~mask
                     out[u.id] = max(out.get(u.id, -math.inf), until)
                     self._yielded[u.id] = until
@@ -311,18 +336,20 @@ class CommitmentShield:
         periods = math.floor(ahead / self.period_s + 1e-9)
         return (1 << min(periods, HORIZON - 1)) - 1 if periods >= 1 else 0
 
-    def _can_yield(self, u: RoadUser, decel: float, age: int) -> bool:
-        """Whether a vehicle seen ``age`` periods ago may still stop before its zone
-        now, whatever it did since (full acceleration, up to its top speed).
+    def _can_yield(self, u: RoadUser, decel: float, age: int, wait_d: float = 0.0) -> bool:
+        """Whether a vehicle seen ``age`` periods ago may still stop where it waits
+        (``d = wait_d``) now, whatever it did since (full acceleration, up to its top
+        speed).
 
-        Before the zone, not its stop line: a yielding SUMO driver waits at its stop
+        Where it waits, not its stop line: a yielding SUMO driver waits at its stop
         line, or, turning across oncoming traffic, past it at the junction's
-        internal waiting position, which is before the oncoming lane (measured on
-        the generated grid: 5 m before the zone)."""
+        internal waiting position, which is before the oncoming lane but may be
+        inside the zone, whose margins are wider
+        (:attr:`VehicleConflict.wait_d_m`)."""
         accel, top = self.vehicle_bounds.get(u.stream_id, (math.inf, math.inf))
         t = age * self.period_s + YIELD_REACTION_S
         v = min(u.speed_mps + accel * t, top)
-        d = u.dist_to_zone_m - (u.speed_mps * t + accel * t * t / 2)
+        d = u.dist_to_zone_m - wait_d - (u.speed_mps * t + accel * t * t / 2)
         return decel > 0 and d >= v * v / (2 * decel)
 
     # -- keep-walking: the monitor and the invariant ---------------------------

@@ -173,6 +173,14 @@ class VehicleConflict:
         merges: The stream drives on into the ego's lanes after the zone (beyond
             the ego's first lane, :func:`merges_ahead`): once it may be in the zone
             it may stay there, or stop just past it, until it is seen past it.
+        yields_to_ego: Every chain enters its zone's junction by a link without a
+            traffic light that the ego's link there, also without one, has right
+            of way over in the network's right-of-way table (a minor road, a
+            stop sign, a left turn across the ego's lane: :func:`_yields_to_ego`).
+        wait_d_m: The least ``d`` at which a vehicle of the stream yielding to the
+            ego waits (at most 0): 0 at its stop line, less where every chain
+            waits at an internal waiting position of SUMO's inside the zone (a left
+            turn across the ego's lane), which lies before the ego's lane.
     """
 
     stream_id: str
@@ -186,6 +194,8 @@ class VehicleConflict:
     signal_links: tuple[tuple[str, int], ...] = ()
     stop_d_m: float = 0.0
     merges: bool = False
+    yields_to_ego: bool = False
+    wait_d_m: float = 0.0
 
     def dist_to_zone(self, lane_id: str, lane_pos_m: float) -> float | None:
         """``d`` of a vehicle's front on a lane, or None if the lane is on no chain."""
@@ -687,6 +697,8 @@ def stream_conflict(
     for c in per_chain[1:]:
         hull = hull.hull(c.ego_zone)
     links, stop_d = (_signal(net, per_chain) if net is not None else None) or ((), 0.0)
+    yields = net is not None and _yields_to_ego(net, per_chain, ego_path)
+    wait = max(_wait_d(c) for c in per_chain)
     return VehicleConflict(
         stream_id,
         first.path,
@@ -698,7 +710,26 @@ def stream_conflict(
         near_jump_m=near + lane_slack,
         signal_links=links,
         stop_d_m=stop_d,
+        yields_to_ego=yields,
+        wait_d_m=wait,
     )
+
+
+def _wait_d(c: VehicleConflict) -> float:
+    """``d`` of SUMO's internal waiting position in a chain's zone, or 0.
+
+    An internal lane followed by another is split at an internal junction, where a
+    driver that must yield waits (a left turn across oncoming lanes): if its end
+    is inside the zone, that is where a yielding vehicle's front stops.
+    """
+    ids = c.path.lane_ids
+    ends = [o + n for o, n in zip(c.path.offsets_m, c.path.lengths_m, strict=True)]
+    zone = c.other_zone
+    for i in range(len(ids) - 1):
+        split = ids[i].startswith(":") and ids[i + 1].startswith(":")
+        if split and zone.entry_m < ends[i] < zone.exit_m:
+            return zone.entry_m - ends[i]
+    return 0.0
 
 
 def _nearest_ahead(chains: tuple[LanePath, ...], rem: dict[str, float], passed: set[str]) -> None:
@@ -726,22 +757,64 @@ def _nearest_ahead(chains: tuple[LanePath, ...], rem: dict[str, float], passed: 
                     changed = True
 
 
-def _controlled(net: Any, chain: LanePath) -> list[tuple[int, tuple[str, int]]]:
-    """Per traffic-light connection a chain takes: the index of its lane before the
-    stop line, and the light's id and link index."""
+def _taken(net: Any, chain: LanePath) -> list[tuple[int, Any]]:
+    """Per junction a chain enters: the index of its lane before the stop line, and
+    the connection (sumolib's) it takes there."""
     out = []
     ids = chain.lane_ids
     for i in range(len(ids) - 1):
         if ids[i].startswith(":"):
             continue
-        lane = net.getLane(ids[i])
         nxt = ids[i + 1]
-        for conn in lane.getOutgoing():
+        for conn in net.getLane(ids[i]).getOutgoing():
             via = conn.getViaLaneID()
-            if (via == nxt if via else conn.getToLane().getID() == nxt) and conn.getTLSID():
-                out.append((i, (str(conn.getTLSID()), int(conn.getTLLinkIndex()))))
+            if via == nxt if via else conn.getToLane().getID() == nxt:
+                out.append((i, conn))
                 break
     return out
+
+
+def _controlled(net: Any, chain: LanePath) -> list[tuple[int, tuple[str, int]]]:
+    """Per traffic-light connection a chain takes: the index of its lane before the
+    stop line, and the light's id and link index."""
+    return [
+        (i, (str(conn.getTLSID()), int(conn.getTLLinkIndex())))
+        for i, conn in _taken(net, chain)
+        if conn.getTLSID()
+    ]
+
+
+def _yields_to_ego(net: Any, per_chain: list[VehicleConflict], ego_path: LanePath) -> bool:
+    """Whether every chain's last junction entry at or before its zone is a link
+    without a light that must yield to the ego's link into that junction, which
+    has none either and need not yield to it (:attr:`VehicleConflict.yields_to_ego`).
+
+    Read from the network's right-of-way table (``<request response=...>``, what
+    SUMO's drivers obey): the ego's link *forbids* the stream's, not the reverse.
+    """
+    ego: dict[str, list[Any]] = {}
+    for _, conn in _taken(net, ego_path):
+        ego.setdefault(conn.getFrom().getToNode().getID(), []).append(conn)
+    if not per_chain:
+        return False
+    for c in per_chain:
+        chain = c.path
+        before = [
+            (chain.offsets_m[i] + chain.lengths_m[i], i, conn)
+            for i, conn in _taken(net, chain)
+            if chain.offsets_m[i] + chain.lengths_m[i] <= c.other_zone.entry_m + 1e-9
+        ]
+        if not before:
+            return False
+        _, _, conn = max(before, key=lambda b: (b[0], b[1]))
+        node = conn.getFrom().getToNode()
+        mine = ego.get(node.getID(), [])
+        if conn.getTLSID() or not mine:
+            return False
+        for e in mine:
+            if e.getTLSID() or not node.forbids(e, conn) or node.forbids(conn, e):
+                return False
+    return True
 
 
 def _signal(

@@ -50,9 +50,9 @@ safe gap to the car ahead (the ego, when they merged behind it), as it does for
 every follower; they may still brake as hard as they like (no ``MAX_DECEL``)."""
 
 STRESS_YIELD_SPEED_MODE = SpeedMode.RED_LIGHT | SpeedMode.RIGHT_OF_WAY
-"""Stress mode under ``right_of_way = "minor-green"``: they also yield at junctions
-as SUMO's drivers do (SUMO's right-of-way check, foes inside the junction included);
-the rest of the speed is the stress driver's."""
+"""Stress mode under ``right_of_way = "minor-green"`` or ``"priority"``: they also
+yield at junctions as SUMO's drivers do (SUMO's right-of-way check, foes inside the
+junction included); the rest of the speed is the stress driver's."""
 
 STRESS_RUNS_RED_SPEED_MODE = SpeedMode.DISREGARD_JUNCTION_FOES
 """Stress mode past the assumptions: red lights too are ignored."""

@@ -17,7 +17,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final
+
+from sumoshield.sim.scenario import RightOfWay
+
+if TYPE_CHECKING:
+    from sumoshield.sim.geometry import VehicleConflict
 
 RED: Final[frozenset[str]] = frozenset("rR")
 """Link states in which SUMO's drivers do not cross the stop line (if they can stop)."""
@@ -168,3 +173,22 @@ def yields_until(
             return math.inf
         end = phase_end
         t = phase_end + STEP_S
+
+
+def yield_until(
+    rule: RightOfWay,
+    plans: Mapping[str, SignalPlan],
+    conflict: VehicleConflict,
+    ego: tuple[str, int] | None,
+    now_s: float,
+) -> float:
+    """Until when a stream yields to the ego under a right-of-way rule, from now
+    (``-inf``: it does not now; ``inf``: for good, as at a junction without a light
+    whose right-of-way table makes it yield to the ego: ``right_of_way =
+    "priority"``). ``ego``: the ego's link at the stream's light
+    (:meth:`ConflictGeometry.ego_link`)."""
+    if rule is RightOfWay.NONE:
+        return -math.inf
+    if rule is RightOfWay.PRIORITY and conflict.yields_to_ego:
+        return math.inf
+    return yields_until(plans, conflict.signal_links, ego, now_s)

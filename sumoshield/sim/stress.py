@@ -44,10 +44,11 @@ from sumoshield.sim.modes import (
     STRESS_YIELD_SPEED_MODE,
 )
 from sumoshield.sim.scenario import FlowSpec, RightOfWay, RoadUserKind, Scenario
-from sumoshield.sim.signals import SignalPlan, yields_until
+from sumoshield.sim.signals import SignalPlan, yield_until
 
 YIELD_MARGIN_M: Final = 0.5
-"""How far before its zone a yielding stress vehicle stops."""
+"""How far before where SUMO's drivers wait (its zone, or an internal waiting position
+inside it) a yielding stress vehicle stops."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,7 +134,7 @@ class StressDriver:
         self.geometry = geometry
         self._walk_min = walk_min_mps
         self._mode = STRESS_RUNS_RED_SPEED_MODE if run_red else STRESS_SPEED_MODE
-        if scenario.right_of_way is RightOfWay.MINOR_GREEN and not run_red:
+        if scenario.right_of_way is not RightOfWay.NONE and not run_red:
             # what the shield then assumes: they yield as SUMO's drivers do, to foes
             # approaching and to foes already in the junction
             self._mode = STRESS_YIELD_SPEED_MODE
@@ -143,11 +144,14 @@ class StressDriver:
         # they like (a leader may brake at its emergencyDecel, assumption 5).
         self._merging = {c.stream_id for c in geometry.vehicles if c.merges}
         # Right of way (assumption 14): the signal programs, set by the session.
-        self.yielding = scenario.right_of_way is RightOfWay.MINOR_GREEN and not run_red
+        self.right_of_way = RightOfWay.NONE if run_red else scenario.right_of_way
+        self.yielding = self.right_of_way is not RightOfWay.NONE
         self.plans: Mapping[str, SignalPlan] = {}
         self._yield_until: dict[str, float] = {}
         self._yield_links = {
-            c.stream_id: (c, geometry.ego_link(c)) for c in geometry.vehicles if c.signal_links
+            c.stream_id: (c, geometry.ego_link(c))
+            for c in geometry.vehicles
+            if c.signal_links or c.yields_to_ego
         }
         self._ego_lanes = frozenset(geometry.ego_path.lane_ids)
         self._in_lane: set[str] = set()
@@ -168,7 +172,7 @@ class StressDriver:
         if flow.id not in self._yield_links:
             return math.inf
         c, ego = self._yield_links[flow.id]
-        until = yields_until(self.plans, c.signal_links, ego, time_s)
+        until = yield_until(self.right_of_way, self.plans, c, ego, time_s)
         if until <= time_s:
             self._yield_until.pop(uid, None)
             return math.inf
@@ -177,7 +181,7 @@ class StressDriver:
         b = bounds.decel_mps2
         if d is None or b <= 0:
             return math.inf
-        room = d - YIELD_MARGIN_M
+        room = d - c.wait_d_m - YIELD_MARGIN_M  # it stops where SUMO's drivers wait
         if self._yield_until.get(uid, -math.inf) < until and room < v * v / (2 * b):
             return math.inf  # it cannot stop any more: it goes
         self._yield_until[uid] = until

@@ -159,9 +159,9 @@ def held_spy(monkeypatch: pytest.MonkeyPatch) -> None:
     original = commitment.CommitmentShield._hold
 
     def spy(
-        self: commitment.CommitmentShield, occupied: Any, cars: Any, age: int
+        self: commitment.CommitmentShield, occupied: Any, cars: Any, age: int, then: float
     ) -> dict[str, float]:
-        out = original(self, occupied, cars, age)
+        out = original(self, occupied, cars, age, then)
         for uid, until in out.items():
             HELD[uid] = min(until, HELD.get(uid, math.inf))
         return out
