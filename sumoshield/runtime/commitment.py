@@ -183,7 +183,8 @@ class CommitmentShield:
             if user.kind is RoadUserKind.VEHICLE:
                 if user.path_m is not None and user.path_m > then:
                     back = user.path_m - self.lengths.get(user.stream_id, user.length_m)
-                    leaders.append(Leader(back, user.speed_mps, age))
+                    if back > then:  # else beside the ego, on a lane it leaves by
+                        leaders.append(Leader(back, user.speed_mps, age))
                 if user.stream_id not in self.vehicle_zones:
                     continue
             kind = self.kinds.get(user.kind)
@@ -329,9 +330,12 @@ class CommitmentShield:
         return out
 
     def _mask(self, until: float) -> int:
-        """The periods from now that end by ``until`` (bits; 0 if none)."""
+        """The periods from now that end by ``until`` (bits; 0 if none; every bit,
+        "that period or later" included, if it never ends)."""
         if until <= self.now_s:
             return 0
+        if until == math.inf:
+            return FULL
         ahead = min(until - self.now_s, HORIZON * self.period_s)  # inf: for good
         periods = math.floor(ahead / self.period_s + 1e-9)
         return (1 << min(periods, HORIZON - 1)) - 1 if periods >= 1 else 0

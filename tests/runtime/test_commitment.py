@@ -84,6 +84,10 @@ def test_the_car_ahead_holds_the_ego_back() -> None:
     # A leader behind the ego is a follower: not the ego's shield's business.
     behind = DelayedView(2, (DelayedObservation(leader(90.0, 10.0), 2, False),))
     assert shield.allowed(ego, behind)[0] == shield.allowed(ego, DelayedView(2, ()))[0]
+    # Front ahead but back behind the ego's front: beside it, on a lane it leaves the
+    # ego's lanes by (the next lane of the edge), not ahead (with it the set was empty).
+    beside = DelayedView(2, (DelayedObservation(leader(102.0, 0.0), 2, False),))
+    assert shield.allowed(ego, beside)[0] == shield.allowed(ego, DelayedView(2, ()))[0]
 
 
 def test_crossing_traffic_holds_the_ego_back() -> None:
