@@ -463,14 +463,17 @@ def _near_interval(
     """The stretch of ``path`` whose samples come within ``radius_m`` of ``polyline``
     (only samples beyond ``after_m`` along ``path``).
 
-    Exact, with two box tests first (a long route is mostly far away): a sample
+    Exact, with box tests first (a long route is mostly far away): a sample
     outside the polyline's bounding box grown by the radius is farther than the
     radius from every segment (each lies in that box), and so is a segment whose
-    box, grown by the radius, misses the box of the remaining samples.
+    box, grown by the radius, misses the box of the remaining samples; then a
+    coarse pass (:data:`GROUP`: the distance to the polyline changes by no more
+    than the arc length between two samples).
     """
-    coords, points = path.samples()
+    coords, points, arcs = _samples(path)
     beyond = coords > after_m
     coords, points = coords[beyond], points[beyond]
+    kept = np.ones(len(coords), dtype=bool)
     last = len(path.lane_ids) - 1
     for i, (lid, off, length) in enumerate(
         zip(path.lane_ids, path.offsets_m, path.lengths_m, strict=True)
@@ -479,6 +482,7 @@ def _near_interval(
             # if there is one: the end of the path's last lane is that lane's)
             keep_s = (coords < off) | ((coords >= off + length) & (i < last))
             coords, points = coords[keep_s], points[keep_s]
+            kept[kept] = keep_s
     if len(coords) == 0:
         return None
     lo = polyline.min(axis=0) - radius_m
@@ -493,11 +497,35 @@ def _near_interval(
     keep = np.all((np.maximum(a, b) >= reach_lo) & (np.minimum(a, b) <= reach_hi), axis=1)
     if not keep.any():
         return None
-    near = _distances(points, a[keep], b[keep]) <= radius_m
+    a, b = a[keep], b[keep]
+    # Coarse first: one sample per group of GROUP; the others of its group are within
+    # the group's arc length of it, so no closer to the polyline by more than that.
+    arc = arcs[beyond][kept][inside]
+    first = np.arange(0, len(points), GROUP)
+    spread = arc[np.minimum(first + GROUP, len(points)) - 1] - arc[first]
+    hot = _distances(points[first], a, b) - spread <= radius_m
+    if not hot.any():
+        return None
+    take = np.repeat(hot, np.diff(np.append(first, len(points))))
+    coords, points = coords[take], points[take]
+    near = _distances(points, a, b) <= radius_m
     if not near.any():
         return None
     hit = coords[near]
     return Interval(float(hit.min()) - SAMPLE_M, float(hit.max()) + SAMPLE_M)
+
+
+GROUP: Final[int] = 32
+"""Samples per group of the coarse test in :func:`_near_interval`."""
+
+
+@lru_cache(maxsize=16)
+def _samples(path: LanePath) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:meth:`LanePath.samples` and the planar arc length along them, once per path
+    (the ego's is tested against every chain)."""
+    coords, points = path.samples()
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return coords, points, np.concatenate([[0.0], np.cumsum(steps)])
 
 
 def _polyline(path: LanePath) -> FloatArray:
@@ -923,8 +951,10 @@ def crossing_conflicts(
     return tuple(result)
 
 
+@lru_cache(maxsize=8)
 def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) -> ConflictGeometry:
-    """Compute every conflict zone of a scenario from its network.
+    """Compute every conflict zone of a scenario from its network (once per scenario
+    and process: the session, the binding and the recorder all ask for it).
 
     Raises:
         ConfigError: If the ego's route meets no stream and no crossing, or a route
