@@ -546,11 +546,17 @@ class CommitmentShield:
         safe = self.behind_leaders(plans, leaders)
         if self.signals and self.stops:
             safe &= self.obeys_signals(plans, front)
+        ego_times: dict[tuple[float, float], list[int]] = {}  # zones often coincide
         for zone in self.zones:
             if zone.exit_m <= front or not occupied[zone.key]:
                 continue
+            if not safe.any():
+                break
+            span = (zone.entry_m, zone.exit_m)
+            if span not in ego_times:
+                ego_times[span] = self.zone_times(plans, zone)
             times = occupied[zone.key]
-            for i, bits in enumerate(self.zone_times(plans, zone)):
+            for i, bits in enumerate(ego_times[span]):
                 if bits & times:
                     safe[i] = False
         mask = 0

@@ -951,10 +951,35 @@ def crossing_conflicts(
     return tuple(result)
 
 
-@lru_cache(maxsize=8)
+_GEOMETRIES: dict[tuple[Any, ...], ConflictGeometry] = {}
+GEOMETRIES_KEPT: Final[int] = 8
+"""How many scenarios' geometries :func:`conflict_geometry` keeps."""
+
+
 def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) -> ConflictGeometry:
-    """Compute every conflict zone of a scenario from its network (once per scenario
-    and process: the session, the binding and the recorder all ask for it).
+    """Every conflict zone of a scenario, from its network: computed once per process
+    for what it depends on (network, ego, flows, decision period; not the seed, the
+    delay or the assumptions), which the session, the binding, the spec's game and
+    the recorder all ask for.
+
+    Raises:
+        ConfigError: As :func:`compute_conflict_geometry`.
+    """
+    key = (
+        scenario.network, scenario.ego, scenario.flows, scenario.decision_period_s,
+        scenario.source, margin_m,
+    )  # fmt: skip
+    if key not in _GEOMETRIES:
+        if len(_GEOMETRIES) >= GEOMETRIES_KEPT:
+            del _GEOMETRIES[next(iter(_GEOMETRIES))]
+        _GEOMETRIES[key] = compute_conflict_geometry(scenario, margin_m)
+    return _GEOMETRIES[key]
+
+
+def compute_conflict_geometry(
+    scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M
+) -> ConflictGeometry:
+    """Compute every conflict zone of a scenario from its network.
 
     Raises:
         ConfigError: If the ego's route meets no stream and no crossing, or a route
