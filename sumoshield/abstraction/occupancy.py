@@ -86,7 +86,7 @@ class KindOccupancy:
     game: SumoGame
     phantoms: Phantoms
     times: tuple[int, ...]
-    _phantom: dict[tuple[int, str | None], int] = field(default_factory=dict)
+    _phantom: dict[tuple[int, str | None] | tuple[int, str, str], int] = field(default_factory=dict)
 
     @staticmethod
     def build(game: SumoGame, phantoms: Phantoms) -> KindOccupancy:
@@ -147,6 +147,22 @@ class KindOccupancy:
             o = 0
             for c in cells:
                 o |= self.times[c]
+            self._phantom[key] = appearing(o, age)
+        return self._phantom[key]
+
+    def phantom_entering(self, age: int, stream: str) -> int | None:
+        """Of a stream's own phantoms, those entering through the sensing range's
+        edge (not inserted by SUMO in view); None if the stream has no own."""
+        own = self.phantoms.streams.get(stream)
+        if own is None:
+            return None
+        key = (age, stream, "edge")
+        if key not in self._phantom:
+            edge = set(self.phantoms.edge)
+            o = 0
+            for c in own:
+                if c in edge:
+                    o |= self.times[c]
             self._phantom[key] = appearing(o, age)
         return self._phantom[key]
 

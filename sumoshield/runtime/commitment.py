@@ -152,6 +152,11 @@ class CommitmentShield:
         self.stop_decel_mps2 = {f.id: f.decel_mps2 for f in vehicles}
         self.vehicle_bounds = {f.id: (f.accel_mps2, f.top_speed_mps) for f in vehicles}
         self.right_of_way = sc.right_of_way
+        # The demand's schedule (assumption 15): per stream of explicit vehicles, their
+        # departures; the road users seen so far; per stream, the first not seen.
+        self._schedule = sc.demand.schedule(sc.begin_s) if sc.demand is not None else {}
+        self._seen: set[str] = set()
+        self._next: dict[str, int] = {}
         cars = self.kinds.get(RoadUserKind.VEHICLE)
         self._phantoms_can_stop = {
             sid: cars is not None and self._phantoms_stop(cars, sid) for sid in self.conflicts
@@ -173,7 +178,9 @@ class CommitmentShield:
         age = min(view.age, self.k) if self.trust_stale else view.age
         if age > self.horizon:
             return None
-        occupied = {z.key: self.kinds[z.kind].phantom(age, z.key) for z in self.zones}
+        for obs in view.observations:
+            self._seen.add(obs.user.id)
+        occupied = {z.key: self._phantom(z.kind, age, z.key) for z in self.zones}
         leaders: list[Leader] = []
         cars: list[tuple[RoadUser, int]] = []  # crossing vehicles and their zone's times
         stale = 0
@@ -211,6 +218,38 @@ class CommitmentShield:
         if self.signals or self.right_of_way is RightOfWay.PRIORITY:
             self._hold(occupied, cars, age, then)
         return occupied, leaders, stale
+
+    # -- phantoms and the demand's schedule ----------------------------------------
+    def _phantom(self, kind: RoadUserKind, age: int, key: str) -> int:
+        """The phantoms of a zone: :meth:`KindOccupancy.phantom`, less what the
+        demand's schedule rules out (assumption 15).
+
+        A stream of the demand's explicit vehicles (a route file's ``<vehicle>``s,
+        no ``<flow>``) has its vehicles inserted by SUMO no earlier than their
+        ``depart``; one it inserts in view is seen at the next observation. So its
+        insertion phantoms stand for the vehicles not seen yet, from the earliest
+        ``depart`` among them on (none left: none); those entering through the
+        sensing range's edge are kept as they are.
+        """
+        occupancy = self.kinds[kind]
+        bits = occupancy.phantom(age, key)
+        times = self._schedule.get(key)
+        entering = occupancy.phantom_entering(age, key) if times is not None else None
+        if times is None or entering is None:
+            return bits
+        i = self._next.get(key, 0)
+        while i < len(times) and times[i][1] in self._seen:
+            i += 1
+        self._next[key] = i
+        if i == len(times):
+            return entering
+        ahead = math.floor((times[i][0] - self.now_s) / self.period_s + 1e-9)
+        inserted = bits & ~entering if ahead > 0 else bits
+        if ahead <= 0 or not inserted:
+            return bits
+        first = (inserted & -inserted).bit_length() - 1  # upward closed from there
+        start = min(first + ahead, HORIZON - 1)
+        return entering | (FULL ^ ((1 << start) - 1))
 
     # -- traffic lights -----------------------------------------------------------
     def _phantoms_stop(self, kind: KindOccupancy, stream: str) -> bool:
@@ -326,7 +365,9 @@ class CommitmentShield:
         for sid in red.keys() | yields.keys():
             mask = red.get(sid, (0.0, 0))[1] | yields.get(sid, (0.0, 0))[1]
             if sid in occupied:
-                occupied[sid] = (kind.phantom(age, sid) & ~mask) | mine.get(sid, 0)
+                occupied[sid] = (self._phantom(RoadUserKind.VEHICLE, age, sid) & ~mask) | mine.get(
+                    sid, 0
+                )
         return out
 
     def _mask(self, until: float) -> int:

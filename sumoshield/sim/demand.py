@@ -67,6 +67,9 @@ from sumoshield.errors import ConfigError
 from sumoshield.inputs import parse_file
 from sumoshield.sim.trips import routed
 
+_ID: Final = re.compile(r'\bid="([^"]*)"')
+"""A road user's id in its XML element (its first ``id`` attribute)."""
+
 
 class OwnEdgeTraffic(enum.Enum):
     """What to do with demand vehicles that drive on an edge of the ego's route."""
@@ -223,6 +226,24 @@ class Demand:
     definitions: tuple[str, ...]
     timed: tuple[tuple[float, str], ...]
     _lookup: dict[str, str] = field(default_factory=dict, compare=False, repr=False)
+
+    def schedule(self, begin_s: float = 0.0) -> dict[str, tuple[tuple[float, str], ...]]:
+        """Per vehicle stream of explicit vehicles only (no ``<flow>`` among them):
+        ``(depart, SUMO id)`` of each, earliest first, leaving out those departing
+        before ``begin_s`` (SUMO does not insert them). SUMO inserts a vehicle no
+        earlier than its ``depart``: what the shield knows of when one may appear."""
+        flows = {sid for _, sid in self.flow_members}
+        people = {s.id for s in self.streams if s.person}
+        of = dict(self.members)
+        out: dict[str, list[tuple[float, str]]] = {}
+        for depart, xml in self.timed:
+            found = _ID.search(xml)
+            sid = of.get(found.group(1)) if found else None
+            if found is None or sid is None or sid in flows or sid in people:
+                continue
+            if depart >= begin_s:
+                out.setdefault(sid, []).append((depart, found.group(1)))
+        return {sid: tuple(sorted(v)) for sid, v in out.items()}
 
     def stream_of(self, sumo_id: str) -> str | None:
         """The stream of a SUMO vehicle or person id (None: not from the demand)."""

@@ -164,3 +164,71 @@ def test_every_vehicle_appears_inside_its_streams_phantoms(
             for _ in range(sc.steps_per_decision):
                 sim.step()
     assert all(appeared.get(s, 0) >= 10 for s in STREAMS), appeared
+
+
+# -- the demand's schedule: explicit vehicles appear no earlier than their depart ----
+
+SCHEDULED = {"near": (["A1B1", "B1C1"], 100.0), "other_way": (["C1B1", "B1A1"], 0.0)}
+"""Two streams of a route file, inserted in view: insertion phantoms only."""
+
+
+@pytest.fixture(scope="module")
+def scheduled(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("scheduled")
+    netgenerate(root / "g.net.xml", *PRIORITY_GRID)
+    rows = []
+    for k in range(14):  # irregular gaps, some long (the phantoms are then gone)
+        for sid, (route, pos) in SCHEDULED.items():
+            depart = 3.0 + 9.0 * k + (7.0 if k % 3 == 0 else 0.0) + (4.0 if sid != "near" else 0.0)
+            edges = " ".join(route)
+            rows.append((
+                depart,
+                f'<vehicle id="{sid}{k}" type="car" depart="{depart:.1f}" departPos="{pos}" '
+                f'departSpeed="max"><route edges="{edges}"/></vehicle>',
+            ))  # fmt: skip
+    rows.sort()
+    (root / "d.rou.xml").write_text(
+        '<routes>\n<vType id="car" accel="2.6" decel="4.5" emergencyDecel="9" '
+        'maxSpeed="13.89" length="5" sigma="0.5"/>\n'
+        + "\n".join(xml for _, xml in rows) + "\n</routes>\n"
+    )  # fmt: skip
+    text = grid_scenario("g.net.xml", 150.0, 1.0, 'demand = ["d.rou.xml"]\n')
+    (root / "s.toml").write_text(text)
+    return root / "s.toml"
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_scheduled_vehicles_appear_inside_the_phantoms_of_the_period_before(
+    scheduled: Path, others: OthersMode
+) -> None:
+    """A route file's vehicle appears no earlier than its depart: the composed shield
+    keeps a stream's insertion phantoms only from the earliest depart of its
+    vehicles not seen yet (assumption 15), and each vehicle's first observation is
+    inside the phantoms of the decision before it; between departures they are gone."""
+    sc = load_scenario(scheduled).with_overrides(delay=0, seed=4)
+    bound = bind_run(RunConfig(sc, others=others), ShieldCache(), quiet=True)
+    assert bound is not None
+    shield = CommitmentShield(bound)
+    kind = shield.kinds[RoadUserKind.VEHICLE]
+    axis = kind.game.params.vehicle
+    assert axis is not None
+    before: dict[str, int] = {}
+    checked, empty = 0, 0
+    with SumoSession(sc, others, geometry=bound.geometry) as sim:
+        while sim.time_s < sc.duration_s:
+            sim.set_ego_speed_profile(-4.5)  # it waits before the junction
+            snap = sim.observe()
+            others = () if snap is None else snap.others
+            for u in others:
+                if u.id in shield._seen or u.dist_to_zone_m == math.inf:
+                    continue
+                times = later(kind.times[axis.cell_of(u.dist_to_zone_m, u.speed_mps)])
+                assert times & ~before.get(u.stream_id, 0) == 0, (u.id, sim.time_s)
+                checked += 1
+            shield._seen.update(u.id for u in others)
+            shield.now_s = sim.time_s
+            before = {s: shield._phantom(RoadUserKind.VEHICLE, 0, s) for s in shield._schedule}
+            empty += sum(1 for b in before.values() if b == 0 or b == 1 << 159)
+            for _ in range(sc.steps_per_decision):
+                sim.step()
+    assert len(shield._schedule) == 2 and checked >= 24 and empty > 10, (checked, empty)
