@@ -53,6 +53,14 @@ from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 SAMPLE_M: Final[float] = 0.05
 """Sampling step along paths when computing zones."""
 
+FAR_M: Final[float] = 25.0
+"""A route whose lanes all stay farther than this from the ego's path is skipped
+(no zone, never in the ego's lanes): more than any two vehicles' half widths, the
+lanes' and the margins (:func:`_far_from`)."""
+
+FAR_SAMPLE_M: Final[float] = 2.0
+"""Sampling step along lanes in :func:`_far_from`."""
+
 DEFAULT_MARGIN_M: Final[float] = 0.5
 """Extra clearance added to every zone on each side."""
 
@@ -409,6 +417,89 @@ def route_chains(
             )
         chains = grown
     return tuple(_lane_path(lanes) for lanes in chains)
+
+
+def _vias(net: Any, edge: Any, nxt: Any) -> list[str]:
+    """The internal lanes of every connection from ``edge`` to ``nxt`` (one split at
+    an internal junction goes on into the next)."""
+    out = []
+    for conn in edge.getConnections(nxt):
+        via = conn.getViaLaneID()
+        while via:
+            out.append(via)
+            lane = net.getLane(via)
+            via = next((c.getViaLaneID() for c in lane.getOutgoing() if c.getViaLaneID()), "")
+    return out
+
+
+def _near_edges(
+    net: Any, edges: tuple[str, ...], line: FloatArray, far_m: float = FAR_M
+) -> list[bool]:
+    """Per route edge, whether a lane it may use there (any lane of the edge, or an
+    internal lane of a connection on to the next route edge) comes within ``far_m``
+    of the polyline ``line`` (the ego's path). Sampled every :data:`FAR_SAMPLE_M`,
+    half of it taken off the distance. Every edge near if one is unknown
+    (:func:`route_chains` says so)."""
+    try:
+        objs = [net.getEdge(e) for e in edges]
+    except KeyError:
+        return [True] * len(edges)
+    lo, hi = line.min(axis=0) - far_m, line.max(axis=0) + far_m
+    out = []
+    for i, edge in enumerate(objs):
+        shapes = [lane.getShape() for lane in edge.getLanes()]
+        if i + 1 < len(objs):
+            shapes += [net.getLane(v).getShape() for v in _vias(net, edge, objs[i + 1])]
+        points = []
+        for shape in shapes:
+            pts = np.asarray(shape, dtype=np.float64)
+            for a, b in zip(pts[:-1], pts[1:], strict=True):
+                n = max(2, int(np.ceil(np.linalg.norm(b - a) / FAR_SAMPLE_M)) + 1)
+                points.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
+        cloud = np.concatenate(points) if points else np.zeros((0, 2))
+        cloud = cloud[np.all((cloud >= lo) & (cloud <= hi), axis=1)]
+        near = len(cloud) > 0 and bool(
+            _distances(cloud, line[:-1], line[1:]).min() - FAR_SAMPLE_M / 2 <= far_m
+        )
+        out.append(near)
+    return out
+
+
+def _near_part(net: Any, edges: tuple[str, ...], line: FloatArray) -> tuple[int, int] | None:
+    """The stretch ``edges[i:j]`` of a route that may matter to the ego: from one edge
+    before its first edge near the ego's path to one after its last; None if no
+    edge is near (:func:`_near_edges`)."""
+    near = _near_edges(net, edges, line)
+    if not any(near):
+        return None
+    first = near.index(True)
+    last = len(near) - 1 - near[::-1].index(True)
+    return max(first - 1, 0), min(last + 2, len(edges))
+
+
+def _with_far_ends(
+    net: Any, conflict: VehicleConflict, edges: tuple[str, ...], i: int, j: int
+) -> VehicleConflict:
+    """A conflict computed on ``edges[i:j]``, given ``d`` on the rest of the route.
+
+    Before the stretch: a lower bound (every edge at its shortest lane, junctions
+    at no length), so nearer than it is and never dropping from lane to lane
+    (at each lane's end it is at most the next lane's start). After it: ``inf``,
+    like any lane from which the stream never meets the ego (it has passed).
+    """
+    rem = dict(conflict.lane_rem)
+    objs = [net.getEdge(e) for e in edges]
+    ahead = rem[edges[i]]  # d at the start of the stretch's first edge
+    for k in range(i - 1, -1, -1):
+        for via in _vias(net, objs[k], objs[k + 1]):
+            rem.setdefault(via, ahead)
+        ahead += min(lane.getLength() for lane in objs[k].getLanes())
+        rem.setdefault(edges[k], ahead)
+    for k in range(j, len(edges)):
+        rem.setdefault(edges[k], math.inf)
+        for via in _vias(net, objs[k - 1], objs[k]) if k > 0 else ():
+            rem.setdefault(via, math.inf)
+    return dataclasses.replace(conflict, lane_rem=tuple(sorted(rem.items())))
 
 
 def _connections(net: Any, lane: Any, nxt: Any, vclass: str) -> list[list[Any]]:
@@ -992,10 +1083,15 @@ def compute_conflict_geometry(
     diverging: dict[str, float] = {}
     vehicles = []
     persons = [f for f in scenario.flows if f.kind is RoadUserKind.PERSON]
+    ego_line = _polyline(ego_path)
     for flow in scenario.flows:
         if flow.kind is not RoadUserKind.VEHICLE:
             continue
-        chains = route_chains(net, flow.route, flow.vclass)
+        part = _near_part(net, flow.route, ego_line)
+        if part is None:
+            continue  # nowhere near the ego's route: no zone, never in its lanes
+        cut = part != (0, len(flow.route))
+        chains = route_chains(net, flow.route[part[0] : part[1]], flow.vclass)
         merge = None
         if any(set(ch.lane_ids) & ego_lanes for ch in chains):
             merge = merges_ahead(chains, ego_path, net)
@@ -1017,6 +1113,8 @@ def compute_conflict_geometry(
             if conflict is None:
                 raise merge_refusal(scenario, flow.id, merge, "it has no merge zone here")
             conflict = dataclasses.replace(conflict, merges=True)
+        if conflict is not None and cut:
+            conflict = _with_far_ends(net, conflict, flow.route, *part)
         if conflict is not None:
             vehicles.append(conflict)
     crossings: tuple[CrossingConflict, ...] = ()
