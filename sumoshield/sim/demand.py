@@ -531,6 +531,38 @@ def read_demand(
     own_edges: OwnEdgeTraffic,
     scenario_label: str,
 ) -> tuple[Demand, PickedEgo | None]:
+    """:func:`read_demand_files`, once per process for the same files unchanged (a
+    run's scenario is loaded several times: by the run, its shield's spec, ...)."""
+    stamps = []
+    for f in (*files, network):
+        try:
+            st = Path(f).stat()
+            stamps.append((str(f), st.st_mtime_ns, st.st_size))
+        except OSError:
+            stamps.append((str(f), -1, -1))
+    key = (tuple(stamps), ego_id, ego_route, own_edges, scenario_label)
+    if key not in _DEMANDS:
+        if len(_DEMANDS) >= DEMANDS_KEPT:
+            del _DEMANDS[next(iter(_DEMANDS))]
+        _DEMANDS[key] = read_demand_files(
+            files, network, ego_id, ego_route, own_edges, scenario_label
+        )
+    return _DEMANDS[key]
+
+
+_DEMANDS: dict[tuple[Any, ...], tuple[Demand, PickedEgo | None]] = {}
+DEMANDS_KEPT: Final[int] = 4
+"""How many demands :func:`read_demand` keeps."""
+
+
+def read_demand_files(
+    files: Sequence[Path],
+    network: Path,
+    ego_id: str | None,
+    ego_route: tuple[str, ...] | None,
+    own_edges: OwnEdgeTraffic,
+    scenario_label: str,
+) -> tuple[Demand, PickedEgo | None]:
     """Read route files into streams; pick the ego from them if ``ego_id`` is given.
 
     Args:

@@ -453,7 +453,7 @@ def _near_edges(
         points = []
         for shape in shapes:
             pts = np.asarray(shape, dtype=np.float64)
-            for a, b in zip(pts[:-1], pts[1:], strict=True):
+            for a, b in itertools.pairwise(pts):
                 n = max(2, int(np.ceil(np.linalg.norm(b - a) / FAR_SAMPLE_M)) + 1)
                 points.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
         cloud = np.concatenate(points) if points else np.zeros((0, 2))
