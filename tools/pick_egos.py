@@ -23,15 +23,11 @@ from sumoshield.sim.sumocfg import read_sumocfg
 from sumoshield.sim.trips import routed
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("config", type=Path)
-    parser.add_argument("--every", type=int, default=25)
-    parser.add_argument("--count", type=int, default=10)
-    parser.add_argument("--window", type=float, default=1800.0)
-    parser.add_argument("--max-edges", type=int, default=4)
-    args = parser.parse_args()
-    cfg = read_sumocfg(args.config)
+def pick(
+    config: Path, every: int = 25, count: int = 10, window: float = 1800.0, max_edges: int = 4
+) -> list[tuple[float, str, str]]:
+    """``(departure, id, route)`` of the picked vehicles (see the module docstring)."""
+    cfg = read_sumocfg(config)
     net = _read_net(cfg.network)
     drivable: dict[tuple[str, ...], bool] = {}
     found: list[tuple[float, str, str]] = []
@@ -42,9 +38,9 @@ def main() -> None:
                 continue
             depart = float(el.get("depart", "nan"))
             edges = route.get("edges", "").split()
-            if not (2 <= len(edges) <= args.max_edges):
+            if not (2 <= len(edges) <= max_edges):
                 continue
-            if not cfg.begin_s <= depart < cfg.begin_s + args.window:
+            if not cfg.begin_s <= depart < cfg.begin_s + window:
                 continue
             key = tuple(edges)
             if key not in drivable:
@@ -56,7 +52,19 @@ def main() -> None:
             if drivable[key]:
                 found.append((depart, el.get("id", ""), " ".join(edges)))
     found.sort()
-    for depart, vid, edges in found[:: args.every][: args.count]:
+    return found[::every][:count]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("config", type=Path)
+    parser.add_argument("--every", type=int, default=25)
+    parser.add_argument("--count", type=int, default=10)
+    parser.add_argument("--window", type=float, default=1800.0)
+    parser.add_argument("--max-edges", type=int, default=4)
+    args = parser.parse_args()
+    picked = pick(args.config, args.every, args.count, args.window, args.max_edges)
+    for depart, vid, edges in picked:
         print(f"{vid}\t{depart:g}\t{edges}")
 
 
