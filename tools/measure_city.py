@@ -65,7 +65,7 @@ def main() -> None:
             base = load_scenario(scenario_file(args.config, ego))
         except ConfigError as err:
             print(f"{ego}: refused: {err}", file=sys.stderr)
-            rows.append({"ego": ego, "refused": str(err)})
+            rows.append({"ego": ego, "way": "every way", "refused": str(err)})
             continue
         base = dataclasses.replace(
             base, duration_s=_depart_of(cfg, ego) - base.begin_s + args.after
@@ -90,16 +90,27 @@ def main() -> None:
     table(rows)
 
 
+def load(path: Path) -> list[dict[str, Any]]:
+    """Rows written by ``--out`` (refusals are not written: re-run for them)."""
+    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+
+
 def table(rows: list[dict[str, Any]]) -> None:
     """Print the comparison table of the rows."""
     ran = [r for r in rows if "refused" not in r]
     sumo = {(r["ego"], r["seed"]): r for r in ran if r["way"] == "SUMO's driver"}
-    refused = sorted({r["ego"] for r in rows if "refused" in r and "way" not in r})
-    print(f"{len({r['ego'] for r in rows})} egos, {len(refused)} refused: {refused}")
-    print("| ego | runs | arrived | runs with a collision | empty sets | travel vs SUMO's |")
-    print("|---|---|---|---|---|---|")
-    for way in dict.fromkeys(r["way"] for r in ran):
+    refused = sorted({r["ego"] for r in rows if "refused" in r})
+    print(f"{len({r['ego'] for r in rows})} egos; refused (some way of driving): {refused}")
+    for why in sorted({r["refused"] for r in rows if "refused" in r}):
+        print(f"  refused: {why}")
+    print("| ego | runs | refused | arrived | runs with a collision | empty sets | travel vs SUMO |")
+    print("|---|---|---|---|---|---|---|")
+    for way in dict.fromkeys(r["way"] for r in rows if "way" in r):
         mine = [r for r in ran if r["way"] == way]
+        no = sum(1 for r in rows if r.get("way") == way and "refused" in r)
+        if not mine:
+            print(f"| {way} | 0 | {no} | - | - | - | - |")
+            continue
         arrived = [r for r in mine if r["arrived"]]
         ratios = [
             r["ego_travel_time_s"] / base["ego_travel_time_s"]
@@ -109,7 +120,7 @@ def table(rows: list[dict[str, Any]]) -> None:
         travel = f"{sum(ratios) / len(ratios):.2f}x over {len(ratios)}" if ratios else "-"
         collided = sum(1 for r in mine if r["collisions"])
         empty = sum(r["empty_allowed_steps"] for r in mine) if mine[0]["shielded"] else "-"
-        print(f"| {way} | {len(mine)} | {len(arrived)} | {collided} | {empty} | {travel} |")
+        print(f"| {way} | {len(mine)} | {no} | {len(arrived)} | {collided} | {empty} | {travel} |")
 
 
 if __name__ == "__main__":

@@ -124,6 +124,15 @@ def _vehicle_phantoms(game: SumoGame, streams: dict[str, set[int]]) -> tuple[set
             demand = game.scenario.demand
             if flow.from_demand and demand is not None:
                 first = next(s.first for s in demand.streams if s.id == flow.id)
+                again = next((e for i, e in enumerate(flow.route) if e in flow.route[:i]), None)
+                if again is not None:
+                    raise ConfigError(
+                        f"The route of the {first} passes edge {again} twice (scenario "
+                        f"{game.scenario.source.name}): a route through an edge more than "
+                        "once is not modelled (a vehicle's distance to its zone is kept per "
+                        "edge), and its zone would cover the whole loop. Remove or shorten "
+                        "that route in the demand."
+                    )
                 raise ConfigError(
                     f"The 'departPos' of the {first} puts it inside its conflict zone with the "
                     f"ego ({d:.1f} m to its entry; scenario {game.scenario.source.name}): the "

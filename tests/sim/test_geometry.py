@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
 import pytest
 
 from sumoshield.sim.geometry import conflict_geometry
@@ -64,3 +67,59 @@ def test_near_interval_box_tests_lose_nothing() -> None:
             else None
         )
         assert _near_interval(path, polyline, radius) == want
+
+
+def test_far_stretches_of_a_route_are_bounded_not_enumerated(tmp_path: Path) -> None:
+    """A route far from the ego's path is no stream of the ego's; one that comes near
+    has its chains enumerated only around the near part: before it ``d`` is a lower
+    bound of the whole route's (nearer, never dropping from lane to lane), after it
+    ``inf`` (passed); near it, exactly the whole route's."""
+    from sumoshield.sim import geometry as g
+    from tests.sim.generated import PRIORITY_GRID, grid_scenario, netgenerate, vehicle_flow
+
+    options = [("5" if o == "3" else o) for o in PRIORITY_GRID]  # a 5x5 grid
+    netgenerate(tmp_path / "g.net.xml", *options)
+    routes = {
+        "before": ["E1D1", "D1C1", "C1B1", "B1A1"],  # E1D1 far: cut
+        "after": ["C1B1", "B1A1", "A1A2", "A2A3", "A3A4"],  # A2A3, A3A4 far: cut
+        "far": ["E0E1", "E1E2"],
+    }
+    text = grid_scenario("g.net.xml", 60.0, 1.0)
+    for fid, route in routes.items():
+        text += vehicle_flow(fid, route, 300.0)
+    (tmp_path / "s.toml").write_text(text)
+    sc = load_scenario(tmp_path / "s.toml")
+    geo = conflict_geometry(sc)
+    assert geo.vehicle_conflict("far") is None and "far" not in geo.in_lane
+    net = g._read_net(sc.network)
+    line = g._polyline(geo.ego_path)
+    assert g._near_part(net, tuple(routes["far"]), line) is None
+    assert g._near_part(net, tuple(routes["before"]), line) == (1, 4)
+    assert g._near_part(net, tuple(routes["after"]), line) == (0, 3)
+    for fid, cut_edges in (("before", {"E1D1"}), ("after", {"A2A3", "A3A4"})):
+        cut = dict(geo.vehicle_conflict(fid).lane_rem)  # type: ignore[union-attr]
+        flow = next(f for f in sc.flows if f.id == fid)
+        chains = g.route_chains(net, flow.route, flow.vclass)
+        whole = g.stream_conflict(
+            fid, geo.ego_path, sc.ego.width_m, chains, flow.width_m, net=net,
+            behind_m=sc.ego.length_m,
+        )  # fmt: skip
+        assert whole is not None
+        full = dict(whole.lane_rem)
+        assert set(full) <= set(cut)
+        for lane, d in full.items():
+            ahead = lane.split("_")[0] if not lane.startswith(":") else lane
+            if fid == "after" and (ahead in cut_edges or lane.startswith((":A2", ":A3"))):
+                assert cut[lane] == math.inf  # after: passed
+            elif fid == "before" and (ahead in cut_edges or lane.startswith(":D1")):
+                assert cut[lane] <= d + 1e-9  # before: a lower bound
+            else:
+                assert cut[lane] == pytest.approx(d)  # near: the same
+        # d never drops from a lane to the next (at a lane's end it is at most the
+        # next lane's start).
+        for ch in chains:
+            keys = [lid if lid.startswith(":") else lid.rsplit("_", 1)[0] for lid in ch.lane_ids]
+            for i in range(len(keys) - 1):
+                if cut[keys[i + 1]] == math.inf:
+                    break
+                assert cut[keys[i]] - ch.lengths_m[i] <= cut[keys[i + 1]] + 1e-6
