@@ -103,7 +103,9 @@ def table(rows: list[dict[str, Any]]) -> None:
     print(f"{len({r['ego'] for r in rows})} egos; refused (some way of driving): {refused}")
     for why in sorted({r["refused"] for r in rows if "refused" in r}):
         print(f"  refused: {why}")
-    print("| ego | runs | refused | arrived | runs with a collision | empty sets | travel vs SUMO |")
+    print(
+        "| ego | runs | refused | arrived | runs with a collision | empty sets | travel vs SUMO |"
+    )
     print("|---|---|---|---|---|---|---|")
     for way in dict.fromkeys(r["way"] for r in rows if "way" in r):
         mine = [r for r in ran if r["way"] == way]

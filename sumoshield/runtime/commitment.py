@@ -129,6 +129,7 @@ class CommitmentShield:
         self._crossed: dict[str, set[str]] = {}
         self._walking: dict[str, dict[str, int]] = {}  # and its direction on each
         self._leader_backs: list[float] = []  # the last verdict's, for the fail-safe
+        self._beside: set[str] = set()  # seen beside the ego on a lane leaving its lanes
         # keep-walking: per (pedestrian, crossing), its first sighting on the crossing
         # (period, coordinate) and its last occupancy times (period, bits); the
         # crossings on which it was seen breaking the assumption.
@@ -190,7 +191,14 @@ class CommitmentShield:
             if user.kind is RoadUserKind.VEHICLE:
                 if user.path_m is not None and user.path_m > then:
                     back = user.path_m - self.lengths.get(user.stream_id, user.length_m)
-                    if back > then:  # else beside the ego, on a lane it leaves by
+                    # On a lane it leaves the ego's lanes by, with its back not ahead
+                    # of the ego's front: beside the ego (it passed it on another lane
+                    # or connection), and so until it is in the ego's lanes again.
+                    if not user.diverging:
+                        self._beside.discard(user.id)
+                    elif back <= then:
+                        self._beside.add(user.id)
+                    if back > then and user.id not in self._beside:
                         leaders.append(Leader(back, user.speed_mps, age))
                 if user.stream_id not in self.vehicle_zones:
                     continue

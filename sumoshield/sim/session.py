@@ -434,9 +434,11 @@ class SumoSession:
     ) -> RoadUser | None:
         lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
         path_m = self.geometry.ego_path.coordinate(lane, pos)
+        diverging = False
         if path_m is None and stream != "ego":
             split = self.geometry.diverging_at(lane)
             path_m = None if split is None else split + pos  # leaving the ego's lanes
+            diverging = split is not None
         if stream == "ego":
             zone = self.geometry.ego_zone
             dist = None if path_m is None else zone.entry_m - path_m
@@ -470,6 +472,7 @@ class SumoSession:
             dist_to_zone_m=dist,
             zone_length_m=zone_length,
             path_m=path_m,
+            diverging=diverging,
         )
 
     def _person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:

@@ -52,6 +52,9 @@ class RoadUser:
             behind the ego in its lane. A vehicle whose stream has no conflict
             zone with the ego (it only drives in the ego's lanes) has
             ``dist_to_zone_m = inf``: it never reaches one.
+        diverging: ``path_m`` is for a lane by which the vehicle leaves the ego's
+            lanes (:meth:`~sumoshield.sim.geometry.ConflictGeometry.diverging_at`),
+            not one of the ego's own.
     """
 
     id: str
@@ -69,6 +72,7 @@ class RoadUser:
     edge_id: str | None = None
     edge_pos_m: float | None = None
     path_m: float | None = None
+    diverging: bool = False
 
     @property
     def before_zone(self) -> bool:

@@ -90,6 +90,26 @@ def test_the_car_ahead_holds_the_ego_back() -> None:
     assert shield.allowed(ego, beside)[0] == shield.allowed(ego, DelayedView(2, ()))[0]
 
 
+def test_a_car_that_passed_the_ego_on_a_lane_leaving_its_lanes_is_no_leader() -> None:
+    """Seen beside the ego (back not ahead of its front) on a lane by which it leaves
+    the ego's lanes, a car that then moves ahead there is still beside it, not a car
+    just ahead (on ingolstadt7 such cars, passing the ego waiting at its internal
+    waiting position, ran its set empty); back in the ego's lanes it is a leader."""
+    shield = shield_for("intersection-following", delay=0)
+    ego = ego_at(shield, 100.0, 0.0)
+    free = shield.allowed(ego, DelayedView(0, ()))[0]
+
+    def seen(front: float, diverging: bool) -> DelayedView:
+        car = dataclasses.replace(leader(front, 0.0), diverging=diverging)
+        return DelayedView(0, (DelayedObservation(car, 0, False),))
+
+    assert shield.allowed(ego, seen(103.0, True))[0] == free  # beside: back at 98
+    assert shield.allowed(ego, seen(105.3, True))[0] == free  # still beside, now ahead
+    assert shield.allowed(ego, seen(105.3, False))[0] != free  # in the ego's lane
+    fresh = shield_for("intersection-following", delay=0)
+    assert fresh.allowed(ego, seen(105.3, True))[0] != free  # never seen beside: a leader
+
+
 def test_crossing_traffic_holds_the_ego_back() -> None:
     """A crossing car about to enter its zone: the ego near the junction may not go."""
     shield = shield_for("intersection", delay=0)
