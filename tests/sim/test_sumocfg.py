@@ -157,3 +157,33 @@ def test_pick_egos_lists_vehicles_that_cross_a_junction(city: Path) -> None:
     assert [r[0] for r in rows] == ["we.0", "we0", "ew0"]  # a tie at 100 s: by id
     assert [float(r[1]) for r in rows] == sorted(float(r[1]) for r in rows)
     assert rows[0][2] == "A1B1 B1C1"
+
+
+def test_measure_city_compares_the_shielded_ego_with_sumos_driver(
+    city: Path, tmp_path: Path
+) -> None:
+    """tools/measure_city.py: one row per way of driving and seed for an ego, in the
+    same traffic, and a table with SUMO's driver as the baseline."""
+    import json
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    cfg = write_config(city)
+    rows = tmp_path / "rows.jsonl"
+    out = subprocess.run(
+        [sys.executable, "tools/measure_city.py", str(cfg), "--egos", "mine",
+         "--seeds", "0", "--delays", "0", "--after", "60", "--out", str(rows)],
+        capture_output=True, text=True, check=True, cwd=REPO,
+    )  # fmt: skip
+    got = [json.loads(line) for line in rows.read_text().splitlines()]
+    assert [r["way"] for r in got] == ["priority d0", "no assumption d0", "SUMO's driver",
+                                       "reckless"]  # fmt: skip
+    assert {r["ego"] for r in got} == {"mine"}
+    assert [r["shielded"] for r in got] == [True, True, False, False]
+    assert got[0]["assumptions"].endswith("right-of-way:priority")
+    table = out.stdout.splitlines()
+    assert table[0].startswith("1 egos") and any(
+        t.startswith("| SUMO's driver | 1 |") for t in table
+    )
