@@ -1,6 +1,7 @@
 """Pick ego vehicles from a SUMO configuration's demand: every n-th that crosses a junction.
 
-A vehicle whose route has two edges or more passes at least one junction; of those
+A vehicle or trip of the route files (not one of a ``<flow>``: ``run --ego-id``
+takes those) whose route has two edges or more passes at least one junction; of those
 departing within ``--window`` seconds after the configuration's begin whose route
 the ego can drive without a lane change (the shielded ego keeps its lane) and has
 at most ``--max-edges`` edges, sorted by departure, every ``--every``-th is printed
@@ -29,12 +30,20 @@ def pick(
     """``(departure, id, route)`` of the picked vehicles (see the module docstring)."""
     cfg = read_sumocfg(config)
     net = _read_net(cfg.network)
+    # Only vehicles and trips of the route files are egos (`run --ego-id` takes them),
+    # not the vehicles of a <flow> that routing spells out.
+    named = {
+        el.get("id")
+        for file in cfg.demand
+        for el in ET.parse(file).getroot()
+        if el.tag in ("vehicle", "trip")
+    }
     drivable: dict[tuple[str, ...], bool] = {}
     found: list[tuple[float, str, str]] = []
     for file in cfg.demand:
         for el in ET.parse(routed(file, cfg.network)).getroot():
             route = el.find("route")
-            if el.tag != "vehicle" or route is None:
+            if el.tag != "vehicle" or route is None or el.get("id") not in named:
                 continue
             depart = float(el.get("depart", "nan"))
             edges = route.get("edges", "").split()

@@ -141,8 +141,9 @@ def test_a_step_length_the_shield_is_not_sound_for_is_refused(city: Path) -> Non
 
 
 def test_pick_egos_lists_vehicles_that_cross_a_junction(city: Path) -> None:
-    """tools/pick_egos.py on a configuration: every n-th routed vehicle with a route
-    of two edges or more the ego can drive, in departure order."""
+    """tools/pick_egos.py on a configuration: every n-th routed vehicle or trip of its
+    route files (not a flow's: run --ego-id refuses those) with a route of two edges
+    or more the ego can drive, in departure order."""
     import subprocess
     import sys
 
@@ -154,7 +155,7 @@ def test_pick_egos_lists_vehicles_that_cross_a_junction(city: Path) -> None:
         capture_output=True, text=True, check=True, cwd=REPO,
     )  # fmt: skip
     rows = [line.split("\t") for line in out.stdout.strip().splitlines()]
-    assert [r[0] for r in rows] == ["we.0", "we0", "ew0"]  # a tie at 100 s: by id
+    assert [r[0] for r in rows] == ["we0", "ew0", "mine"]  # not the flow's we.0
     assert [float(r[1]) for r in rows] == sorted(float(r[1]) for r in rows)
     assert rows[0][2] == "A1B1 B1C1"
 
