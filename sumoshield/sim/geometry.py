@@ -931,9 +931,19 @@ def _yields_to_ego(net: Any, per_chain: list[VehicleConflict], ego_path: LanePat
         if conn.getTLSID() or not mine:
             return False
         for e in mine:
-            if e.getTLSID() or not node.forbids(e, conn) or node.forbids(conn, e):
+            if e.getTLSID() or not _forbids(node, e, conn) or _forbids(node, conn, e) is not False:
                 return False
     return True
+
+
+def _forbids(node: Any, prohibitor: Any, prohibited: Any) -> bool | None:
+    """Whether ``prohibitor`` has right of way over ``prohibited`` at ``node`` in its
+    right-of-way table; None where the table does not say (sumolib reads requests
+    per link index, and some indices have none, e.g. with pedestrian crossings)."""
+    try:
+        return bool(node.forbids(prohibitor, prohibited))
+    except (KeyError, IndexError):
+        return None
 
 
 def _signal(

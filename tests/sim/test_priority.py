@@ -95,3 +95,16 @@ def test_a_yield_for_good_is_read_from_the_table() -> None:
     assert yield_until(RightOfWay.PRIORITY, {}, c, None, 5.0) == math.inf
     assert yield_until(RightOfWay.MINOR_GREEN, {}, c, None, 5.0) == -math.inf
     assert yield_until(RightOfWay.NONE, {}, c, None, 5.0) == -math.inf
+
+
+def test_a_table_without_the_link_is_no_yield() -> None:
+    """Where sumolib's right-of-way table has no request for a link (it raised a
+    KeyError on the guide's grid, whose junctions have crossings), nobody is taken
+    to yield."""
+    from sumoshield.sim.geometry import _forbids
+
+    class Node:
+        def forbids(self, a: object, b: object) -> bool:
+            raise KeyError(16)
+
+    assert _forbids(Node(), object(), object()) is None
