@@ -52,7 +52,13 @@ from sumoshield.sim.geometry import (
     conflict_geometry,
     merge_refusal,
 )
-from sumoshield.sim.scenario import RightOfWay, RoadUserKind, Scenario, load_scenario
+from sumoshield.sim.scenario import (
+    RightOfWay,
+    RoadUserKind,
+    Scenario,
+    load_scenario,
+    right_of_way_refusal,
+)
 
 REFERENCE_GAMES = {"paper-intersection": "sumo-intersection", "paper-crosswalk": "sumo-crosswalk"}
 """The paper's games that can shield a SUMO run, and the SUMO game giving their geometry."""
@@ -347,6 +353,9 @@ def _bind_composed(
     Nothing is synthesised: the composed shield reads the games' occupancy times
     (:class:`~sumoshield.abstraction.occupancy.KindOccupancy`), computed here.
     """
+    refusal = right_of_way_refusal(scenario)
+    if refusal is not None:
+        raise refusal
     params = spec.parameters
     assert isinstance(params, SumoShieldParams)
     own = spec_kind(spec.game)

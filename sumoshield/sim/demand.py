@@ -143,6 +143,9 @@ class TypeBounds:
         desired_max_speed_mps: ``desiredMaxSpeed`` (persons: their walking speed).
         accel_mps2, decel_mps2, emergency_decel_mps2: Acceleration bounds.
         speed_factor_max: The largest speed factor SUMO may draw (module docstring).
+        ignores_right_of_way: Its drivers may ignore a foe with right of way
+            (``jmIgnoreFoeProb``, ``jmIgnoreJunctionFoeProb`` or ``impatience``
+            above 0): a right-of-way assumption does not hold for them.
     """
 
     id: str
@@ -155,6 +158,7 @@ class TypeBounds:
     decel_mps2: float
     emergency_decel_mps2: float
     speed_factor_max: float
+    ignores_right_of_way: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -344,6 +348,10 @@ def _type_bounds(file: str, el: ET.Element) -> TypeBounds:
         emergency_decel_mps2=num("emergencyDecel", max(d.emergency_decel_mps2, decel)),
         speed_factor_max=_speed_factor_max(
             file, f"'speedFactor' of {what}", el.get("speedFactor"), dev
+        ),
+        ignores_right_of_way=any(
+            num(key, 0.0) > 0
+            for key in ("jmIgnoreFoeProb", "jmIgnoreJunctionFoeProb", "impatience")
         ),
     )
 

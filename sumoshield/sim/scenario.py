@@ -478,6 +478,28 @@ def _check_demand_names(label: str, flow_ids: list[str], demand: Demand) -> None
             )
 
 
+def right_of_way_refusal(scenario: Scenario) -> ConfigError | None:
+    """Why the scenario's right-of-way assumption cannot hold, or None: some of its
+    vehicles' drivers may ignore a foe with right of way (a flow's
+    ``ignore_foe_prob``, a vType's ``jmIgnoreFoeProb``, ``jmIgnoreJunctionFoeProb``
+    or ``impatience`` above 0), and would not give way to the ego either."""
+    if scenario.right_of_way is RightOfWay.NONE:
+        return None
+    for f in scenario.flows:
+        if f.kind is RoadUserKind.VEHICLE and f.ignore_foe_prob > 0:
+            who = f"flow {f.id!r}"
+            if f.from_demand and scenario.demand is not None:
+                stream = next(s for s in scenario.demand.streams if s.id == f.id)
+                who = f"vType {stream.type.id!r} of the {stream.first}"
+            return ConfigError(
+                f'right_of_way = "{scenario.right_of_way.value}" assumes that vehicles give '
+                f"way as SUMO's right of way says, but the drivers of {who} may ignore foes "
+                f"(ignore_foe_prob, jmIgnoreFoeProb, jmIgnoreJunctionFoeProb or impatience "
+                f'above 0; scenario {scenario.source.name}). Use right_of_way = "none".'
+            )
+    return None
+
+
 AUTO_SHIELD: Final[str] = "auto"
 """``shield = "auto"``: derive the shield spec from the scenario itself."""
 
@@ -509,6 +531,7 @@ def _stream_flow(stream: Stream) -> FlowSpec:
         depart_speed_max_mps=None if person else stream.depart_speed_max_mps,
         vclass=t.vclass,
         from_demand=True,
+        ignore_foe_prob=1.0 if t.ignores_right_of_way else 0.0,
     )  # fmt: skip
 
 

@@ -374,3 +374,20 @@ def test_a_density_for_demand_only_traffic_is_refused(net: Path) -> None:
         net, extra='own_edge_traffic = "drop"\n' + TOML_FLOW.replace('"f"', '"g"')
     )
     assert run_cli("run", str(mixed), "--density", "300", "--no-shield", "--json").returncode == 0
+
+
+def test_a_vtype_that_ignores_right_of_way_says_so() -> None:
+    """jmIgnoreFoeProb, jmIgnoreJunctionFoeProb or impatience above 0: its drivers may
+    ignore a foe with right of way (what right_of_way assumptions are refused for)."""
+    import xml.etree.ElementTree as ET
+
+    from sumoshield.sim.demand import _type_bounds
+
+    def bounds(attrs: str) -> bool:
+        return _type_bounds(
+            "f.rou.xml", ET.fromstring(f'<vType id="c" {attrs}/>')
+        ).ignores_right_of_way
+
+    assert not bounds("") and not bounds('jmIgnoreFoeProb="0" impatience="0"')
+    assert bounds('jmIgnoreFoeProb="0.5"') and bounds('jmIgnoreJunctionFoeProb="1"')
+    assert bounds('impatience="0.2"')

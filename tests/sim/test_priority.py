@@ -108,3 +108,24 @@ def test_a_table_without_the_link_is_no_yield() -> None:
             raise KeyError(16)
 
     assert _forbids(Node(), object(), object()) is None
+
+
+def test_right_of_way_is_refused_for_drivers_who_ignore_it(minor_roads: Path) -> None:
+    """Drivers who may ignore foes (here a flow's ignore_foe_prob = 1; a vType's
+    jmIgnoreFoeProb, jmIgnoreJunctionFoeProb or impatience likewise) would not give
+    way to the ego either: the assumption is refused in one line, not relied on
+    (on the guide's grid, whose drivers ignore foes, 6 of 8 runs with it collided)."""
+    from tests.conftest import run_cli
+
+    text = minor_roads.read_text().replace("ignore_foe_prob = 0.0", "ignore_foe_prob = 1.0", 1)
+    reckless = minor_roads.with_name("reckless.toml")
+    reckless.write_text(text, encoding="utf-8")
+    out = run_cli("run", str(reckless), "--right-of-way", "priority")
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        'sumoshield: error: right_of_way = "priority" assumes that vehicles give way as '
+        "SUMO's right of way says, but the drivers of flow 'west_east' may ignore foes "
+        "(ignore_foe_prob, jmIgnoreFoeProb, jmIgnoreJunctionFoeProb or impatience above 0; "
+        'scenario reckless.toml). Use right_of_way = "none".'
+    ]
+    assert run_cli("run", str(reckless), "--json").returncode == 0  # without it: fine
