@@ -158,6 +158,9 @@ class CommitmentShield:
         self._schedule = sc.demand.schedule(sc.begin_s) if sc.demand is not None else {}
         self._seen: set[str] = set()
         self._next: dict[str, int] = {}
+        # Streams whose drivers may pass a red light: never held at red (nor given way).
+        streams = sc.demand.streams if sc.demand is not None else ()
+        self._run_red = frozenset(s.id for s in streams if s.type.may_run_red)
         cars = self.kinds.get(RoadUserKind.VEHICLE)
         self._phantoms_can_stop = {
             sid: cars is not None and self._phantoms_stop(cars, sid) for sid in self.conflicts
@@ -320,6 +323,8 @@ class CommitmentShield:
         for sid, c in self.conflicts.items():
             if not self._phantoms_can_stop[sid]:
                 continue  # a phantom that cannot stop keeps its zone's times as they are
+            if sid in self._run_red:
+                continue  # its drivers may pass a red light (jmDriveAfterRedTime)
             until = held_until(self.signals, c.signal_links, seen_s, self.now_s)
             if self._mask(until):
                 red[sid] = (until, self._mask(until))

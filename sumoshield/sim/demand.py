@@ -146,6 +146,8 @@ class TypeBounds:
         ignores_right_of_way: Its drivers may ignore a foe with right of way
             (``jmIgnoreFoeProb``, ``jmIgnoreJunctionFoeProb`` or ``impatience``
             above 0): a right-of-way assumption does not hold for them.
+        may_run_red: Its drivers may pass a red light (``jmDriveAfterRedTime``
+            0 or more): they are never held at red (assumption 11).
     """
 
     id: str
@@ -159,6 +161,7 @@ class TypeBounds:
     emergency_decel_mps2: float
     speed_factor_max: float
     ignores_right_of_way: bool = False
+    may_run_red: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -353,6 +356,7 @@ def _type_bounds(file: str, el: ET.Element) -> TypeBounds:
             num(key, 0.0) > 0
             for key in ("jmIgnoreFoeProb", "jmIgnoreJunctionFoeProb", "impatience")
         ),
+        may_run_red=num("jmDriveAfterRedTime", -1.0) >= 0,
     )
 
 

@@ -391,3 +391,17 @@ def test_a_vtype_that_ignores_right_of_way_says_so() -> None:
     assert not bounds("") and not bounds('jmIgnoreFoeProb="0" impatience="0"')
     assert bounds('jmIgnoreFoeProb="0.5"') and bounds('jmIgnoreJunctionFoeProb="1"')
     assert bounds('impatience="0.2"')
+
+
+def test_a_vtype_that_may_run_red_says_so() -> None:
+    """jmDriveAfterRedTime 0 or more: its drivers may pass a red light, and the
+    composed shield never holds their streams at red (assumption 11)."""
+    import xml.etree.ElementTree as ET
+
+    from sumoshield.sim.demand import _type_bounds
+
+    def runs_red(attrs: str) -> bool:
+        return _type_bounds("f.rou.xml", ET.fromstring(f'<vType id="c" {attrs}/>')).may_run_red
+
+    assert not runs_red("") and not runs_red('jmDriveAfterRedTime="-1"')
+    assert runs_red('jmDriveAfterRedTime="0"') and runs_red('jmDriveAfterRedTime="2.5"')
