@@ -319,6 +319,16 @@ def _speed_factor_max(file: str, what: str, value: str | None, dev: float) -> fl
     _fail(file, what, "a number, normc(mean,dev,min,max) or uniform(min,max)", value)
 
 
+def _runs_red(file: str, what: str, value: str | None) -> bool:
+    """``jmDriveAfterRedTime`` 0 or more (SUMO's default, -1: never)."""
+    if value is None:
+        return False
+    try:
+        return float(value) >= 0
+    except ValueError:
+        _fail(file, f"'jmDriveAfterRedTime' of {what}", "a number (-1: never)", value)
+
+
 def _type_bounds(file: str, el: ET.Element) -> TypeBounds:
     tid = el.get("id")
     if not tid:
@@ -356,7 +366,7 @@ def _type_bounds(file: str, el: ET.Element) -> TypeBounds:
             num(key, 0.0) > 0
             for key in ("jmIgnoreFoeProb", "jmIgnoreJunctionFoeProb", "impatience")
         ),
-        may_run_red=num("jmDriveAfterRedTime", -1.0) >= 0,
+        may_run_red=_runs_red(file, what, el.get("jmDriveAfterRedTime")),
     )
 
 
