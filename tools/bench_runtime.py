@@ -52,7 +52,8 @@ def main() -> None:
         r = run(RunConfig(sc, info_model=model, others=others), quiet=True, cache=cache)
         shielded.append(time.perf_counter() - start)
         # SUMO steps the run made: waiting for the ego, then its decision steps.
-        sumo_steps = round((sc.ego.depart_s + r.steps * sc.decision_period_s) / sc.step_length_s)
+        waited = sc.ego.depart_s - sc.begin_s  # a configuration's begin is not 0
+        sumo_steps = round((waited + r.steps * sc.decision_period_s) / sc.step_length_s)
         bare_s.append(bare(args.scenario, seed, sumo_steps))
         assert r.shield_decide_us_mean is not None
         per_step.append(r.shield_decide_us_mean)
