@@ -75,15 +75,16 @@ def test_interrupt_then_rerun_finishes_the_rest(
     store = ResultStore(out)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
-        if store.runs_dir.is_dir() and len(list(store.runs_dir.glob("*.parquet"))) >= 2:
-            break
+        if store.runs_dir.is_dir() and any(store.runs_dir.glob("*.parquet")):
+            break  # interrupt at the first finished run (on a busy machine the rest
+            # may finish before the signal is delivered if it waits longer)
         time.sleep(0.05)
     proc.send_signal(signal.SIGINT)  # Ctrl-C
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "run the same command again" in err
     first = store.read().num_rows
-    assert 2 <= first < 8
+    assert 1 <= first < 8
     assert not list(store.runs_dir.glob(".*"))
 
     rerun = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=REPO, timeout=120)
