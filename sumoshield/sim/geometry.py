@@ -56,10 +56,10 @@ SAMPLE_M: Final[float] = 0.05
 FAR_M: Final[float] = 25.0
 """A route whose lanes all stay farther than this from the ego's path is skipped
 (no zone, never in the ego's lanes): more than any two vehicles' half widths, the
-lanes' and the margins (:func:`_far_from`)."""
+lanes' and the margins (:func:`_near_edges`)."""
 
 FAR_SAMPLE_M: Final[float] = 2.0
-"""Sampling step along lanes in :func:`_far_from`."""
+"""Sampling step along lanes in :func:`_near_edges`."""
 
 DEFAULT_MARGIN_M: Final[float] = 0.5
 """Extra clearance added to every zone on each side."""
