@@ -1,9 +1,9 @@
 """How fast a scenario's demand files are read: synthetic route files of N vehicles.
 
 Writes a ``.rou.xml`` with N ``<vehicle>``s (with ``<route>``s over the bundled
-intersection's network, 1 s apart) and times ``read_demand`` on it (best of 3),
-printing seconds and microseconds per vehicle for each N; it should grow
-linearly in N::
+intersection's network, 1 s apart) and times ``read_demand_files`` on it (best of
+3; ``read_demand`` would answer the repeats from its cache), printing seconds
+and microseconds per vehicle for each N; it should grow linearly in N::
 
     uv run python tools/bench_demand.py --vehicles 4000 16000 64000
 """
@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from sumoshield.data import DATA_DIR
-from sumoshield.sim.demand import OwnEdgeTraffic, read_demand
+from sumoshield.sim.demand import OwnEdgeTraffic, read_demand_files
 
 ROUTES = (("W2C", "C2E"), ("E2C", "C2W"), ("N2C", "C2S"))
 """Routes that cross the ego's (S2C, C2N) on the intersection."""
@@ -45,7 +45,7 @@ def main() -> None:
             best = float("inf")
             for _ in range(3):
                 start = time.perf_counter()
-                demand, _ = read_demand(
+                demand, _ = read_demand_files(
                     (path,), network, None, ("S2C", "C2N"), OwnEdgeTraffic.KEEP, "bench"
                 )
                 best = min(best, time.perf_counter() - start)

@@ -559,22 +559,21 @@ def read_demand(
     for f in (*files, network):
         try:
             st = Path(f).stat()
-            stamps.append((str(f), st.st_mtime_ns, st.st_size))
+            stamps.append((st.st_mtime_ns, st.st_size))
         except OSError:
-            stamps.append((str(f), -1, -1))
-    key = (tuple(stamps), ego_id, ego_route, own_edges, scenario_label)
-    if key not in _DEMANDS:
-        if len(_DEMANDS) >= DEMANDS_KEPT:
-            del _DEMANDS[next(iter(_DEMANDS))]
-        _DEMANDS[key] = read_demand_files(
-            files, network, ego_id, ego_route, own_edges, scenario_label
-        )
-    return _DEMANDS[key]
+            stamps.append((-1, -1))
+    return _read_unchanged(
+        tuple(stamps), tuple(files), network, ego_id, ego_route, own_edges, scenario_label
+    )
 
 
-_DEMANDS: dict[tuple[Any, ...], tuple[Demand, PickedEgo | None]] = {}
-DEMANDS_KEPT: Final[int] = 4
-"""How many demands :func:`read_demand` keeps."""
+@lru_cache(maxsize=4)
+def _read_unchanged(
+    stamps: tuple[tuple[int, int], ...], *args: Any
+) -> tuple[Demand, PickedEgo | None]:
+    """:func:`read_demand_files` of ``args``, keyed also by the files' ``stamps``
+    (modification time and size): an edited file is read again."""
+    return read_demand_files(*args)
 
 
 def read_demand_files(

@@ -74,12 +74,12 @@ class RightOfWay(enum.Enum):
     MINOR_GREEN = "minor-green"
     """At a fixed-time traffic light, a vehicle whose link is minor green ('g')
     while the ego's is major green ('G') yields to the ego if it can still stop
-    before its zone (opt-in: SUMO's junction model, assumption 14)."""
+    where it waits (opt-in: SUMO's junction model, assumption 14)."""
     PRIORITY = "priority"
     """``minor-green``, and at junctions without a light, a vehicle whose link must
     yield to the ego's in the network's right-of-way table (a minor road, a stop
     sign, a left turn across the ego's lane) yields to the ego if it can still
-    stop before its zone (opt-in, assumption 14)."""
+    stop where it waits (opt-in, assumption 14)."""
 
 
 class PedestrianAssumption(enum.Enum):
