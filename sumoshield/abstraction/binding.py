@@ -318,6 +318,14 @@ def bind_shield(
         lane = next((la for la in lanes[1:] if la in ego_lanes), lanes[-1])
         why = f"this run's shield is {info_model.value}{'' if composed else ', not composed'}"
         raise merge_refusal(scenario, merging.stream_id, lane, why)
+    again = next((c for c in geometry.vehicles if c.place > 0), None)
+    if again is not None:
+        raise ConfigError(
+            f"Vehicle stream {again.stream_id!r} of scenario {scenario.source.name} meets the "
+            f"ego's route at {len(geometry.places(again.stream_id))} places; only the composed "
+            f"shield (ego-exact) keeps a zone per place, and this run's shield is "
+            f"{info_model.value}{'' if composed else ', not composed'}."
+        )
     ks = _kind_shield(spec, scenario, info_model, horizon, cache, quiet)
     if {ks.kind} != kinds:
         raise ConfigError(

@@ -176,9 +176,9 @@ def derive(
     accel = {"D": -ego.decel_mps2, "S": 0.0, "A": ego.accel_mps2}
     if kind is RoadUserKind.VEHICLE:
         extents, jumps = [], [0.0]
+        places = geometry.by_stream()
         for f in flows:
-            conflict = geometry.vehicle_conflict(f.id)
-            if conflict is not None:
+            for conflict in places.get(f.id, ()):
                 extents.append(conflict.zone_length_m + f.length_m)
                 jumps.append(conflict.jump_m)
         if not extents:
@@ -186,7 +186,7 @@ def derive(
                 f"No vehicle flow of scenario {scenario.source.name} meets the ego's route."
             )
         # Only the streams that meet the ego are tracked (the session ignores the rest).
-        flows = [f for f in flows if geometry.vehicle_conflict(f.id) is not None]
+        flows = [f for f in flows if f.id in places]
         vehicle = VehicleAxis(
             extent_m=_up(max(extents)),
             max_distance_m=p.other_max_distance_m,

@@ -9,8 +9,9 @@ exactly (ego-exact), so the ego's plans are simulated as SUMO will drive them
 (:mod:`sumoshield.runtime.commitment`).
 
 Zones are per conflict, not one hull: a crossing vehicle stream meets the ego
-in its own zone (its :class:`~sumoshield.sim.geometry.VehicleConflict`'s
-``ego_zone``), a crossing in its own; between two junctions the ego is in none.
+in its own zone at each place it meets it (its :class:`~sumoshield.sim.geometry.
+VehicleConflict`'s ``ego_zone``, one per place), a crossing in its own; between
+two junctions the ego is in none.
 """
 
 from __future__ import annotations
@@ -40,7 +41,9 @@ class EgoZone:
     """One conflict zone on the ego's path.
 
     Attributes:
-        key: The crossing vehicle stream's id, or the crossing's lane id.
+        key: The crossing vehicle stream's at one place (its conflict's
+            :attr:`~sumoshield.sim.geometry.VehicleConflict.key`), or the
+            crossing's lane id.
         kind: Who the ego meets there.
         entry_m: Ego front path coordinate at which its body may first touch the zone.
         exit_m: Ego front path coordinate from which its back has left it.
@@ -55,7 +58,7 @@ class EgoZone:
 def ego_zones(geometry: ConflictGeometry, ego_length_m: float) -> tuple[EgoZone, ...]:
     """Every conflict zone of the ego's route, ordered along it."""
     zones = [
-        EgoZone(c.stream_id, RoadUserKind.VEHICLE, c.ego_zone.entry_m,
+        EgoZone(c.key, RoadUserKind.VEHICLE, c.ego_zone.entry_m,
                 c.ego_zone.exit_m + ego_length_m)
         for c in geometry.vehicles
     ] + [
@@ -122,7 +125,7 @@ class KindOccupancy:
     def _merging(self) -> frozenset[str]:
         """Streams that merge into the ego's lanes ahead of it (their occupancy is
         upward closed: :attr:`~sumoshield.sim.geometry.VehicleConflict.merges`)."""
-        return frozenset(c.stream_id for c in self.game.geometry.vehicles if c.merges)
+        return frozenset(c.key for c in self.game.geometry.vehicles if c.merges)
 
     @cached_property
     def everything(self) -> int:

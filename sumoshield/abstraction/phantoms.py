@@ -38,7 +38,7 @@ import numpy as np
 
 from sumoshield.abstraction.derive import SumoGame
 from sumoshield.errors import ConfigError
-from sumoshield.sim.geometry import nearest_crossing_distance
+from sumoshield.sim.geometry import VehicleConflict, nearest_crossing_distance
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind
 
 
@@ -101,59 +101,68 @@ def _vehicle_phantoms(game: SumoGame, streams: dict[str, set[int]]) -> tuple[set
     top = (axis.n_d - 1) * axis.n_v
     edge = set(range(top, top + axis.n_v))  # entering from beyond the tracked distance
     cells: set[int] = set()
-    sensing = game.scenario.sensing_range_m
+    places = game.geometry.by_stream()
     for flow in game.scenario.flows:
         if flow.kind is not RoadUserKind.VEHICLE:
             continue
-        conflict = game.geometry.vehicle_conflict(flow.id)
-        if conflict is None:
-            continue
-        own = streams.setdefault(flow.id, set())
-        start = conflict.dist_to_zone(f"{flow.route[0]}_0", 0.0)
-        if start is None or start + conflict.jump_m > sensing:
-            own.update(edge)  # it may be unseen beyond the range, and come in
-        lo, hi = insertion_span_m(flow)
-        far = conflict.dist_to_zone(f"{flow.route[0]}_0", lo)
-        d = conflict.dist_to_zone(f"{flow.route[0]}_0", hi)  # the nearest to the zone
-        if far is None or d is None or d > sensing:
-            own.update(edge)  # not seen where it is inserted: it enters through the edge
-            continue
-        if far < -(conflict.zone_length_m + flow.length_m):
-            continue  # inserted past its zone: never a threat
-        if d <= 0.0:
-            demand = game.scenario.demand
-            if flow.from_demand and demand is not None:
-                first = next(s.first for s in demand.streams if s.id == flow.id)
-                again = next((e for i, e in enumerate(flow.route) if e in flow.route[:i]), None)
-                if again is not None:
-                    raise ConfigError(
-                        f"The route of the {first} passes edge {again} twice (scenario "
-                        f"{game.scenario.source.name}): a route through an edge more than "
-                        "once is not modelled (a vehicle's distance to its zone is kept per "
-                        "edge), and its zone would cover the whole loop. Remove or shorten "
-                        "that route in the demand."
-                    )
+        for conflict in places.get(flow.id, ()):
+            cells |= _stream_phantoms(game, flow, conflict, edge, streams) - edge
+    return edge, cells
+
+
+def _stream_phantoms(
+    game: SumoGame, flow: FlowSpec, conflict: VehicleConflict, edge: set[int],
+    streams: dict[str, set[int]],
+) -> set[int]:
+    """The phantom cells of one stream at one place (its conflict's key in ``streams``)."""
+    axis = game.params.vehicle
+    assert axis is not None
+    sensing = game.scenario.sensing_range_m
+    own = streams.setdefault(conflict.key, set())
+    start = conflict.dist_to_zone(f"{flow.route[0]}_0", 0.0)
+    if start is None or start + conflict.jump_m > sensing:
+        own.update(edge)  # it may be unseen beyond the range, and come in
+    lo, hi = insertion_span_m(flow)
+    far = conflict.dist_to_zone(f"{flow.route[0]}_0", lo)
+    d = conflict.dist_to_zone(f"{flow.route[0]}_0", hi)  # the nearest to the zone
+    if far is None or d is None or d > sensing:
+        own.update(edge)  # not seen where it is inserted: it enters through the edge
+        return set()
+    if far < -(conflict.zone_length_m + flow.length_m):
+        return set()  # inserted past its zone: never a threat
+    if d <= 0.0:
+        demand = game.scenario.demand
+        if flow.from_demand and demand is not None:
+            first = next(s.first for s in demand.streams if s.id == flow.id)
+            again = next((e for i, e in enumerate(flow.route) if e in flow.route[:i]), None)
+            if again is not None:
                 raise ConfigError(
-                    f"The 'departPos' of the {first} puts it inside its conflict zone with the "
-                    f"ego ({d:.1f} m to its entry; scenario {game.scenario.source.name}): the "
-                    "shield cannot cover a road user that appears there. Insert it before "
-                    "the zone."
+                    f"The route of the {first} passes edge {again} twice (scenario "
+                    f"{game.scenario.source.name}): a route through an edge more than "
+                    "once is not modelled (a vehicle's distance to its zone is kept per "
+                    "edge), and its zone would cover the whole loop. Remove or shorten "
+                    "that route in the demand."
                 )
             raise ConfigError(
-                f"The 'flows.depart_pos_m' parameter of scenario {game.scenario.source.name} "
-                f"puts flow {flow.id!r} inside its conflict zone ({d:.1f} m to its entry); "
-                "the shield cannot cover a road user that appears there. Insert it before "
+                f"The 'departPos' of the {first} puts it inside its conflict zone with the "
+                f"ego ({d:.1f} m to its entry; scenario {game.scenario.source.name}): the "
+                "shield cannot cover a road user that appears there. Insert it before "
                 "the zone."
             )
-        near_row = int(axis.cell(np.array(d), np.array(0.0))) // axis.n_v
-        far_row = int(axis.cell(np.array(min(far, sensing)), np.array(0.0))) // axis.n_v
-        speeds = axis.n_v  # any speed up to the top, unless the demand says less
-        if flow.depart_speed_max_mps is not None:
-            speeds = int(axis.speed_cell(np.array(flow.depart_speed_max_mps))) + 1
-        for row in range(near_row, far_row + 1):
-            own.update(range(row * axis.n_v, row * axis.n_v + speeds))
-        cells |= own - edge
-    return edge, cells
+        raise ConfigError(
+            f"The 'flows.depart_pos_m' parameter of scenario {game.scenario.source.name} "
+            f"puts flow {flow.id!r} inside its conflict zone ({d:.1f} m to its entry); "
+            "the shield cannot cover a road user that appears there. Insert it before "
+            "the zone."
+        )
+    near_row = int(axis.cell(np.array(d), np.array(0.0))) // axis.n_v
+    far_row = int(axis.cell(np.array(min(far, sensing)), np.array(0.0))) // axis.n_v
+    speeds = axis.n_v  # any speed up to the top, unless the demand says less
+    if flow.depart_speed_max_mps is not None:
+        speeds = int(axis.speed_cell(np.array(flow.depart_speed_max_mps))) + 1
+    for row in range(near_row, far_row + 1):
+        own.update(range(row * axis.n_v, row * axis.n_v + speeds))
+    return own
 
 
 def _pedestrian_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:

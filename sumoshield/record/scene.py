@@ -246,7 +246,7 @@ def _static_map(scenario: Scenario, geometry: ConflictGeometry) -> StaticMap:
     radii = [ego_path.max_width_m / 2]
     for vc in geometry.vehicles:
         zones.append(_cut(vc.path, vc.other_zone))
-        labels.append(f"{vc.stream_id} zone")
+        labels.append(f"{vc.key} zone")
         radii.append(vc.path.max_width_m / 2)
     for cc in geometry.crossings:
         ends = np.array([cc.pedestrian_zone.entry_m, cc.pedestrian_zone.exit_m])

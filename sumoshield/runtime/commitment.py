@@ -145,7 +145,10 @@ class CommitmentShield:
         self.now_s = 0.0
         self._held: dict[str, float] = {}  # vehicles held at red, until the red ends
         self._yielded: dict[str, float] = {}  # vehicles yielding to the ego, until when
-        self.conflicts = {c.stream_id: c for c in geometry.vehicles}
+        # Per zone (a stream at one of its places, VehicleConflict.key): its conflict;
+        # what is per stream (the flow's bounds, the demand's) is looked up by its id.
+        self.conflicts = {c.key: c for c in geometry.vehicles}
+        self.stream_of = {key: c.stream_id for key, c in self.conflicts.items()}
         self.stops = geometry.ego_stops
         self.ego_links = {sid: geometry.ego_link(c) for sid, c in self.conflicts.items()}
         # A driver stops at a red light only if its normal decel lets it (SUMO lets
@@ -189,46 +192,59 @@ class CommitmentShield:
         cars: list[tuple[RoadUser, int]] = []  # crossing vehicles and their zone's times
         stale = 0
         for obs in view.observations:
-            user = obs.user
             stale += obs.stale
-            if user.kind is RoadUserKind.VEHICLE:
-                if user.path_m is not None and user.path_m > then:
-                    back = user.path_m - self.lengths.get(user.stream_id, user.length_m)
-                    # On a lane it leaves the ego's lanes by, with its back not ahead
-                    # of the ego's front: beside the ego (it passed it on another lane
-                    # or connection), and so until it is in the ego's lanes again.
-                    if not user.diverging:
-                        self._beside.discard(user.id)
-                    elif back <= then:
-                        self._beside.add(user.id)
-                    if back > then and user.id not in self._beside:
-                        leaders.append(Leader(back, user.speed_mps, age))
-                if user.stream_id not in self.vehicle_zones:
-                    continue
-            kind = self.kinds.get(user.kind)
-            if kind is None:
-                continue
-            skip: frozenset[str] = frozenset()
-            stopped: frozenset[str] = frozenset()
-            keeping = self.keep_walking_mps > 0 and user.kind is RoadUserKind.PERSON
-            if user.kind is RoadUserKind.PERSON:
-                done = self._crossed.setdefault(user.id, set())
-                done.update(kind.crossings_walked(user, self._walking.setdefault(user.id, {})))
-                skip = frozenset(done)
-                if keeping:
-                    stopped = self._check_keep_walking(kind, user, age)
-            for key, times in kind.user_times(user, age, skip, stopped):
-                if keeping and key not in stopped:
-                    times = self._narrowed(user.id, key, times)
-                if user.kind is RoadUserKind.VEHICLE:
-                    cars.append((user, times))
-                if key in occupied:
-                    occupied[key] |= times
+            for user in obs.user.at_places():
+                self._observed(user, age, then, occupied, leaders, cars)
         if self.keep_walking_mps > 0:
             self._forget({o.user.id for o in view.observations})
         if self.signals or self.right_of_way is RightOfWay.PRIORITY:
             self._hold(occupied, cars, age, then)
         return occupied, leaders, stale
+
+    def _observed(
+        self,
+        user: RoadUser,
+        age: int,
+        then: float,
+        occupied: dict[str, int],
+        leaders: list[Leader],
+        cars: list[tuple[RoadUser, int]],
+    ) -> None:
+        """Add what one road user, at one place (:meth:`RoadUser.at_places`), may
+        occupy, and whether it leads the ego."""
+        if user.kind is RoadUserKind.VEHICLE:
+            if user.path_m is not None and user.path_m > then:
+                back = user.path_m - self.lengths.get(user.stream_id, user.length_m)
+                # On a lane it leaves the ego's lanes by, with its back not ahead
+                # of the ego's front: beside the ego (it passed it on another lane
+                # or connection), and so until it is in the ego's lanes again.
+                if not user.diverging:
+                    self._beside.discard(user.id)
+                elif back <= then:
+                    self._beside.add(user.id)
+                if back > then and user.id not in self._beside:
+                    leaders.append(Leader(back, user.speed_mps, age))
+            if user.stream_id not in self.vehicle_zones:
+                return
+        kind = self.kinds.get(user.kind)
+        if kind is None:
+            return
+        skip: frozenset[str] = frozenset()
+        stopped: frozenset[str] = frozenset()
+        keeping = self.keep_walking_mps > 0 and user.kind is RoadUserKind.PERSON
+        if user.kind is RoadUserKind.PERSON:
+            done = self._crossed.setdefault(user.id, set())
+            done.update(kind.crossings_walked(user, self._walking.setdefault(user.id, {})))
+            skip = frozenset(done)
+            if keeping:
+                stopped = self._check_keep_walking(kind, user, age)
+        for key, times in kind.user_times(user, age, skip, stopped):
+            if keeping and key not in stopped:
+                times = self._narrowed(user.id, key, times)
+            if user.kind is RoadUserKind.VEHICLE:
+                cars.append((user, times))
+            if key in occupied:
+                occupied[key] |= times
 
     # -- phantoms and the demand's schedule ----------------------------------------
     def _phantom(self, kind: RoadUserKind, age: int, key: str) -> int:
@@ -244,7 +260,7 @@ class CommitmentShield:
         """
         occupancy = self.kinds[kind]
         bits = occupancy.phantom(age, key)
-        times = self._schedule.get(key)
+        times = self._schedule.get(self.stream_of.get(key, key))
         entering = occupancy.phantom_entering(age, key) if times is not None else None
         if times is None or entering is None:
             return bits
@@ -275,7 +291,7 @@ class CommitmentShield:
         assert axis is not None
         d_lo, _, _, v_hi = axis.bounds()
         stop_d = self.conflicts[stream].stop_d_m
-        decel = self.stop_decel_mps2.get(stream, 0.0)
+        decel = self.stop_decel_mps2.get(self.stream_of[stream], 0.0)
         if decel <= 0:
             return False
         edge = set(kind.phantoms.edge)
@@ -323,7 +339,7 @@ class CommitmentShield:
         for sid, c in self.conflicts.items():
             if not self._phantoms_can_stop[sid]:
                 continue  # a phantom that cannot stop keeps its zone's times as they are
-            if sid in self._run_red:
+            if self.stream_of[sid] in self._run_red:
                 continue  # its drivers may pass a red light (jmDriveAfterRedTime)
             until = held_until(self.signals, c.signal_links, seen_s, self.now_s)
             if self._mask(until):
@@ -345,7 +361,7 @@ class CommitmentShield:
             if sid not in red and sid not in yields:
                 continue
             c = self.conflicts[sid]
-            decel = self.stop_decel_mps2.get(sid, 0.0)
+            decel = self.stop_decel_mps2.get(self.stream_of[sid], 0.0)
             if sid in red:
                 until, mask = red[sid]
                 can_stop = decel > 0 and u.dist_to_zone_m - c.stop_d_m >= u.speed_mps**2 / (
@@ -404,7 +420,8 @@ class CommitmentShield:
         internal waiting position, which is before the oncoming lane but may be
         inside the zone, whose margins are wider
         (:attr:`VehicleConflict.wait_d_m`)."""
-        accel, top = self.vehicle_bounds.get(u.stream_id, (math.inf, math.inf))
+        bounds = self.vehicle_bounds.get(self.stream_of.get(u.stream_id, u.stream_id))
+        accel, top = bounds or (math.inf, math.inf)
         t = age * self.period_s + YIELD_REACTION_S
         v = min(u.speed_mps + accel * t, top)
         d = u.dist_to_zone_m - wait_d - (u.speed_mps * t + accel * t * t / 2)

@@ -49,6 +49,7 @@ import numpy.typing as npt
 
 from sumoshield.errors import ConfigError
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
+from sumoshield.sim.snapshot import place_key
 
 SAMPLE_M: Final[float] = 0.05
 """Sampling step along paths when computing zones."""
@@ -189,6 +190,9 @@ class VehicleConflict:
             ego waits (at most 0): 0 at its stop line, less where every chain
             waits at an internal waiting position of SUMO's inside the zone (a left
             turn across the ego's lane), which lies before the ego's lane.
+        place: Which of the places the stream meets the ego at (0: the first along
+            the ego's route; :func:`stream_conflict`). Each is a conflict of its own,
+            with its own zones and ``d``.
     """
 
     stream_id: str
@@ -204,6 +208,13 @@ class VehicleConflict:
     merges: bool = False
     yields_to_ego: bool = False
     wait_d_m: float = 0.0
+    place: int = 0
+
+    @property
+    def key(self) -> str:
+        """The conflict's id: the stream's at its first place, ``<stream>@<place>``
+        at a later one (:func:`place_key`)."""
+        return place_key(self.stream_id, self.place)
 
     def dist_to_zone(self, lane_id: str, lane_pos_m: float) -> float | None:
         """``d`` of a vehicle's front on a lane, or None if the lane is on no chain."""
@@ -262,7 +273,8 @@ class ConflictGeometry:
         ego_path: The ego's lane path.
         ego_zone: Hull of all the ego's zones: the ego is "in the conflict zone"
             for the game whenever it may touch any stream or crossing.
-        vehicles: One entry per vehicle flow whose path meets the ego's.
+        vehicles: One entry per vehicle flow whose path meets the ego's, and per
+            place it does (:attr:`VehicleConflict.place`; in order of places).
         crossings: One entry per crossing on the ego's route.
         walking_directions: Per pedestrian flow, the direction it crosses the first
             crossing's conflict region in (+1 along the crossing axis, -1 against
@@ -328,11 +340,23 @@ class ConflictGeometry:
         return next(((t, k) for t, k, _ in self.ego_stops if t in lights), None)
 
     def vehicle_conflict(self, stream_id: str) -> VehicleConflict | None:
-        """The conflict of a stream, or None if it never meets the ego."""
+        """The conflict of a stream at its first place, or None if it never meets
+        the ego."""
         for c in self.vehicles:
             if c.stream_id == stream_id:
                 return c
         return None
+
+    def places(self, stream_id: str) -> tuple[VehicleConflict, ...]:
+        """The conflicts of a stream, one per place it meets the ego at."""
+        return tuple(c for c in self.vehicles if c.stream_id == stream_id)
+
+    def by_stream(self) -> dict[str, tuple[VehicleConflict, ...]]:
+        """:meth:`places` of every stream that meets the ego (a lookup for the loop)."""
+        out: dict[str, list[VehicleConflict]] = {}
+        for c in self.vehicles:
+            out.setdefault(c.stream_id, []).append(c)
+        return {k: tuple(v) for k, v in out.items()}
 
 
 @lru_cache(maxsize=8)
@@ -552,7 +576,23 @@ def _near_interval(
     after_m: float = -math.inf,
 ) -> Interval | None:
     """The stretch of ``path`` whose samples come within ``radius_m`` of ``polyline``
-    (only samples beyond ``after_m`` along ``path``).
+    (only samples beyond ``after_m`` along ``path``), or None: the hull of
+    :func:`_near_stretches`."""
+    parts = _near_stretches(path, polyline, radius_m, skip, after_m)
+    return Interval(parts[0].entry_m, parts[-1].exit_m) if parts else None
+
+
+def _near_stretches(
+    path: LanePath,
+    polyline: FloatArray,
+    radius_m: float,
+    skip: frozenset[str] = frozenset(),
+    after_m: float = -math.inf,
+) -> list[Interval]:
+    """The stretches of ``path`` whose samples come within ``radius_m`` of
+    ``polyline`` (only samples beyond ``after_m`` along ``path``), in order, each
+    grown by a sample on both sides (so two of them are apart only where some
+    sample between them is farther than the radius).
 
     Exact, with box tests first (a long route is mostly far away): a sample
     outside the polyline's bounding box grown by the radius is farther than the
@@ -575,19 +615,19 @@ def _near_interval(
             coords, points = coords[keep_s], points[keep_s]
             kept[kept] = keep_s
     if len(coords) == 0:
-        return None
+        return []
     lo = polyline.min(axis=0) - radius_m
     hi = polyline.max(axis=0) + radius_m
     inside = np.all((points >= lo) & (points <= hi), axis=1)
     if not inside.any():
-        return None
+        return []
     coords, points = coords[inside], points[inside]
     a, b = polyline[:-1], polyline[1:]
     reach_lo = points.min(axis=0) - radius_m
     reach_hi = points.max(axis=0) + radius_m
     keep = np.all((np.maximum(a, b) >= reach_lo) & (np.minimum(a, b) <= reach_hi), axis=1)
     if not keep.any():
-        return None
+        return []
     a, b = a[keep], b[keep]
     # Coarse first: one sample per group of GROUP; the others of its group are within
     # the group's arc length of it, so no closer to the polyline by more than that.
@@ -596,14 +636,21 @@ def _near_interval(
     spread = arc[np.minimum(first + GROUP, len(points)) - 1] - arc[first]
     hot = _distances(points[first], a, b) - spread <= radius_m
     if not hot.any():
-        return None
+        return []
     take = np.repeat(hot, np.diff(np.append(first, len(points))))
     coords, points = coords[take], points[take]
     near = _distances(points, a, b) <= radius_m
     if not near.any():
-        return None
-    hit = coords[near]
-    return Interval(float(hit.min()) - SAMPLE_M, float(hit.max()) + SAMPLE_M)
+        return []
+    hit = np.sort(coords[near])
+    # Split where consecutive hits are farther apart than their grown ends touch.
+    cuts = np.nonzero(np.diff(hit) > 2 * SAMPLE_M + 1e-9)[0]
+    starts = np.concatenate([[0], cuts + 1])
+    ends = np.concatenate([cuts, [len(hit) - 1]])
+    return [
+        Interval(float(hit[i]) - SAMPLE_M, float(hit[j]) + SAMPLE_M)
+        for i, j in zip(starts, ends, strict=True)
+    ]
 
 
 GROUP: Final[int] = 32
@@ -632,8 +679,17 @@ def vehicle_conflict(
     other_width_m: float,
     margin_m: float = DEFAULT_MARGIN_M,
     behind_m: float = -math.inf,
-) -> VehicleConflict | None:
-    """Zones where the ego's body and a stream's bodies can overlap, or None.
+) -> list[VehicleConflict]:
+    """Zones where the ego's body and a stream's bodies can overlap, one per place.
+
+    A *place* is a stretch of the stream's path that comes near the ego's path
+    (:func:`_near_stretches`), with the stretch of the ego's path near that piece
+    of the stream's: a stream that crosses the ego's route at two junctions meets
+    it at two places, and between them neither is in a zone. Every pair of
+    positions at which the two bodies may overlap lies in one place's pair of
+    zones (the stream's zone covers every position of its near the ego's path,
+    and each place's ego zone every position of the ego's near that piece).
+    Empty if they never come near.
 
     ``behind_m``: the ego's front at its insertion; a stretch where the stream
     comes near the ego's path only behind it (a car joining the ego's first lane
@@ -661,16 +717,43 @@ def vehicle_conflict(
             runs[-1].append(i)
         else:
             runs.append([i])
-    ego_zone = None
-    for run in runs:
-        polyline = np.array([pt for i in run for pt in other_path.shapes[i]], dtype=np.float64)
-        near = _near_interval(ego_path, polyline, radius, after_m=behind_m)
-        if near is not None:
-            ego_zone = near if ego_zone is None else ego_zone.hull(near)
-    other_zone = _near_interval(other_path, _polyline(ego_path), radius, skip=shared)
-    if ego_zone is None or other_zone is None:
+    out = []
+    for other_zone in _near_stretches(other_path, _polyline(ego_path), radius, skip=shared):
+        ego_zone = None
+        for run in runs:
+            piece = _piece(other_path, run, other_zone)
+            if piece is None:
+                continue
+            near = _near_interval(ego_path, piece, radius, after_m=behind_m)
+            if near is not None:
+                ego_zone = near if ego_zone is None else ego_zone.hull(near)
+        if ego_zone is not None:
+            out.append(VehicleConflict(stream_id, other_path, ego_zone, other_zone))
+    return out
+
+
+def _piece(path: LanePath, lanes: list[int], within: Interval) -> FloatArray | None:
+    """The centre line of ``path``'s lanes ``lanes`` (consecutive) between two of
+    its coordinates, exact (each lane's shape cut where it crosses them), or None
+    if none of it lies between them."""
+    out: list[FloatArray] = []
+    for i in lanes:
+        off, length = path.offsets_m[i], path.lengths_m[i]
+        lo, hi = max(within.entry_m - off, 0.0), min(within.exit_m - off, length)
+        if lo > hi or length <= 0:
+            continue
+        pts = np.asarray(path.shapes[i], dtype=np.float64)
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        scale = cum[-1] / length  # the shape is stretched onto the lane's SUMO length
+        a, b = lo * scale, hi * scale
+        inner = pts[(cum > a) & (cum < b)]
+        ends = [
+            np.array([np.interp(g, cum, pts[:, 0]), np.interp(g, cum, pts[:, 1])]) for g in (a, b)
+        ]
+        out.append(np.vstack([ends[0], inner, ends[1]]))
+    if not out:
         return None
-    return VehicleConflict(stream_id, other_path, ego_zone, other_zone)
+    return np.vstack(out)
 
 
 def merges_ahead(chains: tuple[LanePath, ...], ego_path: LanePath, net: Any) -> str | None:
@@ -748,8 +831,13 @@ def stream_conflict(
     stoppable_m: float = math.inf,
     net: Any = None,
     behind_m: float = -math.inf,
-) -> VehicleConflict | None:
-    """The conflict of a stream over every lane chain of its route, or None.
+) -> list[VehicleConflict]:
+    """The conflicts of a stream over every lane chain of its route, one per place
+    it meets the ego at, in order along the ego's route (empty: it never does).
+
+    The chains' places (:func:`vehicle_conflict`) whose ego zones overlap are one
+    place of the stream (its chains' zones at one junction); any grouping is
+    sound, as each pair of positions at which the bodies may overlap is in one.
 
     ``behind_m``: the ego's front at insertion (:func:`vehicle_conflict`).
 
@@ -761,17 +849,37 @@ def stream_conflict(
 
     A stream that drives in the ego's lane somewhere meets it there as a leader or
     a follower, not in a zone (:func:`vehicle_conflict`); a stream that only does
-    that has no conflict (None) and is tracked for the car-following rule.
+    that has no conflict and is tracked for the car-following rule.
     """
-    per_chain = []
-    for chain in chains:
-        c = vehicle_conflict(
+    found = [
+        c
+        for chain in chains
+        for c in vehicle_conflict(
             stream_id, ego_path, ego_width_m, chain, other_width_m, margin_m, behind_m
         )
-        if c is not None:
-            per_chain.append(c)
-    if not per_chain:
-        return None
+    ]
+    places: list[list[VehicleConflict]] = []
+    for c in sorted(found, key=lambda c: c.ego_zone.entry_m):
+        if places and c.ego_zone.entry_m <= max(p.ego_zone.exit_m for p in places[-1]):
+            places[-1].append(c)
+        else:
+            places.append([c])
+    return [
+        _place(stream_id, i, group, chains, stoppable_m, net, ego_path)
+        for i, group in enumerate(places)
+    ]
+
+
+def _place(
+    stream_id: str,
+    place: int,
+    per_chain: list[VehicleConflict],
+    chains: tuple[LanePath, ...],
+    stoppable_m: float,
+    net: Any,
+    ego_path: LanePath,
+) -> VehicleConflict:
+    """One place of a stream: its chains' conflicts there (:func:`stream_conflict`)."""
     # Chains a vehicle on a lane may still follow: on an edge, every chain through
     # any lane of that edge (lane changes); on an internal lane, those through it;
     # and from there every chain it may switch to later (:func:`_nearest_ahead`).
@@ -831,6 +939,7 @@ def stream_conflict(
         stop_d_m=stop_d,
         yields_to_ego=yields,
         wait_d_m=wait,
+        place=place,
     )
 
 
@@ -1115,18 +1224,18 @@ def compute_conflict_geometry(
             + top * scenario.decision_period_s
             + STOP_MARGIN_M
         )
-        conflict = stream_conflict(
+        places = stream_conflict(
             flow.id, ego_path, scenario.ego.width_m, chains, flow.width_m, margin_m, stoppable,
             net, scenario.ego.length_m,
         )  # fmt: skip
         if merge is not None:
-            if conflict is None:
+            if not places:
                 raise merge_refusal(scenario, flow.id, merge, "it has no merge zone here")
-            conflict = dataclasses.replace(conflict, merges=True)
-        if conflict is not None and cut:
-            conflict = _with_far_ends(net, conflict, flow.route, *part)
-        if conflict is not None:
-            vehicles.append(conflict)
+            # Which place it merges at is not told apart: each may be held (sound).
+            places = [dataclasses.replace(c, merges=True) for c in places]
+        if cut:
+            places = [_with_far_ends(net, c, flow.route, *part) for c in places]
+        vehicles.extend(places)
     crossings: tuple[CrossingConflict, ...] = ()
     if persons:
         size = max(max(f.length_m, f.width_m) for f in persons)

@@ -417,10 +417,10 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     flows = tuple(_parse_flow(label, i, t) for i, t in enumerate(flows_raw))
     ids = [f.id for f in flows]
     for i, fid in enumerate(ids):
-        if fid in ids[:i] or fid == "ego":
+        if fid in ids[:i] or fid == "ego" or "@" in fid:
             raise ConfigError(
-                f"The 'flows[{i}].id' parameter of {label} must be unique and not 'ego'. "
-                f"Got {fid!r} instead."
+                f"The 'flows[{i}].id' parameter of {label} must be unique, not 'ego', and "
+                f"without '@' (which names a stream's later places). Got {fid!r} instead."
             )
     if demand is not None:
         _check_demand_names(label, ids, demand)

@@ -165,6 +165,7 @@ class SumoSession:
         self.drive_ego = drive_ego
         self.launch = launch
         self.geometry = geometry if geometry is not None else conflict_geometry(scenario)
+        self._places = self.geometry.by_stream()
         self._conn: SumoConnection | None = None
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._flows = {f.id: f for f in scenario.flows}
@@ -350,7 +351,7 @@ class SumoSession:
             flow = self._flow_of(vid)
             if flow is None:
                 continue
-            crossing = self.geometry.vehicle_conflict(flow.id) is not None
+            crossing = flow.id in self._places
             if crossing or flow.id in self.geometry.in_lane:
                 self._tracked[vid] = _Tracked(flow)
                 ls.vehicle.subscribe(vid, vvars)
@@ -425,7 +426,9 @@ class SumoSession:
         if user.kind is RoadUserKind.VEHICLE:
             if user.path_m is not None and abs(user.path_m - self._ego_path_m) <= limit:
                 return True  # in the ego's lane, within the range of the ego
-            return user.dist_to_zone_m <= limit
+            # Within range of any place's zone: then seen at each (more than the
+            # range promises at the farther places, never less).
+            return min([user.dist_to_zone_m, *(d for d, _ in user.places)]) <= limit
         size = max(flow.length_m, flow.width_m)
         return nearest_crossing_distance(self.geometry.crossings, size, user.x_m, user.y_m) <= limit
 
@@ -435,6 +438,7 @@ class SumoSession:
         lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
         path_m = self.geometry.ego_path.coordinate(lane, pos)
         diverging = False
+        places: list[tuple[float, float]] = []
         if path_m is None and stream != "ego":
             split = self.geometry.diverging_at(lane)
             path_m = None if split is None else split + pos  # leaving the ego's lanes
@@ -444,14 +448,20 @@ class SumoSession:
             dist = None if path_m is None else zone.entry_m - path_m
             zone_length = zone.length_m
         else:
-            conflict = self.geometry.vehicle_conflict(stream)
-            if conflict is None:
+            conflicts = self._places.get(stream, ())
+            if not conflicts:
                 if stream not in self.geometry.in_lane:
                     return None
                 dist, zone_length = math.inf, 0.0  # only ever in the ego's lanes
             else:
-                dist = conflict.dist_to_zone(lane, pos)
-                zone_length = conflict.zone_length_m
+                dist = conflicts[0].dist_to_zone(lane, pos)
+                zone_length = conflicts[0].zone_length_m
+                for place in conflicts[1:]:
+                    d = place.dist_to_zone(lane, pos)
+                    if d is None:
+                        dist = None
+                        break
+                    places.append((d, place.zone_length_m))
             if dist is None:
                 raise SimulationError(
                     f"Vehicle {uid} of flow {stream!r} is on lane {lane}, which is on none "
@@ -473,6 +483,7 @@ class SumoSession:
             zone_length_m=zone_length,
             path_m=path_m,
             diverging=diverging,
+            places=tuple(places),
         )
 
     def _person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:

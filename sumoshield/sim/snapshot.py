@@ -22,9 +22,16 @@ orientation). Vehicles always have direction +1 along their route.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from sumoshield.sim.scenario import RoadUserKind
+
+
+def place_key(stream_id: str, place: int) -> str:
+    """The id of a stream's conflict at one place it meets the ego at (0: the first,
+    the stream's own id; then ``<stream>@<place>``), and of its road users' there."""
+    return stream_id if place == 0 else f"{stream_id}@{place}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,6 +62,10 @@ class RoadUser:
         diverging: ``path_m`` is for a lane by which the vehicle leaves the ego's
             lanes (:meth:`~sumoshield.sim.geometry.ConflictGeometry.diverging_at`),
             not one of the ego's own.
+        places: Vehicles whose stream meets the ego at more than one place: per
+            later place (1, 2, ...), ``(dist_to_zone_m, zone_length_m)`` there;
+            ``dist_to_zone_m`` is for the first (:attr:`~sumoshield.sim.geometry.
+            VehicleConflict.place`).
     """
 
     id: str
@@ -73,6 +84,28 @@ class RoadUser:
     edge_pos_m: float | None = None
     path_m: float | None = None
     diverging: bool = False
+    places: tuple[tuple[float, float], ...] = ()
+
+    def at_places(self) -> list[RoadUser]:
+        """This road user at each place its stream meets the ego at: itself at the
+        first, then one per later place with that place's distance and zone (id and
+        stream ``<id>@<place>``, :func:`place_key`; not in
+        the ego's lanes: it is the leader or follower only once)."""
+        out = [self]
+        for i, (d, length) in enumerate(self.places, start=1):
+            out.append(
+                dataclasses.replace(
+                    self,
+                    id=place_key(self.id, i),
+                    stream_id=place_key(self.stream_id, i),
+                    dist_to_zone_m=d,
+                    zone_length_m=length,
+                    path_m=None,
+                    diverging=False,
+                    places=(),
+                )
+            )
+        return out
 
     @property
     def before_zone(self) -> bool:

@@ -36,7 +36,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from sumoshield.sim.geometry import ConflictGeometry
+from sumoshield.sim.geometry import ConflictGeometry, VehicleConflict
 from sumoshield.sim.modes import (
     IN_LANE_SPEED_MODE,
     STRESS_RUNS_RED_SPEED_MODE,
@@ -147,12 +147,12 @@ class StressDriver:
         self.right_of_way = RightOfWay.NONE if run_red else scenario.right_of_way
         self.yielding = self.right_of_way is not RightOfWay.NONE
         self.plans: Mapping[str, SignalPlan] = {}
-        self._yield_until: dict[str, float] = {}
-        self._yield_links = {
-            c.stream_id: (c, geometry.ego_link(c))
-            for c in geometry.vehicles
-            if c.signal_links or c.yields_to_ego
-        }
+        self._yield_until: dict[tuple[str, int], float] = {}  # per vehicle and place
+        # Per stream, its places at which it may have to yield (each with the ego's link).
+        self._yield_links: dict[str, list[tuple[VehicleConflict, tuple[str, int] | None]]] = {}
+        for c in geometry.vehicles:
+            if c.signal_links or c.yields_to_ego:
+                self._yield_links.setdefault(c.stream_id, []).append((c, geometry.ego_link(c)))
         self._ego_lanes = frozenset(geometry.ego_path.lane_ids)
         self._in_lane: set[str] = set()
 
@@ -168,13 +168,26 @@ class StressDriver:
         """The fastest a vehicle may go while it yields to the ego (assumption 14, at
         its edge): once it could stop before its zone while its stream had to yield,
         it drives as fast as still lets it stop there with its ``decel``, until the
-        yield ends (inf: not yielding)."""
-        if flow.id not in self._yield_links:
-            return math.inf
-        c, ego = self._yield_links[flow.id]
+        yield ends (inf: not yielding). At each place its stream may have to yield."""
+        cap = math.inf
+        for c, ego in self._yield_links.get(flow.id, ()):
+            cap = min(cap, self._place_cap(ls, uid, c, ego, bounds, time_s))
+        return cap
+
+    def _place_cap(
+        self,
+        ls: Any,
+        uid: str,
+        c: VehicleConflict,
+        ego: tuple[str, int] | None,
+        bounds: StressBounds,
+        time_s: float,
+    ) -> float:
+        """:meth:`_yield_cap` at one place."""
+        key = (uid, c.place)
         until = yield_until(self.right_of_way, self.plans, c, ego, time_s)
         if until <= time_s:
-            self._yield_until.pop(uid, None)
+            self._yield_until.pop(key, None)
             return math.inf
         d = c.dist_to_zone(ls.vehicle.getLaneID(uid), ls.vehicle.getLanePosition(uid))
         v = self._speed.get(uid, 0.0)
@@ -182,9 +195,9 @@ class StressDriver:
         if d is None or b <= 0:
             return math.inf
         room = d - c.wait_d_m - YIELD_MARGIN_M  # it stops where SUMO's drivers wait
-        if self._yield_until.get(uid, -math.inf) < until and room < v * v / (2 * b):
+        if self._yield_until.get(key, -math.inf) < until and room < v * v / (2 * b):
             return math.inf  # it cannot stop any more: it goes
-        self._yield_until[uid] = until
+        self._yield_until[key] = until
         return math.sqrt(2 * b * max(room, 0.0))
 
     def before_step(self, ls: Any, tracked: dict[str, FlowSpec], time_s: float) -> None:
@@ -225,4 +238,5 @@ class StressDriver:
             del self._speed[uid]
             self._choice.pop(uid, None)
             self._in_lane.discard(uid)
-            self._yield_until.pop(uid, None)
+            for key in [k for k in self._yield_until if k[0] == uid]:
+                del self._yield_until[key]

@@ -171,3 +171,34 @@ def observation_share(scenario: Scenario) -> tuple[int, int]:
             for _ in range(scenario.steps_per_decision):
                 sim.step()
     return seen, present
+
+
+TWO_JUNCTIONS_EGO = ["B0B1", "B1B2", "B2B3"]
+"""The ego's route north through B1 and B2 of a 5x5 grid (:func:`two_junctions`)."""
+
+TWICE: dict[str, list[str]] = {
+    # East through B1, north on column C, west through B2: it meets the ego at both.
+    "twice": ["A1B1", "B1C1", "C1C2", "C2B2", "B2A2"],
+    # The same loop the other way: at B2 first.
+    "back": ["A2B2", "B2C2", "C2C1", "C1B1", "B1A1"],
+}
+"""Streams that cross the ego's route at two junctions, 150 m apart."""
+
+
+def two_junctions(root: Path, per_h: float, grid: list[str] | None = None) -> Path:
+    """A scenario on a 5x5 grid (``grid``: netgenerate options, the priority grid's
+    by default) whose streams cross the ego's route at B1 and again at B2, SUMO's
+    drivers keeping right of way; its TOML path."""
+    options = grid or [("5" if o == "3" else o) for o in PRIORITY_GRID]
+    netgenerate(root / "g5.net.xml", *options)
+    text = (
+        f'network = "g5.net.xml"\nduration_s = 120.0\nshield = "auto"\n'
+        f'[ego]\nroute = {TWO_JUNCTIONS_EGO!r}\ndepart_s = 20.0\ndepart_speed_mps = 10.0\n'
+        "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
+        "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
+    ).replace("'", '"')
+    for fid, route in TWICE.items():
+        text += vehicle_flow(fid, route, per_h, ignore_foe_prob=0.0)
+    path = root / "two_junctions.toml"
+    path.write_text(text, encoding="utf-8")
+    return path

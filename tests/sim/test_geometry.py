@@ -104,8 +104,8 @@ def test_far_stretches_of_a_route_are_bounded_not_enumerated(tmp_path: Path) -> 
             fid, geo.ego_path, sc.ego.width_m, chains, flow.width_m, net=net,
             behind_m=sc.ego.length_m,
         )  # fmt: skip
-        assert whole is not None
-        full = dict(whole.lane_rem)
+        assert len(whole) == 1  # one place
+        full = dict(whole[0].lane_rem)
         assert set(full) <= set(cut)
         for lane, d in full.items():
             ahead = lane.split("_")[0] if not lane.startswith(":") else lane
