@@ -111,7 +111,10 @@ def _vehicle_phantoms(game: SumoGame, streams: dict[str, set[int]]) -> tuple[set
 
 
 def _stream_phantoms(
-    game: SumoGame, flow: FlowSpec, conflict: VehicleConflict, edge: set[int],
+    game: SumoGame,
+    flow: FlowSpec,
+    conflict: VehicleConflict,
+    edge: set[int],
     streams: dict[str, set[int]],
 ) -> set[int]:
     """The phantom cells of one stream at one place (its conflict's key in ``streams``)."""

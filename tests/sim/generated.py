@@ -193,7 +193,7 @@ def two_junctions(root: Path, per_h: float, grid: list[str] | None = None) -> Pa
     netgenerate(root / "g5.net.xml", *options)
     text = (
         f'network = "g5.net.xml"\nduration_s = 120.0\nshield = "auto"\n'
-        f'[ego]\nroute = {TWO_JUNCTIONS_EGO!r}\ndepart_s = 20.0\ndepart_speed_mps = 10.0\n'
+        f"[ego]\nroute = {TWO_JUNCTIONS_EGO!r}\ndepart_s = 20.0\ndepart_speed_mps = 10.0\n"
         "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
         "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
     ).replace("'", '"')
