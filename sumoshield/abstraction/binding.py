@@ -222,9 +222,12 @@ class ShieldCache:
         """Forget the loaded shield files (they are the large part)."""
         self._shields.clear()
 
-    def phantoms(self, game: SumoGame) -> Phantoms:
-        """Phantom cells of a game (the network is read for them), computed once."""
+    def phantoms(self, game: SumoGame, scheduled: bool = False) -> Phantoms:
+        """Phantom cells of a game (the network is read for them), computed once
+        (``scheduled``: for the composed shield, which reads the demand's schedule)."""
         key = (
+            scheduled,
+            game.scenario.begin_s,
             repr(game.params),
             game.scenario.network,
             tuple(
@@ -241,12 +244,12 @@ class ShieldCache:
             ),
         )
         if key not in self._phantoms:
-            self._phantoms[key] = phantom_cells(game)
+            self._phantoms[key] = phantom_cells(game, scheduled)
         return self._phantoms[key]
 
     def occupancy(self, game: SumoGame) -> KindOccupancy:
         """Occupancy times of a game's cells and phantoms, computed once."""
-        phantoms = self.phantoms(game)
+        phantoms = self.phantoms(game, scheduled=True)
         key = (repr(game.params), game.scenario.network, phantoms, near_jump(game.geometry))
         if key not in self._occupancy:
             self._occupancy[key] = KindOccupancy.build(game, phantoms)

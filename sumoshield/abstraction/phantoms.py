@@ -62,11 +62,18 @@ class Phantoms:
     streams: Mapping[str, tuple[int, ...]] = field(default_factory=dict, hash=False)
 
 
-def phantom_cells(game: SumoGame) -> Phantoms:
-    """Cells where a road user of the game's kind not seen yet may be."""
+def phantom_cells(game: SumoGame, scheduled: bool = False) -> Phantoms:
+    """Cells where a road user of the game's kind not seen yet may be.
+
+    ``scheduled``: for a shield that reads the demand's schedule (the composed
+    shield, assumption 15), a stream of explicit vehicles may be inserted inside
+    its zone: its phantoms there appear no earlier than its next departure.
+    """
     streams: dict[str, set[int]] = {}
     if game.params.vehicle is not None:
-        edge, inserted = _vehicle_phantoms(game, streams)
+        demand = game.scenario.demand
+        timed = frozenset(demand.schedule(game.scenario.begin_s)) if scheduled and demand else ()
+        edge, inserted = _vehicle_phantoms(game, streams, frozenset(timed))
     else:
         edge, inserted = _pedestrian_phantoms(game)
     return Phantoms(
@@ -94,8 +101,11 @@ def insertion_span_m(flow: FlowSpec) -> tuple[float, float]:
     return lo, max(lo, hi)
 
 
-def _vehicle_phantoms(game: SumoGame, streams: dict[str, set[int]]) -> tuple[set[int], set[int]]:
-    """The kind's edge and insertion cells; each stream's own into ``streams``."""
+def _vehicle_phantoms(
+    game: SumoGame, streams: dict[str, set[int]], timed: frozenset[str] = frozenset()
+) -> tuple[set[int], set[int]]:
+    """The kind's edge and insertion cells; each stream's own into ``streams``
+    (``timed``: the streams with a schedule, which may be inserted in their zone)."""
     axis = game.params.vehicle
     assert axis is not None
     top = (axis.n_d - 1) * axis.n_v
@@ -106,7 +116,8 @@ def _vehicle_phantoms(game: SumoGame, streams: dict[str, set[int]]) -> tuple[set
         if flow.kind is not RoadUserKind.VEHICLE:
             continue
         for conflict in places.get(flow.id, ()):
-            cells |= _stream_phantoms(game, flow, conflict, edge, streams) - edge
+            own = _stream_phantoms(game, flow, conflict, edge, streams, flow.id in timed)
+            cells |= own - edge
     return edge, cells
 
 
@@ -116,8 +127,10 @@ def _stream_phantoms(
     conflict: VehicleConflict,
     edge: set[int],
     streams: dict[str, set[int]],
+    timed: bool = False,
 ) -> set[int]:
-    """The phantom cells of one stream at one place (its conflict's key in ``streams``)."""
+    """The phantom cells of one stream at one place (its conflict's key in ``streams``;
+    ``timed``: it has a schedule, so it may be inserted inside its zone)."""
     axis = game.params.vehicle
     assert axis is not None
     sensing = game.scenario.sensing_range_m
@@ -133,24 +146,16 @@ def _stream_phantoms(
         return set()
     if far < -(conflict.zone_length_m + flow.length_m):
         return set()  # inserted past its zone: never a threat
-    if d <= 0.0:
+    if d <= 0.0 and not timed:
         demand = game.scenario.demand
         if flow.from_demand and demand is not None:
             first = next(s.first for s in demand.streams if s.id == flow.id)
-            again = next((e for i, e in enumerate(flow.route) if e in flow.route[:i]), None)
-            if again is not None:
-                raise ConfigError(
-                    f"The route of the {first} passes edge {again} twice (scenario "
-                    f"{game.scenario.source.name}): a route through an edge more than "
-                    "once is not modelled (a vehicle's distance to its zone is kept per "
-                    "edge), and its zone would cover the whole loop. Remove or shorten "
-                    "that route in the demand."
-                )
             raise ConfigError(
                 f"The 'departPos' of the {first} puts it inside its conflict zone with the "
                 f"ego ({d:.1f} m to its entry; scenario {game.scenario.source.name}): the "
-                "shield cannot cover a road user that appears there. Insert it before "
-                "the zone."
+                "shield cannot cover a road user that may appear there at any moment (a "
+                "<flow>'s; the composed shield covers a <vehicle> from its depart on). "
+                "Insert it before the zone."
             )
         raise ConfigError(
             f"The 'flows.depart_pos_m' parameter of scenario {game.scenario.source.name} "

@@ -836,8 +836,9 @@ def stream_conflict(
     it meets the ego at, in order along the ego's route (empty: it never does).
 
     The chains' places (:func:`vehicle_conflict`) whose ego zones overlap are one
-    place of the stream (its chains' zones at one junction); any grouping is
-    sound, as each pair of positions at which the bodies may overlap is in one.
+    place of the stream (its chains' zones at one junction), a place per pass
+    where a chain passes there more than once; any grouping is sound, as each
+    pair of positions at which the bodies may overlap is in one.
 
     ``behind_m``: the ego's front at insertion (:func:`vehicle_conflict`).
 
@@ -858,12 +859,28 @@ def stream_conflict(
             stream_id, ego_path, ego_width_m, chain, other_width_m, margin_m, behind_m
         )
     ]
-    places: list[list[VehicleConflict]] = []
+    clusters: list[list[VehicleConflict]] = []
     for c in sorted(found, key=lambda c: c.ego_zone.entry_m):
-        if places and c.ego_zone.entry_m <= max(p.ego_zone.exit_m for p in places[-1]):
-            places[-1].append(c)
+        if clusters and c.ego_zone.entry_m <= max(p.ego_zone.exit_m for p in clusters[-1]):
+            clusters[-1].append(c)
         else:
-            places.append([c])
+            clusters.append([c])
+    # A chain that passes one stretch of the ego's route twice (a route looping round a
+    # block) meets it there at two places, its first pass and its second: in one, its
+    # zone would span the loop.
+    places: list[list[VehicleConflict]] = []
+    for cluster in clusters:
+        passes: dict[LanePath, list[VehicleConflict]] = {}
+        for c in cluster:
+            passes.setdefault(c.path, []).append(c)
+        for k in range(max(len(v) for v in passes.values())):
+            places.append(
+                [
+                    sorted(v, key=lambda c: c.other_zone.entry_m)[k]
+                    for v in passes.values()
+                    if k < len(v)
+                ]
+            )
     return [
         _place(stream_id, i, group, chains, stoppable_m, net, ego_path)
         for i, group in enumerate(places)
@@ -883,14 +900,24 @@ def _place(
     # Chains a vehicle on a lane may still follow: on an edge, every chain through
     # any lane of that edge (lane changes); on an internal lane, those through it;
     # and from there every chain it may switch to later (:func:`_nearest_ahead`).
-    rem: dict[str, float] = {}
-    top: dict[str, float] = {}
+    # A lane may come more than once on a chain (a route that loops round a block),
+    # or lie before one chain's zone and past another's: its distance is the least
+    # over the zones not yet passed from it (nearer than the truth wherever the
+    # vehicle is), and it is past only if it is past every one; then it is taken
+    # to be as little past as any (its body may still be in the zone).
+    pairs: dict[str, list[tuple[float, float]]] = {}
     for c in per_chain:
         for lid, off in zip(c.path.lane_ids, c.path.offsets_m, strict=True):
             key = lid if lid.startswith(":") else _edge_of(lid)
-            r, t = c.other_zone.entry_m - off, c.other_zone.exit_m - off
-            rem[key] = min(rem.get(key, r), r)
-            top[key] = max(top.get(key, t), t)
+            pairs.setdefault(key, []).append(
+                (c.other_zone.entry_m - off, c.other_zone.exit_m - off)
+            )
+    rem: dict[str, float] = {}
+    top: dict[str, float] = {}
+    for key, rt in pairs.items():
+        ahead = [r for r, t in rt if t >= 0]
+        rem[key] = min(ahead) if ahead else max(r for r, _ in rt)
+        top[key] = max(t for _, t in rt)
     _lanes_that_never_meet(chains, rem)
     _nearest_ahead(chains, rem, {k for k, t in top.items() if t < 0})
     # How much farther than mapped a vehicle on a lane may truly be (it follows a

@@ -16,7 +16,7 @@ from sumoshield.games.occupancy import later
 from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.runtime.loop import bind as bind_run
-from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
+from sumoshield.sim.scenario import RightOfWay, RoadUserKind, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from tests.sim.generated import PRIORITY_GRID, grid_scenario, netgenerate, vehicle_flow
 
@@ -171,15 +171,22 @@ def test_every_vehicle_appears_inside_its_streams_phantoms(
 SCHEDULED = {"near": (["A1B1", "B1C1"], 100.0), "other_way": (["C1B1", "B1A1"], 0.0)}
 """Two streams of a route file, inserted in view: insertion phantoms only."""
 
+IN_ZONE = {"in_zone": (["B1C1"], 0.0), "other_way": (["C1B1", "B1A1"], 0.0)}
+"""The same on a grid whose junctions are 1 m across: the first starts at B1, where
+the first 0.5 m of its edge are inside its zone with the ego."""
 
-@pytest.fixture(scope="module")
-def scheduled(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("scheduled")
-    netgenerate(root / "g.net.xml", *PRIORITY_GRID)
+TIGHT = ["--junctions.corner-detail", "0", "--default.junctions.radius", "1"]
+"""netgenerate options (after the priority grid's) for junctions 1 m across."""
+
+
+def _route_file(
+    root: Path, streams: dict[str, tuple[list[str], float]], options: tuple[str, ...] = ()
+) -> Path:
+    netgenerate(root / "g.net.xml", *PRIORITY_GRID, *options)
     rows = []
     for k in range(14):  # irregular gaps, some long (the phantoms are then gone)
-        for sid, (route, pos) in SCHEDULED.items():
-            depart = 3.0 + 9.0 * k + (7.0 if k % 3 == 0 else 0.0) + (4.0 if sid != "near" else 0.0)
+        for i, (sid, (route, pos)) in enumerate(streams.items()):
+            depart = 3.0 + 9.0 * k + (7.0 if k % 3 == 0 else 0.0) + (4.0 if i else 0.0)
             edges = " ".join(route)
             rows.append((
                 depart,
@@ -197,15 +204,21 @@ def scheduled(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return root / "s.toml"
 
 
-@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
-def test_scheduled_vehicles_appear_inside_the_phantoms_of_the_period_before(
-    scheduled: Path, others: OthersMode
-) -> None:
-    """A route file's vehicle appears no earlier than its depart: the composed shield
-    keeps a stream's insertion phantoms only from the earliest depart of its
-    vehicles not seen yet (assumption 15), and each vehicle's first observation is
-    inside the phantoms of the decision before it; between departures they are gone."""
-    sc = load_scenario(scheduled).with_overrides(delay=0, seed=4)
+@pytest.fixture(scope="module")
+def scheduled(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _route_file(tmp_path_factory.mktemp("scheduled"), SCHEDULED)
+
+
+@pytest.fixture(scope="module")
+def in_zone(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _route_file(tmp_path_factory.mktemp("in_zone"), IN_ZONE, tuple(TIGHT))
+
+
+def _first_sightings(path: Path, others: OthersMode) -> tuple[int, int, int]:
+    """Each vehicle's first observation is inside its stream's phantoms of the
+    decision before (asserted); returns (streams scheduled, checked, decisions at
+    which a stream's phantoms were gone)."""
+    sc = load_scenario(path).with_overrides(delay=0, seed=4)
     bound = bind_run(RunConfig(sc, others=others), ShieldCache(), quiet=True)
     assert bound is not None
     shield = CommitmentShield(bound)
@@ -231,4 +244,51 @@ def test_scheduled_vehicles_appear_inside_the_phantoms_of_the_period_before(
             empty += sum(1 for b in before.values() if b == 0 or b == 1 << 159)
             for _ in range(sc.steps_per_decision):
                 sim.step()
-    assert len(shield._schedule) == 2 and checked >= 24 and empty > 10, (checked, empty)
+    return len(shield._schedule), checked, empty
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_scheduled_vehicles_appear_inside_the_phantoms_of_the_period_before(
+    scheduled: Path, others: OthersMode
+) -> None:
+    """A route file's vehicle appears no earlier than its depart: the composed shield
+    keeps a stream's insertion phantoms only from the earliest depart of its
+    vehicles not seen yet (assumption 15), and each vehicle's first observation is
+    inside the phantoms of the decision before it; between departures they are gone."""
+    streams, checked, empty = _first_sightings(scheduled, others)
+    assert streams == 2 and checked >= 24 and empty > 10, (checked, empty)
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_a_vehicle_inserted_inside_its_zone_is_covered_from_its_depart(
+    in_zone: Path, others: OthersMode
+) -> None:
+    """A route file's vehicle inserted inside its zone with the ego: the composed
+    shield's phantoms hold the zone from its depart until it is seen (each first
+    sighting inside them), and shielded runs crossing there (right of way assumed:
+    without it the ego and SUMO's drivers wait for each other) are safe; the per-kind
+    shield, which cannot tell when it comes, refuses it."""
+    sc = load_scenario(in_zone)
+    flow = next(f for f in sc.flows if f.route == tuple(IN_ZONE["in_zone"][0]))
+    conflict = ShieldCache().geometry(sc).vehicle_conflict(flow.id)
+    assert conflict is not None
+    d = conflict.dist_to_zone(f"{flow.route[0]}_0", IN_ZONE["in_zone"][1])
+    assert d is not None and d < 0  # its front is inside the zone at insertion
+    streams, checked, _ = _first_sightings(in_zone, others)
+    assert streams == 2 and checked >= 24
+    runs = [
+        run(
+            RunConfig(
+                sc.with_overrides(seed=s, delay=k, right_of_way=RightOfWay.PRIORITY), others=others
+            ),
+            quiet=True,
+        )
+        for s in (5, 6)
+        for k in (0, 2)
+    ]
+    assert [(r.collisions, r.empty_allowed_steps) for r in runs] == [(0, 0)] * 4
+    assert any(r.arrived for r in runs)
+    cache, game = vehicle_game(sc)
+    assert cache.phantoms(game, scheduled=True).streams[flow.id]
+    with pytest.raises(ConfigError, match=re.escape("inside its conflict zone")):
+        cache.phantoms(game)  # the per-kind shields' (no schedule)

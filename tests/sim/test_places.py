@@ -21,7 +21,7 @@ from sumoshield.runtime.loop import RunConfig, bind, run
 from sumoshield.sim import geometry as g
 from sumoshield.sim.scenario import RightOfWay, load_scenario
 from sumoshield.sim.session import OthersMode
-from tests.sim.generated import NETWORKS, TWICE, two_junctions
+from tests.sim.generated import NETWORKS, TWICE, two_junctions, vehicle_flow
 
 CHECK_STEP_M = 0.5
 """Sampling step of the brute-force overlap check."""
@@ -127,3 +127,66 @@ def test_only_the_composed_shield_keeps_a_zone_per_place(priority_grid: Path) ->
     sc = load_scenario(priority_grid)
     with pytest.raises(ConfigError, match=r"'twice'.* at 2 places.*full-state"):
         bind(RunConfig(sc, info_model=InfoModel.FULL_STATE), ShieldCache(), quiet=True)
+
+
+LOOP = ["A1B1", "B1C1", "C1C2", "C2B2", "B2B1", "B1C1", "C1D1"]
+"""Round the block east of B1 and B2, through B1C1 twice: it crosses the ego's route
+at B1, turns across it at B2, and at B1 again."""
+
+
+@pytest.fixture(scope="module")
+def loop(priority_grid: Path) -> Path:
+    text = priority_grid.read_text(encoding="utf-8").split("\n[[flows]]")[0]
+    text += vehicle_flow("loop", LOOP, 600.0, ignore_foe_prob=0.0)
+    path = priority_grid.with_name("loop.toml")
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_a_route_through_an_edge_twice_is_mapped_to_its_next_zone(loop: Path) -> None:
+    """On every lane of a looping route, each stretch of it near the ego's route
+    still ahead is stood for by a place whose ego zone covers that stretch's, with
+    ``d`` at most the distance to it along the route (never farther than the
+    truth) and not past it, and no zone spans the loop: taking the least over
+    every pass, the passed ones included, or one place for both passes at B1,
+    gives a zone of 600 m (both caught)."""
+    sc = load_scenario(loop)
+    geo = g.conflict_geometry(sc)
+    net = g._read_net(sc.network)
+    flow = next(f for f in sc.flows if f.id == "loop")
+    places = geo.places("loop")
+    assert len(places) == 3  # B1 on the first pass, B1 on the second, B2
+    assert max(c.zone_length_m for c in places) < 20.0
+    tol = g.SAMPLE_M + 1e-6
+    checked = 0
+    for chain in g.route_chains(net, flow.route, flow.vclass):
+        stretches = g.vehicle_conflict(
+            "loop", geo.ego_path, sc.ego.width_m, chain, flow.width_m, behind_m=sc.ego.length_m
+        )
+        coords, _ = chain.samples(CHECK_STEP_M)
+        for (lane, pos), u in zip(_on_lanes(chain, coords), coords, strict=True):
+            for z in (z for z in stretches if z.other_zone.exit_m >= u):
+                ok = False
+                for c in places:
+                    d = c.dist_to_zone(lane, pos)
+                    assert d is not None
+                    covers = (c.ego_zone.entry_m - tol <= z.ego_zone.entry_m
+                              and z.ego_zone.exit_m <= c.ego_zone.exit_m + tol)  # fmt: skip
+                    near = d <= z.other_zone.entry_m - u + tol
+                    ok |= covers and near and d >= -(c.zone_length_m + flow.length_m)
+                assert ok, (lane, round(pos, 2), z.other_zone)
+                checked += 1
+    assert checked > 1000
+
+
+def test_the_ego_crosses_a_looping_stream_safely(loop: Path) -> None:
+    sc0 = load_scenario(loop)
+    results = [
+        run(RunConfig(sc0.with_overrides(seed=s, delay=d, right_of_way=RightOfWay.PRIORITY),
+                      others=others), quiet=True)
+        for s in (21, 22)
+        for d in (0, 2)
+        for others in (OthersMode.SUMO, OthersMode.STRESS)
+    ]  # fmt: skip
+    assert [(r.collisions, r.empty_allowed_steps) for r in results] == [(0, 0)] * len(results)
+    assert sum(r.arrived for r in results) >= 6, [r.arrived for r in results]
