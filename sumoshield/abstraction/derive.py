@@ -187,11 +187,14 @@ def derive(
             )
         # Only the streams that meet the ego are tracked (the session ignores the rest).
         flows = [f for f in flows if f.id in places]
+        # The fastest any of them may be while seen (the lanes near the ego, not the
+        # fastest road of its route: VehicleConflict.top_speed_mps).
+        fastest = max(c.top_speed_mps for f in flows for c in places[f.id])
         vehicle = VehicleAxis(
             extent_m=_up(max(extents)),
             max_distance_m=p.other_max_distance_m,
             distance_step_m=p.other_distance_step_m or p.distance_step_m,
-            max_speed_mps=_up(max(f.top_speed_mps for f in flows)),
+            max_speed_mps=_up(fastest),
             speed_step_mps=p.other_speed_step_mps or p.speed_step_mps,
             accel_mps2=_up(max(f.accel_mps2 for f in flows)),
             decel_mps2=_up(max(max(f.decel_mps2, f.emergency_decel_mps2) for f in flows)),

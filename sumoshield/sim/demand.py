@@ -194,6 +194,9 @@ class Stream:
     depart_pos_hi_m: float
     begin_s: float
     depart_speed_max_mps: float | None = None
+    speed_factor_max: float = math.inf
+    """Vehicles: the largest speed factor of its type or its vehicles' own
+    ``speedFactor``: SUMO drives none faster than a lane's limit times it."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -661,7 +664,9 @@ def _group(users: list[_User], parsed: _Parsed, net: Any, network: Path) -> Dema
     for u in users:
         keys.setdefault((u.route, u.type, u.person), []).append(u)
     tops: dict[str, float] = {}
-    per_stream: list[tuple[str, list[_User], TypeBounds, float, float, float, float | None]] = []
+    per_stream: list[
+        tuple[str, list[_User], TypeBounds, float, float, float, float | None, float]
+    ] = []
     for k, ((route, tid, person), members) in enumerate(keys.items()):
         tb = _bounds_of(tid, parsed)
         first = members[0]
@@ -681,7 +686,7 @@ def _group(users: list[_User], parsed: _Parsed, net: Any, network: Path) -> Dema
         speeds = [u.depart_speed for u in members]
         fastest = None if None in speeds else max(s or 0.0 for s in speeds)
         begin = min(u.depart_s for u in members)
-        per_stream.append((f"demand{k}", members, tb, lo, hi, begin, fastest))
+        per_stream.append((f"demand{k}", members, tb, lo, hi, begin, fastest, factor))
     streams = tuple(
         Stream(
             id=sid,
@@ -694,8 +699,9 @@ def _group(users: list[_User], parsed: _Parsed, net: Any, network: Path) -> Dema
             depart_pos_hi_m=hi,
             begin_s=begin,
             depart_speed_max_mps=fastest,
+            speed_factor_max=factor,
         )
-        for sid, members, tb, lo, hi, begin, fastest in per_stream
+        for sid, members, tb, lo, hi, begin, fastest, factor in per_stream
     )
     of = {u.id: sid for sid, members, *_ in per_stream for u in members}
     definitions = []

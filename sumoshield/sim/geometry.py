@@ -193,6 +193,10 @@ class VehicleConflict:
         place: Which of the places the stream meets the ego at (0: the first along
             the ego's route; :func:`stream_conflict`). Each is a conflict of its own,
             with its own zones and ``d``.
+        top_speed_mps: The fastest a vehicle of the stream may be while it is
+            seen for this place (``d`` from the sensing range down to past the
+            zone): no faster than the fastest of those lanes' limits times its
+            speed factor (:func:`_top_speed`), nor than the flow's top speed.
     """
 
     stream_id: str
@@ -209,6 +213,7 @@ class VehicleConflict:
     yields_to_ego: bool = False
     wait_d_m: float = 0.0
     place: int = 0
+    top_speed_mps: float = math.inf
 
     @property
     def key(self) -> str:
@@ -970,6 +975,27 @@ def _place(
     )
 
 
+def _top_speed(net: Any, c: VehicleConflict, flow: FlowSpec, sensing_m: float) -> float:
+    """:attr:`VehicleConflict.top_speed_mps`: SUMO drives a vehicle on a lane no
+    faster than the lane's limit times its speed factor, and slows down before a
+    slower lane; while ``d`` is between the sensing range and past the zone it is
+    on one of the lanes whose ``d`` spans that window (each edge at its longest
+    lane; ``d`` is never farther than the truth, so no such lane is missed)."""
+    if not math.isfinite(flow.lane_speed_factor):
+        return flow.top_speed_mps
+    fastest = 0.0
+    past = -(c.zone_length_m + flow.length_m)
+    for key, rem in c.lane_rem:
+        internal = key.startswith(":")
+        lanes = [net.getLane(key)] if internal else list(net.getEdge(key).getLanes())
+        length = max(lane.getLength() for lane in lanes)
+        if rem == math.inf or rem < past or rem - length > sensing_m:
+            continue
+        fastest = max([fastest, *(float(lane.getSpeed()) for lane in lanes)])
+    top = min(flow.top_speed_mps, flow.lane_speed_factor * fastest)
+    return max(top, flow.depart_speed_max_mps or 0.0)
+
+
 def _wait_d(c: VehicleConflict) -> float:
     """``d`` of SUMO's internal waiting position in a chain's zone, or 0.
 
@@ -1227,7 +1253,7 @@ def compute_conflict_geometry(
     ego_lanes = set(ego_path.lane_ids)
     in_lane: list[str] = []
     diverging: dict[str, float] = {}
-    vehicles = []
+    vehicles: list[VehicleConflict] = []
     persons = [f for f in scenario.flows if f.kind is RoadUserKind.PERSON]
     ego_line = _polyline(ego_path)
     for flow in scenario.flows:
@@ -1262,7 +1288,10 @@ def compute_conflict_geometry(
             places = [dataclasses.replace(c, merges=True) for c in places]
         if cut:
             places = [_with_far_ends(net, c, flow.route, *part) for c in places]
-        vehicles.extend(places)
+        sensing = scenario.sensing_range_m
+        vehicles.extend(
+            dataclasses.replace(c, top_speed_mps=_top_speed(net, c, flow, sensing)) for c in places
+        )
     crossings: tuple[CrossingConflict, ...] = ()
     if persons:
         size = max(max(f.length_m, f.width_m) for f in persons)

@@ -188,6 +188,9 @@ class FlowSpec:
     from_demand: bool = False
     """A stream of the scenario's demand files: SUMO inserts its road users as the
     files say (``per_h`` is not used)."""
+    lane_speed_factor: float = math.inf
+    """Vehicles: on a lane, SUMO drives them no faster than its speed limit times
+    this (their speed factor's largest value; inf: not known)."""
 
     @property
     def top_speed_mps(self) -> float:
@@ -532,6 +535,7 @@ def _stream_flow(stream: Stream) -> FlowSpec:
         vclass=t.vclass,
         from_demand=True,
         ignore_foe_prob=1.0 if t.ignores_right_of_way else 0.0,
+        lane_speed_factor=math.inf if person else stream.speed_factor_max,
     )  # fmt: skip
 
 
@@ -734,6 +738,8 @@ def _parse_flow(label: str, index: int, t: _Table) -> FlowSpec:
         sigma=sigma,
         ignore_foe_prob=ignore,
     )
+    if kind is RoadUserKind.VEHICLE:
+        flow = replace(flow, lane_speed_factor=flow.speed_factor_max)
     t.finish()
     return flow
 

@@ -29,6 +29,7 @@ may_turn_back` stays True, so the game must still assume it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -128,6 +129,12 @@ class StressDriver:
         self._dt = scenario.step_length_s
         self._steps = scenario.steps_per_decision
         self._bounds = {f.id: stress_bounds(f) for f in scenario.flows}
+        # A stream's vehicles no faster than SUMO's lane limits let them be near the
+        # ego (VehicleConflict.top_speed_mps, at every place: the game's bound).
+        for sid, places in geometry.by_stream().items():
+            top = min(c.top_speed_mps for c in places)
+            b = self._bounds[sid]
+            self._bounds[sid] = dataclasses.replace(b, top_speed_mps=min(b.top_speed_mps, top))
         self._speed: dict[str, float] = {}
         self._choice: dict[str, float] = {}
         self._step = 0
