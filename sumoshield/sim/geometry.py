@@ -981,7 +981,7 @@ def _top_speed(net: Any, c: VehicleConflict, flow: FlowSpec, sensing_m: float) -
     slower lane; while ``d`` is between the sensing range and past the zone it is
     on one of the lanes whose ``d`` spans that window (each edge at its longest
     lane; ``d`` is never farther than the truth, so no such lane is missed)."""
-    if not math.isfinite(flow.lane_speed_factor):
+    if not math.isfinite(flow.lane_factor):
         return flow.top_speed_mps
     fastest = 0.0
     past = -(c.zone_length_m + flow.length_m)
@@ -992,7 +992,7 @@ def _top_speed(net: Any, c: VehicleConflict, flow: FlowSpec, sensing_m: float) -
         if rem == math.inf or rem < past or rem - length > sensing_m:
             continue
         fastest = max([fastest, *(float(lane.getSpeed()) for lane in lanes)])
-    top = min(flow.top_speed_mps, flow.lane_speed_factor * fastest)
+    top = min(flow.top_speed_mps, flow.lane_factor * fastest)
     return max(top, flow.depart_speed_max_mps or 0.0)
 
 

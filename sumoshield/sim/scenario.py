@@ -188,9 +188,17 @@ class FlowSpec:
     from_demand: bool = False
     """A stream of the scenario's demand files: SUMO inserts its road users as the
     files say (``per_h`` is not used)."""
-    lane_speed_factor: float = math.inf
-    """Vehicles: on a lane, SUMO drives them no faster than its speed limit times
-    this (their speed factor's largest value; inf: not known)."""
+    lane_speed_factor: float | None = None
+    """Vehicles of the demand: their speed factor's largest value (:attr:`lane_factor`);
+    None: ``speed_factor_max``, the TOML flows' (their vType's ``speedFactor``)."""
+
+    @property
+    def lane_factor(self) -> float:
+        """Vehicles: on a lane, SUMO drives them no faster than its speed limit times
+        this (inf for persons: not used)."""
+        if self.kind is not RoadUserKind.VEHICLE:
+            return math.inf
+        return self.speed_factor_max if self.lane_speed_factor is None else self.lane_speed_factor
 
     @property
     def top_speed_mps(self) -> float:
@@ -535,7 +543,7 @@ def _stream_flow(stream: Stream) -> FlowSpec:
         vclass=t.vclass,
         from_demand=True,
         ignore_foe_prob=1.0 if t.ignores_right_of_way else 0.0,
-        lane_speed_factor=math.inf if person else stream.speed_factor_max,
+        lane_speed_factor=None if person else stream.speed_factor_max,
     )  # fmt: skip
 
 
@@ -738,8 +746,6 @@ def _parse_flow(label: str, index: int, t: _Table) -> FlowSpec:
         sigma=sigma,
         ignore_foe_prob=ignore,
     )
-    if kind is RoadUserKind.VEHICLE:
-        flow = replace(flow, lane_speed_factor=flow.speed_factor_max)
     t.finish()
     return flow
 
