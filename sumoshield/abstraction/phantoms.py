@@ -72,8 +72,8 @@ def phantom_cells(game: SumoGame, scheduled: bool = False) -> Phantoms:
     streams: dict[str, set[int]] = {}
     if game.params.vehicle is not None:
         demand = game.scenario.demand
-        timed = frozenset(demand.schedule(game.scenario.begin_s)) if scheduled and demand else ()
-        edge, inserted = _vehicle_phantoms(game, streams, frozenset(timed))
+        timed = frozenset(demand.schedule(game.scenario.begin_s) if scheduled and demand else ())
+        edge, inserted = _vehicle_phantoms(game, streams, timed)
     else:
         edge, inserted = _pedestrian_phantoms(game)
     return Phantoms(

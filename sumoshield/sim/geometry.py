@@ -878,14 +878,10 @@ def stream_conflict(
         passes: dict[LanePath, list[VehicleConflict]] = {}
         for c in cluster:
             passes.setdefault(c.path, []).append(c)
+        for v in passes.values():
+            v.sort(key=lambda c: c.other_zone.entry_m)  # its passes, in its order
         for k in range(max(len(v) for v in passes.values())):
-            places.append(
-                [
-                    sorted(v, key=lambda c: c.other_zone.entry_m)[k]
-                    for v in passes.values()
-                    if k < len(v)
-                ]
-            )
+            places.append([v[k] for v in passes.values() if k < len(v)])
     return [
         _place(stream_id, i, group, chains, stoppable_m, net, ego_path)
         for i, group in enumerate(places)

@@ -89,8 +89,8 @@ class RoadUser:
     def at_places(self) -> list[RoadUser]:
         """This road user at each place its stream meets the ego at: itself at the
         first, then one per later place with that place's distance and zone (id and
-        stream ``<id>@<place>``, :func:`place_key`; not in
-        the ego's lanes: it is the leader or follower only once)."""
+        stream ``<id>@<place>``, :func:`place_key`; not in the ego's lanes: it is
+        the leader or follower only once)."""
         out = [self]
         for i, (d, length) in enumerate(self.places, start=1):
             out.append(
