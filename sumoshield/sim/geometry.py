@@ -36,6 +36,7 @@ only overlap where the centre lines come closer than the sum of these radii plus
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import itertools
 import math
@@ -870,22 +871,48 @@ def stream_conflict(
             clusters[-1].append(c)
         else:
             clusters.append([c])
-    # A chain that passes one stretch of the ego's route twice (a route looping round a
-    # block) meets it there at two places, its first pass and its second: in one, its
-    # zone would span the loop.
-    places: list[list[VehicleConflict]] = []
-    for cluster in clusters:
-        passes: dict[LanePath, list[VehicleConflict]] = {}
-        for c in cluster:
-            passes.setdefault(c.path, []).append(c)
-        for v in passes.values():
-            v.sort(key=lambda c: c.other_zone.entry_m)  # its passes, in its order
-        for k in range(max(len(v) for v in passes.values())):
-            places.append([v[k] for v in passes.values() if k < len(v)])
+    # A route that passes one stretch of the ego's route twice (looping round a block)
+    # meets it there at two places, its first pass and its second: in one, its zone
+    # would span the loop. The chains' conflicts are told apart by where along the
+    # route they lie (which of its edges), not by their order on each chain: a chain
+    # that is near only on its second pass (on the first it keeps to the ego's lanes)
+    # would otherwise pair its second pass with the others' first.
+    places = [group for cluster in clusters for group in _passes(cluster)]
     return [
         _place(stream_id, i, group, chains, stoppable_m, net, ego_path)
         for i, group in enumerate(places)
     ]
+
+
+def _passes(cluster: list[VehicleConflict]) -> list[list[VehicleConflict]]:
+    """The chains' conflicts of one stretch of the ego's route, one group per pass of
+    the stream's route through it: conflicts on overlapping stretches of the route's
+    edges (:func:`_route_span`) are one pass, in the route's order."""
+    groups: list[list[VehicleConflict]] = []
+    end = -1
+    for (first, last), c in sorted(((_route_span(c), c) for c in cluster), key=lambda x: x[0]):
+        if first > end:
+            groups.append([])
+        groups[-1].append(c)
+        end = max(end, last)
+    return groups
+
+
+def _route_span(c: VehicleConflict) -> tuple[int, int]:
+    """Which of the route's edges (counted along it; an internal lane counts with the
+    edge before it) a chain's conflict's zone starts and ends on. Every chain of a
+    stream drives the same edges, so the counts agree between chains."""
+    ordinals: list[int] = []
+    n = -1
+    for lid in c.path.lane_ids:
+        n += not lid.startswith(":")
+        ordinals.append(max(n, 0))
+
+    def at(s: float) -> int:
+        i = bisect.bisect_right(c.path.offsets_m, s) - 1
+        return ordinals[min(max(i, 0), len(ordinals) - 1)]
+
+    return at(c.other_zone.entry_m), at(c.other_zone.exit_m)
 
 
 def _place(

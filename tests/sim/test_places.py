@@ -129,6 +129,36 @@ def test_only_the_composed_shield_keeps_a_zone_per_place(priority_grid: Path) ->
         bind(RunConfig(sc, info_model=InfoModel.FULL_STATE), ShieldCache(), quiet=True)
 
 
+def _chain(lanes: list[str]) -> g.LanePath:
+    """A straight chain of 100 m lanes (the grouping reads only lanes and offsets)."""
+    n = len(lanes)
+    shapes = tuple(((0.0, 100.0 * i), (0.0, 100.0 * (i + 1))) for i in range(n))
+    return g.LanePath(
+        tuple(lanes), tuple(100.0 * i for i in range(n)), (100.0,) * n, (3.2,) * n, shapes
+    )
+
+
+def test_a_loops_passes_are_told_apart_by_where_along_its_route() -> None:
+    """A route through one junction of the ego's twice (grid4x4's loop round a block,
+    first into the ego's exit edge, then across it): one chain is near the ego on
+    both passes, another only on the second (on the first it keeps to the ego's
+    lanes). Each pass is one place. Pairing the chains' passes by their order on
+    each chain (the rule before) puts one chain's second pass with the other's
+    first: a zone over the whole loop, 1157 m on grid4x4, whose jump of ``d``
+    (1151 m) let every phantom reach every zone at once there; the ego waited
+    at the first junction for the whole run (caught)."""
+    lanes = ["in_{}", ":J_0_{}", "out_{}", "x_{}", "back_{}", ":J_1_{}", "away_{}"]
+    a, b = (_chain([lane.format(i) for lane in lanes]) for i in (0, 1))
+    ego_zone = g.Interval(10.0, 20.0)
+    first = g.VehicleConflict("s", a, ego_zone, g.Interval(150.0, 160.0))  # on :J_0_0
+    second = [g.VehicleConflict("s", p, ego_zone, g.Interval(550.0, 560.0)) for p in (a, b)]
+    groups = g._passes([second[1], first, second[0]])
+    assert [sorted(c.other_zone.entry_m for c in grp) for grp in groups] == [[150.0], [550.0] * 2]
+    places = [g._place("s", i, grp, (a, b), 1e9, None, a) for i, grp in enumerate(groups)]
+    assert max(c.zone_length_m for c in places) < 20.0
+    assert max(c.jump_m for c in places) < 1.0
+
+
 LOOP = ["A1B1", "B1C1", "C1C2", "C2B2", "B2B1", "B1C1", "C1D1"]
 """Round the block east of B1 and B2, through B1C1 twice: it crosses the ego's route
 at B1, turns across it at B2, and at B1 again."""
