@@ -61,7 +61,17 @@ def build_config(args: argparse.Namespace) -> Any:
         allow_unsound=args.allow_unsound,
         ego_driver=EgoDriver(args.ego),
         sumo=launch,
+        agent=None if args.agent is None else _agent(args, scenario),
     )
+
+
+def _agent(args: argparse.Namespace, scenario: Any) -> Any:
+    """``--agent MODULE:FACTORY``: the controller, built for the scenario as run."""
+    from sumoshield.runtime.agent import load_agent
+
+    if args.ego == "sumo":
+        raise ConfigError("--agent and --ego sumo exclude each other: SUMO drives the ego.")
+    return load_agent(args.agent, scenario)
 
 
 def _scenario_arg(args: argparse.Namespace) -> str | Path:
@@ -255,6 +265,13 @@ def register(sub: Any) -> None:
         default="reckless",
         help="who drives the ego: the reckless agent (shielded unless --no-shield) or "
         "SUMO's own driver model (right of way, perfect information, no shield: the baseline)",
+    )
+    run.add_argument(
+        "--agent",
+        metavar="MODULE:FACTORY",
+        help="drive the ego with your own controller: FACTORY(scenario) in MODULE (an "
+        "importable module or a .py file) returns an object with propose(ego, view) "
+        "(sumoshield/runtime/agent.py); shielded unless --no-shield",
     )
     run.add_argument("--shield", help="shield spec (default: the scenario's)")
     run.add_argument(

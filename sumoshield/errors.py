@@ -30,3 +30,9 @@ class MemoryBudgetError(SumoShieldError):
 
 class SimulationError(SumoShieldError):
     """SUMO failed or reported something the harness cannot continue from."""
+
+
+class AgentError(SumoShieldError):
+    """A controller of the ego (``run --agent``, ``RunConfig(agent=...)``) cannot be
+    loaded, raised, or proposed something that is not an action (NaN, out of range,
+    not a number); the message names the controller and the value."""

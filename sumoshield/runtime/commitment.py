@@ -44,7 +44,7 @@ from sumoshield.abstraction.binding import BoundShield
 from sumoshield.abstraction.occupancy import EgoZone, KindOccupancy, ego_zones
 from sumoshield.games.occupancy import FULL, HORIZON, shift
 from sumoshield.runtime.delay import DelayedView
-from sumoshield.runtime.traffic import Verdict
+from sumoshield.runtime.traffic import Assessment, Verdict
 from sumoshield.sim.scenario import RightOfWay, RoadUserKind
 from sumoshield.sim.signals import SignalPlan, held_until, yield_until
 from sumoshield.sim.snapshot import RoadUser
@@ -637,12 +637,24 @@ class CommitmentShield:
 
     def decide(self, ego: RoadUser, view: DelayedView | None, proposed: int) -> Verdict:
         """The verdict on ``proposed``; ``view`` None means nothing is known."""
+        return self.choose(self.assess(ego, view), proposed)
+
+    def assess(self, ego: RoadUser, view: DelayedView | None) -> Assessment:
+        """The allowed set at this decision step, before an action is proposed
+        (once per step: :meth:`allowed` tracks the ego and the road users)."""
         start = time.perf_counter_ns()
         mask, stale = self.allowed(ego, view)
+        return Assessment(mask, stale, time.perf_counter_ns() - start)
+
+    def choose(self, assessment: Assessment, proposed: int) -> Verdict:
+        """The verdict on ``proposed``: it, if allowed, else the least change to it."""
+        start = time.perf_counter_ns()
+        mask = assessment.allowed
         action = proposed
         if not mask >> proposed & 1:
             action = -1 if mask == 0 else least_change(mask, proposed)
-        return Verdict(proposed, action, mask, None, stale, time.perf_counter_ns() - start)
+        took = assessment.assess_ns + time.perf_counter_ns() - start
+        return Verdict(proposed, action, mask, None, assessment.stale, took)
 
 
 def least_change(mask: int, proposed: int) -> int:

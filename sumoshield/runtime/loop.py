@@ -2,7 +2,8 @@
 
 Each decision step: **observe** (one batched read) → **delay** (the injector's
 view of the other road users) → **shield** (the traffic shield's verdict on the
-reckless agent's proposal) → **actuate** (the chosen action's acceleration,
+agent's proposal: the reckless agent's, or any :class:`~sumoshield.runtime.agent.Agent`'s)
+→ **actuate** (the chosen action's acceleration,
 applied exactly over the decision period) → **record** (a :class:`Sink`).
 """
 
@@ -22,10 +23,15 @@ from sumoshield._version import __version__
 from sumoshield.abstraction.binding import BoundShield, ShieldCache, bind_shield
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.agent import RecklessAgent
+from sumoshield.runtime.agent import LABELS, Agent, RecklessAgent, propose
 from sumoshield.runtime.commitment import CommitmentShield
-from sumoshield.runtime.delay import DelayedObservation, DelayInjector, history_horizon
-from sumoshield.runtime.traffic import TrafficShield, Verdict
+from sumoshield.runtime.delay import (
+    DelayedObservation,
+    DelayedView,
+    DelayInjector,
+    history_horizon,
+)
+from sumoshield.runtime.traffic import Assessment, TrafficShield, Verdict
 from sumoshield.sim.backend import DEFAULT_LAUNCH, EgoVerdict, SumoLaunch, backend_binary
 from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario
 from sumoshield.sim.session import OthersMode, Simulator, SumoSession
@@ -65,6 +71,9 @@ class RunConfig:
         stress_breaks_assumptions: Stress mode drives road users past the shield's
             assumptions too (``keep-walking`` pedestrians stop on a crossing,
             vehicles run red lights): what a broken assumption costs, measured.
+        agent: The controller in place of the reckless agent (any
+            :class:`~sumoshield.runtime.agent.Agent`; it must be picklable for a
+            process pool); shielded unless ``shielded`` is False.
     """
 
     scenario: Scenario
@@ -77,6 +86,7 @@ class RunConfig:
     ego_driver: EgoDriver = EgoDriver.RECKLESS
     sumo: SumoLaunch = DEFAULT_LAUNCH
     stress_breaks_assumptions: bool = False
+    agent: Agent | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -279,6 +289,130 @@ def run(
         return drive(config, shield, sim, sink or NullSink(), start_wall)
 
 
+class EgoControl:
+    """The delay, shield and actuation stages of a run, one decision step at a time.
+
+    The loop (:func:`drive`) and the Gymnasium environment (:mod:`sumoshield.envs`)
+    both step through them: :meth:`perceive` (observe → delay, and the shield's
+    allowed set), the agent's proposal, :meth:`act` (shield → actuate), then
+    :meth:`advance` (the SUMO steps of one decision period). It counts what the
+    run reports about the shield (interventions, empty sets, stale and
+    beyond-bound steps, decision times).
+    """
+
+    def __init__(self, config: RunConfig, shield: BoundShield | None, sim: Simulator) -> None:
+        sc = config.scenario
+        self.scenario = sc
+        self.sim = sim
+        self.by_sumo = config.ego_driver is EgoDriver.SUMO
+        self.traffic: TrafficShield | CommitmentShield | None = None
+        if shield is not None:
+            self.traffic = CommitmentShield(shield) if shield.composed else TrafficShield(shield)
+        if isinstance(self.traffic, CommitmentShield):
+            self.traffic.signals = sim.signal_plans()
+        self.injector = DelayInjector(
+            sc.delay_steps,
+            sc.delay_mode,
+            sc.drop_probability,
+            seed=sc.seed + 7919,
+            max_consecutive_losses=sc.max_consecutive_losses,
+        )
+        self.accel = (-sc.ego.decel_mps2, 0.0, sc.ego.accel_mps2)
+        self.steps = 0
+        self.interventions = self.empty = self.stale = self.beyond = 0
+        self.decide_ns: list[int] = []
+
+    def perceive(self, snap: Snapshot) -> Perception:
+        """Observe → delay: the step's delayed view, and what the shield allows in it."""
+        step = self.steps
+        self.steps += 1
+        self.injector.send(step, snap.others)
+        view = self.injector.view(step)
+        assessment = None
+        if self.traffic is not None:
+            if isinstance(self.traffic, CommitmentShield):
+                self.traffic.now_s = snap.time_s
+            assessment = self.traffic.assess(snap.ego, view)
+        return Perception(step, snap, view, assessment)
+
+    def act(self, seen: Perception, proposed: int, enforce: bool = True) -> Decision:
+        """Shield → actuate: the verdict on ``proposed`` and the acceleration applied
+        over the next decision period (SUMO's driver needs no command). ``enforce``
+        False applies ``proposed`` whatever the verdict (an unshielded learner that
+        is shown the mask; nothing is counted then)."""
+        verdict = None
+        applied = proposed
+        if self.traffic is not None and seen.assessment is not None:
+            verdict = self.traffic.choose(seen.assessment, proposed)
+            if not enforce:
+                return self._actuate(seen, None, proposed)
+            applied = verdict.action
+            self.decide_ns.append(verdict.decide_ns)
+            self.interventions += verdict.intervened
+            # Beyond the loss bound the shield knows nothing and fails closed by
+            # design: counted apart from empty sets within the bound.
+            if self.injector.beyond_bound(seen.step):
+                self.beyond += 1
+            else:
+                self.empty += verdict.empty
+            k = self.scenario.delay_steps
+            self.stale += seen.view is not None and seen.view.age > k
+        return self._actuate(seen, verdict, applied)
+
+    def _actuate(self, seen: Perception, verdict: Verdict | None, applied: int) -> Decision:
+        ego = seen.snapshot.ego
+        if applied >= 0:
+            a = self.accel[applied]
+        else:
+            traffic = self.traffic
+            inside = traffic.inside(ego) if isinstance(traffic, CommitmentShield) else None
+            a = fail_safe_acceleration(ego, self.scenario, inside)
+        if not self.by_sumo:
+            self.sim.set_ego_speed_profile(a)
+            self.sim.show_verdict(ego_verdict(verdict))
+        proposed = applied if verdict is None else verdict.proposed
+        return Decision(verdict, proposed, applied, a)
+
+    def advance(self) -> tuple[tuple[CollisionRecord, ...], float | None]:
+        """The SUMO steps of one decision period: their collisions, and the time the
+        ego arrived at if it did (the period ends there)."""
+        collisions: list[CollisionRecord] = []
+        for _ in range(self.scenario.steps_per_decision):
+            collisions.extend(self.sim.step())
+            if self.sim.ego_arrived:
+                return tuple(collisions), self.sim.time_s
+        return tuple(collisions), None
+
+
+@dataclass(frozen=True, slots=True)
+class Perception:
+    """What a decision step starts from: its index, the snapshot, the delayed view
+    (None: nothing known), and the shield's allowed set (None: unshielded)."""
+
+    step: int
+    snapshot: Snapshot
+    view: DelayedView | None
+    assessment: Assessment | None
+
+    @property
+    def allowed(self) -> int:
+        """The allowed actions as a bit mask (every action when unshielded)."""
+        if self.assessment is None:
+            return (1 << len(LABELS)) - 1
+        return self.assessment.allowed
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """What a decision step did: the verdict (None: unshielded), the proposed and
+    applied actions (-1: the fail-safe), the acceleration applied."""
+
+    verdict: Verdict | None
+    proposed: int
+    applied: int
+    acceleration_mps2: float
+
+
 def drive(
     config: RunConfig,
     shield: BoundShield | None,
@@ -290,21 +424,15 @@ def drive(
     start_wall = time.perf_counter() if start_wall is None else start_wall
     sc = config.scenario
     by_sumo = config.ego_driver is EgoDriver.SUMO
+    if by_sumo and config.agent is not None:
+        raise ConfigError(
+            "A run of SUMO's own driver takes no controller (--agent); SUMO drives the ego."
+        )
     k = sc.delay_steps
     shielded = shield is not None
     shield_delay = k if shield is None else shield.bound
-    traffic: TrafficShield | CommitmentShield | None = None
-    if shield is not None:
-        traffic = CommitmentShield(shield) if shield.composed else TrafficShield(shield)
-    agent = RecklessAgent(sc.ego.target_speed_mps)
-    injector = DelayInjector(
-        k,
-        sc.delay_mode,
-        sc.drop_probability,
-        seed=sc.seed + 7919,
-        max_consecutive_losses=sc.max_consecutive_losses,
-    )
-    accel = {0: -sc.ego.decel_mps2, 1: 0.0, 2: sc.ego.accel_mps2}
+    control = EgoControl(config, shield, sim)
+    agent = config.agent if config.agent is not None else RecklessAgent(sc.ego.target_speed_mps)
     meta = {
         "scenario": sc.name,
         "seed": sc.seed,
@@ -319,8 +447,7 @@ def drive(
         "assumptions": None if shield is None else shield.assumptions_text,
         "sumoshield_version": __version__,
     }
-    steps = interventions = empty = stale = beyond = waited = 0
-    decide_ns: list[int] = []
+    waited = 0
     users_seen: list[int] = []
     min_dist = math.inf
     pairs: set[frozenset[str]] = set()
@@ -328,9 +455,6 @@ def drive(
     depart_t: float | None = None
     arrive_t: float | None = None
     sink.start(config, meta, shield)
-    if isinstance(traffic, CommitmentShield):
-        traffic.signals = sim.signal_plans()
-    n_steps = sc.steps_per_decision
     while sim.time_s < sc.end_s and not sim.ego_arrived:
         if not sim.ego_departed:
             sim.step()
@@ -341,41 +465,13 @@ def drive(
             continue
         if depart_t is None:
             depart_t = snap.time_s
-        # observe -> delay
-        injector.send(steps, snap.others)
-        view = injector.view(steps)
-        # shield
-        proposed = agent.propose(snap.ego.speed_mps)
-        verdict = None
-        applied = proposed
-        if traffic is not None:
-            if isinstance(traffic, CommitmentShield):
-                traffic.now_s = snap.time_s
-            verdict = traffic.decide(snap.ego, view, proposed)
-            applied = verdict.action
-            decide_ns.append(verdict.decide_ns)
-            interventions += verdict.intervened
-            # Beyond the loss bound the shield knows nothing and fails closed by
-            # design: counted apart from empty sets within the bound.
-            if injector.beyond_bound(steps):
-                beyond += 1
-            else:
-                empty += verdict.empty
-            stale += view is not None and view.age > k
-        # actuate (SUMO's driver needs no command)
-        inside = traffic.inside(snap.ego) if isinstance(traffic, CommitmentShield) else None
-        a = accel[applied] if applied >= 0 else fail_safe_acceleration(snap.ego, sc, inside)
-        if not by_sumo:
-            sim.set_ego_speed_profile(a)
-            sim.show_verdict(ego_verdict(verdict))
-        step_collisions: list[CollisionRecord] = []
-        for _ in range(n_steps):
-            step_collisions.extend(sim.step())
-            if sim.ego_arrived:
-                arrive_t = sim.time_s
-                break
-        for c in step_collisions:
-            if EGO_ID in c.pair and c.pair not in pairs:
+        seen = control.perceive(snap)  # observe -> delay
+        proposed = propose(agent, snap.ego, seen.view, sc.ego, snap.time_s)
+        decision = control.act(seen, proposed)  # shield -> actuate
+        step_collisions, arrived_at = control.advance()
+        arrive_t = arrived_at if arrived_at is not None else arrive_t
+        for c in ego_collisions(step_collisions):
+            if c.pair not in pairs:
                 pairs.add(c.pair)
                 records.append((c.time_s, c.collider, c.victim, c.kind))
         if snap.others:
@@ -387,19 +483,19 @@ def drive(
         # record
         sink.record(
             StepRecord(
-                steps,
+                seen.step,
                 snap.time_s,
                 snap,
-                None if view is None else view.observations,
-                verdict,
+                None if seen.view is None else seen.view.observations,
+                decision.verdict,
                 proposed,
-                applied,
-                a,
-                tuple(step_collisions),
+                decision.applied,
+                decision.acceleration_mps2,
+                step_collisions,
             )
         )
-        steps += 1
     arrived = arrive_t is not None and depart_t is not None and not pairs
+    decide_ns = control.decide_ns
     result = RunResult(
         scenario=sc.name,
         delay=k,
@@ -411,12 +507,12 @@ def drive(
         shield_delay=shield_delay if shielded else None,
         unsound=shielded and k > shield_delay,
         assumptions=None if shield is None else shield.assumptions_text,
-        steps=steps,
+        steps=control.steps,
         collisions=len(pairs),
-        interventions=interventions,
-        empty_allowed_steps=empty,
-        beyond_bound_steps=beyond,
-        stale_observation_steps=stale,
+        interventions=control.interventions,
+        empty_allowed_steps=control.empty,
+        beyond_bound_steps=control.beyond,
+        stale_observation_steps=control.stale,
         arrived=arrived,
         ego_travel_time_s=round(arrive_t - depart_t, 1)
         if arrived and arrive_t is not None and depart_t is not None
@@ -430,3 +526,8 @@ def drive(
     )
     sink.close(result)
     return result
+
+
+def ego_collisions(collisions: tuple[CollisionRecord, ...]) -> list[CollisionRecord]:
+    """The collisions the ego is a party to."""
+    return [c for c in collisions if EGO_ID in c.pair]

@@ -66,6 +66,22 @@ class Verdict:
         return self.allowed == 0
 
 
+@dataclass(frozen=True, slots=True)
+class Assessment:
+    """A shield's allowed set at one decision step, before an action is proposed.
+
+    ``allowed`` is a bit mask over the labels (bit ``a`` set: action ``a`` keeps the
+    ego safe), ``stale`` the stale observations read, ``assess_ns`` the time taken;
+    ``queries`` are the per-kind tables' queries (:class:`TrafficShield`), from which
+    a corrective action is scored.
+    """
+
+    allowed: int
+    stale: int
+    assess_ns: int
+    queries: tuple[tuple[KindShield, int, IntArray], ...] = ()
+
+
 class TrafficShield:
     """Decides the ego's action from the delayed view of every road user."""
 
@@ -119,6 +135,11 @@ class TrafficShield:
 
     def decide(self, ego: RoadUser, view: DelayedView | None, proposed: int) -> Verdict:
         """The verdict on ``proposed``; ``view`` None means nothing is known."""
+        return self.choose(self.assess(ego, view), proposed)
+
+    def assess(self, ego: RoadUser, view: DelayedView | None) -> Assessment:
+        """The allowed set at this decision step, before an action is proposed
+        (once per step: it records the ego's cell for the full-state history)."""
         start = time.perf_counter_ns()
         self._ego_cells.append({kind: ks.ego_cell(ego) for kind, ks in self.kinds.items()})
         mask = self.full_mask
@@ -157,6 +178,13 @@ class TrafficShield:
         for ks, delay, other in queries:
             state, hist = self._knowledge(ks, delay)
             mask &= ks.allowed_many(delay, state, hist, other)
+        return Assessment(mask, stale, time.perf_counter_ns() - start, tuple(queries))
+
+    def choose(self, assessment: Assessment, proposed: int) -> Verdict:
+        """The verdict on ``proposed`` given this step's :meth:`assess` (once per step:
+        it records the applied action for the full-state history)."""
+        start = time.perf_counter_ns()
+        mask, queries = assessment.allowed, list(assessment.queries)
         action, scores = proposed, None
         if not mask >> proposed & 1:
             if mask == 0:
@@ -171,7 +199,8 @@ class TrafficShield:
                         best, best_score = a, score
                 action = best
         self._actions.append(max(action, 0))
-        return Verdict(proposed, action, mask, scores, stale, time.perf_counter_ns() - start)
+        took = assessment.assess_ns + time.perf_counter_ns() - start
+        return Verdict(proposed, action, mask, scores, assessment.stale, took)
 
     def _knowledge(self, ks: KindShield, delay: int) -> tuple[int, tuple[int, ...]]:
         """The ego part of a knowledge state ``delay`` steps old, and the pending actions.
