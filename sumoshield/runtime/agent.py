@@ -102,19 +102,18 @@ def action_of(value: object, ego: EgoSpec) -> int:
     """The game's action for an agent's output (raises :class:`ValueError` saying
     why not; :func:`propose` turns that into an :class:`AgentError`)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{value!r} (of type {type(value).__name__}) is not a number")
+        raise ValueError(f"a {type(value).__name__}, not a number")
     if isinstance(value, numbers.Integral):
         index = int(value)
         if not 0 <= index < len(LABELS):
-            raise ValueError(f"{index} is not an action index (0 D, 1 S, 2 A)")
+            raise ValueError("not an action index (0 D, 1 S, 2 A)")
         return index
     a = float(value)
     if not math.isfinite(a):
-        raise ValueError(f"{a!r} is not a finite acceleration")
+        raise ValueError("not a finite acceleration")
     if not -ego.decel_mps2 <= a <= ego.accel_mps2:
         raise ValueError(
-            f"{a!r} m/s² is outside the ego's acceleration bounds "
-            f"[{-ego.decel_mps2:g}, {ego.accel_mps2:g}]"
+            f"outside the ego's acceleration bounds [{-ego.decel_mps2:g}, {ego.accel_mps2:g}] m/s²"
         )
     return nearest_action(a, ego)
 
@@ -141,9 +140,8 @@ def propose(
         return action_of(value, spec)
     except ValueError as exc:
         raise AgentError(
-            f"Controller {agent_name(agent)} returned {exc} at t = {time_s:g} s; an agent "
-            "returns an action index 0, 1, 2 (D, S, A) or an acceleration in m/s² within "
-            "the ego's bounds."
+            f"Controller {agent_name(agent)} returned {value!r} at t = {time_s:g} s: {exc} "
+            "(an agent returns an action index 0, 1, 2 or an acceleration in m/s²)."
         ) from None
 
 
