@@ -19,7 +19,9 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "sumoshield"
 CORE = {"games", "shield"}
-SUMO_SIDE = {"sim", "abstraction", "runtime", "record", "sweep", "gridworld", "commands", "cli"}
+SUMO_SIDE = {
+    "sim", "abstraction", "runtime", "record", "sweep", "gridworld", "envs", "commands", "cli"
+}  # fmt: skip
 
 
 def package_of(module: str) -> str | None:
