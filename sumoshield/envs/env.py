@@ -52,8 +52,8 @@ the scenario's duration (``duration_s`` overrides it). ``reset(seed=s)`` runs
 the scenario with seed ``s`` (SUMO's and the delay injector's), so an episode is
 reproduced by its seed; ``reset()`` without one draws the next seed from the
 environment's generator. ``info`` carries ``action_mask``, ``intervened``,
-``collision``, and ``applied`` (the action index applied, -1 for the fail-safe),
-``arrived``, ``time_s``, ``seed``.
+``collision``, ``arrived``, ``time_s``, ``seed``, and after a step ``applied``
+(the action index applied, -1 for the fail-safe).
 
 **One SUMO per process.** libsumo holds one simulation per process: an
 environment closes its SUMO session on :meth:`close` and before each new
@@ -194,6 +194,18 @@ class SumoShieldEnv(gym.Env[np.ndarray, Any]):
         self._obs: np.ndarray = np.zeros(self.observation_space.shape, np.float32)
         self.scenario = base
 
+    @property
+    def control(self) -> EgoControl | None:
+        """The episode's stages (:class:`~sumoshield.runtime.loop.EgoControl`: its
+        counts of interventions and decision times); None before :meth:`reset`."""
+        return self._control
+
+    @property
+    def perception(self) -> Perception | None:
+        """What the next action is decided on: the ego's snapshot, the delayed view,
+        the shield's allowed set; None before :meth:`reset`."""
+        return self._seen
+
     # -- the Gymnasium API ------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -291,15 +303,17 @@ class SumoShieldEnv(gym.Env[np.ndarray, Any]):
     def _info(
         self, seen: Perception | None, applied: int | None, collision: bool, arrived: bool
     ) -> dict[str, Any]:
-        return {
+        info: dict[str, Any] = {
             "action_mask": self._mask(seen),
             "intervened": False,
             "collision": collision,
             "arrived": arrived,
-            "applied": applied,
-            "time_s": None if self._control is None else self._control.sim.time_s,
+            "time_s": 0.0 if self._control is None else self._control.sim.time_s,
             "seed": self.scenario.seed,
         }
+        if applied is not None:  # a step's (a vector env merges values of one type per key)
+            info["applied"] = applied
+        return info
 
     def _observe(self, seen: Perception) -> np.ndarray:
         return observation(seen, self.n_road_users)

@@ -73,8 +73,8 @@ def test_the_mask_is_the_shields_allowed_set_of_the_run() -> None:
     interventions = 0
     done = False
     while not done:
-        assert env._seen is not None
-        action = agent.propose(env._seen.snapshot.ego)
+        assert env.perception is not None
+        action = agent.propose(env.perception.snapshot.ego)
         _, _, terminated, truncated, info = env.step(action)
         interventions += info["intervened"]
         done = terminated or truncated
