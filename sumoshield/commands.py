@@ -187,6 +187,8 @@ def describe(r: Any) -> list[str]:
     # SUMO's driver sees everything at once: the delay and information model are not its.
     info = "perfect information" if r.ego_driver == "sumo" else f"{r.info_model}, delay {r.delay}"
     lines = [f"{r.scenario}: {state}, {info}, seed {r.seed}, others {r.others}"]
+    if r.agent is not None:
+        lines[0] += f", controller {r.agent}"
     if r.shielded and r.assumptions and "right-of-way" in r.assumptions:
         lines[0] += f" (assumes {r.assumptions})"  # an opt-in assumption: say it
     counts = (

@@ -23,7 +23,7 @@ from sumoshield._version import __version__
 from sumoshield.abstraction.binding import BoundShield, ShieldCache, bind_shield
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.agent import LABELS, Agent, RecklessAgent, propose
+from sumoshield.runtime.agent import LABELS, Agent, RecklessAgent, agent_name, propose
 from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.delay import (
     DelayedObservation,
@@ -99,6 +99,8 @@ class RunResult:
     the ego was slower than :data:`STOPPED_MPS`, times the decision period.
     ``unsound``: shielded with an injected delay above the shield's bound.
     ``assumptions``: what the shield is sound under (its spec's ``[assumptions]``).
+    ``agent``: the controller's name (``--agent``'s value) when one drove the ego in
+    place of the reckless agent.
     """
 
     scenario: str
@@ -125,6 +127,7 @@ class RunResult:
     shield_decide_us_mean: float | None
     road_users_mean: float
     collision_records: tuple[tuple[float, str, str, str], ...] = ()
+    agent: str | None = None
 
     def as_json(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -523,6 +526,7 @@ def drive(
         shield_decide_us_mean=round(float(np.mean(decide_ns)) / 1000, 2) if decide_ns else None,
         road_users_mean=round(float(np.mean(users_seen)), 2) if users_seen else 0.0,
         collision_records=tuple(records),
+        agent=None if config.agent is None else agent_name(config.agent),
     )
     sink.close(result)
     return result

@@ -150,6 +150,7 @@ def test_a_controller_from_a_folder_outside_the_package_runs(controller_dir: Pat
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
     assert result["collisions"] == 0 and result["steps"] > 0 and result["shielded"]
+    assert result["agent"] == "my_controller:make"
 
 
 BAD = [
