@@ -44,8 +44,9 @@ reported, and ``intervened`` is always False).
 advanced along its route in the step, ``arrival`` once on reaching the end of
 its route, ``collision`` (negative) once on a collision, ``waiting``
 (negative) per step at which the ego was slower than
-:data:`~sumoshield.runtime.loop.STOPPED_MPS`. With the defaults, a run of the
-bundled intersection that arrives scores about 3.
+:data:`~sumoshield.runtime.loop.STOPPED_MPS`. With the defaults, the shielded
+reckless agent scores 5.4 to 5.9 on the bundled intersection over seeds 0–4
+where it arrives (3.4 on the seed where it is held back until the end).
 
 **Episodes.** ``terminated`` when the ego arrives or collides; ``truncated`` at
 the scenario's duration (``duration_s`` overrides it). ``reset(seed=s)`` runs
@@ -224,18 +225,22 @@ class SumoShieldEnv(gym.Env[np.ndarray, Any]):
             stress_walk_min_mps=0.0 if shield is None else shield.keep_walking_mps,
         )
         sim = self._stack.enter_context(session)
-        self._control = EgoControl(config, shield, sim)
-        snap = None
-        while sim.time_s < sc.end_s:
-            snap = sim.observe() if sim.ego_departed else None
-            if snap is not None:
-                break
-            sim.step()
-        if snap is None:
-            raise ConfigError(
-                f"The ego of scenario {sc.source.name} is not in the network before its end "
-                f"({sc.end_s:g} s); nothing to control."
-            )
+        try:
+            self._control = EgoControl(config, shield, sim)
+            snap = None
+            while sim.time_s < sc.end_s:
+                snap = sim.observe() if sim.ego_departed else None
+                if snap is not None:
+                    break
+                sim.step()
+            if snap is None:
+                raise ConfigError(
+                    f"The ego of scenario {sc.source.name} is not in the network before its "
+                    f"end ({sc.end_s:g} s); nothing to control."
+                )
+        except BaseException:
+            self._end_session()
+            raise
         self._seen = self._control.perceive(snap)
         self._obs = self._observe(self._seen)
         return self._obs, self._info(self._seen, None, collision=False, arrived=False)

@@ -147,7 +147,7 @@ def test_an_episode_is_reproduced_by_its_seed() -> None:
     def episode(seed: int) -> list[tuple[object, ...]]:
         env = SumoShieldEnv("crosswalk", action_type="continuous", delay=1, duration_s=60)
         obs, _ = env.reset(seed=seed)
-        env.action_space.seed(seed)
+        env.action_space.seed(0)  # the same actions: only the scenario's seed differs
         out: list[tuple[object, ...]] = [tuple(obs)]
         for _ in range(40):
             obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
