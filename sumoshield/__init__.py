@@ -7,7 +7,8 @@ What a script needs is here; each name is imported on first use, so that
   ``"intersection"`` or ``"crosswalk"``, or a TOML file of your own);
   :meth:`Scenario.with_overrides` changes its delay, seed or density.
 * :class:`RunConfig` says how to run it (shielded or not, the information model,
-  who drives the other road users, who drives the ego); :func:`run` runs it and
+  who drives the other road users, who drives the ego: the reckless agent, SUMO's
+  driver or any :class:`Agent` of yours); :func:`run` runs it and
   returns a :class:`RunResult` (collisions, arrival, travel time,
   interventions, ...).
 * :func:`run_sweep` runs a sweep file; :func:`read_sweep` opens a sweep's stored
@@ -33,12 +34,14 @@ from sumoshield._version import __version__
 
 if TYPE_CHECKING:
     from sumoshield.api import read_sweep, run, run_sweep
+    from sumoshield.runtime.agent import Agent
     from sumoshield.runtime.loop import EgoDriver, RunConfig, RunResult
     from sumoshield.sim.modes import OthersMode
     from sumoshield.sim.scenario import Scenario, load_scenario
     from sumoshield.sweep.driver import SweepOutcome
 
 _EXPORTS: dict[str, str] = {
+    "Agent": "sumoshield.runtime.agent",
     "load_scenario": "sumoshield.sim.scenario",
     "Scenario": "sumoshield.sim.scenario",
     "RunConfig": "sumoshield.runtime.loop",
@@ -52,6 +55,7 @@ _EXPORTS: dict[str, str] = {
 }
 
 __all__ = [
+    "Agent",
     "EgoDriver",
     "OthersMode",
     "RunConfig",

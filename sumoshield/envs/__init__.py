@@ -14,19 +14,21 @@ ends are documented in :mod:`sumoshield.envs.env`. Registration is the one thing
 that happens at import here (the Gymnasium convention); ``import sumoshield``
 does not import this package.
 
-Example (a shielded episode with random allowed actions)::
+A shielded episode at delay 0 with random allowed actions (mostly accelerating)
+never collides:
 
-    import gymnasium as gym
-    import sumoshield.envs
-
-    env = sumoshield.envs.make("sumoshield/Intersection-v0", delay=0)
-    obs, info = env.reset(seed=3)
-    done = False
-    while not done:
-        action = env.action_space.sample(mask=env.action_masks().astype("int8"))
-        obs, reward, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
-    env.close()
+>>> import numpy as np, sumoshield.envs
+>>> env = sumoshield.envs.make("sumoshield/Intersection-v0", delay=0, duration_s=60)
+>>> obs, info = env.reset(seed=6)
+>>> rng, done, hit = np.random.default_rng(6), False, False
+>>> while not done:
+...     mask = env.action_masks()
+...     action = 2 if mask[2] and rng.random() < 0.7 else int(rng.choice(np.flatnonzero(mask)))
+...     obs, reward, terminated, truncated, info = env.step(action)
+...     hit, done = hit or info["collision"], terminated or truncated
+>>> hit, info["arrived"] or truncated
+(False, True)
+>>> env.close()
 
 libsumo runs one simulation per process: vectorise with subprocesses,
 :func:`make_vector` (``gymnasium.vector.AsyncVectorEnv`` with the ``spawn`` context).
