@@ -34,10 +34,21 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True, eq=False)
 class ShieldArtifact:
-    """A synthesised shield: metadata and named arrays."""
+    """A synthesised shield: metadata and named arrays.
+
+    Attributes:
+        meta: What the arrays mean (and, once saved, every array's SHA-256).
+        arrays: The tables and successor relations.
+        content_hash: For an artifact read from a file, a BLAKE2b of its metadata
+            exactly as stored: the metadata lists every array's SHA-256, shape and
+            dtype, all checked against the loaded arrays, so this names everything
+            that was loaded (what :func:`~sumoshield.shield.verify.verify_remembered`
+            keys a passed certificate check by). None for one built in memory.
+    """
 
     meta: dict[str, Any]
     arrays: dict[str, NDArray[Any]]
+    content_hash: str | None = None
 
     @property
     def delays(self) -> list[int]:
@@ -95,7 +106,8 @@ def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArt
             warnings.simplefilter("ignore")
             if not hasattr(npz, "files"):
                 raise ValueError("not an .npz archive")
-            meta = json.loads(bytes(npz["meta"]).decode())
+            raw = bytes(npz["meta"])
+            meta = json.loads(raw.decode())
             arrays = {name: npz[name] for name in npz.files if name != "meta"}
     except Exception as exc:
         # The file is untrusted input, and numpy's zip and .npy header readers raise
@@ -129,7 +141,7 @@ def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArt
                 f"Shield artifact {path} was built for {key}={meta.get(key)!r}, "
                 f"but {want!r} is required."
             )
-    return ShieldArtifact(meta, arrays)
+    return ShieldArtifact(meta, arrays, hashlib.blake2b(raw, digest_size=32).hexdigest())
 
 
 def cache_dir() -> Path:

@@ -5,7 +5,8 @@ first. Each is checked before use: checksums and metadata
 (:func:`~sumoshield.shield.artifact.load_artifact`), its delays against its name
 and its tables (:func:`~sumoshield.shield.verify.check_structure`), and, unless
 ``verify=False``, the tables as a certificate against the game rebuilt from the
-spec (:func:`~sumoshield.shield.verify.verify_against_spec`). A file that fails
+spec (:func:`~sumoshield.shield.verify.verify_remembered`: a pass is remembered
+beside the file, so the next load of the same content skips it). A file that fails
 is renamed to ``<name>.bad`` with one line on stderr saying why and which command
 rebuilds it, and the next candidate is tried; with none left the caller
 synthesises a fresh one.
@@ -16,6 +17,7 @@ synthesises a fresh one.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from pathlib import Path
@@ -27,7 +29,7 @@ from sumoshield.games.spec import ShieldSpec
 from sumoshield.inputs import check_output_dir, one_line
 from sumoshield.shield.artifact import cache_dir, cached_candidates, load_artifact
 from sumoshield.shield.shield import Shield
-from sumoshield.shield.verify import verify_against_spec
+from sumoshield.shield.verify import memo_path, verify_remembered
 
 
 def load_cached(
@@ -75,7 +77,7 @@ def _check(path: Path, spec: ShieldSpec, info_model: InfoModel, verify: bool) ->
         )
     shield = Shield(artifact, where=str(path))
     if verify:
-        verify_against_spec(artifact, spec, where=str(path))
+        verify_remembered(artifact, spec, path)
     return shield
 
 
@@ -93,6 +95,8 @@ def set_aside(path: Path, reason: str, rebuild: str, stream: TextIO | None = Non
         done = f"renamed it to {bad.name}"
     except OSError as exc:
         done = f"could not rename it ({exc.strerror}); delete it"
+    with contextlib.suppress(OSError):  # its remembered check, if any, no longer applies
+        memo_path(path).unlink(missing_ok=True)
     line = (
         f"sumoshield: set aside a bad cached shield: {reason.rstrip('.')}; {done}; "
         f"the next valid one or a fresh synthesis is used (`{rebuild}` rebuilds it)."

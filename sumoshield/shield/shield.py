@@ -28,7 +28,7 @@ from sumoshield.games.heuristics import best_action, forward_from, forward_set
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec
 from sumoshield.shield.artifact import ShieldArtifact, load_artifact
-from sumoshield.shield.verify import check_structure, verify_against_spec
+from sumoshield.shield.verify import check_structure, verify_remembered
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,12 +87,13 @@ class Shield:
         path: Path, expect: dict[str, Any] | None = None, spec: ShieldSpec | None = None
     ) -> Shield:
         """Load an artifact: checksums, metadata and structure always; with ``spec``
-        also the certificate check against the spec's game (what the cache does,
-        :func:`~sumoshield.shield.cache.load_cached`)."""
+        also the certificate check against the spec's game, remembered beside the
+        file (what the cache does, :func:`~sumoshield.shield.cache.load_cached`;
+        :func:`~sumoshield.shield.verify.verify_remembered`)."""
         artifact = load_artifact(path, expect)
         shield = Shield(artifact, where=str(path))
         if spec is not None:
-            verify_against_spec(artifact, spec, where=str(path))
+            verify_remembered(artifact, spec, Path(path))
         return shield
 
     def loss_proof(self, age: int) -> bool:

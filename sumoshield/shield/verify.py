@@ -38,24 +38,35 @@ The tables need not be maximally permissive: a smaller certificate is still soun
 bits, index ranges): :class:`~sumoshield.shield.shield.Shield` runs it on every
 artifact it wraps, so a truncated or renamed table fails as one line, not as an
 ``IndexError`` mid-run.
+
+:func:`verify_remembered` is the check a *load* runs: it remembers a passed check
+in a small file beside the artifact (:func:`memo_path`) and skips the game's
+rebuild and the tables' pass the next time the same content is loaded by the same
+checker. Its docstring states what that memo trusts.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import json
+import os
+import stat
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sumoshield.errors import ArtifactError
+from sumoshield.errors import ArtifactError, SumoShieldError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import BoolArray, Game
 from sumoshield.games.solve import InfoModel, inflate_unsafe, mask_dtype
 from sumoshield.games.spec import ShieldSpec
+from sumoshield.inputs import write_atomically
 from sumoshield.shield.artifact import ShieldArtifact
 
 MAX_DELAY = 12
@@ -63,6 +74,18 @@ MAX_DELAY = 12
 
 CHUNK_ENTRIES = 1 << 22
 """Gathered entries per chunk of rows (bounds the checker's working memory)."""
+
+CHECKER_VERSION = 1
+"""Bump whenever the certificate check changes (or what it rebuilds the game from,
+where the spec hash does not already say so): a pass remembered by another
+version is not trusted (:func:`verify_remembered`)."""
+
+MEMO_SUFFIX = ".verified"
+"""A remembered check of ``x.npz`` is ``x.npz.verified`` (the cache's glob, ``*.npz``,
+does not see it)."""
+
+MEMO_FORMAT = "sumoshield-verified"
+MEMO_MAX_BYTES = 1 << 16
 
 
 @dataclass(frozen=True, slots=True)
@@ -262,6 +285,24 @@ def verify_against_spec(
     stale artifact fails here); then the game is rebuilt from the spec and every
     delay's table is checked (:func:`verify_artifact`).
     """
+    check_claims(artifact, spec, where)
+    return _check_certificate(artifact, spec, where)
+
+
+def _check_certificate(
+    artifact: ShieldArtifact, spec: ShieldSpec, where: str | None
+) -> VerifyReport:
+    """The expensive part: the game rebuilt from the spec, every delay's table checked."""
+    start = time.perf_counter()
+    game = game_for(spec, InfoModel(artifact.meta["info_model"]))
+    build_s = time.perf_counter() - start
+    report = verify_artifact(artifact, game, where)
+    return dataclasses.replace(report, build_s=build_s)
+
+
+def check_claims(artifact: ShieldArtifact, spec: ShieldSpec, where: str | None = None) -> None:
+    """The cheap part of :func:`verify_against_spec`: the structure, and the game,
+    spec hash and information model the metadata claims are the spec's."""
     label = f"Shield artifact {_name(artifact, where)}"
     check_structure(artifact, where)
     meta = artifact.meta
@@ -281,11 +322,112 @@ def verify_against_spec(
         raise ArtifactError(
             f"{label} uses the {model.value} model, which game {spec.game} does not support."
         )
-    start = time.perf_counter()
-    game = game_for(spec, model)
-    build_s = time.perf_counter() - start
-    report = verify_artifact(artifact, game, where)
-    return dataclasses.replace(report, build_s=build_s)
+
+
+# -- a passed check, remembered --------------------------------------------------------
+
+
+def memo_path(path: Path) -> Path:
+    """Where a passed check of the artifact at ``path`` is remembered."""
+    return path.with_name(path.name + MEMO_SUFFIX)
+
+
+def memo_key(artifact: ShieldArtifact, spec: ShieldSpec) -> dict[str, Any] | None:
+    """What a remembered check must match: the checker's version, the loaded
+    content's hash and the spec hash checked against (None: nothing to key by, an
+    artifact built in memory)."""
+    if artifact.content_hash is None:
+        return None
+    return {
+        "format": MEMO_FORMAT,
+        "checker_version": CHECKER_VERSION,
+        "content_hash": artifact.content_hash,
+        "spec_hash": spec.spec_hash,
+    }
+
+
+def verify_remembered(
+    artifact: ShieldArtifact, spec: ShieldSpec, path: Path
+) -> VerifyReport | None:
+    """:func:`verify_against_spec`, skipped when a pass of the same content is remembered.
+
+    The structure and the metadata's claims (game, spec hash, information model)
+    are checked on every load (:func:`check_claims`, cheap). The certificate check
+    (the game rebuilt from the spec, one pass per delay) runs only if
+    :func:`memo_path` does not hold a pass keyed by :func:`memo_key`: the
+    :data:`CHECKER_VERSION`, the spec hash, and the artifact's
+    :attr:`~sumoshield.shield.artifact.ShieldArtifact.content_hash` (a hash of
+    the metadata as stored, which carries the SHA-256 of every array, each checked
+    at load: a changed table, a changed claim or another file changes it). A pass
+    is then written beside the artifact, atomically; a memo that cannot be written
+    (a read-only cache) only means the check runs again next time.
+
+    Threat model. The memo guards against what the cache meets by accident or
+    from a stale tool: a corrupted, truncated, edited or replaced artifact, one
+    built for another spec, one checked by an older checker: each is checked
+    again, and a failing one is refused. It does **not** guard against someone
+    who can write the cache folder on purpose: the memo is not a secret (its key
+    is a public hash of the artifact), so whoever forges an artifact can forge a
+    matching memo beside it. The cache folder is the user's own
+    (``SUMOSHIELD_CACHE`` or ``~/.cache/sumoshield``), writable by nobody else;
+    against a writer of it this memo adds nothing, and neither would the
+    artifact's own checksums. (Keying it by a secret, say an HMAC whose key lives
+    outside the cache, would close that; it is not done.) Where the cache is
+    shared with others, run ``sumoshield verify`` on an artifact, which always
+    checks, or delete the ``*.verified`` files. The spec hash covers the spec,
+    its scenario's derived parameters and the abstraction's version, so a game
+    that the code now builds differently is a new spec hash, except for a change
+    that bumps none of them: bump :data:`CHECKER_VERSION` then.
+
+    Args:
+        artifact: The artifact loaded from ``path``.
+        spec: The spec it must implement.
+        path: Its file (the memo lives beside it).
+
+    Returns:
+        The report of a check that ran now, or None for a remembered pass.
+
+    Raises:
+        ArtifactError: As :func:`verify_against_spec`.
+    """
+    where = str(path)
+    check_claims(artifact, spec, where)
+    key = memo_key(artifact, spec)
+    memo = memo_path(path)
+    if key is not None and _read_memo(memo) == key:
+        return None
+    report = _check_certificate(artifact, spec, where)
+    if key is not None:
+        _write_memo(memo, {**key, "seconds": round(report.build_s + report.seconds, 6)})
+    return report
+
+
+def _read_memo(memo: Path) -> dict[str, Any] | None:
+    """The key fields of a memo file, or None for anything but a small regular JSON file."""
+    try:
+        fd = os.open(memo, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO put there must not block
+    except OSError:
+        return None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode) or info.st_size > MEMO_MAX_BYTES:
+            return None
+        found = json.loads(os.read(fd, MEMO_MAX_BYTES).decode())
+    except (OSError, ValueError):
+        return None
+    finally:
+        os.close(fd)
+    if not isinstance(found, dict):
+        return None
+    return {k: found.get(k) for k in ("format", "checker_version", "content_hash", "spec_hash")}
+
+
+def _write_memo(memo: Path, content: dict[str, Any]) -> None:
+    def write(tmp: Path) -> None:
+        tmp.write_text(json.dumps(content, sort_keys=True) + "\n")
+
+    with contextlib.suppress(OSError, SumoShieldError):  # else the next load checks again
+        write_atomically(memo, write)
 
 
 def _same_arrays(

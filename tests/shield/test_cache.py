@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import json
+import os
 import re
+import stat
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -12,9 +16,11 @@ from sumoshield.data import DATA_DIR
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec, load_spec
+from sumoshield.shield import verify
 from sumoshield.shield.artifact import ShieldArtifact, cache_name, load_artifact, save_artifact
 from sumoshield.shield.cache import load_cached
 from sumoshield.shield.synth import synthesize
+from sumoshield.shield.verify import CHECKER_VERSION, memo_path
 
 FULL = InfoModel.FULL_STATE
 
@@ -113,3 +119,109 @@ def test_cache_folder_that_is_a_file(
     monkeypatch.setenv("SUMOSHIELD_CACHE", str(f))
     with pytest.raises(ConfigError, match=re.escape(f"needs {f} to be a folder, but it is a file")):
         load_cached(spec, FULL, 1)
+
+
+# -- the certificate check, remembered beside the file ---------------------------------
+
+
+@pytest.fixture
+def checks(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """Counts the certificate checks that run (``verify_artifact``), keeping them real."""
+    calls: list[str] = []
+    real = verify.verify_artifact
+
+    def counted(artifact: ShieldArtifact, game: Any, where: str | None = None) -> Any:
+        calls.append(str(where))
+        return real(artifact, game, where)
+
+    monkeypatch.setattr(verify, "verify_artifact", counted)
+    return calls
+
+
+def _forged(spec: ShieldSpec, artifact: ShieldArtifact) -> ShieldArtifact:
+    """The same artifact with every action allowed everywhere: checksums pass, the check not."""
+    everything = (1 << len(spec.build().labels)) - 1
+    return _resave(
+        artifact,
+        **{
+            f"allowed_{k}": np.full_like(artifact.arrays[f"allowed_{k}"], everything)
+            for k in (0, 1)
+        },
+    )
+
+
+def test_a_passed_check_is_remembered_and_the_second_load_skips_it(
+    cache: Path, spec: ShieldSpec, artifacts: dict[int, ShieldArtifact], checks: list[str]
+) -> None:
+    path = _put(cache, spec, artifacts[1], 1)
+    assert load_cached(spec, FULL, 1) is not None
+    assert checks == [str(path)]
+    memo = json.loads(memo_path(path).read_text())
+    assert memo["checker_version"] == CHECKER_VERSION
+    assert memo["content_hash"] == load_artifact(path).content_hash
+    assert load_cached(spec, FULL, 1) is not None
+    assert checks == [str(path)]  # remembered
+    assert load_cached(spec, FULL, 1, verify=False) is not None
+    assert [p.name for p in cache.iterdir() if p.name.startswith(".")] == []  # no temporaries
+
+
+def test_a_modified_artifact_is_checked_again_and_refused(
+    cache: Path,
+    spec: ShieldSpec,
+    artifacts: dict[int, ShieldArtifact],
+    checks: list[str],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    path = _put(cache, spec, artifacts[1], 1)
+    assert load_cached(spec, FULL, 1) is not None
+    memo = memo_path(path).read_bytes()
+    _put(cache, spec, _forged(spec, artifacts[1]), 1)  # same name, the old memo beside it
+    assert memo_path(path).read_bytes() == memo
+    assert load_cached(spec, FULL, 1) is None
+    assert checks == [str(path), str(path)]
+    assert "is not a certificate: at delay 0" in capsys.readouterr().err
+    assert not memo_path(path).exists()  # set aside with its file
+
+
+def test_a_memo_of_another_checker_version_is_ignored(
+    cache: Path,
+    spec: ShieldSpec,
+    artifacts: dict[int, ShieldArtifact],
+    checks: list[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    path = _put(cache, spec, artifacts[1], 1)
+    assert load_cached(spec, FULL, 1) is not None
+    monkeypatch.setattr(verify, "CHECKER_VERSION", CHECKER_VERSION + 1)
+    assert load_cached(spec, FULL, 1) is not None
+    assert checks == [str(path), str(path)]
+    assert json.loads(memo_path(path).read_text())["checker_version"] == CHECKER_VERSION + 1
+    assert load_cached(spec, FULL, 1) is not None
+    assert len(checks) == 2
+
+
+@pytest.mark.parametrize("junk", ["{not json", "[]", '{"format": "sumoshield-verified"}'])
+def test_a_damaged_memo_means_checking_again(
+    cache: Path,
+    spec: ShieldSpec,
+    artifacts: dict[int, ShieldArtifact],
+    checks: list[str],
+    junk: str,
+) -> None:
+    path = _put(cache, spec, artifacts[1], 1)
+    memo_path(path).write_text(junk)
+    assert load_cached(spec, FULL, 1) is not None
+    assert checks == [str(path)]
+    assert load_cached(spec, FULL, 1) is not None
+    assert checks == [str(path)]  # rewritten as a pass
+
+
+def test_a_memo_path_that_is_no_file_neither_blocks_nor_fails(
+    cache: Path, spec: ShieldSpec, artifacts: dict[int, ShieldArtifact], checks: list[str]
+) -> None:
+    path = _put(cache, spec, artifacts[1], 1)
+    os.mkfifo(memo_path(path))  # opening it for reading without O_NONBLOCK would hang
+    assert load_cached(spec, FULL, 1) is not None
+    assert load_cached(spec, FULL, 1) is not None
+    assert checks == [str(path), str(path)]  # never remembered, never written over
+    assert stat.S_ISFIFO(memo_path(path).lstat().st_mode)
