@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from sumoshield.runtime.loop import NullSink
+
 PAPER_M: dict[str, dict[int, float]] = {
     # The paper's CARLA pedestrian scenario (first takeover, distance to the pedestrian).
     "crosswalk": {0: 17.7, 1: 22.5, 2: 22.5, 3: 27.1},
@@ -60,8 +62,9 @@ class Takeover:
     collisions: int
 
 
-class FirstTakeover:
-    """A run sink that keeps only the first step where the shield overrode the agent."""
+class FirstTakeover(NullSink):
+    """A run sink that keeps only the first step where the shield overrode the agent
+    (a :class:`NullSink` otherwise, so that it follows the sink protocol as it changes)."""
 
     def __init__(self, conflicting: Any) -> None:
         self.conflicting = conflicting
@@ -69,9 +72,6 @@ class FirstTakeover:
         self.distance_m: float | None = None
         self.speed_mps: float | None = None
         self.ego_to_zone_m: float | None = None
-
-    def start(self, config: Any, meta: dict[str, Any]) -> None:
-        pass
 
     def record(self, step: Any) -> None:
         if self.step is not None or step.verdict is None or not step.verdict.intervened:
@@ -86,9 +86,6 @@ class FirstTakeover:
             if self.conflicting(u)
         ]
         self.distance_m = min(near) if near else None
-
-    def close(self, result: Any) -> None:
-        pass
 
 
 def one_run(job: tuple[str, int, int, str]) -> Takeover:
@@ -184,18 +181,20 @@ def main(argv: list[str] | None = None) -> int:
     delays = [int(d) for d in args.delays.split(",")]
     scenarios = args.scenarios.split(",")
 
-    # The shields first, in this process (workers then only read the cache).
     from sumoshield.abstraction.binding import ShieldCache, shield_spec_for
     from sumoshield.games.solve import InfoModel
     from sumoshield.sim.scenario import load_scenario
 
     start = time.perf_counter()
-    cache = ShieldCache()
-    for name in scenarios:
-        sc = load_scenario(name)
-        spec = cache.spec(shield_spec_for(sc, InfoModel(args.info_model), None))
-        cache.shield(spec, InfoModel(args.info_model), max(delays))
-    cache.drop_shields()
+    if InfoModel(args.info_model) is InfoModel.FULL_STATE:
+        # The solved tables first, in this process (workers then only read the cache);
+        # the composed ego-exact shield has nothing to synthesise.
+        cache = ShieldCache()
+        for name in scenarios:
+            sc = load_scenario(name)
+            spec = cache.spec(shield_spec_for(sc, InfoModel.FULL_STATE, None))
+            cache.shield(spec, InfoModel.FULL_STATE, max(delays))
+        cache.drop_shields()
     jobs = [
         (n, d, s, args.info_model) for n in scenarios for d in delays for s in range(args.seeds)
     ]
