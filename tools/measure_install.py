@@ -8,6 +8,7 @@ new virtual environment per extra set, and prints the sizes and install times::
 
 from __future__ import annotations
 
+import argparse
 import os
 import shutil
 import subprocess
@@ -37,7 +38,8 @@ def size_mb(path: Path) -> float:
     return total / 1e6
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         uv("build", "--wheel", "--out-dir", str(tmp / "dist"))
