@@ -19,6 +19,7 @@ keep their speed or slow down each round, down to a standstill.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import random
 from dataclasses import dataclass
@@ -184,6 +185,7 @@ def games(count: int, users: int, seed: int) -> list[tuple[Part, list[Part]]]:
 
 def check(ego: Part, others: list[Part], k: int, rule) -> tuple[int, int, int]:  # type: ignore[no-untyped-def]
     """Counterexamples to soundness, to non-emptiness, and states checked."""
+    rule = functools.cache(rule)  # a pure function of the state, asked again per predecessor
     product = solve_product(ego, others, k)
     states = list(itertools.product(range(ego.n + 1), *[range(o.n + 1) for o in others]))
     unsound = blocking = 0

@@ -70,7 +70,15 @@ def test_interrupt_then_rerun_finishes_the_rest(
     ]
     env = {**os.environ, "SUMOSHIELD_CACHE": str(shield_cache)}
     proc = subprocess.Popen(
-        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
+        cmd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+        # A suite started as a background job (no job control) inherits SIGINT ignored,
+        # and so would the sweep, which then never sees the Ctrl-C below.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     store = ResultStore(out)
     deadline = time.monotonic() + 60
