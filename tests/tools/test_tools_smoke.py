@@ -94,7 +94,12 @@ CASES = [
     Case("bench_runtime", ("crosswalk", "--seeds", "1"), "shield decision"),
     Case("bench_sumo_bare", ("crosswalk", "--seeds", "1"), "crosswalk: 1 runs"),
     Case("bench_sweep", HELP, "--subset"),
-    Case("bench_sweep", ("--subset", "1", "--workers", "1", "--no-dask"), "workers", slow=True),
+    Case(
+        "bench_sweep",
+        ("--subset", "1", "--workers", "1", "--no-dask"),
+        "identical per-run results",
+        slow=True,
+    ),
     Case("bench_synthesis", HELP, "--quick"),
     Case("bench_synthesis", ("--quick",), "car", slow=True),
     Case("bench_verify", ("{tmp}/gridworld-k1.npz",), "gridworld-k1.npz", _artifact),
