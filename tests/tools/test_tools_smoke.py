@@ -90,6 +90,8 @@ TAKEOVER_ARGS += ("--out", "{tmp}/takeover")
 
 CASES = [
     Case("bench_demand", ("--vehicles", "10"), "10 vehicles"),
+    # Run for real by tests/envs/test_bench_env.py.
+    Case("bench_env", HELP, "--workers"),
     Case("bench_recording", ("crosswalk", "--reps", "1"), "load average"),
     Case("bench_runtime", ("crosswalk", "--seeds", "1"), "shield decision"),
     Case("bench_sumo_bare", ("crosswalk", "--seeds", "1"), "crosswalk: 1 runs"),
