@@ -12,7 +12,10 @@ grid point counts as not done, so the sweep runs it again.
 
 from __future__ import annotations
 
+import enum
 import os
+import types
+import typing
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, Final
@@ -20,43 +23,46 @@ from typing import Any, Final
 import pyarrow as pa  # type: ignore[import-untyped]
 
 from sumoshield.inputs import make_dir, write_atomically
-from sumoshield.sweep.task import STATUS_OK
+from sumoshield.runtime.loop import RunResult
+from sumoshield.sweep.config import GridPoint
+from sumoshield.sweep.task import POINT_FIELDS, RESULT_FIELDS, STATUS_OK
 
-SCHEMA: Final[pa.Schema] = pa.schema(
-    [
-        ("key", pa.string()),
-        ("status", pa.string()),
-        ("error", pa.string()),
-        ("scenario", pa.string()),
-        ("delay", pa.int64()),
-        ("density_per_h", pa.float64()),
-        ("seed", pa.int64()),
-        ("shielded", pa.bool_()),
-        ("info_model", pa.string()),
-        ("others", pa.string()),
-        ("ego_driver", pa.string()),
-        ("decision_period_s", pa.float64()),
-        ("shield_delay", pa.int64()),
-        ("steps", pa.int64()),
-        ("collisions", pa.int64()),
-        ("interventions", pa.int64()),
-        ("empty_allowed_steps", pa.int64()),
-        ("stale_observation_steps", pa.int64()),
-        ("ego_travel_time_s", pa.float64()),
-        ("min_distance_m", pa.float64()),
-        ("wall_s", pa.float64()),
-        ("shield_decide_us_mean", pa.float64()),
-        ("road_users_mean", pa.float64()),
-        ("arrived", pa.bool_()),
-        ("waited_s", pa.float64()),
-        ("beyond_bound_steps", pa.int64()),
-        ("unsound", pa.bool_()),
-        ("assumptions", pa.string()),
-        ("collision_records", pa.string()),
-        ("recording", pa.string()),
-    ]
-)
-"""Every part has exactly this schema (a failed run's result columns are null).
+
+def _arrow_type(hint: Any) -> pa.DataType:
+    """The column type of a field's type hint: its type without ``None`` (null
+    stands for it), enums and tuples as strings (an enum's value, JSON)."""
+    args = [a for a in typing.get_args(hint) if a is not type(None)]
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        hint = args[0]
+    if hint is bool:
+        return pa.bool_()
+    if hint is int:
+        return pa.int64()
+    if hint is float:
+        return pa.float64()
+    if hint is str or (isinstance(hint, type) and issubclass(hint, enum.Enum)):
+        return pa.string()
+    if typing.get_origin(hint) is tuple:
+        return pa.string()
+    raise TypeError(f"no column type for {hint!r}")  # a new kind of field: map it here
+
+
+def _schema() -> pa.Schema:
+    """Sweep columns, the point's coordinates, the run's fields: from the dataclasses."""
+    point, result = typing.get_type_hints(GridPoint), typing.get_type_hints(RunResult)
+    # the columns of base_row that are neither
+    columns: list[tuple[str, Any]] = [("key", str), ("status", str), ("error", str)]
+    columns += [(name, point[name]) for name in POINT_FIELDS]
+    columns += [("decision_period_s", float)]
+    columns += [(name, result[name]) for name in RESULT_FIELDS]
+    columns += [("recording", str)]
+    return pa.schema([(name, _arrow_type(hint)) for name, hint in columns])
+
+
+SCHEMA: Final[pa.Schema] = _schema()
+"""Every part has exactly this schema (a failed run's result columns are null): made
+from :class:`~sumoshield.sweep.config.GridPoint` and
+:class:`~sumoshield.runtime.loop.RunResult`, so no field of theirs is dropped.
 
 Parts written before a column existed read back with that column null."""
 

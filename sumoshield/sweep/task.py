@@ -7,6 +7,7 @@ Dask worker): it never raises for a failing run, it returns a row with status
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -22,26 +23,14 @@ from sumoshield.sweep.config import GridPoint
 STATUS_OK: Final[str] = "ok"
 STATUS_FAILED: Final[str] = "failed"
 
-RESULT_FIELDS: Final[tuple[str, ...]] = (
-    "shield_delay",
-    "steps",
-    "collisions",
-    "interventions",
-    "empty_allowed_steps",
-    "stale_observation_steps",
-    "ego_travel_time_s",
-    "min_distance_m",
-    "wall_s",
-    "shield_decide_us_mean",
-    "road_users_mean",
-    "arrived",
-    "waited_s",
-    "beyond_bound_steps",
-    "unsound",
-    "assumptions",
-    "collision_records",
+POINT_FIELDS: Final[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(GridPoint))
+"""A row's grid coordinates (:meth:`GridPoint.coordinates`)."""
+
+RESULT_FIELDS: Final[tuple[str, ...]] = tuple(
+    f.name for f in dataclasses.fields(RunResult) if f.name not in POINT_FIELDS
 )
-"""The run's JSON fields that are not grid coordinates (those come from the point)."""
+"""The run's fields that are not grid coordinates (those come from the point):
+every other field of :class:`RunResult`, so a new one is a new column."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 from sumoshield.sweep.store import SCHEMA, ResultStore
+from sumoshield.sweep.task import POINT_FIELDS, RESULT_FIELDS
 
 
 def _row(key: str, status: str = "ok", **extra: Any) -> dict[str, Any]:
@@ -78,3 +80,44 @@ def test_parts_without_newer_columns_read_as_null(tmp_path: Path) -> None:
     table = store.read()
     assert table["key"].to_pylist() == ["new", "old"]
     assert table["arrived"].to_pylist() == [True, None]
+
+
+def _finished(tmp_path: Path) -> tuple[dict[str, Any], Any, Any]:
+    """A finished run's row through the real ``result_row``, every field set (none
+    null), and the result it came from."""
+    import dataclasses
+
+    from sumoshield.games.solve import InfoModel
+    from sumoshield.runtime.loop import RunConfig, RunResult
+    from sumoshield.sim.scenario import load_scenario
+    from sumoshield.sim.session import OthersMode
+    from sumoshield.sweep.config import GridPoint
+    from sumoshield.sweep.task import RunTask, result_row
+
+    values = {int: 3, float: 2.5, bool: True, str: "x"}
+    fields = {}
+    for f in dataclasses.fields(RunResult):
+        kind = next(t for t in (bool, int, float, str) if t.__name__ in str(f.type))
+        fields[f.name] = values[kind]
+    fields["collision_records"] = ((1.5, "ego", "car.0", "collision"),)
+    result = RunResult(**fields)
+    point = GridPoint("crosswalk", 2, 450.0, 7, True, InfoModel.EGO_EXACT, OthersMode.SUMO)
+    task = RunTask(point, RunConfig(load_scenario("crosswalk")), tmp_path)
+    return result_row(task, result), result, point
+
+
+def test_every_field_of_a_run_is_a_column(tmp_path: Path) -> None:
+    """The schema is made from the grid point and the run's result: a field added to
+    either is kept, not dropped (a name missing from a hand-kept list was, silently)."""
+    row, result, point = _finished(tmp_path)
+    store = ResultStore(tmp_path)
+    store.open()
+    store.append(row)
+    got = store.read().to_pylist()[0]
+    assert set(row) == set(SCHEMA.names)
+    fields = result.as_json()
+    for name in RESULT_FIELDS:
+        value = fields[name]
+        assert got[name] == (json.dumps(value) if name == "collision_records" else value), name
+    assert got["agent"] == "x" and got["decision_period_s"] == 0.5
+    assert {k: got[k] for k in POINT_FIELDS} == point.coordinates()
