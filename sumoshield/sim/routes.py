@@ -1,8 +1,9 @@
 """Generate the SUMO route/person file of a scenario (seeded, deterministic).
 
 Each flow is a Poisson process at its density (``per_h``), sampled with numpy from
-the scenario's seed, and written as explicit ``<vehicle>`` / ``<person>``
-elements sorted by departure time, so that a run depends only on the scenario.
+its own stream of the scenario's seed (:func:`flow_rng`), and written as explicit
+``<vehicle>`` / ``<person>`` elements sorted by departure time, so that a run depends
+only on the scenario, and a shorter run departs a prefix of a longer one's road users.
 A scenario's demand files (:mod:`sumoshield.sim.demand`) are merged in: their
 vTypes (with the bound of each as its ``maxSpeed``) and routes first, their road
 users (the ego picked from them removed) in departure order among the others.
@@ -10,6 +11,7 @@ users (the ego picked from them removed) in departure order among the others.
 
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -21,21 +23,37 @@ EGO_ID = "ego"
 EGO_TYPE = "ego_type"
 
 
+def flow_rng(seed: int, flow_id: str) -> np.random.Generator:
+    """The random stream of one flow: the scenario's seed and the flow's id.
+
+    Each flow draws from its own stream, so the departures of one flow do not
+    depend on how many another drew before it reached the end of the run: a
+    shorter run of the same scenario and seed departs a prefix of the road
+    users of a longer one (the same ids at the same times).
+    """
+    return np.random.default_rng([seed, zlib.crc32(flow_id.encode("utf-8"))])
+
+
 def departures(scenario: Scenario) -> list[tuple[float, str, int]]:
-    """Departure times as ``(time_s, flow_id, n)``, sorted, within the duration."""
-    rng = np.random.default_rng(scenario.seed)
+    """Departure times as ``(time_s, flow_id, n)``, sorted, within the duration.
+
+    Independent of the duration but for where it cuts: each flow's times come
+    from its own stream (:func:`flow_rng`), drawn in order until the end.
+    """
     result: list[tuple[float, str, int]] = []
     for flow in scenario.flows:
         if flow.per_h <= 0 or flow.from_demand:
             continue
+        rng = flow_rng(scenario.seed, flow.id)
         rate = flow.per_h / 3600.0
         t = max(flow.begin_s, scenario.begin_s)
         n = 0
         while True:
             t += float(rng.exponential(1.0 / rate))
-            if t >= scenario.end_s:
+            depart = round(t, 1)  # as written, so the end cuts what SUMO reads
+            if depart >= scenario.end_s:
                 break
-            result.append((round(t, 1), flow.id, n))
+            result.append((depart, flow.id, n))
             n += 1
     result.sort()
     return result
