@@ -145,6 +145,16 @@ def build_launch(args: argparse.Namespace) -> Any:
 def cmd_run(args: argparse.Namespace) -> int:
     from sumoshield.runtime.loop import run
 
+    if args.connect is not None or args.spawn:
+        import os
+
+        from sumoshield.record.live import check_spawn, check_viewer
+
+        # Before anything loads: a missing viewer is one line now, not a traceback later.
+        if args.spawn:
+            check_spawn(os.environ)
+        if args.connect is not None:
+            check_viewer(args.connect)
     config = build_config(args)
     sink = None
     if args.record is not None or args.connect is not None or args.spawn:

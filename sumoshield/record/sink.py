@@ -23,6 +23,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from sumoshield.record import paths as P
+from sumoshield.record.live import spawn_viewer
 from sumoshield.record.scene import (
     STRIP_POINTS,
     Scene,
@@ -320,7 +321,7 @@ class RerunSink:
             sinks.append(rr.FileSink(self.path))
         if self.spawn:
             # A native viewer on rerun's default port (or the one already there).
-            rr.spawn(connect=False, hide_welcome_screen=True)
+            spawn_viewer()  # a viewer that did not start: one line, not a traceback
             sinks.append(rr.GrpcSink())  # rerun's default address: that viewer
         if self.connect is not None:
             sinks.append(rr.GrpcSink(self.connect))
