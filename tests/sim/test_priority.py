@@ -77,8 +77,8 @@ def test_drivers_that_do_not_yield_are_a_danger(minor_roads: Path) -> None:
     """Past the assumption (stress drivers that ignore right of way) the same shield
     collides with minor-road cars: their yielding is what it rests on."""
     runs = _runs(
-        minor_roads, OthersMode.STRESS, RightOfWay.PRIORITY, (0, 3), stress_breaks_assumptions=True
-    )
+        minor_roads, OthersMode.STRESS, RightOfWay.PRIORITY, (3, 9), stress_breaks_assumptions=True
+    )  # seeds whose traffic meets the ego (the flows' own streams since issue 22)
     assert all(r.collision_records for r in runs), [r.collision_records for r in runs]
     assert all(c[1].split(".")[0] in ("west_east", "east_west", "left")
                for r in runs for c in r.collision_records)  # fmt: skip
