@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib
 import multiprocessing
+import os
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -17,7 +18,8 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from sumoshield.errors import SumoShieldError
-from sumoshield.sweep.task import RunTask, failed_row, ignore_sigint, run_task
+from sumoshield.sweep.lifeline import init_worker
+from sumoshield.sweep.task import RunTask, failed_row, run_task
 
 TaskFn = Callable[[RunTask], dict[str, Any]]
 
@@ -31,10 +33,12 @@ class Backend(Protocol):
 class LocalBackend:
     """A process pool with the spawn start method (one libsumo per process).
 
-    At most two tasks per worker are in flight. When a worker dies (SUMO crash,
-    out-of-memory kill: :class:`BrokenProcessPool`), every in-flight task is a
-    suspect: the pool is recreated and each suspect is rerun alone; one that kills
-    its worker again is recorded as failed, the others finish normally.
+    Workers end with the sweep, even one killed with SIGKILL
+    (:mod:`~sumoshield.sweep.lifeline`). At most two tasks per worker are in
+    flight. When a worker dies (SUMO crash, out-of-memory kill:
+    :class:`BrokenProcessPool`), every in-flight task is a suspect: the pool is
+    recreated and each suspect is rerun alone; one that kills its worker again is
+    recorded as failed, the others finish normally.
 
     Args:
         workers: Worker processes.
@@ -56,7 +60,9 @@ class LocalBackend:
         return ProcessPoolExecutor(
             max_workers=self.workers,
             mp_context=multiprocessing.get_context("spawn"),
-            initializer=ignore_sigint,
+            # Workers end with this process, even when it is SIGKILLed (lifeline).
+            initializer=init_worker,
+            initargs=(os.getpid(),),
         )
 
     def run(self, tasks: Sequence[RunTask]) -> Iterator[tuple[RunTask, dict[str, Any]]]:
