@@ -332,6 +332,39 @@ def _runs_red(file: str, what: str, value: str | None) -> bool:
         _fail(file, f"'jmDriveAfterRedTime' of {what}", "a number (-1: never)", value)
 
 
+SUMO_TYPE_LIMITS: Final[dict[str, tuple[float, bool, float]]] = {
+    # attribute: (lowest, lowest excluded, highest) -- what SUMO refuses at start
+    # ("Invalid Car-Following-Model Attribute accel. Must be greater than 0").
+    **dict.fromkeys(
+        ("accel", "decel", "emergencyDecel", "apparentDecel", "tau", "length", "width",
+         "maxSpeed", "desiredMaxSpeed"),
+        (0.0, True, math.inf),
+    ),
+    **dict.fromkeys(("minGap", "speedDev"), (0.0, False, math.inf)),
+    "sigma": (0.0, False, 1.0),
+}  # fmt: skip
+"""vType attributes SUMO checks when it loads the routes, and the values it takes.
+
+Checked when the scenario loads, so a bad value is one line naming the file, the
+vType and the range before any shield is synthesised, not SUMO refusing to start
+after it."""
+
+
+def _check_sumo_limits(file: str, el: ET.Element, what: str) -> None:
+    for key, (lo, lo_open, hi) in SUMO_TYPE_LIMITS.items():
+        value = el.get(key)
+        if value is None:
+            continue
+        top = "" if hi == math.inf else f" and <= {hi:g}"
+        allowed = f"a number {'>' if lo_open else '>='} {lo:g}{top} (SUMO refuses others)"
+        try:
+            x = float(value)
+        except ValueError:
+            _fail(file, f"{key!r} of {what}", allowed, value)
+        if not (math.isfinite(x) and (x > lo if lo_open else x >= lo) and x <= hi):
+            _fail(file, f"{key!r} of {what}", allowed, value)
+
+
 def _type_bounds(file: str, el: ET.Element) -> TypeBounds:
     tid = el.get("id")
     if not tid:
@@ -344,6 +377,7 @@ def _type_bounds(file: str, el: ET.Element) -> TypeBounds:
         if child.tag != "param":
             _fail(file, f"child of {what}", "a <param> (car-following children are not read)",
                   f"<{child.tag}>")  # fmt: skip
+    _check_sumo_limits(file, el, what)
     d = CLASS_DEFAULTS[vclass]
 
     def num(key: str, default: float) -> float:

@@ -241,6 +241,22 @@ def test_ego_picked_from_the_demand(net: Path) -> None:
         ('<routes><vType id="c" speedFactor="lognorm(1,2)"/></routes>', "", EGO,
          "The 'speedFactor' of vType 'c' in demand file traffic.rou.xml must be a number, "
          "normc(mean,dev,min,max) or uniform(min,max). Got 'lognorm(1,2)' instead."),
+        # What SUMO would refuse at start (after the shield's synthesis) is refused at load.
+        ('<routes><vType id="c" accel="0"/></routes>', "", EGO,
+         "The 'accel' of vType 'c' in demand file traffic.rou.xml must be a number > 0 (SUMO "
+         "refuses others). Got '0' instead."),
+        ('<routes><vType id="c" vClass="pedestrian" decel="0"/></routes>', "", EGO,
+         "The 'decel' of vType 'c' in demand file traffic.rou.xml must be a number > 0 (SUMO "
+         "refuses others). Got '0' instead."),
+        ('<routes><vType id="c" sigma="1.5"/></routes>', "", EGO,
+         "The 'sigma' of vType 'c' in demand file traffic.rou.xml must be a number >= 0 and "
+         "<= 1 (SUMO refuses others). Got '1.5' instead."),
+        ('<routes><vType id="c" minGap="-0.5"/></routes>', "", EGO,
+         "The 'minGap' of vType 'c' in demand file traffic.rou.xml must be a number >= 0 (SUMO "
+         "refuses others). Got '-0.5' instead."),
+        ('<routes><vType id="c" tau="nan"/></routes>', "", EGO,
+         "The 'tau' of vType 'c' in demand file traffic.rou.xml must be a number > 0 (SUMO "
+         "refuses others). Got 'nan' instead."),
         ("<routes><interval begin='0'/></routes>", "", EGO,
          "The element in demand file traffic.rou.xml must be one of <vType>, <route>, <vehicle>,"
          " <trip>, <flow>, <person>, <personFlow>. Got '<interval>' instead."),
@@ -405,3 +421,35 @@ def test_a_vtype_that_may_run_red_says_so() -> None:
 
     assert not runs_red("") and not runs_red('jmDriveAfterRedTime="-1"')
     assert runs_red('jmDriveAfterRedTime="0"') and runs_red('jmDriveAfterRedTime="2.5"')
+
+
+def _sumo_takes(net: Path, attrs: str, tmp: Path) -> bool:
+    """Whether the sumo binary starts with one vehicle of a vType with ``attrs``."""
+    from sumoshield.sim.backend import sumo_binary
+
+    routes = tmp / "t.rou.xml"
+    routes.write_text(
+        f'<routes><vType id="t" {attrs}/><vehicle id="v" type="t" depart="0">'
+        '<route edges="A1B1 B1C1"/></vehicle></routes>',
+        encoding="utf-8",
+    )
+    done = subprocess.run(
+        [str(sumo_binary("sumo")), "-n", str(net), "-r", str(routes), "--end", "1"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    return done.returncode == 0
+
+
+def test_the_vtype_limits_are_sumos(net: Path, tmp_path: Path) -> None:
+    """Each limit the loader holds a vType to is where SUMO itself starts refusing."""
+    import math
+
+    from sumoshield.sim.demand import SUMO_TYPE_LIMITS
+
+    for key, (lo, lo_open, hi) in SUMO_TYPE_LIMITS.items():
+        edge = f'{key}="{lo:g}"'
+        assert _sumo_takes(net, edge, tmp_path) is not lo_open, key
+        assert not _sumo_takes(net, f'{key}="{lo - 0.5:g}"', tmp_path), key
+        if hi != math.inf:
+            assert _sumo_takes(net, f'{key}="{hi:g}"', tmp_path), key
+            assert not _sumo_takes(net, f'{key}="{hi + 0.5:g}"', tmp_path), key
