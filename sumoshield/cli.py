@@ -170,9 +170,19 @@ def build_parser() -> argparse.ArgumentParser:
     synth = sub.add_parser("synth", help="solve a shield spec for delays 0..K, write an artifact")
     synth.add_argument("spec", help="shield spec TOML (e.g. shields/paper-intersection.toml)")
     synth.add_argument(
-        "--delay", type=inputs.int_in(0, MAX_DELAY), default=3, help="largest delay K in rounds"
+        "--delay",
+        type=inputs.int_in(0, MAX_DELAY),
+        default=3,
+        help="largest delay K in decision steps (a step is the spec's round_s, or its "
+        "scenario's decision_period_s: 0.5 s in the bundled traffic specs, so 3 = 1.5 s); "
+        "solved for every delay 0..K",
     )
-    synth.add_argument("--info-model", choices=[m.value for m in InfoModel])
+    synth.add_argument(
+        "--info-model",
+        choices=[m.value for m in InfoModel],
+        help="what the delay hides from the shield: ego-exact = only the other road users; "
+        "full-state = the whole state (default: the spec's info_model)",
+    )
     synth.add_argument("--out", help="artifact path (default: the shield cache)")
     synth.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     synth.add_argument(

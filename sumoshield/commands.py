@@ -227,9 +227,18 @@ def register(sub: Any) -> None:
         "configuration (.sumocfg, with --ego-id)",
     )
     run.add_argument(
-        "--delay", type=inputs.int_in(0), help="injected observation delay, decision steps"
+        "--delay",
+        type=inputs.int_in(0),
+        help="injected observation delay in decision steps of the scenario's "
+        "decision_period_s (the bundled scenarios: 0.5 s, so 2 = 1 s; default: its "
+        "delay_steps)",
     )
-    run.add_argument("--seed", type=inputs.int_in(0, 2**31 - 1))
+    run.add_argument(
+        "--seed",
+        type=inputs.int_in(0, 2**31 - 1),
+        help="random seed of the traffic (its departures) and of SUMO (default: the "
+        "scenario's seed, 0)",
+    )
     run.add_argument(
         "--duration",
         type=inputs.float_in(0, 86400, " s", lo_open=True),
@@ -248,8 +257,21 @@ def register(sub: Any) -> None:
         help="road users per hour per direction",
     )
     run.add_argument("--no-shield", action="store_true", help="let the reckless agent drive")
-    run.add_argument("--info-model", choices=[m.value for m in InfoModel], default="ego-exact")
-    run.add_argument("--others", choices=["sumo", "stress"], default="sumo")
+    run.add_argument(
+        "--info-model",
+        choices=[m.value for m in InfoModel],
+        default="ego-exact",
+        help="what the delay hides from the shield: ego-exact = only the other road users "
+        "(the ego's own state is current; default); full-state = the whole state, the ego's "
+        "too (the paper's)",
+    )
+    run.add_argument(
+        "--others",
+        choices=["sumo", "stress"],
+        default="sumo",
+        help="who drives the other road users: sumo = SUMO's own models (default); stress = "
+        "drivers at random within exactly the bounds the shield assumes of them",
+    )
     run.add_argument(
         "--right-of-way",
         choices=["none", "minor-green", "priority"],  # RightOfWay's (not imported here)

@@ -199,13 +199,21 @@ def write_atomically(path: Path, write: Callable[[Path], None]) -> Path:
     return path
 
 
-def make_dir(path: Path, what: str) -> Path:
-    """Create a folder (and its parents), or say in one line why it cannot be."""
-    check_output_dir(path, what)
+def make_dir(path: Path, what: str, of: Path | None = None) -> Path:
+    """Create a folder (and its parents), or say in one line why it cannot be.
+
+    Args:
+        path: The folder.
+        what: What it is ("sweep results folder"), or, with ``of``, what it holds
+            ("SUMO output").
+        of: The file the folder is made for, if any.
+    """
+    target = f"{what} {path}" if of is None else f"folder {path} of the {what} {of}"
+    check_output_dir(path, what if of is None else f"{what} path", of=of)
     try:
         Path(path).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ConfigError(f"The {what} {path} cannot be created ({_describe(exc)}).") from None
+        raise ConfigError(f"The {target} cannot be created ({_describe(exc)}).") from None
     return Path(path)
 
 

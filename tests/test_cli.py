@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -163,3 +164,31 @@ def test_a_sumocfg_given_as_scenario_says_how_to_write_one(
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert "city.cfg.xml is a SUMO configuration, not a scenario" in line
     assert "`sumoshield scenario city.cfg.xml --ego-id VEHICLE --out scenario.toml`" in line
+
+
+def _subparsers() -> dict[str, argparse.ArgumentParser]:
+    from sumoshield.cli import build_parser
+
+    parser = build_parser()
+    (sub,) = (a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(sub.choices)
+
+
+def test_every_option_has_help_text() -> None:
+    """Issue 22: --seed, --info-model and --others had none."""
+    missing = [
+        f"{name} {a.option_strings or a.dest}"
+        for name, p in _subparsers().items()
+        for a in p._actions
+        if not a.help and not isinstance(a, argparse._HelpAction)
+    ]
+    assert missing == []
+
+
+def test_the_delay_is_in_decision_steps_with_its_seconds() -> None:
+    """Issue 22: "decision steps" in run --help, "rounds" in synth --help; one name now."""
+    for name in ("run", "synth"):
+        (delay,) = (a for a in _subparsers()[name]._actions if "--delay" in a.option_strings)
+        assert delay.help is not None
+        assert "decision steps" in delay.help and "round" not in delay.help.replace("round_s", "")
+        assert "0.5 s" in delay.help

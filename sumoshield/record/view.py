@@ -52,6 +52,15 @@ def web_command(
     ]
 
 
+def _rerun_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("rerun-sdk")
+    except PackageNotFoundError:
+        return "0.41.0"
+
+
 def view(path: Path, env: Mapping[str, str] | None = None, web: bool = False) -> int:
     """Open ``path`` in the rerun viewer where there is a display; else print how to.
 
@@ -90,11 +99,12 @@ def view(path: Path, env: Mapping[str, str] | None = None, web: bool = False) ->
     where = path.resolve()
     print(
         f"No display here (DISPLAY and WAYLAND_DISPLAY are unset). To look at {path}:\n"
-        f"  - in a browser, from the sumoshield checkout: uv run sumoshield view --web {where}\n"
+        f"  - in a browser: sumoshield view --web {where}\n"
         f"    (serves rerun's web viewer on 127.0.0.1:{WEB_PORT} only; from another machine\n"
         f"    ssh -L {WEB_PORT}:127.0.0.1:{WEB_PORT} -L {GRPC_PORT}:127.0.0.1:{GRPC_PORT} "
         "THIS-HOST first)\n"
-        f"  - on a machine with a display, from the checkout: uv run sumoshield view {where}\n"
-        f"    (or anywhere: pip install rerun-sdk==0.41.0, then rerun {where})"
+        f"  - on a machine with a display: sumoshield view {where}\n"
+        f"    (or anywhere: pip install rerun-sdk=={_rerun_version()}, then rerun {where})\n"
+        "  (in a sumoshield checkout, put `uv run` before sumoshield)"
     )
     return 0

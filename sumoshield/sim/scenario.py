@@ -366,6 +366,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         ConfigError: On any invalid content, or if the file does not exist.
     """
     path = locate(name_or_path, "scenarios")
+    if not path.exists() and not path.is_symlink():
+        raise ConfigError(
+            f"Scenario file {path} does not exist, and {str(name_or_path)!r} is not a "
+            f"bundled scenario ({', '.join(files.SCENARIO_NAMES)})."
+        )
     scenario = parse_scenario(read_toml(path, "Scenario file"), path)
     what = f"Network file (the 'network' of scenario {path.name})"
     check_against_network(scenario, read_network(scenario.network, what))

@@ -191,7 +191,7 @@ class SumoSession:
                 keep_sumo_files(self.launch.keep_files, options, routes)
             passed = [*self.scenario.sumo_options, *self.launch.options]
             for out in output_paths(passed):
-                inputs.make_dir(out.parent, f"folder of SUMO output {out}")
+                inputs.make_dir(out.parent, "SUMO output", of=out)
             self._conn = open_connection(
                 self.launch.backend, [*options, *passed], self.launch.gui_delay_ms
             )

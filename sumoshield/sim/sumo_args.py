@@ -13,9 +13,14 @@ vehicles, another car-following model, ...).
 
 from __future__ import annotations
 
+import difflib
 import fnmatch
+import functools
 import shlex
-from collections.abc import Iterator, Sequence
+import subprocess
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Final
 
@@ -74,6 +79,42 @@ _PATH_VALUED: Final = ("*-output", "netstate-dump", "log", "message-log", "error
 """Options whose value is a file SUMO writes (checked writable before the run)."""
 
 
+GUI_OPTIONS: Final[frozenset[str]] = frozenset({"gui-settings-file", "window-size", "window-pos"})
+"""sumo-gui's own pass-through options (the ``sumo`` binary does not know them)."""
+
+
+@functools.lru_cache(maxsize=2)
+def sumo_option_types(binary: str | None = None) -> Mapping[str, str]:
+    """Every option of the ``sumo`` binary and its synonyms, with its type (``FILE``,
+    ``BOOL``, ``FLOAT``, ...), read from ``sumo --save-template``.
+
+    Cached per binary for the process (the binary does not change under it); empty
+    when there is no binary or it fails (then names and values are not checked).
+    """
+    from sumoshield.errors import SimulationError
+    from sumoshield.sim.backend import sumo_binary
+
+    try:
+        exe = binary or str(sumo_binary("sumo"))
+        with tempfile.TemporaryDirectory(prefix="sumoshield-") as tmp:
+            template = Path(tmp) / "template.xml"
+            subprocess.run(
+                [exe, "--save-template", str(template)],
+                capture_output=True, check=True, timeout=30,
+            )  # fmt: skip
+            root = ET.parse(template).getroot()
+    except (SimulationError, OSError, subprocess.SubprocessError, ET.ParseError):
+        return {}
+    types: dict[str, str] = {}
+    for section in root:
+        for el in section:
+            kind = el.get("type", "STR")
+            types[el.tag] = kind
+            for synonym in el.get("synonymes", "").split():
+                types[synonym] = kind
+    return types
+
+
 def split_sumo_args(text: str, where: str) -> tuple[str, ...]:
     """Split a ``--sumo-args`` string like a shell would, and check it.
 
@@ -102,7 +143,17 @@ def check_pass_through(tokens: Sequence[str], where: str) -> tuple[str, ...]:
         ConfigError: One line naming the option and what is allowed.
     """
     for name, spelled, value in _options(tokens, where):
+        kind = _check_known(name, spelled, where)
         _check_name(name, spelled, where)
+        if value is None and (kind == "FILE" or (kind is None and _is_path_valued(name))):
+            raise ConfigError(
+                f"SUMO option {spelled} in the {where} needs a file name (e.g. {spelled} "
+                f"{name.split('-')[0]}.xml); alone, SUMO would write a file named 'true'."
+            )
+        if value is None and kind not in (None, "BOOL"):
+            raise ConfigError(
+                f"SUMO option {spelled} in the {where} needs a value (SUMO's type: {kind})."
+            )
         if value is not None and _is_path_valued(name):
             inputs.check_output_path(Path(value), f"{spelled} path in the {where}")
     return tuple(tokens)
@@ -151,6 +202,26 @@ def _is_number(token: str) -> bool:
     except ValueError:
         return False
     return True
+
+
+def _check_known(name: str, spelled: str, where: str) -> str | None:
+    """The option's type (None: not known, as when there is no ``sumo`` binary).
+
+    Raises:
+        ConfigError: If SUMO has no option of that name.
+    """
+    if name in GUI_OPTIONS:
+        return "FILE" if name == "gui-settings-file" else "STR"
+    types = sumo_option_types()
+    if not types:
+        return None
+    if name not in types:
+        near = difflib.get_close_matches(name, list(types), n=3, cutoff=0.75)
+        hint = f"; did you mean {' or '.join('--' + n for n in near)}?" if near else ""
+        raise ConfigError(
+            f"SUMO has no option {spelled} (in the {where}): `sumo --help` lists them{hint}"
+        )
+    return types[name]
 
 
 def _check_name(name: str, spelled: str, where: str) -> None:

@@ -46,8 +46,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     )
     print(format_table(outcome.summary))
     print(
-        f"\n{outcome.total} runs in the sweep: {outcome.ran} run now in {outcome.wall_s:.1f} s, "
-        f"{outcome.skipped} already done, {outcome.failed} failed; results in {out}/runs, "
+        f"\n{outcome.total} runs in the sweep: {outcome.ran} ran in {outcome.wall_s:.1f} s, "
+        f"{outcome.skipped} were already done, {outcome.failed} failed; results in {out}/runs, "
         f"summary in {out}/summary.csv, {len(outcome.figures)} figures in {out}/figures"
     )
     sys.stdout.flush()
@@ -73,8 +73,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
         raise SumoShieldError(f"{store.runs_dir} holds no results to plot.")
     summary, figures = write_outputs(rows, out)
     print(
-        f"{len(rows)} runs, {len(summary)} summary rows: {out}/summary.csv and "
-        f"{len(figures)} figures in {out}/figures, in {time.perf_counter() - start:.1f} s"
+        f"read the {len(rows)} stored runs of {out} (nothing rerun); wrote {out}/summary.csv "
+        f"({len(summary)} rows) and {len(figures)} figures in {out}/figures; plotting took "
+        f"{time.perf_counter() - start:.1f} s"
     )
     for path in figures:
         print(f"  {path}")

@@ -35,7 +35,7 @@ def test_connect_without_a_viewer_is_one_line_and_exit_2(
     free_port: int, capsys: pytest.CaptureFixture[str]
 ) -> None:
     url = f"rerun+http://127.0.0.1:{free_port}/proxy"
-    assert main(["run", "crosswalk", "--duration", "12", "--connect", url]) == 2
+    assert main(["run", "intersection", "--duration", "12", "--connect", url]) == 2
     out, err = capsys.readouterr()
     assert out == ""
     assert err.count("\n") == 1
@@ -48,7 +48,7 @@ def test_spawn_without_a_display_is_one_line_and_exit_2(
 ) -> None:
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    assert main(["run", "crosswalk", "--duration", "12", "--spawn"]) == 2
+    assert main(["run", "intersection", "--duration", "12", "--spawn"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "--spawn opens a native rerun viewer, but there is no display here" in err

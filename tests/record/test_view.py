@@ -40,9 +40,12 @@ def test_record_then_view_without_display(
     assert main(["view", str(written)]) == 0
     out = capsys.readouterr().out
     where = written.resolve()
-    # Commands that work from the checkout, serving on loopback only.
-    assert f"uv run sumoshield view --web {where}" in out
-    assert f"uv run sumoshield view {where}" in out
+    # Commands that work where sumoshield is installed (a wheel: no checkout, no uv),
+    # with a note for a checkout; serving on loopback only.
+    assert f"  - in a browser: sumoshield view --web {where}\n" in out
+    assert f"  - on a machine with a display: sumoshield view {where}\n" in out
+    assert "from the sumoshield checkout" not in out and "from the checkout" not in out
+    assert "in a sumoshield checkout, put `uv run` before sumoshield" in out
     assert "0.0.0.0" not in out and "127.0.0.1:9090" in out
 
 

@@ -149,6 +149,15 @@ def test_missing_file() -> None:
         load_scenario(Path("/nonexistent/x.toml"))
 
 
+def test_an_unknown_name_lists_the_bundled_scenarios() -> None:
+    """Issue 22: an unknown scenario name did not say which ones there are."""
+    with pytest.raises(ConfigError, match=re.escape(
+        "Scenario file intersektion does not exist, and 'intersektion' is not a bundled "
+        "scenario (intersection, crosswalk, junction, intersection-following)."
+    )):  # fmt: skip
+        load_scenario("intersektion")
+
+
 def test_overrides() -> None:
     s = load_scenario("intersection")
     t = s.with_overrides(delay=3, seed=7, density_scale=0.5)

@@ -294,7 +294,10 @@ def test_stress_drivers_that_do_not_yield_are_a_danger(left_turns: Path) -> None
     """Past the assumptions (stress drivers that neither yield nor stop at red)
     the same shield collides: the yielding the stress drivers do is what it rests on."""
     (r,) = _left_runs(
-        left_turns, OthersMode.STRESS, RightOfWay.MINOR_GREEN, ((2, 47.0),),
+        left_turns,
+        OthersMode.STRESS,
+        RightOfWay.MINOR_GREEN,
+        ((2, 47.0),),
         stress_breaks_assumptions=True,
     )  # fmt: skip  (a seed whose left turners meet the ego: the flows' own streams)
     assert any("left." in c[1] + c[2] for c in r.collision_records), r.collision_records

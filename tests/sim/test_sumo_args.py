@@ -61,6 +61,31 @@ def test_every_option_the_harness_sets_is_refused(tmp_path: Path) -> None:
         ("--lateral-resolution 0.8", "--lateral-resolution in the --sumo-args is not passed"),
         ("fcd.xml", "must be SUMO options (--name value). Got 'fcd.xml' where an option belongs"),
         ("--fcd-output 'x", "cannot be split into options (No closing quotation)"),
+        # Issue 22: an output option without its file ran and wrote a file named `true`.
+        (
+            "--fcd-output",
+            "SUMO option --fcd-output in the --sumo-args needs a file name (e.g. --fcd-output "
+            "fcd.xml); alone, SUMO would write a file named 'true'.",
+        ),
+        (
+            "--tripinfo-output --fcd-output.geo",
+            "SUMO option --tripinfo-output in the --sumo-args needs a file name",
+        ),
+        (
+            "--device.ssm.probability",
+            "SUMO option --device.ssm.probability in the --sumo-args needs a value (SUMO's "
+            "type: FLOAT).",
+        ),
+        # Issue 22: an option SUMO does not have is not one "that may change the traffic".
+        (
+            "--bogus-opt 3",
+            "SUMO has no option --bogus-opt (in the --sumo-args): `sumo --help` lists them",
+        ),
+        (
+            "--fcd-outptu x.xml",
+            "SUMO has no option --fcd-outptu (in the --sumo-args): `sumo "
+            "--help` lists them; did you mean --fcd-output",
+        ),
     ],
 )
 def test_refused_options_are_named(text: str, message: str) -> None:
@@ -132,3 +157,27 @@ def test_sumo_args_value_may_start_with_a_dash(tmp_path: Path) -> None:
     proc = run_cli("run", "crosswalk", "--no-shield", "--sumo-args", f"--fcd-output={fcd}")
     assert proc.returncode == 0, proc.stderr
     assert fcd.stat().st_size > 0
+
+
+def test_the_option_table_is_sumos() -> None:
+    """Names and types come from the sumo binary itself (``--save-template``)."""
+    from sumoshield.sim.sumo_args import sumo_option_types
+
+    types = sumo_option_types()
+    assert types["fcd-output"] == "FILE" and types["fcd-output.geo"] == "BOOL"
+    assert types["n"] == types["net-file"] == "FILE"  # synonyms too
+    assert check_pass_through(["--fcd-output.geo", "--precision", "4"], "x") == (
+        "--fcd-output.geo", "--precision", "4",
+    )  # fmt: skip
+    assert sumo_option_types("/nonexistent/sumo") == {}  # no binary: names go unchecked
+
+
+def test_a_missing_sumo_output_folder_names_folder_and_file(tmp_path: Path) -> None:
+    """Issue 22: "The folder of SUMO output /proc/nope/fcd.xml /proc/nope cannot be created"."""
+    out = run_cli("run", "intersection", "--duration", "12", "--sumo-args",
+                  "--fcd-output /proc/nope/fcd.xml")  # fmt: skip
+    assert out.returncode == 2
+    assert out.stderr == (
+        "sumoshield: error: The folder /proc/nope of the SUMO output /proc/nope/fcd.xml "
+        "cannot be created (No such file or directory).\n"
+    )

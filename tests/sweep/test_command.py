@@ -89,15 +89,15 @@ def test_interrupt_then_rerun_finishes_the_rest(
 
     rerun = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=REPO, timeout=120)
     assert rerun.returncode == 0, rerun.stderr
-    assert f"{8 - first} run now" in rerun.stdout
-    assert f"{first} already done" in rerun.stdout
+    assert f"8 runs in the sweep: {8 - first} ran in " in rerun.stdout
+    assert f"{first} were already done" in rerun.stdout
     rows = store.read().to_pandas()
     assert len(rows) == 8
     pd.testing.assert_frame_equal(comparable(rows), comparable(smoke_one_worker[1].rows))
     # A third time: nothing left to do.
     again = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=REPO, timeout=120)
     assert again.returncode == 0
-    assert "0 run now" in again.stdout
+    assert "8 runs in the sweep: 0 ran in " in again.stdout
 
 
 def test_record_interventions_keeps_recordings_by_coordinates(tmp_path: Path) -> None:
@@ -162,7 +162,14 @@ def test_sweep_with_sumo_driver_then_plot(
     captured = capsys.readouterr()
     assert "unreadable result part junk.parquet moved to" in captured.err
     assert (out / "unreadable" / "junk.parquet").is_file()
-    assert "12 runs" in captured.out and (out / "summary.csv").is_file()
+    assert (out / "summary.csv").is_file()
+    # The time is plot's own, said so; the runs are read, not rerun (issue 22).
+    assert re.fullmatch(
+        rf"read the 12 stored runs of {re.escape(str(out))} \(nothing rerun\); wrote "
+        rf"{re.escape(str(out))}/summary.csv \(\d+ rows\) and 2 figures in "
+        rf"{re.escape(str(out))}/figures; plotting took \d+\.\d s",
+        captured.out.splitlines()[0],
+    )
 
 
 def test_plot_of_a_folder_without_runs_is_exit_2(
