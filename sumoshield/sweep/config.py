@@ -51,6 +51,10 @@ ALLOWED_KEYS: Final[tuple[str, ...]] = (
 )
 MAX_DENSITY_PER_H: Final[float] = 20000.0
 MAX_SEED: Final[int] = 2**31 - 1
+MAX_RUNS: Final[int] = 1_000_000
+"""Most runs a sweep may have: at ~0.5 s a run, a million keep two cores busy for
+three days (and the grid's points fit in memory); a larger grid is refused at load,
+in one line, not by running out of memory listing it."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,6 +152,14 @@ class SweepConfig:
     info_models: tuple[InfoModel, ...]
     others: tuple[OthersMode, ...]
     ego_drivers: tuple[EgoDriver, ...] = (EgoDriver.RECKLESS,)
+
+    def run_count(self) -> int:
+        """How many points :meth:`points` lists (computed without listing them)."""
+        per_density = len(self.seeds) * len(self.others)
+        reckless = len(self.info_models) * len(self.delay_steps) * len(self.shielded)
+        runs = int(EgoDriver.RECKLESS in self.ego_drivers) * reckless
+        runs += int(EgoDriver.SUMO in self.ego_drivers)
+        return sum(len(self.density_per_h[sc.name]) for sc in self.scenarios) * per_density * runs
 
     def points(self) -> list[GridPoint]:
         """Every grid point, ordered so that runs sharing a shield are adjacent.
@@ -291,7 +303,7 @@ def parse_sweep(raw: Mapping[str, Any], source: Path) -> SweepConfig:
                 f"{sc.name!r}, whose traffic all comes from its demand files, which no density "
                 "changes; leave it out for that scenario (a table keyed by scenario name)."
             )
-    return SweepConfig(
+    config = SweepConfig(
         source=source,
         scenarios=scenarios,
         delay_steps=tuple(delays),
@@ -302,6 +314,13 @@ def parse_sweep(raw: Mapping[str, Any], source: Path) -> SweepConfig:
         others=tuple(OthersMode(m) for m in others),
         ego_drivers=tuple(EgoDriver(d) for d in drivers),
     )
+    runs = config.run_count()
+    if runs > MAX_RUNS:
+        raise ConfigError(
+            f"The grid of {label} has {runs:,} runs; at most {MAX_RUNS:,} are run (about three "
+            "days on two cores): fewer seeds, delays or densities, or several sweeps."
+        )
+    return config
 
 
 def _has_toml_flows(scenario: Scenario) -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import re
 from pathlib import Path
@@ -185,3 +186,27 @@ def test_sumo_driver_runs_once_per_traffic(tmp_path: Path) -> None:
     assert load_sweep(_write(tmp_path, 'scenarios = ["crosswalk"]\ndelay_steps = 0\n', "d.toml"))
     default = load_sweep(tmp_path / "d.toml")
     assert default.ego_drivers == (EgoDriver.RECKLESS,)
+
+
+@pytest.mark.parametrize("path", sorted((DATA_DIR / "scenarios").glob("sweep-*.toml")))
+def test_run_count_is_the_number_of_points(path: Path) -> None:
+    sweep = load_sweep(path)
+    assert sweep.run_count() == len(sweep.points())
+    both = dataclasses.replace(sweep, ego_drivers=(EgoDriver.RECKLESS, EgoDriver.SUMO))
+    assert both.run_count() == len(both.points())
+    sumo = dataclasses.replace(sweep, ego_drivers=(EgoDriver.SUMO,))
+    assert sumo.run_count() == len(sumo.points())
+
+
+def test_a_grid_too_large_to_run_is_refused_at_load(tmp_path: Path) -> None:
+    """Issue 22: grids too large to run: one line, not memory spent listing them."""
+    path = tmp_path / "huge.toml"
+    path.write_text(
+        'scenarios = ["crosswalk", "intersection"]\ndelay_steps = [0, 1, 2, 3, 4, 5, 6, 7]\n'
+        "seeds = 100000\n",
+        encoding="utf-8",
+    )
+    with pytest.raises(ConfigError, match=re.escape(
+        "The grid of sweep huge.toml has 3,200,000 runs; at most 1,000,000 are run"
+    )):  # fmt: skip
+        load_sweep(path)
