@@ -17,6 +17,7 @@ This module imports nothing from the SUMO side: the game core uses it as well.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import re
@@ -134,6 +135,8 @@ def _check_file(path: Path, what: str) -> None:
     path = Path(path)
     if path.is_dir():
         raise ConfigError(f"{what} {path} is a directory; a file is required.")
+    if path.exists() and not path.is_file():
+        raise ConfigError(f"{what} {path} is not a regular file (a device, pipe or socket).")
     if not path.is_file():
         raise ConfigError(f"{what} {path} does not exist.")
 
@@ -172,12 +175,31 @@ def check_output_dir(path: Path, what: str, of: Path | None = None) -> Path:
         probe = probe.parent
     if probe.exists() and not probe.is_dir():
         raise ConfigError(
-            f"The {what} {target} needs {probe} to be a folder, but it is a file; "
-            "choose another path."
+            f"The {what} {target} needs {probe} to be a folder, but it is "
+            f"{'a file' if probe.is_file() else 'a device, pipe or socket'}; choose another path."
         )
     if probe.exists() and not os.access(probe, os.W_OK | os.X_OK):
         raise ConfigError(f"The {what} {target} cannot be written ({probe} is not writable).")
+    if probe.exists():
+        why = _cannot_create_in(probe)
+        if why is not None:  # as root, access() says yes to /proc, /sys, read-only mounts
+            raise ConfigError(f"The {what} {target} cannot be written (in {probe}: {why}).")
     return path
+
+
+def _cannot_create_in(folder: Path) -> str | None:
+    """None if a file can be created in ``folder`` (tried, and removed), else why not."""
+    probe = folder / f".sumoshield-probe.{os.getpid()}"
+    try:
+        fd = os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
+    except FileExistsError:
+        return None  # a probe of this process is there: the folder takes files
+    except OSError as exc:
+        return _describe(exc)
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        probe.unlink()
+    return None
 
 
 def write_atomically(path: Path, write: Callable[[Path], None]) -> Path:
@@ -193,8 +215,13 @@ def write_atomically(path: Path, write: Callable[[Path], None]) -> Path:
     try:
         write(tmp)
         os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise ConfigError(f"{path} cannot be written ({_describe(exc)}).") from None
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
         raise
     return path
 

@@ -23,15 +23,19 @@ import contextlib
 import io
 import json
 import math
+import os
+import re
 import shutil
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+from unittest import mock
 
 import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
+from hypothesis.errors import InvalidArgument
 
 from sumoshield.cli import main
 from sumoshield.data import DATA_DIR
@@ -217,6 +221,13 @@ def sandbox(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (box / "README.md").write_text("a file where a folder may be expected\n")
     (box / "adir").mkdir()
     (box / "cache").mkdir()
+    # Output targets that are not files (issue 22): a FIFO, links to a device and to
+    # a folder, a broken link, a read-only folder.
+    os.mkfifo(box / "fifo")
+    (box / "devlink").symlink_to("/dev/null")
+    (box / "dirlink").symlink_to(box / "adir")
+    (box / "broken").symlink_to(box / "nowhere" / "x")
+    (box / "rodir").mkdir(mode=0o555)
     return box
 
 
@@ -343,10 +354,32 @@ numbers = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
     st.sampled_from(["inf", "-inf", "nan", "1e309", "0", "-0", " 3", "0x10", "1_000", ""]),
 )
+ODD_PLACES = ["fifo", "fifo/x.npz", "devlink", "dirlink", "dirlink/x.npz", "broken",
+              "broken/x.npz", "rodir", "rodir/x.npz", "/dev/null", "/dev/full", "/dev/zero",
+              "/proc/nope/x.npz", "/proc/self/status", "/sys/x.npz", "/"]  # fmt: skip
+"""Paths that are devices, pipes, links, read-only or unwritable places."""
 paths = st.one_of(
     safe_names,
     st.sampled_from(["README.md", "README.md/x.npz", "adir", "adir/x.npz", "cache", "out.npz"]),
+    st.sampled_from(ODD_PLACES),
 )
+sumo_args = st.lists(
+    st.one_of(
+        st.sampled_from(["--fcd-output", "--tripinfo-output", "--fcd-output.geo", "--precision",
+                         "--device.ssm.probability", "--scale", "--bogus", "--step-length",
+                         "--fcd-output=x.xml", "--log", "-e"]),
+        paths,
+        numbers,
+    ),
+    min_size=1,
+    max_size=4,
+).map(" ".join)  # fmt: skip
+viewer_urls = st.sampled_from(
+    ["rerun+http://127.0.0.1:1/proxy", "rerun+http://127.0.0.1:99999/proxy", "http://x", "",
+     "rerun+http://[::1]:1/proxy", "rerun+http://127.0.0.1:x/proxy"]
+)  # fmt: skip
+caches = st.one_of(st.just("cache"), st.sampled_from(["", "README.md", "new/cache", *ODD_PLACES]))
+"""Values of SUMOSHIELD_CACHE."""
 option_values = st.one_of(numbers, paths, st.text(max_size=8))
 
 
@@ -404,6 +437,12 @@ def _argv() -> st.SearchStrategy[list[str]]:
                 "--allow-unsound": None,
                 "--record": paths,
                 "--json": None,
+                "--duration": numbers,
+                "--connect": viewer_urls,
+                "--spawn": None,
+                "--sumo-args": sumo_args,
+                "--keep-sumo-files": paths,
+                "--ego": st.sampled_from(["reckless", "sumo", "x"]),
             }
         ),
     )
@@ -427,10 +466,11 @@ def _argv() -> st.SearchStrategy[list[str]]:
         _options({"--spec": _files(SPECS), "--json": None}),
     )
     view = st.tuples(st.just(["view"]), paths.map(lambda s: [s]), st.just([]))
-    return st.one_of(synth, run, sweep, verify, view).map(lambda t: [*t[0], *t[1], *t[2]])
+    plot = st.tuples(st.just(["plot"]), paths.map(lambda s: [s]), st.just([]))
+    return st.one_of(synth, run, sweep, verify, view, plot).map(lambda t: [*t[0], *t[1], *t[2]])
 
 
-def _cli_property(sandbox: Path, argv: list[str]) -> None:
+def _cli_property(sandbox: Path, argv: list[str], cache: str = "cache") -> None:
     before = set(sandbox.rglob("*"))
     out, err = io.StringIO(), io.StringIO()
     code: int | str = "started"
@@ -438,9 +478,11 @@ def _cli_property(sandbox: Path, argv: list[str]) -> None:
         contextlib.redirect_stdout(out),
         contextlib.redirect_stderr(err),
         contextlib.suppress(Started),
+        mock.patch.dict(os.environ, {"SUMOSHIELD_CACHE": cache}),
     ):
         code = main(argv)
-    event(f"{argv[0]}: {'exit ' if code != 'started' else ''}{code}")
+    with contextlib.suppress(InvalidArgument):  # outside hypothesis (the odd-place tests)
+        event(f"{argv[0]}: {'exit ' if code != 'started' else ''}{code}")
     lines = err.getvalue().splitlines()
     assert "Traceback" not in err.getvalue()
     assert code in (0, 2, "started"), (argv, code, lines)
@@ -452,7 +494,7 @@ def _cli_property(sandbox: Path, argv: list[str]) -> None:
     if code == 2:  # a refused command writes no file (folders it made may stay)
         assert not [p for p in new if p.is_file()], (argv, new)
     for p in new:
-        if p.suffix == ".npz":  # whatever was written is whole
+        if p.suffix == ".npz" and p.is_file():  # whatever was written is whole
             load_artifact(p)
     for p in set(sandbox.rglob("*")) - before:  # keep the sandbox as it was
         if p.exists() and p.name not in ("mutated.toml", "mutated.npz"):
@@ -483,13 +525,188 @@ def cli_sandbox(sandbox: Path, small_artifact: Path, monkeypatch: pytest.MonkeyP
 
 
 @FAST
-@given(_argv())
-def test_cli_survives_arbitrary_options(cli_sandbox: Path, argv: list[str]) -> None:
-    _cli_property(cli_sandbox, argv)
+@given(_argv(), caches)
+def test_cli_survives_arbitrary_options(cli_sandbox: Path, argv: list[str], cache: str) -> None:
+    _cli_property(cli_sandbox, argv, cache)
 
 
 @pytest.mark.slow
 @SLOW
-@given(_argv())
-def test_cli_survives_arbitrary_options_long(cli_sandbox: Path, argv: list[str]) -> None:
-    _cli_property(cli_sandbox, argv)
+@given(_argv(), caches)
+def test_cli_survives_arbitrary_options_long(
+    cli_sandbox: Path, argv: list[str], cache: str
+) -> None:
+    _cli_property(cli_sandbox, argv, cache)
+
+
+@pytest.mark.parametrize("target", ODD_PLACES)
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["synth", "shields/paper-gridworld.toml", "--delay", "0", "--out"],
+        ["run", "intersection", "--record"],
+        ["run", "intersection", "--keep-sumo-files"],
+        ["sweep", "sweep-smoke", "--out"],
+        ["verify"],
+        ["view"],
+        ["run"],
+    ],
+)
+def test_every_odd_target_is_clean(cli_sandbox: Path, argv: list[str], target: str) -> None:
+    """Each odd place as each kind of output (and input): one line and exit 2, or fine."""
+    _cli_property(cli_sandbox, [*argv, target])
+    _cli_property(cli_sandbox, ["run", "intersection", "--sumo-args", f"--fcd-output {target}"])
+
+
+@pytest.mark.parametrize("cache", ["", "README.md", *ODD_PLACES])
+def test_every_odd_cache_is_clean(cli_sandbox: Path, cache: str) -> None:
+    _cli_property(cli_sandbox, ["synth", "shields/paper-gridworld.toml", "--delay", "0"], cache)
+    _cli_property(cli_sandbox, ["run", "intersection"], cache)
+
+
+# -- demand and network files (XML of every shape) --------------------------------------
+
+NETWORK = DATA_DIR / "networks" / "intersection" / "intersection.net.xml"
+EDGES = ["S2C", "C2N", "W2C", "C2E", "E2C", "C2W", "N2C", "C2S"]
+DEMAND_SCENARIO = f"""network = {json.dumps(str(NETWORK))}
+demand = ["demand.rou.xml"]
+duration_s = 60.0
+
+[ego]
+route = ["S2C", "C2N"]
+depart_s = 10.0
+max_speed_mps = 20.0
+accel_mps2 = 3.0
+decel_mps2 = 4.5
+emergency_decel_mps2 = 9.0
+target_speed_mps = 13.9
+"""
+NETWORK_SCENARIO = DEMAND_SCENARIO.replace(
+    f"network = {json.dumps(str(NETWORK))}", 'network = "net.net.xml"'
+).replace('demand = ["demand.rou.xml"]\n', "")
+
+TAGS = ["routes", "vType", "route", "vehicle", "trip", "flow", "person", "personFlow", "walk",
+        "param", "stop", "interval", "additional", "ride", "vTypeDistribution", "x"]  # fmt: skip
+ATTRS = ["id", "type", "depart", "edges", "from", "to", "route", "vClass", "accel", "decel",
+         "emergencyDecel", "sigma", "tau", "length", "width", "minGap", "maxSpeed", "speedFactor",
+         "speedDev", "departPos", "arrivalPos", "departLane", "departSpeed", "begin", "end",
+         "period", "number", "probability", "vehsPerHour", "key", "value", "impatience",
+         "jmIgnoreFoeProb", "jmDriveAfterRedTime"]  # fmt: skip
+attr_values = st.one_of(
+    st.sampled_from(EDGES),
+    st.lists(st.sampled_from(EDGES), max_size=4).map(" ".join),
+    numbers,
+    st.sampled_from(["random", "free", "max", "base", "normc(1,0.1,0.2,2)", "uniform(0,1)",
+                     "passenger", "pedestrian", "bicycle", "v", "r", "t", "ego", "ego_type"]),
+    st.text(max_size=8),
+)  # fmt: skip
+
+
+def _xml_text(s: str) -> str:
+    """``s`` as an XML attribute value (characters XML cannot hold dropped)."""
+    ok = "".join(c for c in s if c in "\t\n\r" or (" " <= c <= "\ud7ff") or c >= "\ue000")
+    return json.dumps(ok.replace("&", "&amp;").replace("<", "&lt;"))[1:-1].replace('\\"', "&quot;")
+
+
+@st.composite
+def elements(draw: st.DrawFn, depth: int = 0) -> str:
+    tag = draw(st.sampled_from(TAGS))
+    attrs = draw(st.dictionaries(st.sampled_from(ATTRS), attr_values, max_size=5))
+    text = " ".join(f'{k}="{_xml_text(v)}"' for k, v in attrs.items())
+    children = draw(st.lists(elements(depth + 1), max_size=3)) if depth < 3 else []
+    return f"<{tag} {text}>{''.join(children)}</{tag}>" if children else f"<{tag} {text}/>"
+
+
+@st.composite
+def demand_documents(draw: st.DrawFn) -> bytes:
+    """A route file: random elements, or one of the odd shapes parsers trip on."""
+    shape = draw(st.sampled_from(["elements", "elements", "elements", "deep", "huge", "bomb",
+                                  "external", "bytes", "mutated"]))  # fmt: skip
+    if shape == "elements":
+        body = "".join(draw(st.lists(elements(), max_size=6)))
+        return f"<routes>{body}</routes>".encode()
+    if shape == "deep":  # nesting far past any recursion limit
+        n = draw(st.sampled_from([200, 5000, 100_000]))
+        return ("<routes>" + "<vehicle>" * n + "</vehicle>" * n + "</routes>").encode()
+    if shape == "huge":  # many road users (a few MB)
+        n = draw(st.sampled_from([2000, 30_000]))
+        rows = "".join(
+            f'<vehicle id="v{i}" depart="{i % 50}"><route edges="W2C C2E"/></vehicle>'
+            for i in range(n)
+        )
+        return f"<routes>{rows}</routes>".encode()
+    if shape == "bomb":  # entity expansion ("billion laughs")
+        ents = '<!ENTITY a "aaaaaaaaaa">' + "".join(
+            f'<!ENTITY {c} "{("&" + p + ";") * 10}">'
+            for p, c in zip("abcdefgh", "bcdefghi", strict=True)
+        )
+        return f'<!DOCTYPE routes [{ents}]><routes><vType id="&i;"/></routes>'.encode()
+    if shape == "external":  # an external entity (must not be read)
+        return (
+            b'<!DOCTYPE routes [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
+            b'<routes><vType id="&x;"/></routes>'
+        )
+    if shape == "bytes":
+        return draw(st.binary(max_size=300))
+    good = bytearray(b'<routes><vType id="c" accel="2"/><vehicle id="v" depart="0" type="c">'
+                     b'<route edges="W2C C2E"/></vehicle></routes>')  # fmt: skip
+    for _ in range(draw(st.integers(1, 4))):
+        i = draw(st.integers(0, len(good) - 1))
+        good[i : i + draw(st.integers(0, 3))] = draw(st.binary(max_size=3))
+    return bytes(good)
+
+
+@st.composite
+def networks(draw: st.DrawFn) -> bytes:
+    """The bundled network with a few attribute values or bytes changed."""
+    text = NETWORK.read_text(encoding="utf-8")
+    for _ in range(draw(st.integers(1, 3))):
+        if draw(st.booleans()):
+            values = re.findall(r'="([^"]*)"', text)
+            old = draw(st.sampled_from(values))
+            new = _xml_text(draw(st.one_of(numbers, attr_values)))
+            text = text.replace(f'"{old}"', f'"{new}"', 1)
+        else:
+            i = draw(st.integers(0, len(text) - 1))
+            text = text[:i] + draw(st.text(max_size=3)) + text[i + draw(st.integers(0, 5)) :]
+    return text.encode("utf-8", "replace")
+
+
+def _demand_property(sandbox: Path, data: bytes) -> None:
+    (sandbox / "demand.rou.xml").write_bytes(data)
+    path = sandbox / "demand-scenario.toml"
+    path.write_text(DEMAND_SCENARIO, encoding="utf-8")
+    _must_be_clean(load_scenario, path)
+
+
+def _network_property(sandbox: Path, data: bytes) -> None:
+    (sandbox / "net.net.xml").write_bytes(data)
+    path = sandbox / "net-scenario.toml"
+    path.write_text(NETWORK_SCENARIO, encoding="utf-8")
+    _must_be_clean(load_scenario, path)
+
+
+@FAST
+@given(demand_documents())
+def test_demand_files_of_every_shape_are_clean(sandbox: Path, data: bytes) -> None:
+    _demand_property(sandbox, data)
+
+
+@FAST
+@given(networks())
+def test_damaged_networks_are_clean(sandbox: Path, data: bytes) -> None:
+    _network_property(sandbox, data)
+
+
+@pytest.mark.slow
+@SLOW
+@given(demand_documents())
+def test_demand_files_of_every_shape_are_clean_long(sandbox: Path, data: bytes) -> None:
+    _demand_property(sandbox, data)
+
+
+@pytest.mark.slow
+@SLOW
+@given(networks())
+def test_damaged_networks_are_clean_long(sandbox: Path, data: bytes) -> None:
+    _network_property(sandbox, data)

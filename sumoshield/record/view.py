@@ -74,6 +74,8 @@ def view(path: Path, env: Mapping[str, str] | None = None, web: bool = False) ->
         RecordingError: If there is no such file, or it is not a rerun recording.
     """
     env = os.environ if env is None else env
+    if path.exists() and not path.is_file():
+        raise RecordingError(f"{path} is not a regular file, so not a recording.")
     if not path.is_file():
         raise RecordingError(f"No recording at {path}.")
     from rerun.chunk import RrdReader

@@ -87,6 +87,10 @@ def load_artifact(path: Path, expect: dict[str, Any] | None = None) -> ShieldArt
     path = Path(path)
     if path.is_dir():
         raise ArtifactError(f"Shield artifact {path} is a directory; a .npz file is required.")
+    if path.exists() and not path.is_file():
+        raise ArtifactError(
+            f"Shield artifact {path} is not a regular file (a device, pipe or socket)."
+        )
     if not path.is_file():
         raise ArtifactError(f"Shield artifact {path} does not exist.")
     try:
