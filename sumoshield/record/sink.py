@@ -22,6 +22,7 @@ import pyarrow as pa  # type: ignore[import-untyped]
 import rerun as rr
 import rerun.blueprint as rrb
 
+from sumoshield import inputs
 from sumoshield.record import paths as P
 from sumoshield.record.live import spawn_viewer
 from sumoshield.record.scene import (
@@ -293,7 +294,7 @@ class RerunSink:
         }
         summary["collision_records"] = [" ".join(map(str, r)) for r in result.collision_records]
         rec.send_property("result", rr.AnyValues(**summary))
-        rec.flush()
+        self._flush_stream(rec)
         rec.disconnect()
         self._rec = None
 
@@ -306,8 +307,19 @@ class RerunSink:
         self._send(self._buffer, events)
         self._send_events(events)
         self._buffer = []
-        rec.flush()
+        self._flush_stream(rec)
         self._last_send = time.monotonic()
+
+    def _flush_stream(self, rec: rr.RecordingStream) -> None:
+        """Flush to every sink; a viewer that went away is one line, not a traceback."""
+        try:
+            rec.flush()
+        except RuntimeError as exc:  # rerun's gRPC sink: "unable to connect for 7s"
+            raise RecordingError(
+                f"The rerun viewer at {self.connect or '127.0.0.1 (--spawn)'} stopped taking "
+                f"the recording ({inputs.one_line(str(exc))}); keep it open for the whole run, "
+                "or use --record PATH.rrd."
+            ) from None
 
     def _sinks(self) -> list[Any]:
         sinks: list[Any] = []

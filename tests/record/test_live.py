@@ -98,3 +98,16 @@ def test_a_viewer_that_cannot_open_is_one_line(
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(RecordingError, match=re.escape("The rerun viewer --spawn started exited")):
         spawn_viewer(free_port)
+
+
+@pytest.mark.slow
+def test_a_sink_whose_viewer_never_answers_fails_in_one_line(free_port: int) -> None:
+    """Past the CLI's check (a viewer gone between the probe and the run): the sink
+    turns rerun's "gRPC has been unable to connect" into a RecordingError (~10 s)."""
+    from sumoshield.record import RerunSink
+    from sumoshield.runtime.loop import RunConfig, run
+    from tests.record.test_sink import short
+
+    sink = RerunSink(None, connect=f"rerun+http://127.0.0.1:{free_port}/proxy")
+    with pytest.raises(RecordingError, match=re.escape("stopped taking the recording")):
+        run(RunConfig(short("intersection", 12.0)), sink, quiet=True)
