@@ -145,10 +145,11 @@ def test_two_cars_one_leaving_one_coming_do_not_empty_the_set() -> None:
 def test_intersection_following_is_shielded() -> None:
     """The car ahead and crossing traffic at once, real SUMO: no collision, no empty
     set, and the reckless ego alone runs into the car ahead."""
-    for seed in (0, 1):
+    for seed in (0, 1, 2):
         sc = load_scenario("intersection-following").with_overrides(seed=seed)
         r = run(RunConfig(sc), quiet=True)
         assert (r.collisions, r.empty_allowed_steps) == (0, 0)
+    # Seed 2: one whose car ahead the reckless ego meets (the flows' own streams).
     reckless = run(RunConfig(sc, shielded=False), quiet=True)
     assert any(c[2].startswith("ahead.") for c in reckless.collision_records)
 
@@ -202,7 +203,7 @@ def test_merging_traffic_is_dangerous_and_refused_unless_composed(merging: Path)
 
     reckless = [
         run(RunConfig(load_scenario(merging).with_overrides(seed=s), shielded=False), quiet=True)
-        for s in (0, 2, 3)
+        for s in (3, 6)  # seed 6 meets a merging car (the flows' own streams)
     ]
     assert any(c[1].startswith("turning.") or c[2].startswith("turning.")
                for r in reckless for c in r.collision_records)  # fmt: skip
