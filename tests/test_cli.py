@@ -192,3 +192,11 @@ def test_the_delay_is_in_decision_steps_with_its_seconds() -> None:
         assert delay.help is not None
         assert "decision steps" in delay.help and "round" not in delay.help.replace("round_s", "")
         assert "0.5 s" in delay.help
+
+
+def test_the_delay_help_holds_for_the_bundled_scenarios() -> None:
+    """The help's "0.5 s, so 2 = 1 s" is each bundled scenario's decision period."""
+    from sumoshield.sim.files import SCENARIO_NAMES
+    from sumoshield.sim.scenario import load_scenario
+
+    assert {load_scenario(n).decision_period_s for n in SCENARIO_NAMES} == {0.5}
