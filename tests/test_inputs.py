@@ -133,3 +133,22 @@ def test_output_path_that_is_not_a_regular_file_is_refused(tmp_path: Path) -> No
     regular = tmp_path / "x.npz"
     regular.write_text("old")
     assert inputs.check_output_path(regular, "--out path") == regular
+
+
+def test_make_dir_names_the_folder_and_the_file_it_is_for(tmp_path: Path) -> None:
+    """Issue 22: "The folder of SUMO output /proc/nope/fcd.xml /proc/nope cannot be created"."""
+    (tmp_path / "f").write_text("")
+    with pytest.raises(ConfigError, match=re.escape(
+        f"The SUMO output path {tmp_path / 'f' / 'd' / 'x.xml'} needs {tmp_path / 'f'} to be a "
+        "folder"
+    )):  # fmt: skip
+        inputs.make_dir(tmp_path / "f" / "d", "SUMO output", of=tmp_path / "f" / "d" / "x.xml")
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="procfs")
+def test_a_folder_where_nothing_can_be_created_is_refused_up_front() -> None:
+    """As root, access() says /proc is writable; a probe file says it is not."""
+    with pytest.raises(ConfigError, match=re.escape(
+        "The --out path /proc/nope/x.npz cannot be written (in /proc: "
+    )):  # fmt: skip
+        inputs.check_output_path(Path("/proc/nope/x.npz"), "--out path")

@@ -155,7 +155,10 @@ def check_pass_through(tokens: Sequence[str], where: str) -> tuple[str, ...]:
                 f"SUMO option {spelled} in the {where} needs a value (SUMO's type: {kind})."
             )
         if value is not None and _is_path_valued(name):
-            inputs.check_output_path(Path(value), f"{spelled} path in the {where}")
+            try:
+                inputs.check_output_path(Path(value), f"SUMO output {spelled}")
+            except ConfigError as exc:
+                raise ConfigError(f"{exc} (It is in the {where}.)") from None
     return tuple(tokens)
 
 

@@ -23,7 +23,8 @@ def nets(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.parametrize("name", ["grid2", "spider"])
 def test_every_crossing_vehicle_reaches_the_shield(name: str, nets: Path) -> None:
     scenario, _ = generate(name, nets)
-    seen, present = observation_share(load_scenario(scenario).with_overrides(seed=1))
+    # Seed 4: busy on both networks under the flows' own streams (spider seed 1: 126).
+    seen, present = observation_share(load_scenario(scenario).with_overrides(seed=4))
     assert present > 200
     assert seen == present
 

@@ -95,7 +95,7 @@ def test_refused_options_are_named(text: str, message: str) -> None:
 
 def test_an_output_that_cannot_be_written_is_refused_up_front(tmp_path: Path) -> None:
     (tmp_path / "file").write_text("x", encoding="utf-8")
-    with pytest.raises(ConfigError, match=re.escape("--fcd-output path in the --sumo-args")):
+    with pytest.raises(ConfigError, match=re.escape("SUMO output --fcd-output ")):
         check_pass_through(["--fcd-output", str(tmp_path / "file" / "fcd.xml")], "--sumo-args")
 
 
@@ -178,6 +178,6 @@ def test_a_missing_sumo_output_folder_names_folder_and_file(tmp_path: Path) -> N
                   "--fcd-output /proc/nope/fcd.xml")  # fmt: skip
     assert out.returncode == 2
     assert out.stderr == (
-        "sumoshield: error: The folder /proc/nope of the SUMO output /proc/nope/fcd.xml "
-        "cannot be created (No such file or directory).\n"
+        "sumoshield: error: The SUMO output --fcd-output /proc/nope/fcd.xml cannot be "
+        "written (in /proc: No such file or directory). (It is in the --sumo-args.)\n"
     )
