@@ -658,7 +658,10 @@ def demand_documents(draw: st.DrawFn) -> bytes:
 
 @st.composite
 def networks(draw: st.DrawFn) -> bytes:
-    """The bundled network with a few attribute values or bytes changed."""
+    """The bundled network with a few attribute values or bytes changed, or a file of
+    another shape (deep, huge, an entity bomb, bytes) where the network should be."""
+    if draw(st.integers(0, 4)) == 0:
+        return draw(demand_documents())
     text = NETWORK.read_text(encoding="utf-8")
     for _ in range(draw(st.integers(1, 3))):
         if draw(st.booleans()):
