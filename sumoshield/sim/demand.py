@@ -553,6 +553,26 @@ def _route_speed(net: Any, route: tuple[str, ...], file: str, who: str) -> float
     return fastest
 
 
+DEPART_LANES: Final[tuple[str, ...]] = ("random", "free", "allowed", "best", "first", "best_prob")
+"""``departLane`` keywords SUMO 1.28 takes (besides a lane index of the first edge)."""
+
+
+def _check_depart_lane(user: _User, edge: str, lanes: int) -> None:
+    """A ``departLane`` SUMO takes: a keyword, or a lane of the first edge (SUMO refuses
+    others when it starts, after the shield is bound)."""
+    value = user.element.get("departLane")
+    if value is None or value in DEPART_LANES:
+        return
+    if not (value.isdigit() and int(value) < lanes):
+        _fail(
+            user.file,
+            f"'departLane' of {user.tag} {user.id!r}",
+            f"a lane index in [0, {lanes - 1}] of its first edge {edge} or one of "
+            + ", ".join(DEPART_LANES),
+            value,
+        )
+
+
 def _insertion(user: _User, bounds: TypeBounds, edge_length_m: float) -> tuple[float, float]:
     """Where a road user's front can be on its first edge at insertion."""
     value = user.element.get("departPos")
@@ -715,6 +735,10 @@ def _group(users: list[_User], parsed: _Parsed, net: Any, network: Path) -> Dema
         top = max([top, *(u.depart_speed or 0.0 for u in members)])
         tops[tid] = max(tops.get(tid, 0.0), top)
         length = float(net.getEdge(route[0]).getLength())
+        if not person:
+            lanes = int(net.getEdge(route[0]).getLaneNumber())
+            for u in members:
+                _check_depart_lane(u, route[0], lanes)
         spans = [_insertion(u, tb, length) for u in members]
         lo, hi = min(s[0] for s in spans), max(s[1] for s in spans)
         speeds = [u.depart_speed for u in members]

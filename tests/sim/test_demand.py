@@ -257,6 +257,11 @@ def test_ego_picked_from_the_demand(net: Path) -> None:
         ('<routes><vType id="c" tau="nan"/></routes>', "", EGO,
          "The 'tau' of vType 'c' in demand file traffic.rou.xml must be a number > 0 (SUMO "
          "refuses others). Got 'nan' instead."),
+        ('<routes><vehicle id="v" depart="0" departLane="1"><route edges="A1B1 B1C1"/>'
+         "</vehicle></routes>", "", EGO,
+         "The 'departLane' of vehicle 'v' in demand file traffic.rou.xml must be a lane index "
+         "in [0, 0] of its first edge A1B1 or one of random, free, allowed, best, first, "
+         "best_prob. Got '1' instead."),
         ("<routes><interval begin='0'/></routes>", "", EGO,
          "The element in demand file traffic.rou.xml must be one of <vType>, <route>, <vehicle>,"
          " <trip>, <flow>, <person>, <personFlow>. Got '<interval>' instead."),
@@ -423,13 +428,13 @@ def test_a_vtype_that_may_run_red_says_so() -> None:
     assert runs_red('jmDriveAfterRedTime="0"') and runs_red('jmDriveAfterRedTime="2.5"')
 
 
-def _sumo_takes(net: Path, attrs: str, tmp: Path) -> bool:
+def _sumo_takes(net: Path, attrs: str, tmp: Path, vehicle: str = "") -> bool:
     """Whether the sumo binary starts with one vehicle of a vType with ``attrs``."""
     from sumoshield.sim.backend import sumo_binary
 
     routes = tmp / "t.rou.xml"
     routes.write_text(
-        f'<routes><vType id="t" {attrs}/><vehicle id="v" type="t" depart="0">'
+        f'<routes><vType id="t" {attrs}/><vehicle id="v" type="t" depart="0" {vehicle}>'
         '<route edges="A1B1 B1C1"/></vehicle></routes>',
         encoding="utf-8",
     )
@@ -453,3 +458,18 @@ def test_the_vtype_limits_are_sumos(net: Path, tmp_path: Path) -> None:
         if hi != math.inf:
             assert _sumo_takes(net, f'{key}="{hi:g}"', tmp_path), key
             assert not _sumo_takes(net, f'{key}="{hi + 0.5:g}"', tmp_path), key
+
+
+def _sumo_takes_vehicle(net: Path, attrs: str, tmp: Path) -> bool:
+    return _sumo_takes(net, "", tmp, vehicle=attrs)
+
+
+def test_the_depart_lanes_are_sumos(net: Path, tmp_path: Path) -> None:
+    """The departLane keywords the loader takes are the ones SUMO starts with."""
+    from sumoshield.sim.demand import DEPART_LANES
+
+    for value in DEPART_LANES:
+        assert _sumo_takes_vehicle(net, f'departLane="{value}"', tmp_path), value
+    assert _sumo_takes_vehicle(net, 'departLane="0"', tmp_path)
+    assert not _sumo_takes_vehicle(net, 'departLane="1"', tmp_path)  # one lane on A1B1
+    assert not _sumo_takes_vehicle(net, 'departLane="random_free"', tmp_path)
