@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import sys
 from collections.abc import Sequence
@@ -246,6 +247,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("sumoshield: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `sumoshield plot DIR | head -1`: the reader has gone
+        # Point stdout at /dev/null so the interpreter's last flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # the shell's status for a pipe closed under a writer (128 + SIGPIPE)
     return code
 
 

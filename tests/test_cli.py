@@ -200,3 +200,22 @@ def test_the_delay_help_holds_for_the_bundled_scenarios() -> None:
     from sumoshield.sim.scenario import load_scenario
 
     assert {load_scenario(n).decision_period_s for n in SCENARIO_NAMES} == {0.5}
+
+
+def test_a_reader_that_goes_away_is_no_traceback() -> None:
+    """``sumoshield ... | head -1``: stdout's reader closed before the output is written."""
+    import os
+    import subprocess
+    import sys
+
+    read, write = os.pipe()
+    os.close(read)  # nobody will read: every write to it fails (EPIPE)
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "sumoshield.cli", "run", "intersection", "--duration", "12"],
+            stdout=write, stderr=subprocess.PIPE, text=True, cwd=REPO, check=False,
+        )  # fmt: skip
+    finally:
+        os.close(write)
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr, done.stderr
+    assert done.returncode == 141
