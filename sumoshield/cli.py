@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import sys
 from collections.abc import Sequence
@@ -170,9 +171,19 @@ def build_parser() -> argparse.ArgumentParser:
     synth = sub.add_parser("synth", help="solve a shield spec for delays 0..K, write an artifact")
     synth.add_argument("spec", help="shield spec TOML (e.g. shields/paper-intersection.toml)")
     synth.add_argument(
-        "--delay", type=inputs.int_in(0, MAX_DELAY), default=3, help="largest delay K in rounds"
+        "--delay",
+        type=inputs.int_in(0, MAX_DELAY),
+        default=3,
+        help="largest delay K in decision steps (a step is the spec's round_s, or its "
+        "scenario's decision_period_s: 0.5 s in the bundled traffic specs, so 3 = 1.5 s); "
+        "solved for every delay 0..K",
     )
-    synth.add_argument("--info-model", choices=[m.value for m in InfoModel])
+    synth.add_argument(
+        "--info-model",
+        choices=[m.value for m in InfoModel],
+        help="what the delay hides from the shield: ego-exact = only the other road users; "
+        "full-state = the whole state (default: the spec's info_model)",
+    )
     synth.add_argument("--out", help="artifact path (default: the shield cache)")
     synth.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     synth.add_argument(
@@ -236,6 +247,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("sumoshield: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `sumoshield plot DIR | head -1`: the reader has gone
+        # Point stdout at /dev/null so the interpreter's last flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # the shell's status for a pipe closed under a writer (128 + SIGPIPE)
     return code
 
 
