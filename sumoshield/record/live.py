@@ -15,6 +15,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Mapping
+from typing import IO, NoReturn
 from urllib.parse import urlsplit
 
 from sumoshield.record.view import GRPC_PORT, RecordingError, has_display
@@ -26,6 +27,9 @@ PROBE_TIMEOUT_S = 1.0
 SPAWN_WAIT_S = 10.0
 """How long a viewer started by ``--spawn`` may take to listen on its port (it
 fails faster when it exits, as without a usable display)."""
+
+SPAWN_SETTLE_S = 1.5
+"""How long a spawned viewer that listens is watched for an early exit."""
 
 
 def viewer_address(url: str) -> tuple[str, int]:
@@ -113,16 +117,27 @@ def spawn_viewer(port: int = GRPC_PORT, wait_s: float = SPAWN_WAIT_S) -> None:
         if code is not None or time.monotonic() > deadline:
             if code is None:
                 proc.kill()
-            log.seek(0)
-            lines = [ln.strip() for ln in log.read().decode(errors="replace").splitlines()]
-            errors = [ln for ln in lines if "rror" in ln] or lines or ["no output"]
-            state = (
-                f"exited with status {code}"
-                if code is not None
-                else f"not listening after {wait_s:g} s"
-            )
-            raise RecordingError(
-                f"The rerun viewer --spawn started {state} ({errors[-1]}); use --record "
-                "PATH.rrd and `sumoshield view`, or --connect to a viewer started elsewhere."
-            )
+            _spawn_failed(log, code, wait_s)
         time.sleep(0.1)
+    # A viewer may listen before it opens its window, and exit then (no usable
+    # display): watch it a little longer.
+    settle = time.monotonic() + SPAWN_SETTLE_S
+    while time.monotonic() < settle:
+        code = proc.poll()
+        if code is not None:
+            _spawn_failed(log, code, wait_s)
+        time.sleep(0.1)
+
+
+def _spawn_failed(log: IO[bytes], code: int | None, wait_s: float) -> NoReturn:
+    """The one line for a spawned viewer that exited (``code``) or never listened."""
+    log.seek(0)
+    lines = [ln.strip() for ln in log.read().decode(errors="replace").splitlines()]
+    errors = [ln for ln in lines if "rror" in ln] or lines or ["no output"]
+    state = (
+        f"exited with status {code}" if code is not None else f"not listening after {wait_s:g} s"
+    )
+    raise RecordingError(
+        f"The rerun viewer --spawn started {state} ({errors[-1]}); use --record "
+        "PATH.rrd and `sumoshield view`, or --connect to a viewer started elsewhere."
+    )

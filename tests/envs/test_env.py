@@ -63,12 +63,12 @@ def test_the_ids_are_registered_and_make_their_scenarios() -> None:
 def test_the_mask_is_the_shields_allowed_set_of_the_run() -> None:
     """The reckless agent through the environment decides exactly as ``sumoshield run``:
     the same allowed set at every step, the same travel time."""
-    scenario = load_scenario("intersection").with_overrides(delay=2, seed=4)
+    scenario = load_scenario("intersection").with_overrides(delay=2, seed=2)
     masks = Masks()
     result = run(RunConfig(scenario), masks)
     env = SumoShieldEnv(scenario)
     agent = RecklessAgent(scenario.ego.target_speed_mps)
-    _, info = env.reset(seed=4)
+    _, info = env.reset(seed=2)
     seen = [_bits(info["action_mask"])]
     interventions = 0
     done = False
@@ -114,7 +114,7 @@ def _random_episodes(shield: str, seeds: tuple[int, ...]) -> list[bool]:
 
 def test_a_shielded_episode_with_random_allowed_actions_never_collides() -> None:
     seeds = (4, 5, 6)
-    assert any(_random_episodes("off", seeds))  # the same policy unmasked: seed 6 is hit
+    assert any(_random_episodes("off", seeds))  # the same policy unmasked: seed 4 is hit
     assert not any(_random_episodes("substitute", seeds))
 
 
