@@ -5,13 +5,18 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sumoshield import inputs
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.sim.files import SCENARIO_NAMES
+
+if TYPE_CHECKING:
+    from sumoshield.abstraction.binding import ShieldCache
+    from sumoshield.runtime.loop import Reference, RunConfig, RunResult
 
 DEFAULT_SCENARIO = "intersection"
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
@@ -153,6 +158,7 @@ def build_launch(args: argparse.Namespace) -> Any:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from sumoshield.abstraction.binding import ShieldCache
     from sumoshield.runtime.loop import run
 
     if args.connect is not None or args.spawn:
@@ -176,16 +182,129 @@ def cmd_run(args: argparse.Namespace) -> int:
             else inputs.check_output_path(recording_path(args.record, config), "--record path")
         )
         sink = RerunSink(path, connect=args.connect, spawn=args.spawn)
-    result = run(config, sink, quiet=args.json)
+    cache = ShieldCache()
+    result = run(config, sink, quiet=args.json, cache=cache)
+    wanted = not args.json if args.compare is None else args.compare
+    compared = compare(config, cache, quiet=args.json) if wanted else []
     if args.json:
-        print(json.dumps(result.as_json()))
+        out = result.as_json()
+        if wanted:
+            out["comparison"] = {c.reference.value: c.as_json() for c in compared}
+        print(json.dumps(out))
     else:
-        print("\n".join(describe(result)))
+        period = config.scenario.decision_period_s
+        print("\n".join(describe(result, period, others_of(config), compared)))
     return 0
 
 
-def describe(r: Any) -> list[str]:
-    """The human-readable lines of a :class:`~sumoshield.runtime.loop.RunResult`."""
+@dataclasses.dataclass(frozen=True, slots=True)
+class Compared:
+    """One way of driving the ego run in a run's traffic: its result, or why it did not run.
+
+    Attributes:
+        reference: Which way of driving.
+        result: What it measured (None if it was refused).
+        error: The one line it was refused with (a shield that cannot be bound), else None.
+    """
+
+    reference: Reference
+    result: RunResult | None
+    error: str | None = None
+
+    def as_json(self) -> dict[str, Any]:
+        """``run --json --compare``'s object for it: the run's, or ``{"error": ...}``."""
+        return {"error": self.error} if self.result is None else self.result.as_json()
+
+
+def compare(config: RunConfig, cache: ShieldCache, quiet: bool = False) -> list[Compared]:
+    """SUMO's driver and the reckless ego (:func:`~sumoshield.runtime.loop.references`)
+    in the traffic of ``config``: unrecorded and viewerless (no sink), in libsumo, with
+    ``cache`` (the run's: the geometry is not worked out again)."""
+    from sumoshield.errors import SumoShieldError
+    from sumoshield.runtime.loop import references, run
+
+    out = []
+    for ref in references(config):
+        try:
+            out.append(Compared(ref, run(ref.config(config), None, quiet=quiet, cache=cache)))
+        except SumoShieldError as exc:
+            out.append(Compared(ref, None, inputs.one_line(str(exc))))
+    return out
+
+
+def others_of(config: RunConfig) -> str:
+    """Who the other road users of a run are, in words: whose models drive them, and
+    which kinds the scenario has."""
+    from sumoshield.sim.modes import OthersMode
+    from sumoshield.sim.scenario import RoadUserKind
+
+    kinds = {f.kind for f in config.scenario.flows}
+    names = [
+        name
+        for kind, name in ((RoadUserKind.VEHICLE, "drivers"), (RoadUserKind.PERSON, "walkers"))
+        if kind in kinds
+    ]
+    if not names:
+        return "none"
+    if config.others is OthersMode.STRESS:
+        return f"stress {' and '.join(names)} (at random within the shield's bounds)"
+    return f"SUMO's {' and '.join(names)}"
+
+
+MIN_DISTANCE_NOTE = (
+    "min distance: from the ego's front to the nearest other road user's front (a walker's "
+    "centre), each decision step"
+)
+"""What ``min distance`` is (:func:`~sumoshield.runtime.loop.drive` works it out from
+SUMO's reference points: a vehicle's front bumper, a person's centre)."""
+
+
+def describe(
+    r: RunResult, decision_period_s: float, others: str, compared: Sequence[Compared] = ()
+) -> list[str]:
+    """The human-readable summary of a run: what ran, what the shield did, and the
+    outcome next to that of the other ways of driving in the same traffic.
+
+    Args:
+        r: The run's result.
+        decision_period_s: The scenario's decision period (the delay's unit).
+        others: Who the other road users are (:func:`others_of`).
+        compared: The other ways of driving in the same traffic (:func:`compare`).
+    """
+    lines = [_headline(r, others), f"  {_delay_line(r, decision_period_s)}"]
+    if r.shielded:
+        ego = "controller" if r.agent is not None else "reckless ego"
+        lines.append(
+            f"  {r.steps} decision steps, {r.interventions} interventions (the shield overrode "
+            f"the {ego}),"
+        )
+        counts = (
+            f"  {r.empty_allowed_steps} empty allowed sets (no action safe: fail-safe), "
+            f"{r.stale_observation_steps} stale steps (observations older than the delay)"
+        )
+        if r.beyond_bound_steps:
+            counts += f", {r.beyond_bound_steps} steps beyond the loss bound (nothing known)"
+        lines.append(counts)
+    else:
+        lines.append(f"  {r.steps} decision steps, no shield")
+    rows: list[tuple[str, RunResult | Compared]] = [(f"this run: {_who(r)}", r)]
+    rows += [(_who_of(c.reference), c) for c in compared]
+    width = max(len(label) for label, _ in rows)
+    lines.append(f"  in the same traffic (seed {r.seed}):" if compared else "  outcome:")
+    for label, row in rows:
+        lines.append(f"    {label:<{width}}  {_row(row)}")
+    lines.append(f"  {MIN_DISTANCE_NOTE}")
+    timing = f"  wall {r.wall_s:.2f} s"
+    if r.shield_decide_us_mean is not None:
+        timing += f", shield decision {r.shield_decide_us_mean:.0f} us per step"
+    ran = [c.result.wall_s for c in compared if c.result is not None]
+    if ran:
+        timing += f"; the comparison {sum(ran):.2f} s more"
+    lines.append(timing)
+    return lines
+
+
+def _headline(r: RunResult, others: str) -> str:
     if r.ego_driver == "sumo":
         state = "SUMO's own driver (unshielded)"
     elif not r.shielded:
@@ -194,33 +313,82 @@ def describe(r: Any) -> list[str]:
         state = f"shielded, UNSOUND: injected delay {r.delay} > shield bound {r.shield_delay}"
     else:
         state = "shielded"
-    # SUMO's driver sees everything at once: the delay and information model are not its.
-    info = "perfect information" if r.ego_driver == "sumo" else f"{r.info_model}, delay {r.delay}"
-    lines = [f"{r.scenario}: {state}, {info}, seed {r.seed}, others {r.others}"]
+    line = f"{r.scenario}: {state}, seed {r.seed}, others: {others}"
     if r.agent is not None:
-        lines[0] += f", controller {r.agent}"
+        line += f", controller {r.agent}"
     if r.shielded and r.assumptions and "right-of-way" in r.assumptions:
-        lines[0] += f" (assumes {r.assumptions})"  # an opt-in assumption: say it
-    counts = (
-        f"  {r.steps} decision steps, {r.collisions} collisions, "
-        f"{r.interventions} interventions, {r.empty_allowed_steps} empty allowed sets, "
-        f"{r.stale_observation_steps} stale steps"
-    )
-    if r.beyond_bound_steps:
-        counts += f", {r.beyond_bound_steps} steps beyond the loss bound (nothing known)"
-    lines.append(counts)
-    if r.arrived:
-        outcome = f"ego arrived in {r.ego_travel_time_s:.1f} s"
-    elif r.collisions:
-        outcome = "ego collided (not an arrival)"
+        line += f" (assumes {r.assumptions})"  # an opt-in assumption: say it
+    return line
+
+
+def _delay_line(r: RunResult, decision_period_s: float) -> str:
+    """The delay in decision steps and seconds, and who sees what that late."""
+    if r.ego_driver == "sumo":
+        # SUMO's driver sees everything at once: the delay and information model are not its.
+        return "perfect information: SUMO's driver sees every road user at once (no delay)"
+    steps = "decision step" if r.delay == 1 else "decision steps"
+    line = f"delay {r.delay} {steps} = {_seconds(r.delay * decision_period_s)}"
+    if r.shielded:
+        who = "the shield sees"
+    elif r.agent is not None:
+        who = "the controller sees"
     else:
-        outcome = "ego never arrived"
-    decide = "-" if r.shield_decide_us_mean is None else f"{r.shield_decide_us_mean:.0f} us"
-    lines.append(
-        f"  {outcome}, waited {r.waited_s:.1f} s, min distance {r.min_distance_m} m, "
-        f"decision {decide} per step, wall {r.wall_s:.2f} s"
+        return f"{line} (unused: the reckless ego looks at no one)"
+    if r.info_model == "full-state":
+        line += f" ({r.info_model}: {who} everything that late, the ego too)"
+    else:
+        line += f" ({r.info_model}: {who} the others that late, the ego at once)"
+    if r.shielded and r.shield_delay is not None and r.shield_delay > r.delay:
+        line += f", shield solved for up to {r.shield_delay}"
+    return line
+
+
+def _seconds(value: float) -> str:
+    """``1.0 s``, ``0.75 s``: at least one decimal, no float noise."""
+    text = f"{value:.3f}".rstrip("0")
+    return f"{text}0 s" if text.endswith(".") else f"{text} s"
+
+
+def _who(r: RunResult) -> str:
+    """Who drove the ego of a run, as a row of the comparison names it."""
+    if r.ego_driver == "sumo":
+        return "SUMO's own driver"
+    ego = "controller" if r.agent is not None else "reckless ego"
+    return f"{ego}, {'shielded' if r.shielded else 'unshielded'}"
+
+
+def _who_of(reference: Reference) -> str:
+    from sumoshield.runtime.loop import Reference
+
+    return {
+        Reference.SUMO_DRIVER: "SUMO's own driver",
+        Reference.RECKLESS_UNSHIELDED: "reckless ego, unshielded",
+        Reference.RECKLESS_SHIELDED: "reckless ego, shielded",
+    }[reference]
+
+
+def _row(row: RunResult | Compared) -> str:
+    """One way of driving's outcome: collisions, arrival, waiting, closest approach."""
+    if isinstance(row, Compared):
+        if row.result is None:
+            return f"not run: {row.error}"
+        row = row.result
+    if row.arrived:
+        outcome = f"arrived in {row.ego_travel_time_s:.1f} s"
+    elif row.collision_records:
+        t, collider, victim, _ = row.collision_records[0]
+        other = victim if collider == "ego" else collider
+        outcome = f"collided with {other} at t = {t:.1f} s"
+    elif row.collisions:
+        outcome = "collided"
+    else:
+        outcome = "did not arrive"
+    dist = "-" if row.min_distance_m is None else f"{row.min_distance_m:.3f} m"
+    plural = "" if row.collisions == 1 else "s"
+    return (
+        f"{row.collisions} collision{plural}, {outcome}, waited {row.waited_s:.1f} s, "
+        f"min distance {dist}"
     )
-    return lines
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -340,6 +508,15 @@ def register(sub: Any) -> None:
         help="start a rerun viewer and stream the recording to it live",
     )
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    run.add_argument(
+        "--compare",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="also run SUMO's own driver and the reckless ego unshielded (shielded, in place "
+        "of the way this run drives) in the same traffic and seed, unrecorded, and print "
+        "their outcome next to the run's (with --json: a 'comparison' object); default: "
+        "yes for the human summary, no with --json",
+    )
     sumo = run.add_argument_group(
         "SUMO", "which SUMO runs the loop, options passed through to it, replay files"
     )

@@ -89,6 +89,48 @@ class RunConfig:
     agent: Agent | None = None
 
 
+class Reference(enum.Enum):
+    """A way of driving the ego that a run is compared with, in its traffic.
+
+    The value is the name of the comparison in ``run --json --compare``.
+    """
+
+    SUMO_DRIVER = "sumo_driver"
+    """SUMO's own driver (:attr:`EgoDriver.SUMO`): the baseline."""
+    RECKLESS_UNSHIELDED = "reckless_unshielded"
+    """The reckless agent with no shield: what the shield prevents."""
+    RECKLESS_SHIELDED = "reckless_shielded"
+    """The reckless agent, shielded: what the shield costs."""
+
+    def config(self, of: RunConfig) -> RunConfig:
+        """This way of driving in the traffic of ``of``: its scenario (seed, delay,
+        densities, duration), its other road users and its shield options, run in
+        libsumo with nothing passed to SUMO and nothing kept, so that it writes no
+        file (not even the scenario's ``[sumo]`` outputs, which would overwrite
+        the run's)."""
+        return dataclasses.replace(
+            of,
+            scenario=dataclasses.replace(of.scenario, sumo_options=()),
+            shielded=self is Reference.RECKLESS_SHIELDED,
+            ego_driver=EgoDriver.SUMO if self is Reference.SUMO_DRIVER else EgoDriver.RECKLESS,
+            sumo=DEFAULT_LAUNCH,
+            agent=None,
+        )
+
+
+def references(config: RunConfig) -> tuple[Reference, ...]:
+    """The two ways of driving a run is compared with: SUMO's driver and the reckless
+    ego unshielded, or, in place of the one the run is itself, the reckless ego
+    shielded. A run with its own controller (``agent``) is compared with the first two."""
+    if config.ego_driver is EgoDriver.SUMO:
+        own: Reference | None = Reference.SUMO_DRIVER
+    elif config.agent is not None:
+        own = None
+    else:
+        own = Reference.RECKLESS_SHIELDED if config.shielded else Reference.RECKLESS_UNSHIELDED
+    return tuple(r for r in Reference if r is not own)[:2]
+
+
 @dataclass(frozen=True, slots=True)
 class RunResult:
     """What a run measured; ``as_json()`` is the CLI's ``--json`` object.

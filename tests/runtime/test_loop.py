@@ -14,9 +14,20 @@ from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.data import DATA_DIR
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
+from sumoshield.runtime.agent import RecklessAgent
 from sumoshield.runtime.delay import history_horizon
-from sumoshield.runtime.loop import EgoDriver, RunConfig, RunResult, StepRecord, bind, run
+from sumoshield.runtime.loop import (
+    EgoDriver,
+    Reference,
+    RunConfig,
+    RunResult,
+    StepRecord,
+    bind,
+    references,
+    run,
+)
 from sumoshield.runtime.traffic import TrafficShield
+from sumoshield.sim.backend import DEFAULT_LAUNCH, Backend, SumoLaunch
 from sumoshield.sim.scenario import DelayMode, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
 from tests.conftest import run_cli
@@ -196,10 +207,41 @@ def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
 def test_unsound_runs_say_so_in_the_human_line() -> None:
     proc = run_cli("run", "--delay", "3", "--shield-delay", "1", "--allow-unsound", "--seed", "1")
     assert proc.returncode == 0, proc.stderr
-    first, _, last = proc.stdout.strip().splitlines()
-    assert "UNSOUND: injected delay 3 > shield bound 1" in first
-    assert re.search(r"ego (arrived in \d+\.\d s|never arrived|collided)", last), last
-    assert re.search(r"waited \d+\.\d s", last) and re.search(r"wall \d+\.\d\d s", last)
+    lines = proc.stdout.strip().splitlines()
+    assert "UNSOUND: injected delay 3 > shield bound 1" in lines[0]
+    (row,) = (line for line in lines if "this run: reckless ego, shielded" in line)
+    assert re.search(r"(arrived in \d+\.\d s|did not arrive|collided)", row), row
+    assert re.search(r"waited \d+\.\d s", row) and re.search(r"wall \d+\.\d\d s", lines[-1])
+
+
+def test_a_run_is_compared_with_the_two_ways_of_driving_it_is_not() -> None:
+    config = RunConfig(short("intersection"))
+    sumo, unshielded, shielded = (
+        Reference.SUMO_DRIVER,
+        Reference.RECKLESS_UNSHIELDED,
+        Reference.RECKLESS_SHIELDED,
+    )
+    assert references(config) == (sumo, unshielded)
+    assert references(dataclasses.replace(config, shielded=False)) == (sumo, shielded)
+    by_sumo = dataclasses.replace(config, ego_driver=EgoDriver.SUMO)
+    assert references(by_sumo) == (unshielded, shielded)
+    own = dataclasses.replace(config, agent=RecklessAgent(5.0))  # a controller: no copy of it
+    assert references(own) == (sumo, unshielded)
+    assert references(dataclasses.replace(own, shielded=False)) == (sumo, unshielded)
+
+
+def test_a_comparison_runs_in_the_same_traffic_and_writes_nothing(tmp_path: Path) -> None:
+    launch = SumoLaunch(Backend.TRACI, options=("--fcd-output", "f.xml"), keep_files=tmp_path)
+    sc = dataclasses.replace(short("intersection", seed=4), sumo_options=("--fcd-output", "g"))
+    config = RunConfig(sc, info_model=InfoModel.FULL_STATE, shield_delay=3, sumo=launch)
+    config = dataclasses.replace(config, shielded=False, agent=RecklessAgent(5.0))
+    c = Reference.RECKLESS_SHIELDED.config(config)
+    assert c.shielded and c.ego_driver is EgoDriver.RECKLESS and c.agent is None
+    assert c.sumo == DEFAULT_LAUNCH and c.scenario.sumo_options == ()
+    assert c.scenario == dataclasses.replace(sc, sumo_options=())  # seed, delay, flows kept
+    assert (c.info_model, c.shield_delay) == (InfoModel.FULL_STATE, 3)
+    s = Reference.SUMO_DRIVER.config(config)
+    assert s.ego_driver is EgoDriver.SUMO and not s.shielded
 
 
 def test_shield_built_for_other_parameters_is_refused() -> None:
