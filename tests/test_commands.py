@@ -99,15 +99,17 @@ def test_a_shielded_run_says_what_it_was_and_what_the_others_did() -> None:
 
 def test_an_unshielded_run_is_compared_with_the_shielded_one() -> None:
     refused = Compared(Reference.RECKLESS_SHIELDED, None, "The shield cannot be bound.")
-    lines = describe(
-        RECKLESS, 0.25, "stress walkers", [Compared(Reference.SUMO_DRIVER, SUMO), refused]
-    )
+    hit = dataclasses.replace(RECKLESS, collision_records=((20.5, "N2S.1", "ego", "collision"),))
+    lines = describe(hit, 0.25, "stress walkers", [Compared(Reference.SUMO_DRIVER, SUMO), refused])
     assert lines[:3] == [
         "intersection: UNSHIELDED, seed 0, others: stress walkers",
         "  delay 2 decision steps = 0.5 s (unused: the reckless ego looks at no one)",
         "  40 decision steps, no shield",
     ]
-    assert lines[4].startswith("    this run: reckless ego, unshielded  1 collision, collided")
+    assert lines[4] == (
+        "    this run: reckless ego, unshielded  1 collision, collided with N2S.1 at t = 20.5 s, "
+        "waited 0.0 s, min distance 2.500 m"
+    )
     assert lines[5].startswith("    SUMO's own driver")
     assert lines[6] == (
         "    reckless ego, shielded              not run: The shield cannot be bound."
