@@ -16,7 +16,7 @@ from sumoshield.sim.files import SCENARIO_NAMES
 
 if TYPE_CHECKING:
     from sumoshield.abstraction.binding import ShieldCache
-    from sumoshield.runtime.loop import Reference, RunConfig, RunResult
+    from sumoshield.runtime.loop import Comparison, RunConfig, RunResult
 
 DEFAULT_SCENARIO = "intersection"
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
@@ -189,7 +189,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.json:
         out = result.as_json()
         if wanted:
-            out["comparison"] = {c.reference.value: c.as_json() for c in compared}
+            out["comparison"] = {c.comparison.value: c.as_json() for c in compared}
         print(json.dumps(out))
     else:
         period = config.scenario.decision_period_s
@@ -198,16 +198,16 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
-class Compared:
+class ComparisonRun:
     """One way of driving the ego run in a run's traffic: its result, or why it did not run.
 
     Attributes:
-        reference: Which way of driving.
+        comparison: Which way of driving.
         result: What it measured (None if it was refused).
         error: The one line it was refused with (a shield that cannot be bound), else None.
     """
 
-    reference: Reference
+    comparison: Comparison
     result: RunResult | None
     error: str | None = None
 
@@ -216,19 +216,19 @@ class Compared:
         return {"error": self.error} if self.result is None else self.result.as_json()
 
 
-def compare(config: RunConfig, cache: ShieldCache, quiet: bool = False) -> list[Compared]:
-    """SUMO's driver and the reckless ego (:func:`~sumoshield.runtime.loop.references`)
+def compare(config: RunConfig, cache: ShieldCache, quiet: bool = False) -> list[ComparisonRun]:
+    """SUMO's driver and the reckless ego (:func:`~sumoshield.runtime.loop.comparisons`)
     in the traffic of ``config``: unrecorded and viewerless (no sink), in libsumo, with
     ``cache`` (the run's: the geometry is not worked out again)."""
     from sumoshield.errors import SumoShieldError
-    from sumoshield.runtime.loop import references, run
+    from sumoshield.runtime.loop import comparisons, run
 
     out = []
-    for ref in references(config):
+    for one in comparisons(config):
         try:
-            out.append(Compared(ref, run(ref.config(config), None, quiet=quiet, cache=cache)))
+            out.append(ComparisonRun(one, run(one.config(config), None, quiet=quiet, cache=cache)))
         except SumoShieldError as exc:
-            out.append(Compared(ref, None, inputs.one_line(str(exc))))
+            out.append(ComparisonRun(one, None, inputs.one_line(str(exc))))
     return out
 
 
@@ -260,7 +260,7 @@ SUMO's reference points: a vehicle's front bumper, a person's centre)."""
 
 
 def describe(
-    r: RunResult, decision_period_s: float, others: str, compared: Sequence[Compared] = ()
+    r: RunResult, decision_period_s: float, others: str, compared: Sequence[ComparisonRun] = ()
 ) -> list[str]:
     """The human-readable summary of a run: what ran, what the shield did, and the
     outcome next to that of the other ways of driving in the same traffic.
@@ -287,8 +287,8 @@ def describe(
         lines.append(counts)
     else:
         lines.append(f"  {r.steps} decision steps, no shield")
-    rows: list[tuple[str, RunResult | Compared]] = [(f"this run: {_who(r)}", r)]
-    rows += [(_who_of(c.reference), c) for c in compared]
+    rows: list[tuple[str, RunResult | ComparisonRun]] = [(f"this run: {_who(r)}", r)]
+    rows += [(_who_of(c.comparison), c) for c in compared]
     width = max(len(label) for label, _ in rows)
     lines.append(f"  in the same traffic (seed {r.seed}):" if compared else "  outcome:")
     for label, row in rows:
@@ -357,19 +357,19 @@ def _who(r: RunResult) -> str:
     return f"{ego}, {'shielded' if r.shielded else 'unshielded'}"
 
 
-def _who_of(reference: Reference) -> str:
-    from sumoshield.runtime.loop import Reference
+def _who_of(comparison: Comparison) -> str:
+    from sumoshield.runtime.loop import Comparison
 
     return {
-        Reference.SUMO_DRIVER: "SUMO's own driver",
-        Reference.RECKLESS_UNSHIELDED: "reckless ego, unshielded",
-        Reference.RECKLESS_SHIELDED: "reckless ego, shielded",
-    }[reference]
+        Comparison.SUMO_DRIVER: "SUMO's own driver",
+        Comparison.RECKLESS_UNSHIELDED: "reckless ego, unshielded",
+        Comparison.RECKLESS_SHIELDED: "reckless ego, shielded",
+    }[comparison]
 
 
-def _row(row: RunResult | Compared) -> str:
+def _row(row: RunResult | ComparisonRun) -> str:
     """One way of driving's outcome: collisions, arrival, waiting, closest approach."""
-    if isinstance(row, Compared):
+    if isinstance(row, ComparisonRun):
         if row.result is None:
             return f"not run: {row.error}"
         row = row.result

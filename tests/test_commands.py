@@ -10,8 +10,8 @@ from typing import Any
 import pytest
 
 from sumoshield.cli import main
-from sumoshield.commands import Compared, describe
-from sumoshield.runtime.loop import Reference, RunResult
+from sumoshield.commands import ComparisonRun, describe
+from sumoshield.runtime.loop import Comparison, RunResult
 from sumoshield.sim.backend import DEFAULT_LAUNCH
 
 SHIELDED = RunResult(
@@ -76,7 +76,10 @@ def test_a_shielded_run_says_what_it_was_and_what_the_others_did() -> None:
         SHIELDED,
         0.5,
         "SUMO's drivers",
-        [Compared(Reference.SUMO_DRIVER, SUMO), Compared(Reference.RECKLESS_UNSHIELDED, RECKLESS)],
+        [
+            ComparisonRun(Comparison.SUMO_DRIVER, SUMO),
+            ComparisonRun(Comparison.RECKLESS_UNSHIELDED, RECKLESS),
+        ],
     )
     assert lines == [
         "intersection: shielded, seed 0, others: SUMO's drivers",
@@ -98,9 +101,11 @@ def test_a_shielded_run_says_what_it_was_and_what_the_others_did() -> None:
 
 
 def test_an_unshielded_run_is_compared_with_the_shielded_one() -> None:
-    refused = Compared(Reference.RECKLESS_SHIELDED, None, "The shield cannot be bound.")
+    refused = ComparisonRun(Comparison.RECKLESS_SHIELDED, None, "The shield cannot be bound.")
     hit = dataclasses.replace(RECKLESS, collision_records=((20.5, "N2S.1", "ego", "collision"),))
-    lines = describe(hit, 0.25, "stress walkers", [Compared(Reference.SUMO_DRIVER, SUMO), refused])
+    lines = describe(
+        hit, 0.25, "stress walkers", [ComparisonRun(Comparison.SUMO_DRIVER, SUMO), refused]
+    )
     assert lines[:3] == [
         "intersection: UNSHIELDED, seed 0, others: stress walkers",
         "  delay 2 decision steps = 0.5 s (unused: the reckless ego looks at no one)",
@@ -123,8 +128,8 @@ def test_sumo_s_driver_has_no_delay_and_is_compared_with_both_reckless_runs() ->
         0.5,
         "SUMO's drivers and walkers",
         [
-            Compared(Reference.RECKLESS_UNSHIELDED, RECKLESS),
-            Compared(Reference.RECKLESS_SHIELDED, SHIELDED),
+            ComparisonRun(Comparison.RECKLESS_UNSHIELDED, RECKLESS),
+            ComparisonRun(Comparison.RECKLESS_SHIELDED, SHIELDED),
         ],
     )
     assert lines[0] == (

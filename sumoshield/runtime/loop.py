@@ -89,7 +89,7 @@ class RunConfig:
     agent: Agent | None = None
 
 
-class Reference(enum.Enum):
+class Comparison(enum.Enum):
     """A way of driving the ego that a run is compared with, in its traffic.
 
     The value is the name of the comparison in ``run --json --compare``.
@@ -111,24 +111,24 @@ class Reference(enum.Enum):
         return dataclasses.replace(
             of,
             scenario=dataclasses.replace(of.scenario, sumo_options=()),
-            shielded=self is Reference.RECKLESS_SHIELDED,
-            ego_driver=EgoDriver.SUMO if self is Reference.SUMO_DRIVER else EgoDriver.RECKLESS,
+            shielded=self is Comparison.RECKLESS_SHIELDED,
+            ego_driver=EgoDriver.SUMO if self is Comparison.SUMO_DRIVER else EgoDriver.RECKLESS,
             sumo=DEFAULT_LAUNCH,
             agent=None,
         )
 
 
-def references(config: RunConfig) -> tuple[Reference, ...]:
+def comparisons(config: RunConfig) -> tuple[Comparison, ...]:
     """The two ways of driving a run is compared with: SUMO's driver and the reckless
     ego unshielded, or, in place of the one the run is itself, the reckless ego
     shielded. A run with its own controller (``agent``) is compared with the first two."""
     if config.ego_driver is EgoDriver.SUMO:
-        own: Reference | None = Reference.SUMO_DRIVER
+        own: Comparison | None = Comparison.SUMO_DRIVER
     elif config.agent is not None:
         own = None
     else:
-        own = Reference.RECKLESS_SHIELDED if config.shielded else Reference.RECKLESS_UNSHIELDED
-    return tuple(r for r in Reference if r is not own)[:2]
+        own = Comparison.RECKLESS_SHIELDED if config.shielded else Comparison.RECKLESS_UNSHIELDED
+    return tuple(r for r in Comparison if r is not own)[:2]
 
 
 @dataclass(frozen=True, slots=True)

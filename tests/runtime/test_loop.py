@@ -17,13 +17,13 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import RecklessAgent
 from sumoshield.runtime.delay import history_horizon
 from sumoshield.runtime.loop import (
+    Comparison,
     EgoDriver,
-    Reference,
     RunConfig,
     RunResult,
     StepRecord,
     bind,
-    references,
+    comparisons,
     run,
 )
 from sumoshield.runtime.traffic import TrafficShield
@@ -217,17 +217,17 @@ def test_unsound_runs_say_so_in_the_human_line() -> None:
 def test_a_run_is_compared_with_the_two_ways_of_driving_it_is_not() -> None:
     config = RunConfig(short("intersection"))
     sumo, unshielded, shielded = (
-        Reference.SUMO_DRIVER,
-        Reference.RECKLESS_UNSHIELDED,
-        Reference.RECKLESS_SHIELDED,
+        Comparison.SUMO_DRIVER,
+        Comparison.RECKLESS_UNSHIELDED,
+        Comparison.RECKLESS_SHIELDED,
     )
-    assert references(config) == (sumo, unshielded)
-    assert references(dataclasses.replace(config, shielded=False)) == (sumo, shielded)
+    assert comparisons(config) == (sumo, unshielded)
+    assert comparisons(dataclasses.replace(config, shielded=False)) == (sumo, shielded)
     by_sumo = dataclasses.replace(config, ego_driver=EgoDriver.SUMO)
-    assert references(by_sumo) == (unshielded, shielded)
+    assert comparisons(by_sumo) == (unshielded, shielded)
     own = dataclasses.replace(config, agent=RecklessAgent(5.0))  # a controller: no copy of it
-    assert references(own) == (sumo, unshielded)
-    assert references(dataclasses.replace(own, shielded=False)) == (sumo, unshielded)
+    assert comparisons(own) == (sumo, unshielded)
+    assert comparisons(dataclasses.replace(own, shielded=False)) == (sumo, unshielded)
 
 
 def test_a_comparison_runs_in_the_same_traffic_and_writes_nothing(tmp_path: Path) -> None:
@@ -235,12 +235,12 @@ def test_a_comparison_runs_in_the_same_traffic_and_writes_nothing(tmp_path: Path
     sc = dataclasses.replace(short("intersection", seed=4), sumo_options=("--fcd-output", "g"))
     config = RunConfig(sc, info_model=InfoModel.FULL_STATE, shield_delay=3, sumo=launch)
     config = dataclasses.replace(config, shielded=False, agent=RecklessAgent(5.0))
-    c = Reference.RECKLESS_SHIELDED.config(config)
+    c = Comparison.RECKLESS_SHIELDED.config(config)
     assert c.shielded and c.ego_driver is EgoDriver.RECKLESS and c.agent is None
     assert c.sumo == DEFAULT_LAUNCH and c.scenario.sumo_options == ()
     assert c.scenario == dataclasses.replace(sc, sumo_options=())  # seed, delay, flows kept
     assert (c.info_model, c.shield_delay) == (InfoModel.FULL_STATE, 3)
-    s = Reference.SUMO_DRIVER.config(config)
+    s = Comparison.SUMO_DRIVER.config(config)
     assert s.ego_driver is EgoDriver.SUMO and not s.shielded
 
 
