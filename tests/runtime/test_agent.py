@@ -27,9 +27,9 @@ from sumoshield.runtime.agent import (
 )
 from sumoshield.runtime.loop import NullSink, RunConfig, drive
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
-from sumoshield.sim.session import FakeSession, scripted_snapshots
 from sumoshield.sim.snapshot import RoadUser, Snapshot
 from tests.conftest import REPO
+from tests.sim.fakes import FakeSession, scripted_snapshots
 
 CONTROLLER = textwrap.dedent(
     """

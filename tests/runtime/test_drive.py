@@ -6,8 +6,8 @@ import dataclasses
 
 from sumoshield.runtime.loop import NullSink, RunConfig, drive, fail_safe_acceleration
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
-from sumoshield.sim.session import FakeSession, scripted_snapshots
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
+from tests.sim.fakes import FakeSession, scripted_snapshots
 
 
 def _user(uid: str, t: float, speed: float = 10.0) -> RoadUser:

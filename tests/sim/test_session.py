@@ -6,8 +6,8 @@ import subprocess
 import sys
 
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
-from sumoshield.sim.session import FakeSession, OthersMode, SumoSession, scripted_snapshots
-from sumoshield.sim.snapshot import RoadUser, Snapshot
+from sumoshield.sim.session import OthersMode, SumoSession
+from sumoshield.sim.snapshot import RoadUser
 from sumoshield.sim.stress import stress_bounds
 from tests.conftest import REPO
 
@@ -97,21 +97,6 @@ def test_libsumo_import_prints_nothing() -> None:
 
 def _user(dist: float) -> RoadUser:
     return RoadUser("ego", RoadUserKind.VEHICLE, "ego", 0.0, 0.0, 0.0, 10.0, 5.0, dist, 10.0)
-
-
-def test_fake_session_replays_script() -> None:
-    snaps = [Snapshot(0.0, _user(20.0), ()), Snapshot(0.5, _user(15.0), ())]
-    fake = FakeSession(scripted_snapshots(snaps), arrive_at_s=1.0)
-    fake.set_ego_speed_profile(-4.5)
-    for _ in range(5):
-        fake.step()
-    snap = fake.observe()
-    assert snap is not None and snap.ego.dist_to_zone_m == 15.0
-    assert fake.accelerations == [(0.0, -4.5)]
-    assert not fake.ego_arrived
-    for _ in range(5):
-        fake.step()
-    assert fake.ego_arrived
 
 
 def test_zone_convention() -> None:
