@@ -40,6 +40,7 @@ from sumoshield.abstraction.binding import BoundShield
 from sumoshield.abstraction.cells import KindShield
 from sumoshield.errors import ConfigError
 from sumoshield.games.game import IntArray
+from sumoshield.games.heuristics import best_action
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.delay import DelayedView
 from sumoshield.sim.scenario import RoadUserKind
@@ -193,11 +194,7 @@ class TrafficShield:
                 action = mask.bit_length() - 1
             else:
                 scores = self._min_scores(queries)
-                best, best_score = -1, -np.inf
-                for a, score in enumerate(scores):
-                    if mask >> a & 1 and score > best_score:
-                        best, best_score = a, score
-                action = best
+                action = best_action(mask, scores)
         self._actions.append(max(action, 0))
         took = assessment.assess_ns + time.perf_counter_ns() - start
         return Verdict(proposed, action, mask, scores, assessment.stale, took)
