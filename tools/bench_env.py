@@ -51,7 +51,7 @@ def bare(scenario: str, delay: int, steps: int, seed: int = 0) -> tuple[float, f
                 sim.step()
             start_wall += time.perf_counter() - t0
             t1 = time.perf_counter()
-            accel = (-sc.ego.decel_mps2, 0.0, sc.ego.accel_mps2)
+            accel = sc.ego.action_accelerations_mps2
             while done < steps and sim.time_s < sc.end_s and not sim.ego_arrived:
                 snap = sim.observe()
                 if snap is not None:

@@ -23,7 +23,6 @@ from typing import Any
 
 from sumoshield.abstraction.cells import KindShield
 from sumoshield.abstraction.derive import (
-    EGO_LABELS,
     SumoGame,
     SumoShieldParams,
     bind,
@@ -41,6 +40,7 @@ from sumoshield.abstraction.kinds import (
 from sumoshield.abstraction.occupancy import KindOccupancy, near_jump
 from sumoshield.abstraction.phantoms import Phantoms, phantom_cells
 from sumoshield.errors import ConfigError
+from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec
 from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
@@ -122,7 +122,7 @@ class BoundShield:
     @property
     def labels(self) -> tuple[str, ...]:
         first = self.kinds[0] if self.kinds else None
-        return first.shield.labels if isinstance(first, KindShield) else EGO_LABELS
+        return first.shield.labels if isinstance(first, KindShield) else TRAFFIC_LABELS
 
 
 @dataclass

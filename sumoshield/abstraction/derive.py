@@ -50,6 +50,7 @@ from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import IntArray
 from sumoshield.games.longitudinal import (
+    TRAFFIC_LABELS,
     LongitudinalParams,
     PedestrianAxis,
     Timing,
@@ -68,9 +69,6 @@ KEEP_WALKING_FRACTION = 0.5
 """The least walking speed of ``keep-walking`` pedestrians on a crossing, over the
 least desired speed SUMO may draw for them (measured by
 ``tools/measure_pedestrian_progress.py``; see ``docs/soundness.md``)."""
-
-EGO_LABELS = ("D", "S", "A")
-"""Brake, keep, accelerate; also the tie-break order of corrective actions."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,7 +171,7 @@ def derive(
         accel_mps2=ego.accel_mps2,
         decel_mps2=ego.decel_mps2,
     )
-    accel = {"D": -ego.decel_mps2, "S": 0.0, "A": ego.accel_mps2}
+    accel = dict(zip(TRAFFIC_LABELS, ego.action_accelerations_mps2, strict=True))
     if kind is RoadUserKind.VEHICLE:
         extents, jumps = [], [0.0]
         places = geometry.by_stream()

@@ -78,8 +78,9 @@ from gymnasium import spaces
 
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.errors import ConfigError
+from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.agent import LABELS, nearest_action
+from sumoshield.runtime.agent import nearest_action
 from sumoshield.runtime.loop import (
     STOPPED_MPS,
     EgoControl,
@@ -185,7 +186,7 @@ class SumoShieldEnv(gym.Env[np.ndarray, Any]):
         self.cache = ShieldCache()
         self.action_space: spaces.Space[Any]
         if action_type == "discrete":
-            self.action_space = spaces.Discrete(len(LABELS))
+            self.action_space = spaces.Discrete(len(TRAFFIC_LABELS))
         else:
             self.action_space = spaces.Box(np.float32(-1.0), np.float32(1.0), (1,), np.float32)
         self.observation_space = observation_space(n_road_users)
@@ -290,8 +291,8 @@ class SumoShieldEnv(gym.Env[np.ndarray, Any]):
     def _action_index(self, action: Any) -> int:
         if self.action_type == "discrete":
             index = int(np.asarray(action).reshape(()))
-            if not 0 <= index < len(LABELS):
-                raise ValueError(f"action {action!r} is not in Discrete({len(LABELS)})")
+            if not 0 <= index < len(TRAFFIC_LABELS):
+                raise ValueError(f"action {action!r} is not in Discrete({len(TRAFFIC_LABELS)})")
             return index
         ego = self.scenario.ego
         u = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
@@ -303,7 +304,9 @@ class SumoShieldEnv(gym.Env[np.ndarray, Any]):
     @staticmethod
     def _mask(seen: Perception | None) -> np.ndarray:
         allowed = 0 if seen is None else seen.allowed
-        return np.array([bool(allowed >> a & 1) for a in range(len(LABELS))], dtype=np.bool_)
+        return np.array(
+            [bool(allowed >> a & 1) for a in range(len(TRAFFIC_LABELS))], dtype=np.bool_
+        )
 
     def _info(
         self, seen: Perception | None, applied: int | None, collision: bool, arrived: bool

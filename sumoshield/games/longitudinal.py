@@ -52,11 +52,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import BoolArray, Csr, IntArray
+
+TRAFFIC_LABELS: Final[tuple[str, str, str]] = ("D", "S", "A")
+"""The ego's actions in every traffic game: brake, keep speed, accelerate (action ``a``
+is ``TRAFFIC_LABELS[a]``); also the tie-break order of corrective actions."""
+
+
+def action_accelerations(decel_mps2: float, accel_mps2: float) -> tuple[float, float, float]:
+    """The acceleration of each of :data:`TRAFFIC_LABELS`, in m/s², in that order.
+
+    ``D`` brakes at ``decel_mps2``, ``S`` keeps the speed, ``A`` accelerates at
+    ``accel_mps2``: the harness applies exactly these over a decision period, so the
+    games, the shields' plans and the runtime all use this one map.
+    """
+    return (-decel_mps2, 0.0, accel_mps2)
+
 
 ABSTRACTION_VERSION = 5
 """Bumped whenever the abstraction below changes: it is part of every SUMO shield's

@@ -19,13 +19,11 @@ import numpy as np
 from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import Csr, Game, GameSize, IntArray
+from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.inputs import read_text
 
 MAX_LAYOUT_SIDE = 100
 """Largest gridworld width or height a layout may have."""
-
-TRAFFIC_LABELS = ("D", "S", "A")
-"""Brake, keep speed, accelerate: also the tie-break order of corrective actions."""
 
 
 def _trunc_to_step(x: IntArray | np.ndarray, step: int) -> IntArray:

@@ -36,8 +36,8 @@ from sumoshield.data import LAYOUTS_DIR, locate
 from sumoshield.errors import ConfigError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import Game, GameSize
+from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.games.paper import (
-    TRAFFIC_LABELS,
     CarParams,
     Layout,
     PedestrianParams,

@@ -41,12 +41,14 @@ from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 from sumoshield.errors import AgentError
+from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.runtime.delay import DelayedView
 from sumoshield.sim.scenario import EgoSpec, Scenario
 from sumoshield.sim.snapshot import RoadUser
 
-LABELS = ("D", "S", "A")
-"""The ego's actions: brake, keep speed, accelerate (indices into a shield's labels)."""
+LABELS = TRAFFIC_LABELS
+"""The name ``record/sink.py`` imports :data:`~sumoshield.games.longitudinal.TRAFFIC_LABELS`
+under (the one definition of the ego's actions)."""
 
 BRAKE, KEEP, ACCELERATE = 0, 1, 2
 
@@ -105,7 +107,7 @@ def action_of(value: object, ego: EgoSpec) -> int:
         raise ValueError(f"a {type(value).__name__}, not a number")
     if isinstance(value, numbers.Integral):
         index = int(value)
-        if not 0 <= index < len(LABELS):
+        if not 0 <= index < len(TRAFFIC_LABELS):
             raise ValueError("not an action index (0 D, 1 S, 2 A)")
         return index
     a = float(value)
@@ -121,7 +123,7 @@ def action_of(value: object, ego: EgoSpec) -> int:
 def nearest_action(acceleration_mps2: float, ego: EgoSpec) -> int:
     """The action whose acceleration (``-decel_mps2``, 0, ``accel_mps2``) is nearest;
     the slower on a tie."""
-    levels = (-ego.decel_mps2, 0.0, ego.accel_mps2)
+    levels = ego.action_accelerations_mps2
     return min(range(len(levels)), key=lambda i: (abs(levels[i] - acceleration_mps2), i))
 
 

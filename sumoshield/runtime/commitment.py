@@ -107,7 +107,7 @@ class CommitmentShield:
         )
         self.vehicle_zones = {z.key for z in self.zones if z.kind is RoadUserKind.VEHICLE}
         self.hull_entry_m = geometry.ego_zone.entry_m
-        self.accel = np.array([-ego.decel_mps2, 0.0, ego.accel_mps2])
+        self.accel = np.array(ego.action_accelerations_mps2)
         self.brake_mps2 = ego.decel_mps2
         self.max_speed_mps = ego.max_speed_mps
         self.dt = sc.step_length_s

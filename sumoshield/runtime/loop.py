@@ -22,8 +22,9 @@ import numpy as np
 from sumoshield._version import __version__
 from sumoshield.abstraction.binding import BoundShield, ShieldCache, bind_shield
 from sumoshield.errors import ConfigError
+from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.games.solve import InfoModel
-from sumoshield.runtime.agent import LABELS, Agent, RecklessAgent, agent_name, propose
+from sumoshield.runtime.agent import Agent, RecklessAgent, agent_name, propose
 from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.delay import (
     DelayedObservation,
@@ -320,7 +321,7 @@ class EgoControl:
             seed=sc.seed + 7919,
             max_consecutive_losses=sc.max_consecutive_losses,
         )
-        self.accel = (-sc.ego.decel_mps2, 0.0, sc.ego.accel_mps2)
+        self.accel = sc.ego.action_accelerations_mps2
         self.steps = 0
         self.interventions = self.empty = self.stale = self.beyond = 0
         self.decide_ns: list[int] = []
@@ -401,7 +402,7 @@ class Perception:
     def allowed(self) -> int:
         """The allowed actions as a bit mask (every action when unshielded)."""
         if self.assessment is None:
-            return (1 << len(LABELS)) - 1
+            return (1 << len(TRAFFIC_LABELS)) - 1
         return self.assessment.allowed
 
 

@@ -24,6 +24,7 @@ from typing import Any, Final, NoReturn, TypeVar
 
 from sumoshield.data import locate
 from sumoshield.errors import ConfigError
+from sumoshield.games.longitudinal import action_accelerations
 from sumoshield.inputs import read_toml
 from sumoshield.sim import files
 from sumoshield.sim.demand import Demand, OwnEdgeTraffic, PickedEgo, Stream, read_demand
@@ -122,6 +123,12 @@ class EgoSpec:
     decel_mps2: float
     emergency_decel_mps2: float
     target_speed_mps: float
+
+    @property
+    def action_accelerations_mps2(self) -> tuple[float, float, float]:
+        """The acceleration of each of the game's actions (``D``, ``S``, ``A``:
+        :func:`~sumoshield.games.longitudinal.action_accelerations`)."""
+        return action_accelerations(self.decel_mps2, self.accel_mps2)
 
 
 @dataclass(frozen=True, slots=True)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from sumoshield.data import DATA_DIR
-from sumoshield.games.paper import TRAFFIC_LABELS, car_factored, car_game
+from sumoshield.games.longitudinal import TRAFFIC_LABELS
+from sumoshield.games.paper import car_factored, car_game
 from sumoshield.games.spec import load_spec
 from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import synthesize

@@ -24,12 +24,10 @@ import pytest
 from sumoshield.abstraction.derive import SumoGame
 from sumoshield.abstraction.kinds import load_any_spec, scenario_game
 from sumoshield.data import DATA_DIR
-from sumoshield.games.longitudinal import PedestrianAxis
+from sumoshield.games.longitudinal import TRAFFIC_LABELS, PedestrianAxis
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.snapshot import RoadUser
-
-ACCEL_LABELS = ("D", "S", "A")
 
 
 def _cells(sg: SumoGame, users: tuple[RoadUser, ...]) -> dict[str, int]:
@@ -77,7 +75,7 @@ def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple
                             assert c in set(other_moves.row(o0[uid])), (seed, uid, o0[uid], c)
                             transitions += 1
                 action = int(rng.integers(0, 3))
-                sim.set_ego_speed_profile(accel[ACCEL_LABELS[action]])
+                sim.set_ego_speed_profile(accel[TRAFFIC_LABELS[action]])
                 hit: set[str] = set()
                 for _ in range(scenario.steps_per_decision):
                     for c in sim.step():
