@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import SumoSession
 
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
                     a = sc.ego.accel_mps2 if v < target - 0.3 else 0.0
                     sim.set_ego_speed_profile(-sc.ego.decel_mps2 if v > target + 0.3 else a)
                 for _ in range(sc.steps_per_decision):
-                    hit |= any("ego" in c.pair for c in sim.step())
+                    hit |= any(EGO_ID in c.pair for c in sim.step())
                     steps += 1
         wall += time.perf_counter() - start
         collided += hit

@@ -23,9 +23,10 @@ from pathlib import Path
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.backend import SumoLaunch, sumo_binary
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.replay import CONFIG_NAME
 from sumoshield.sim.scenario import load_scenario
-from sumoshield.sim.session import EGO_ID, OthersMode
+from sumoshield.sim.session import OthersMode
 
 UNFINISHED = ("--tripinfo-output.write-unfinished", "true")
 

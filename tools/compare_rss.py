@@ -23,6 +23,7 @@ from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.delay import DelayedObservation, DelayedView
 from sumoshield.runtime.loop import RunConfig, bind
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
 from sumoshield.sim.snapshot import RoadUser
 
@@ -40,7 +41,7 @@ def shield_for(delay: int) -> CommitmentShield:
 
 def allowed(shield: CommitmentShield, ego_v: float, lead_v: float, gap: float, age: int) -> int:
     ego = RoadUser(
-        "ego", RoadUserKind.VEHICLE, "ego", 0.0, 0.0, 0.0, ego_v, 5.0,
+        EGO_ID, RoadUserKind.VEHICLE, EGO_ID, 0.0, 0.0, 0.0, ego_v, 5.0,
         shield.hull_entry_m - EGO_FRONT_M, 0.0, path_m=EGO_FRONT_M,
     )  # fmt: skip
     lead = RoadUser(

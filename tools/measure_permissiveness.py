@@ -23,6 +23,7 @@ from typing import Any
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import EgoDriver, RunConfig, run
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import PedestrianAssumption, load_scenario
 from sumoshield.sim.session import OthersMode
 
@@ -72,8 +73,8 @@ def one(
         "empty": r.empty_allowed_steps,
         # In-lane collisions (SUMO's type "collision", not "junction"/"crossing"): the
         # ego ran into a vehicle ahead, or one behind ran into the ego.
-        "rear": any(c[3] == "collision" and c[1] != "ego" for c in r.collision_records),
-        "ego_rear": any(c[3] == "collision" and c[1] == "ego" for c in r.collision_records),
+        "rear": any(c[3] == "collision" and c[1] != EGO_ID for c in r.collision_records),
+        "ego_rear": any(c[3] == "collision" and c[1] == EGO_ID for c in r.collision_records),
     }
 
 

@@ -34,11 +34,10 @@ from sumoshield.runtime.delay import (
 )
 from sumoshield.runtime.traffic import Assessment, TrafficShield, Verdict
 from sumoshield.sim.backend import DEFAULT_LAUNCH, EgoVerdict, SumoLaunch, backend_binary
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario
 from sumoshield.sim.session import OthersMode, Simulator, SumoSession
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
-
-EGO_ID = "ego"
 
 STOPPED_MPS = 0.1
 """The ego counts as waiting at a decision step when it is slower than this."""

@@ -65,6 +65,7 @@ from typing import Any, Final, NoReturn
 
 from sumoshield.errors import ConfigError
 from sumoshield.inputs import parse_file
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.trips import routed
 
 _ID: Final = re.compile(r'\bid="([^"]*)"')
@@ -662,9 +663,9 @@ def read_demand_files(
     net = _net(Path(network), Path(network).stat().st_mtime_ns)
     seen: set[str] = set()
     for u in parsed.users:
-        if u.id in seen or u.id == "ego":
-            _fail(u.file, f"'id' of {u.tag} {u.id!r}", "unique over the demand files and not 'ego'",
-                  u.id)  # fmt: skip
+        if u.id in seen or u.id == EGO_ID:
+            _fail(u.file, f"'id' of {u.tag} {u.id!r}",
+                  f"unique over the demand files and not {EGO_ID!r}", u.id)  # fmt: skip
         seen.add(u.id)
     picked = None
     users = parsed.users

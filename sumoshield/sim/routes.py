@@ -17,10 +17,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from sumoshield.sim.ids import EGO_ID, EGO_TYPE
 from sumoshield.sim.scenario import RoadUserKind, Scenario
-
-EGO_ID = "ego"
-EGO_TYPE = "ego_type"
 
 
 def flow_rng(seed: int, flow_id: str) -> np.random.Generator:

@@ -28,6 +28,7 @@ from sumoshield.games.longitudinal import action_accelerations
 from sumoshield.inputs import read_toml
 from sumoshield.sim import files
 from sumoshield.sim.demand import Demand, OwnEdgeTraffic, PickedEgo, Stream, read_demand
+from sumoshield.sim.ids import EGO_ID, EGO_TYPE
 from sumoshield.sim.network import NetworkFacts, read_network
 from sumoshield.sim.sumo_args import check_pass_through
 
@@ -440,9 +441,9 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
     flows = tuple(_parse_flow(label, i, t) for i, t in enumerate(flows_raw))
     ids = [f.id for f in flows]
     for i, fid in enumerate(ids):
-        if fid in ids[:i] or fid == "ego" or "@" in fid:
+        if fid in ids[:i] or fid == EGO_ID or "@" in fid:
             raise ConfigError(
-                f"The 'flows[{i}].id' parameter of {label} must be unique, not 'ego', and "
+                f"The 'flows[{i}].id' parameter of {label} must be unique, not {EGO_ID!r}, and "
                 f"without '@' (which names a stream's later places). Got {fid!r} instead."
             )
     if demand is not None:
@@ -492,7 +493,7 @@ def _check_demand_names(label: str, flow_ids: list[str], demand: Demand) -> None
                 f"stream names (demand<k>) and from the prefix of every road user id in its "
                 f"demand files (SUMO would see two road users of one name). Got {fid!r} instead."
             )
-    reserved = {"ego_type", *(f"{fid}_type" for fid in flow_ids)}
+    reserved = {EGO_TYPE, *(f"{fid}_type" for fid in flow_ids)}
     for stream in demand.streams:
         if stream.type.id in reserved:
             raise ConfigError(

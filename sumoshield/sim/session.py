@@ -40,9 +40,10 @@ from sumoshield.sim.backend import (
     open_connection,
 )
 from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry, nearest_crossing_distance
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.modes import EGO_SPEED_MODE, STRESS_SPEED_MODE, OthersMode, SpeedMode
 from sumoshield.sim.replay import keep_sumo_files
-from sumoshield.sim.routes import EGO_ID, write_routes
+from sumoshield.sim.routes import write_routes
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 from sumoshield.sim.signals import SignalPlan, read_plans
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
@@ -401,7 +402,7 @@ class SumoSession:
         ego_vars = vehicles.get(EGO_ID)
         if ego_vars is None:
             return None
-        ego = self._vehicle_user(EGO_ID, "ego", self.scenario.ego.length_m, ego_vars, c)
+        ego = self._vehicle_user(EGO_ID, EGO_ID, self.scenario.ego.length_m, ego_vars, c)
         if ego is None or ego.path_m is None:
             raise SimulationError(f"The ego left its route (lane {ego_vars[c.VAR_LANE_ID]}).")
         self._ego_path_m = ego.path_m
@@ -441,11 +442,11 @@ class SumoSession:
         path_m = self.geometry.ego_path.coordinate(lane, pos)
         diverging = False
         places: list[tuple[float, float]] = []
-        if path_m is None and stream != "ego":
+        if path_m is None and stream != EGO_ID:
             split = self.geometry.diverging_at(lane)
             path_m = None if split is None else split + pos  # leaving the ego's lanes
             diverging = split is not None
-        if stream == "ego":
+        if stream == EGO_ID:
             zone = self.geometry.ego_zone
             dist = None if path_m is None else zone.entry_m - path_m
             zone_length = zone.length_m

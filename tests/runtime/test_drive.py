@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 from sumoshield.runtime.loop import NullSink, RunConfig, drive, fail_safe_acceleration
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
 from tests.sim.fakes import FakeSession, scripted_snapshots
@@ -21,7 +22,7 @@ def test_unshielded_loop_counts_steps_and_collisions_once() -> None:
         Snapshot(round(0.5 * i, 6), _user("ego", 0.5 * i), (_user("west_east.0", 0.5 * i),))
         for i in range(20)
     ]
-    hit = CollisionRecord(3.1, "ego", "west_east.0", "junction", ":C_0_0", 1.0)
+    hit = CollisionRecord(3.1, EGO_ID, "west_east.0", "junction", ":C_0_0", 1.0)
     sim = FakeSession(
         scripted_snapshots(snaps), collisions_at={3.1: (hit,), 3.2: (hit,)}, arrive_at_s=6.0
     )

@@ -17,6 +17,7 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.delay import history_horizon
 from sumoshield.runtime.loop import EgoDriver, RunConfig, RunResult, StepRecord, bind, run
 from sumoshield.runtime.traffic import TrafficShield
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import DelayMode, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
 from tests.conftest import run_cli
@@ -60,7 +61,7 @@ def test_unshielded_reckless_ego_collides() -> None:
         assert r.ego_driver == "reckless"
         assert r.waited_s == 0.0  # the reckless agent never stops of its own accord
     hit = next(r for r in results if r.collisions)
-    assert hit.collision_records and "ego" in hit.collision_records[0][1:3]
+    assert hit.collision_records and EGO_ID in hit.collision_records[0][1:3]
     # SUMO's "warn" lets the collided ego drive on to the end of its route: no arrival.
     assert not hit.arrived and hit.ego_travel_time_s is None
     assert all(r.ego_driver == "reckless" and not r.unsound for r in results)

@@ -25,6 +25,7 @@ from sumoshield.abstraction.derive import SumoGame
 from sumoshield.abstraction.kinds import load_any_spec, scenario_game
 from sumoshield.data import DATA_DIR
 from sumoshield.games.longitudinal import TRAFFIC_LABELS, PedestrianAxis
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.snapshot import RoadUser
@@ -79,8 +80,8 @@ def _check(name: str, spec_file: str, others: OthersMode, seeds: range) -> tuple
                 hit: set[str] = set()
                 for _ in range(scenario.steps_per_decision):
                     for c in sim.step():
-                        if "ego" in c.pair:
-                            hit |= set(c.pair) - {"ego"}
+                        if EGO_ID in c.pair:
+                            hit |= set(c.pair) - {EGO_ID}
                     if sim.ego_arrived:
                         break
                 for uid in hit:

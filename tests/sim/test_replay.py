@@ -11,9 +11,9 @@ import pytest
 
 from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.backend import SumoLaunch, sumo_binary
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.replay import CONFIG_NAME, ROUTES_NAME, sumocfg_xml
 from sumoshield.sim.scenario import load_scenario
-from sumoshield.sim.session import EGO_ID
 
 
 def departures(tripinfo: Path) -> dict[str, float]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.snapshot import RoadUser
@@ -24,7 +25,7 @@ def _run_constant(
                 assert abs(snap.ego.speed_mps - scenario.ego.depart_speed_mps) < 1e-6
             for _ in range(scenario.steps_per_decision):
                 for c in sim.step():
-                    if "ego" in c.pair:
+                    if EGO_ID in c.pair:
                         hits.add((c.pair, c.kind))
     return hits
 

@@ -17,6 +17,7 @@ from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.runtime import commitment
 from sumoshield.runtime.delay import DelayInjector
 from sumoshield.runtime.loop import NullSink, RunConfig, bind, drive, run
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import DelayMode, RightOfWay, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from sumoshield.sim.signals import (
@@ -110,8 +111,8 @@ class Checked:
     def step(self) -> Any:
         out = self.sim.step()
         ls = self.sim.api
-        if "ego" in ls.vehicle.getIDList():
-            lane = ls.vehicle.getLaneID("ego")
+        if EGO_ID in ls.vehicle.getIDList():
+            lane = ls.vehicle.getLaneID(EGO_ID)
             if lane.startswith(":") and not self.lane.startswith(":"):
                 for tid, link, _ in self.sim.geometry.ego_stops:
                     plan = self.sim.signal_plans()[tid]
