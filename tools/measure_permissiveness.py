@@ -40,17 +40,10 @@ def one(
     _CACHE = _CACHE or ShieldCache()
     name, density, delay, seed, mode, info, others, shield, pos, walkers, breaks = job
     sc = load_scenario(name)
-    flows = tuple(
-        replace(
-            f,
-            per_h=f.per_h if density is None else density,
-            depart_pos_m=f.depart_pos_m if pos is None else pos,
-        )
-        for f in sc.flows
-    )
-    sc = replace(sc, flows=flows)
+    if pos is not None:
+        sc = replace(sc, flows=tuple(replace(f, depart_pos_m=pos) for f in sc.flows))
     assumed = PedestrianAssumption(walkers) if walkers else None
-    sc = sc.with_overrides(delay=delay or 0, seed=seed, pedestrians=assumed)
+    sc = sc.with_overrides(delay=delay or 0, seed=seed, pedestrians=assumed, density_per_h=density)
     r = run(
         RunConfig(
             sc,

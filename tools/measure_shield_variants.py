@@ -14,7 +14,6 @@ Prints collisions, empty allowed sets and interventions per configuration.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import multiprocessing
 import time
 from collections import defaultdict
@@ -38,10 +37,7 @@ REFERENCE = {
 
 def one(job: tuple[str, str, int, float, int, int]) -> tuple[tuple[Any, ...], dict[str, Any]]:
     variant, name, delay, density, seed, bound = job
-    sc = load_scenario(name)
-    sc = dataclasses.replace(
-        sc, flows=tuple(dataclasses.replace(f, per_h=density) for f in sc.flows)
-    ).with_overrides(delay=delay, seed=seed)
+    sc = load_scenario(name).with_overrides(delay=delay, seed=seed, density_per_h=density)
     if variant == "reference":
         config = RunConfig(sc, info_model=InfoModel.FULL_STATE, shield_spec=REFERENCE[name])
     else:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import enum
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Final, NoReturn, TypeVar
@@ -45,6 +45,11 @@ the largest delay an artifact may hold (a test keeps them equal)."""
 
 DEFAULT_MAX_CONSECUTIVE_LOSSES: Final[int] = 3
 """Lost frames in a row that a drop-mode shield is solved for by default."""
+
+MAX_DENSITY_PER_H: Final[float] = 20000.0
+"""The largest density of a TOML flow, in road users per hour per direction: its
+``veh_per_h`` / ``persons_per_h``, and a density override
+(:meth:`Scenario.with_overrides`, a sweep's ``density_per_h``)."""
 
 _E = TypeVar("_E", bound=enum.Enum)
 
@@ -287,6 +292,12 @@ class Scenario:
         return self.begin_s + self.duration_s
 
     @property
+    def has_toml_flows(self) -> bool:
+        """Some of its traffic is TOML flows, which a density sets (the traffic of
+        demand files is what the files say)."""
+        return any(not f.from_demand for f in self.flows)
+
+    @property
     def steps_per_decision(self) -> int:
         """Number of SUMO steps in one decision period."""
         return round(self.decision_period_s / self.step_length_s)
@@ -296,6 +307,7 @@ class Scenario:
         *,
         delay: int | None = None,
         seed: int | None = None,
+        density_per_h: float | None = None,
         density_scale: float | None = None,
         delay_mode: DelayMode | None = None,
         shield: Path | None = None,
@@ -307,7 +319,10 @@ class Scenario:
         Args:
             delay: New ``delay_steps``.
             seed: New seed.
-            density_scale: Factor applied to every flow's density.
+            density_per_h: New density of every TOML flow, in road users per hour
+                (the flows of demand files keep their files' traffic).
+            density_scale: Factor applied to every TOML flow's density (after
+                ``density_per_h``).
             delay_mode: New delay mode.
             shield: New shield spec path.
             pedestrians: New pedestrian assumption (of a derived shield).
@@ -324,12 +339,20 @@ class Scenario:
         if seed is not None:
             _check_int(label, "seed", seed, 0, 2**31 - 1)
             changes["seed"] = seed
+        if density_per_h is not None:
+            per_h = _check_float(
+                label, "density_per_h", density_per_h, 0.0, MAX_DENSITY_PER_H, lo_open=False
+            )
+            if not self.has_toml_flows:
+                raise ConfigError(
+                    f"The 'density_per_h' override of {label} sets the density of its TOML "
+                    "flows, but all its traffic comes from its demand files; leave it out."
+                )
+            changes["flows"] = _with_density(self.flows, lambda _: per_h)
         if density_scale is not None:
             _check_float(label, "density_scale", density_scale, 0.0, 100.0, lo_open=False)
-            changes["flows"] = tuple(
-                f if f.from_demand else replace(f, per_h=f.per_h * density_scale)
-                for f in self.flows
-            )
+            flows = changes.get("flows", self.flows)
+            changes["flows"] = _with_density(flows, lambda f: f.per_h * density_scale)
         if delay_mode is not None:
             changes["delay_mode"] = delay_mode
         _check_history(
@@ -351,6 +374,13 @@ class Scenario:
         if right_of_way is not None:
             changes["right_of_way"] = right_of_way
         return replace(self, **changes)
+
+
+def _with_density(
+    flows: tuple[FlowSpec, ...], per_h: Callable[[FlowSpec], float]
+) -> tuple[FlowSpec, ...]:
+    """The flows with each TOML flow's density replaced; demand flows as they are."""
+    return tuple(f if f.from_demand else replace(f, per_h=per_h(f)) for f in flows)
 
 
 def _check_history(label: str, delay: int, mode: DelayMode, losses: int) -> None:
@@ -743,7 +773,7 @@ def _parse_flow(label: str, index: int, t: _Table) -> FlowSpec:
         id=t.get_str("id"),
         kind=kind,
         route=t.get_str_list("route"),
-        per_h=t.get_float(density_key, 0.0, 20000.0, lo_open=False),
+        per_h=t.get_float(density_key, 0.0, MAX_DENSITY_PER_H, lo_open=False),
         begin_s=t.get_float("begin_s", 0.0, 86400.0, default=0.0, lo_open=False),
         depart_pos_m=t.get_optional_float("depart_pos_m", 0.0, 10000.0),
         arrival_pos_m=t.get_optional_float("arrival_pos_m", 0.0, 10000.0),

@@ -23,7 +23,6 @@ with one line naming the file and the key.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -36,7 +35,7 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.inputs import read_toml
 from sumoshield.runtime.loop import EgoDriver
 from sumoshield.sim import files
-from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario, load_scenario
+from sumoshield.sim.scenario import MAX_DELAY_STEPS, MAX_DENSITY_PER_H, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
 
 ALLOWED_KEYS: Final[tuple[str, ...]] = (
@@ -49,7 +48,6 @@ ALLOWED_KEYS: Final[tuple[str, ...]] = (
     "others",
     "ego_drivers",
 )
-MAX_DENSITY_PER_H: Final[float] = 20000.0
 MAX_SEED: Final[int] = 2**31 - 1
 MAX_RUNS: Final[int] = 1_000_000
 """Most runs a sweep may have: at ~0.5 s a run, a million keep two cores busy for
@@ -204,12 +202,11 @@ class SweepConfig:
 
 
 def point_scenario(base: Scenario, point: GridPoint) -> Scenario:
-    """The scenario of one grid point: delay, seed and (if given) density applied."""
-    sc = base.with_overrides(delay=point.delay, seed=point.seed)
-    if point.density_per_h is not None:
-        flows = tuple(dataclasses.replace(f, per_h=point.density_per_h) for f in sc.flows)
-        sc = dataclasses.replace(sc, flows=flows)
-    return sc
+    """The scenario of one grid point: delay, seed and (if given) the density of its
+    TOML flows applied."""
+    return base.with_overrides(
+        delay=point.delay, seed=point.seed, density_per_h=point.density_per_h
+    )
 
 
 def load_sweep(path: str | Path) -> SweepConfig:
@@ -297,7 +294,7 @@ def parse_sweep(raw: Mapping[str, Any], source: Path) -> SweepConfig:
 
     densities = _densities(label, raw.get("density_per_h"), names, fail)
     for sc in scenarios:
-        if any(d is not None for d in densities[sc.name]) and not _has_toml_flows(sc):
+        if any(d is not None for d in densities[sc.name]) and not sc.has_toml_flows:
             raise ConfigError(
                 f"The 'density_per_h' parameter of {label} sets a density for scenario "
                 f"{sc.name!r}, whose traffic all comes from its demand files, which no density "
@@ -321,11 +318,6 @@ def parse_sweep(raw: Mapping[str, Any], source: Path) -> SweepConfig:
             "days on two cores): fewer seeds, delays or densities, or several sweeps."
         )
     return config
-
-
-def _has_toml_flows(scenario: Scenario) -> bool:
-    """Some traffic a density scales: flows of the TOML, not of demand files."""
-    return any(not f.from_demand for f in scenario.flows)
 
 
 def _is_int(value: Any) -> bool:

@@ -13,12 +13,14 @@ import pytest
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.abstraction.kinds import auto_spec
 from sumoshield.errors import ConfigError
+from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import RunConfig, bind, run
 from sumoshield.shield.artifact import load_artifact
 from sumoshield.sim.demand import CLASS_DEFAULTS
 from sumoshield.sim.routes import write_routes
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
-from sumoshield.sim.session import import_libsumo, sumo_options
+from sumoshield.sim.session import OthersMode, import_libsumo, sumo_options
+from sumoshield.sweep.config import GridPoint, point_scenario
 from tests.conftest import run_cli
 
 NETGENERATE = Path(sys.executable).parent / "netgenerate"
@@ -395,6 +397,24 @@ def test_a_density_for_demand_only_traffic_is_refused(net: Path) -> None:
         net, extra='own_edge_traffic = "drop"\n' + TOML_FLOW.replace('"f"', '"g"')
     )
     assert run_cli("run", str(mixed), "--density", "300", "--no-shield", "--json").returncode == 0
+
+
+def test_a_density_override_sets_the_toml_flows_only(net: Path) -> None:
+    """The one density override (the CLI's, the sweep's) leaves demand flows as their
+    files say, and refuses a scenario whose traffic is all demand."""
+    mixed = load_scenario(
+        scenario_file(net, extra='own_edge_traffic = "drop"\n' + TOML_FLOW.replace('"f"', '"g"'))
+    )
+    denser = mixed.with_overrides(density_per_h=300.0)
+    assert [(f.id, f.per_h) for f in denser.flows if not f.from_demand] == [("g", 300.0)]
+    assert [f for f in denser.flows if f.from_demand] == [f for f in mixed.flows if f.from_demand]
+    point = GridPoint(mixed.name, 0, 300.0, 0, False, InfoModel.EGO_EXACT, OthersMode.SUMO)
+    assert point_scenario(mixed, point) == denser.with_overrides(delay=0, seed=0)
+    with pytest.raises(ConfigError, match=re.escape(
+        "The 'density_per_h' override of scenario my.toml (override) sets the density of its "
+        "TOML flows, but all its traffic comes from its demand files; leave it out."
+    )):  # fmt: skip
+        load_scenario(scenario_file(net)).with_overrides(density_per_h=300.0)
 
 
 def test_a_vtype_that_ignores_right_of_way_says_so() -> None:

@@ -166,6 +166,13 @@ def test_overrides() -> None:
     assert s.delay_steps == 2  # the original is untouched
     with pytest.raises(ConfigError, match=re.escape("must be an int in [0, 8]. Got 9")):
         s.with_overrides(delay=9)
+    u = s.with_overrides(density_per_h=123.0, density_scale=2.0)  # set, then scaled
+    assert {f.per_h for f in u.flows} == {246.0}
+    with pytest.raises(ConfigError, match=re.escape(
+        "The 'density_per_h' parameter of scenario intersection.toml (override) must be a float "
+        "in [0, 20000]. Got 20001.0 instead."
+    )):  # fmt: skip
+        s.with_overrides(density_per_h=20001.0)
 
 
 def _write(tmp_path: Path, name: str, old: str, new: str) -> Path:
