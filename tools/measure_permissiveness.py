@@ -23,6 +23,7 @@ from typing import Any
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import EgoDriver, RunConfig, run
+from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import PedestrianAssumption, load_scenario
 from sumoshield.sim.session import OthersMode
 
@@ -39,17 +40,10 @@ def one(
     _CACHE = _CACHE or ShieldCache()
     name, density, delay, seed, mode, info, others, shield, pos, walkers, breaks = job
     sc = load_scenario(name)
-    flows = tuple(
-        replace(
-            f,
-            per_h=f.per_h if density is None else density,
-            depart_pos_m=f.depart_pos_m if pos is None else pos,
-        )
-        for f in sc.flows
-    )
-    sc = replace(sc, flows=flows)
+    if pos is not None:
+        sc = replace(sc, flows=tuple(replace(f, depart_pos_m=pos) for f in sc.flows))
     assumed = PedestrianAssumption(walkers) if walkers else None
-    sc = sc.with_overrides(delay=delay or 0, seed=seed, pedestrians=assumed)
+    sc = sc.with_overrides(delay=delay or 0, seed=seed, pedestrians=assumed, density_per_h=density)
     r = run(
         RunConfig(
             sc,
@@ -72,8 +66,8 @@ def one(
         "empty": r.empty_allowed_steps,
         # In-lane collisions (SUMO's type "collision", not "junction"/"crossing"): the
         # ego ran into a vehicle ahead, or one behind ran into the ego.
-        "rear": any(c[3] == "collision" and c[1] != "ego" for c in r.collision_records),
-        "ego_rear": any(c[3] == "collision" and c[1] == "ego" for c in r.collision_records),
+        "rear": any(c[3] == "collision" and c[1] != EGO_ID for c in r.collision_records),
+        "ego_rear": any(c[3] == "collision" and c[1] == EGO_ID for c in r.collision_records),
     }
 
 
