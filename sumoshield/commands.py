@@ -51,11 +51,7 @@ def build_config(args: argparse.Namespace) -> Any:
                 f"--density sets the TOML flows' density, but the traffic of scenario "
                 f"{scenario.source.name} all comes from its demand files; leave it out."
             )
-        flows = tuple(
-            f if f.from_demand else dataclasses.replace(f, per_h=args.density)
-            for f in scenario.flows
-        )
-        scenario = dataclasses.replace(scenario, flows=flows)
+        scenario = scenario.with_overrides(density_per_h=args.density)
     return RunConfig(
         scenario=scenario,
         shielded=not args.no_shield,
@@ -433,6 +429,7 @@ def register(sub: Any) -> None:
     )
     run.add_argument(
         "--density",
+        # sim.scenario.MAX_DENSITY_PER_H (not imported here: the CLI starts fast)
         type=inputs.float_in(0, 20000, " per hour"),
         help="road users per hour per direction",
     )
