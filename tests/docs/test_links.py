@@ -15,21 +15,44 @@ import pytest
 from tests.conftest import REPO
 
 PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
-FENCE = re.compile(r"^(```|~~~)")
+FENCE = re.compile(r"^ {0,3}(```|~~~)\s*(\S*)")
 LINK = re.compile(r"!?\[[^\]]*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")
 CODE_SPAN = re.compile(r"`[^`]*`")
 HEADING = re.compile(r"^(#{1,6})\s+(.*?)\s*#*\s*$")
 
 
 def prose_lines(text: str) -> list[tuple[int, str]]:
-    """The lines outside fenced code blocks, numbered from 1, inline code removed."""
+    """The lines outside fenced code blocks, numbered from 1.
+
+    As in CommonMark, a fence with an info string (```` ```sh ````) only opens a
+    block; inside one it is text, and only a bare fence closes it.
+    """
     lines, fenced = [], False
     for number, line in enumerate(text.splitlines(), start=1):
-        if FENCE.match(line.lstrip()):
+        fence = FENCE.match(line)
+        if fence and (not fenced or not fence.group(2)):
             fenced = not fenced
         elif not fenced:
             lines.append((number, line))
     return lines
+
+
+def fence_errors(text: str) -> list[str]:
+    """Blocks left open, and fences with an info string inside a block (a missing close)."""
+    errors, opened = [], 0
+    for number, line in enumerate(text.splitlines(), start=1):
+        fence = FENCE.match(line)
+        if fence is None:
+            continue
+        if not opened:
+            opened = number
+        elif not fence.group(2):
+            opened = 0
+        else:
+            errors.append(f"line {number}: {line.strip()} inside the block opened on line {opened}")
+    if opened:
+        errors.append(f"the block opened on line {opened} is never closed")
+    return errors
 
 
 def slug(heading: str) -> str:
@@ -74,6 +97,19 @@ def broken_links(page: Path) -> list[str]:
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(REPO).as_posix())
 def test_every_relative_link_resolves(page: Path) -> None:
     assert broken_links(page) == []
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(REPO).as_posix())
+def test_every_code_block_is_closed(page: Path) -> None:
+    assert fence_errors(page.read_text(encoding="utf-8")) == []
+
+
+def test_a_block_left_open_is_found() -> None:
+    text = "```sh\nuv run x\n\nprose\n\n```sh\nuv run y\n```\n```text\nz\n"
+    assert fence_errors(text) == [
+        "line 6: ```sh inside the block opened on line 1",
+        "the block opened on line 9 is never closed",
+    ]
 
 
 def test_the_readme_links_every_docs_page() -> None:
