@@ -2,12 +2,13 @@
 
 Tests and the blueprint refer to these names; the recording layout is::
 
-    map                       the camera: a translation per step that keeps the ego
-                              in view (it follows the ego until it nears the zones)
+    map                       the camera: a translation and scale per step that keep
+                              the ego and the nearest junction's zones in view
     map/                      top-down scene (screen coordinates: SUMO's y flipped)
       roads, walkways, crossings, ego_path, conflict_zones   (static)
       zone_labels             one label per conflict zone, at its entry (static)
       ego                     oriented box, green / orange (intervened) / red (emergency)
+      ego_label               the ego's speed, distance to its next zone, intervention
       others                  true bodies of the other road users
       ghosts                  their delayed observations, as the shield has them
       forward_sets/vehicles   where each vehicle may be now according to the shield
@@ -15,7 +16,7 @@ Tests and the blueprint refer to these names; the recording layout is::
       collisions              SUMO's collision points
     plots/                    time series
       speed/ego, acceleration/ego, distance/{ego_to_zone,nearest_other},
-      shield/actions (proposed, applied), shield/verdict (intervened, allowed),
+      shield/actions (proposed, applied), shield/verdict (allowed, intervened),
       scores (D, S, A), decide_us
     shield/decision           the decision of each step, as a document
     events/                   text events
@@ -36,6 +37,7 @@ MAP_CROSSINGS: Final = "map/crossings"
 MAP_EGO_PATH: Final = "map/ego_path"
 MAP_ZONES: Final = "map/conflict_zones"
 MAP_EGO: Final = "map/ego"
+MAP_EGO_LABEL: Final = "map/ego_label"
 MAP_OTHERS: Final = "map/others"
 MAP_GHOSTS: Final = "map/ghosts"
 MAP_ZONE_LABELS: Final = "map/zone_labels"

@@ -130,7 +130,10 @@ class StaticMap:
         zone_label_points: Where each label goes: past the zone's exit on its
             own path, so that the labels of crossing zones lie apart.
         zone_radii_m: Half widths of ``zones``.
-        centre: Middle of the conflict zones (where the camera rests).
+        centre: Middle of the conflict zones.
+        junction_centres: Middle of each group of zones that lie together
+            (one per junction the ego's route crosses), ``(k, 2)``: what the
+            camera keeps in view with the ego.
     """
 
     roads: list[FloatArray]
@@ -145,6 +148,7 @@ class StaticMap:
     zone_label_points: FloatArray
     zone_radii_m: list[float]
     centre: tuple[float, float]
+    junction_centres: FloatArray
 
 
 def _cut(path: LanePath, zone: Interval) -> FloatArray:
@@ -170,6 +174,11 @@ class Scene:
         streams: Per vehicle flow id whose path meets the ego's, its path.
         widths_m: Per flow id, the body width of its road users.
         top_speed_mps: Per flow id, the largest speed the forward set assumes.
+        ego_zones: The ego's own zones on its path coordinate (one per stream's
+            and crossing's conflict), in path order: a route over several
+            junctions has several, and the hull of them all
+            (``geometry.ego_zone``, what ``dist_to_zone_m`` is measured to)
+            spans the roads between them.
     """
 
     geometry: ConflictGeometry
@@ -177,6 +186,24 @@ class Scene:
     streams: dict[str, StreamPath]
     widths_m: dict[str, float]
     top_speed_mps: dict[str, float]
+    ego_zones: tuple[Interval, ...] = ()
+
+    def next_zone_m(self, dist_to_hull_m: FloatArray) -> FloatArray:
+        """Per step, the ego front's distance to the next of its zones not yet passed.
+
+        0 inside a zone, NaN once the front is past the last one.
+
+        Args:
+            dist_to_hull_m: The ego's ``dist_to_zone_m`` (to the entry of the hull).
+        """
+        d = np.asarray(dist_to_hull_m, dtype=np.float64)
+        zones = self.ego_zones or (self.geometry.ego_zone,)
+        front = self.geometry.ego_zone.entry_m - d
+        entry = np.array([z.entry_m for z in zones])[None, :]
+        exit_ = np.array([z.exit_m for z in zones])[None, :]
+        ahead = exit_ > front[:, None]
+        gap = np.where(ahead, np.maximum(entry - front[:, None], 0.0), np.inf).min(axis=1)
+        return np.asarray(np.where(np.isfinite(gap), gap, np.nan), dtype=np.float64)
 
 
 @lru_cache(maxsize=8)
@@ -209,6 +236,12 @@ def scene_of(
         streams=streams,
         widths_m={f.id: f.width_m for f in scenario.flows},
         top_speed_mps={f.id: tops.get(f.kind, f.top_speed_mps) for f in scenario.flows},
+        ego_zones=tuple(
+            sorted(
+                {c.ego_zone for c in geometry.vehicles} | {c.ego_zone for c in geometry.crossings},
+                key=lambda z: (z.entry_m, z.exit_m),
+            )
+        ),
     )
 
 
@@ -255,6 +288,13 @@ def _static_map(scenario: Scenario, geometry: ConflictGeometry) -> StaticMap:
         labels.append("pedestrian zone")
         radii.append(float(net.getLane(cc.crossing_lane_id).getWidth()) / 2)
     centre = np.vstack(zones).mean(axis=0)
+    groups: list[list[FloatArray]] = []
+    for mid in (z.mean(axis=0) for z in zones):
+        near = [g for g in groups if np.hypot(*(np.mean(g, axis=0) - mid)) <= JUNCTION_RADIUS_M]
+        if near:
+            near[0].append(mid)
+        else:
+            groups.append([mid])
     return StaticMap(
         roads=roads,
         road_radii_m=road_r,
@@ -268,11 +308,15 @@ def _static_map(scenario: Scenario, geometry: ConflictGeometry) -> StaticMap:
         zone_label_points=np.array([label_point(z) for z in zones]),
         zone_radii_m=radii,
         centre=(float(centre[0]), float(centre[1])),
+        junction_centres=np.array([np.mean(g, axis=0) for g in groups]),
     )
 
 
-LABEL_OFFSET_M = 6.0
-"""How far past a zone's exit its label sits."""
+JUNCTION_RADIUS_M = 30.0
+"""Zones whose middles lie this near one group's middle belong to one junction."""
+
+LABEL_OFFSET_M = 2.5
+"""How far past a zone's exit its label sits: next to the zone, apart from the others."""
 
 
 def label_point(zone: FloatArray, offset_m: float = LABEL_OFFSET_M) -> FloatArray:
@@ -289,20 +333,42 @@ def label_point(zone: FloatArray, offset_m: float = LABEL_OFFSET_M) -> FloatArra
     return np.asarray(zone[-1] + direction / norm * offset_m, dtype=np.float64)
 
 
-def camera(
-    ego_xy: FloatArray, centre: tuple[float, float], half_extent_m: float, margin_m: float
-) -> FloatArray:
-    """Where the map view looks, per step (screen coordinates ``(n, 2)``).
+def frame(
+    ego_xy: FloatArray,
+    zone_centres: FloatArray,
+    half_extent_m: float,
+    margin_m: float,
+    min_scale: float = 0.15,
+) -> tuple[FloatArray, FloatArray]:
+    """Per step, where the map view looks and how much it zooms out, so that
+    the ego and the nearest conflict zone are both in view.
 
-    At the zones' centre while the ego is within ``half_extent_m - margin_m`` of
-    it on both axes; beyond, shifted just enough to keep the ego ``margin_m``
-    inside the view (the ego departs far away: a fixed view would miss its
-    approach).
+    The view shows ``[-half_extent_m, half_extent_m]`` on both axes around the
+    origin; the map is drawn as ``scale * p - scale * look``. The view looks at
+    the midpoint of the ego and its nearest zone (each zone's centre); when the
+    two are too far apart for the view at full size, the map is scaled down
+    just enough to keep both ``margin_m`` inside its edge (never below
+    ``min_scale``).
+
+    Args:
+        ego_xy: Screen points of the ego ``(n, 2)``.
+        zone_centres: Screen centres of the conflict zones ``(k, 2)``.
+        half_extent_m: Half the side of the view.
+        margin_m: How far inside the edge the ego and the zone stay.
+        min_scale: The least scale (a very far ego is left at the edge).
+
+    Returns:
+        ``look`` ``(n, 2)`` and ``scale`` ``(n,)``.
     """
-    c = np.asarray(centre, dtype=np.float64)
+    ego = np.asarray(ego_xy, dtype=np.float64)
+    zones = np.asarray(zone_centres, dtype=np.float64).reshape(-1, 2)
+    gap = np.linalg.norm(ego[:, None, :] - zones[None, :, :], axis=-1)
+    nearest = zones[np.argmin(gap, axis=1)]
+    look = (ego + nearest) / 2
+    half_span = np.abs(ego - nearest).max(axis=1) / 2
     reach = half_extent_m - margin_m
-    away = np.asarray(ego_xy, dtype=np.float64) - c
-    return np.asarray(c + np.sign(away) * np.clip(np.abs(away) - reach, 0.0, None), np.float64)
+    scale = np.clip(reach / np.maximum(half_span, 1e-9), min_scale, 1.0)
+    return np.asarray(look, np.float64), np.asarray(scale, np.float64)
 
 
 def lane_point(scenario: Scenario, lane_id: str, pos_m: float) -> tuple[float, float] | None:

@@ -28,7 +28,7 @@ from sumoshield.record.live import spawn_viewer
 from sumoshield.record.scene import (
     STRIP_POINTS,
     Scene,
-    camera,
+    frame,
     lane_point,
     oriented_boxes,
     scene_of,
@@ -72,6 +72,11 @@ ROAD: Final = (75, 75, 80, 255)
 WALK: Final = (140, 140, 140, 255)
 CROSSING: Final = (235, 235, 235, 255)
 EGO_PATH: Final = (60, 190, 90, 160)
+LABEL_TEXT: Final = (15, 15, 15, 255)
+"""Label text: rerun draws a label in its entity's colour on a light box."""
+
+EGO_LABEL_OFFSET_M: Final = 3.5
+"""How far to the side of the ego's box (on screen, to its right) its label sits."""
 
 
 def recording_path(arg: str, config: RunConfig) -> Path:
@@ -97,27 +102,79 @@ MAP_HALF_EXTENT_M: Final = 45.0
 """Half the side of the map view: the zones and the last ~40 m of every approach."""
 
 CAMERA_MARGIN_M: Final = 12.0
-"""How far inside the map view's edge the camera keeps the ego."""
+"""How far inside the map view's edge the camera keeps the ego and the nearest zone."""
+
+FOCUS_LEAD_S: Final = 3.0
+"""How long before the first intervention the recording's loop starts."""
+
+FOCUS_TAIL_S: Final = 3.0
+"""How long after the first intervention's end the loop ends."""
 
 
-def _plot(name: str, origin: str) -> rrb.TimeSeriesView:
-    # No legend: it covers the first steps of the plot. The view's name says
-    # what each colour is instead.
-    return rrb.TimeSeriesView(name=name, origin=origin, plot_legend=rrb.PlotLegend(visible=False))
+@dataclass(frozen=True, slots=True)
+class Focus:
+    """Where a recording opens: a span of simulation time, in seconds.
+
+    The rerun blueprint has no field for the time cursor (rerun's "Control the
+    viewer" guide: "The time panel blueprint has no field for the position of
+    the time cursor"), so the blueprint selects this span on the ``sim_time``
+    timeline and plays it in a loop: the viewer opens inside it (at the first
+    intervention) whatever the cursor's start.
+    """
+
+    start_s: float
+    end_s: float
+
+    @classmethod
+    def around(cls, start_s: float, end_s: float) -> Focus:
+        """The span of an intervention with :data:`FOCUS_LEAD_S` / :data:`FOCUS_TAIL_S` around."""
+        return cls(max(0.0, start_s - FOCUS_LEAD_S), end_s + FOCUS_TAIL_S)
 
 
-def blueprint(half_extent_m: float = MAP_HALF_EXTENT_M) -> rrb.Blueprint:
+def _ns(seconds: float) -> int:
+    return round(seconds * 1e9)
+
+
+def _plot(name: str, origin: str, y_range: tuple[float, float] | None = None) -> rrb.TimeSeriesView:
+    # The legend names each series (SeriesLines names), in the corner where the
+    # lines start least often.
+    return rrb.TimeSeriesView(
+        name=name,
+        origin=origin,
+        plot_legend=rrb.PlotLegend(rrb.Corner2D.RightTop, visible=True),
+        axis_y=None if y_range is None else rrb.ScalarAxis(range=y_range, zoom_lock=False),
+    )
+
+
+def _time_panel(focus: Focus | None) -> rrb.TimePanel:
+    if focus is None:
+        return rrb.TimePanel(state="collapsed", timeline=P.SIM_TIME)
+    return rrb.TimePanel(
+        state="collapsed",
+        timeline=P.SIM_TIME,
+        play_state="playing",
+        loop_mode="selection",
+        time_selection=rrb.components.AbsoluteTimeRange(_ns(focus.start_s), _ns(focus.end_s)),
+    )
+
+
+def blueprint(
+    half_extent_m: float = MAP_HALF_EXTENT_M, focus: Focus | None = None
+) -> rrb.Blueprint:
     """The default layout: map, time series and event log side by side.
 
-    The map view shows the root frame, in which the ``map`` entity is moved by
-    the camera (:func:`~sumoshield.record.scene.camera`): the view stays put
-    and the ego stays in it, from its departure ~250 m out to the zones.
+    The map view shows the root frame, in which the ``map`` entity is moved and
+    scaled by the camera (:func:`~sumoshield.record.scene.frame`): the view
+    stays put and holds the ego and the nearest junction's zones, from the
+    ego's departure ~250 m out to past the zones. Every plot's time axis is
+    ``sim_time`` (seconds); with a ``focus`` (the first intervention), the
+    time panel loops over it.
     """
     h = half_extent_m
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(
-                name="Map (follows the ego until it nears the conflict zones)",
+                name="Map (holds the ego and the nearest conflict zones)",
                 origin="/",
                 contents=f"/{P.MAP}/**",
                 visual_bounds=rrb.VisualBounds2D(x_range=[-h, h], y_range=[-h, h]),
@@ -126,27 +183,37 @@ def blueprint(half_extent_m: float = MAP_HALF_EXTENT_M) -> rrb.Blueprint:
             rrb.Vertical(
                 _plot("Ego speed [m/s]", P.PLOT_SPEED),
                 _plot("Ego acceleration [m/s²]", P.PLOT_ACCEL),
+                _plot("Distance [m]", P.PLOT_DISTANCE),
                 _plot(
-                    "Distance [m]: ego to zone (green), nearest road user (blue)", P.PLOT_DISTANCE
-                ),
-                _plot(
-                    "Shield: proposed (blue), applied (orange) 0 D 1 S 2 A −1 emergency",
+                    "Actions: 2 A(ccelerate), 1 S(tay), 0 D(ecelerate), −1 emergency",
                     P.SHIELD_ACTIONS,
+                    (-1.3, 2.3),
                 ),
-                _plot("Shield: intervened (red), allowed actions (green)", P.SHIELD_VERDICT),
-                _plot("Candidate scores: D (red), S (blue), A (green)", P.PLOT_SCORES),
+                _plot("Shield verdict", P.SHIELD_VERDICT, (-0.3, 3.3)),
+                _plot("Candidate scores", P.PLOT_SCORES),
                 _plot("Shield decision time [µs]", P.PLOT_DECIDE),
             ),
             rrb.Vertical(
-                rrb.TextLogView(name="Events", origin=P.EVENTS),
+                rrb.TextLogView(
+                    name="Events",
+                    origin=P.EVENTS,
+                    columns=rrb.archetypes.TextLogColumns(
+                        timeline_columns=[rrb.encodings.TimelineColumn(P.SIM_TIME)],
+                        text_log_columns=[
+                            rrb.encodings.TextLogColumn("LogLevel"),
+                            rrb.encodings.TextLogColumn("Body"),
+                            rrb.encodings.TextLogColumn("EntityPath", visible=False),
+                        ],
+                    ),
+                ),
                 rrb.TextDocumentView(name="Decision", origin=P.DECISION),
                 row_shares=[3, 2],
             ),
-            column_shares=[5, 4, 3],
+            column_shares=[5, 4, 4],
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=P.STEP),
+        _time_panel(focus),
     )
 
 
@@ -162,6 +229,40 @@ def _strips(points: np.ndarray) -> Any:
     inner = pa.FixedSizeListArray.from_arrays(flat, type=dtype.value_type)
     offsets = pa.array(np.arange(0, n * k + 1, max(k, 1), dtype=np.int32)[: n + 1])
     return pa.ListArray.from_arrays(offsets, inner, type=dtype)
+
+
+SERIES: Final = {
+    P.SPEED_EGO: ("ego speed", GREEN),
+    P.ACCEL_EGO: ("ego acceleration", GREEN),
+    P.DIST_EGO_ZONE: ("ego to next zone", GREEN),
+    P.DIST_NEAREST: ("ego to nearest road user", BLUE),
+    P.DECIDE_US: ("shield decision time", BLUE),
+}
+"""Name and colour of each single time series (the plot legends show the names)."""
+
+MULTI_SERIES: Final = {
+    # A wide line under a thin one: where the two are equal both stay visible.
+    P.SHIELD_ACTIONS: (["proposed by the agent", "applied"], [BLUE, ORANGE], [6.0, 2.0]),
+    P.SHIELD_VERDICT: (
+        ["allowed actions (count)", "intervened (1 = yes)"],
+        [GREEN, RED],
+        [6.0, 2.0],
+    ),
+    P.PLOT_SCORES: (
+        [f"score {label}" for label in LABELS],
+        [RED, BLUE, GREEN][: len(LABELS)],
+        [2.0] * len(LABELS),
+    ),
+}
+"""Names, colours and widths of the series of each multi-series plot, in column order."""
+
+
+def _plural(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def _span_text(steps: int, seconds: float) -> str:
+    return f"{seconds:.1f} s ({_plural(steps, 'step')})"
 
 
 def _allowed_text(mask: int) -> str:
@@ -226,6 +327,8 @@ class RerunSink:
         self._scenario: Scenario | None = None
         self._step_length_s = 0.1
         self._intervening_since: int | None = None
+        self._intervening_since_s = 0.0
+        self._first_intervention: tuple[float, float | None] | None = None
         self._intervention_steps = 0
         self._last: tuple[int, float] = (0, 0.0)
         self._index_values: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
@@ -285,10 +388,15 @@ class RerunSink:
                 t,
                 P.EV_INTERVENTION,
                 "INFO",
-                f"intervention end after {step - self._intervening_since + 1} steps (run ended)",
+                "end (run ended): "
+                + _span_text(step - self._intervening_since + 1, t - self._intervening_since_s),
             )
-            self._intervening_since = None
+            self._end_intervention(t)
         self._send_events(events)
+        focus = self.focus
+        if focus is not None:
+            # Known only now: the same layout again, opening at the first intervention.
+            rec.send_blueprint(blueprint(focus=focus), make_active=True, make_default=True)
         summary = {
             k: v for k, v in result.as_json().items() if v is not None and k != "collision_records"
         }
@@ -297,6 +405,19 @@ class RerunSink:
         self._flush_stream(rec)
         rec.disconnect()
         self._rec = None
+
+    @property
+    def focus(self) -> Focus | None:
+        """Where the recording opens: around its first intervention (None: there is none)."""
+        if self._first_intervention is None:
+            return None
+        start, end = self._first_intervention
+        return Focus.around(start, start if end is None else end)
+
+    def _end_intervention(self, t: float) -> None:
+        if self._first_intervention is not None and self._first_intervention[1] is None:
+            self._first_intervention = (self._first_intervention[0], t)
+        self._intervening_since = None
 
     # -- sending -------------------------------------------------------------
 
@@ -393,6 +514,13 @@ class RerunSink:
             static=True,
         )
         rec.log(
+            P.MAP_EGO_LABEL,
+            rr.Points2D.from_fields(
+                colors=LABEL_TEXT, radii=0.05, show_labels=True, draw_order=30.0
+            ),
+            static=True,
+        )
+        rec.log(
             P.MAP_OTHERS,
             rr.LineStrips2D.from_fields(colors=BLUE, radii=0.12, draw_order=20.0),
             static=True,
@@ -417,28 +545,10 @@ class RerunSink:
                 rr.Points2D.from_fields(colors=FORWARD, draw_order=10.0),
                 static=True,
             )
-        series = {
-            P.SPEED_EGO: ("ego speed", GREEN),
-            P.ACCEL_EGO: ("ego acceleration", GREEN),
-            P.DIST_EGO_ZONE: ("ego to conflict zone", GREEN),
-            P.DIST_NEAREST: ("nearest road user", BLUE),
-            P.DECIDE_US: ("shield decision time", BLUE),
-        }
-        multi = {
-            P.SHIELD_ACTIONS: (
-                ["proposed (0 D, 1 S, 2 A)", "applied (-1 emergency)"],
-                [BLUE, ORANGE],
-            ),
-            P.SHIELD_VERDICT: (["intervened (1)", "allowed actions"], [RED, GREEN]),
-            P.PLOT_SCORES: (
-                [f"score {label}" for label in LABELS],
-                [RED, BLUE, GREEN][: len(LABELS)],
-            ),
-        }
-        for path, (names, cols) in multi.items():
-            rec.log(path, rr.SeriesLines(names=names, colors=cols), static=True)
-        for path, (name, color) in series.items():
+        for path, (name, color) in SERIES.items():
             rec.log(path, rr.SeriesLines(names=name, colors=color), static=True)
+        for path, (names, cols, widths) in MULTI_SERIES.items():
+            rec.log(path, rr.SeriesLines(names=names, colors=cols, widths=widths), static=True)
 
     def _send(self, buf: list[StepRecord], events: _Events) -> None:
         if not buf:
@@ -475,32 +585,45 @@ class RerunSink:
             np.array(RED),
             np.where(intervened[:, None], np.array(ORANGE), np.array(GREEN)),
         ).astype(np.uint8)
+        rec.send_columns(
+            P.MAP_EGO,
+            indexes=index,
+            columns=rr.LineStrips2D.columns(
+                strips=_strips(boxes), colors=colors, radii=np.full(n, 0.2)
+            ),
+        )
+        # The camera: the whole map moves (and zooms out) so that the ego and
+        # the nearest junction stay in the view.
+        m = scene.static_map
+        ego_xy = np.column_stack([ex, -ey])
+        look, scale = frame(ego_xy, m.junction_centres, MAP_HALF_EXTENT_M, CAMERA_MARGIN_M)
+        rec.send_columns(
+            P.MAP,
+            indexes=index,
+            columns=rr.Transform3D.columns(
+                translation=np.column_stack([-look * scale[:, None], np.zeros(n)]).astype(
+                    np.float32
+                ),
+                scale=np.repeat(scale[:, None], 3, axis=1).astype(np.float32),
+            ),
+        )
+        # The label beside the box (a fixed distance on screen), in dark text.
+        next_zone = scene.next_zone_m(dist)
         labels = [
-            f"ego {v:.1f} m/s, {d:.1f} m to zone"
+            f"ego {v:.1f} m/s"
+            + (f", {z:.0f} m to next zone" if z > 0 else ", in a zone" if z == 0 else "")
             + (
                 f" · {_action_text(s.proposed)}→{_action_text(s.applied)}"
                 if s.verdict is not None and s.verdict.intervened
                 else ""
             )
-            for v, d, s in zip(speed, dist, buf, strict=True)
+            for v, z, s in zip(speed, next_zone, buf, strict=True)
         ]
+        beside = ego_xy + np.array([EGO_LABEL_OFFSET_M, 0.0]) / scale[:, None]
         rec.send_columns(
-            P.MAP_EGO,
+            P.MAP_EGO_LABEL,
             indexes=index,
-            columns=rr.LineStrips2D.columns(
-                strips=_strips(boxes), colors=colors, labels=labels, radii=np.full(n, 0.2)
-            ),
-        )
-
-        # The camera: the whole map moves so that the ego stays in the view.
-        m = scene.static_map
-        look = camera(np.column_stack([ex, -ey]), m.centre, MAP_HALF_EXTENT_M, CAMERA_MARGIN_M)
-        rec.send_columns(
-            P.MAP,
-            indexes=index,
-            columns=rr.Transform3D.columns(
-                translation=np.column_stack([-look, np.zeros(n)]).astype(np.float32)
-            ),
+            columns=rr.Points2D.columns(positions=beside.astype(np.float32), labels=labels),
         )
 
         # Other road users: true bodies, ghosts (delayed observations), forward sets.
@@ -511,13 +634,13 @@ class RerunSink:
         others_dist = _nearest(others_bodies, ex, ey)
         self._scalars(P.SPEED_EGO, index, speed)
         self._scalars(P.ACCEL_EGO, index, np.array([s.acceleration_mps2 for s in buf]))
-        self._scalars(P.DIST_EGO_ZONE, index, dist)
+        self._scalars(P.DIST_EGO_ZONE, index, next_zone)
         self._scalars(P.DIST_NEAREST, index, others_dist)
         proposed = np.array([s.proposed for s in buf], dtype=np.float64)
         self._scalars(P.SHIELD_ACTIONS, index, np.column_stack([proposed, applied]))
         shielded = np.array([s.verdict is not None for s in buf])
         allowed = np.array([0 if s.verdict is None else s.verdict.allowed.bit_count() for s in buf])
-        verdict = np.column_stack([intervened, allowed]).astype(np.float64)
+        verdict = np.column_stack([allowed, intervened]).astype(np.float64)
         self._scalars(P.SHIELD_VERDICT, index, np.where(shielded[:, None], verdict, np.nan))
         self._scalars(
             P.DECIDE_US,
@@ -648,10 +771,18 @@ class RerunSink:
 
     def _decision_text(self, s: StepRecord) -> str:
         ego = s.snapshot.ego
+        assert self._scene is not None
+        gap = float(self._scene.next_zone_m(np.array([ego.dist_to_zone_m]))[0])
+        where = (
+            "past its last zone"
+            if math.isnan(gap)
+            else "in a conflict zone"
+            if gap == 0
+            else f"{gap:.1f} m to its next conflict zone"
+        )
         head = (
             f"**step {s.step}**, t = {s.time_s:.1f} s — ego {ego.speed_mps:.1f} m/s, "
-            f"{ego.dist_to_zone_m:.1f} m to the conflict zone, "
-            f"{len(s.snapshot.others)} road users\n\n"
+            f"{where}, {_plural(len(s.snapshot.others), 'road user')}\n\n"
         )
         v = s.verdict
         if v is None:
@@ -677,32 +808,37 @@ class RerunSink:
         if v is not None:
             if v.intervened and self._intervening_since is None:
                 self._intervening_since = s.step
+                self._intervening_since_s = t
+                if self._first_intervention is None:
+                    self._first_intervention = (t, None)
                 events.add(
                     s.step,
                     t,
                     P.EV_INTERVENTION,
                     "WARN",
-                    f"intervention start: proposed {_action_text(s.proposed)}, applied "
-                    f"{_action_text(s.applied)} (allowed {_allowed_text(v.allowed)})",
+                    f"intervention: {_action_text(s.proposed)} → {_action_text(s.applied)}, "
+                    f"allowed {_allowed_text(v.allowed)}",
                 )
             elif not v.intervened and self._intervening_since is not None:
-                length = s.step - self._intervening_since
                 events.add(
-                    s.step, t, P.EV_INTERVENTION, "INFO", f"intervention end after {length} steps"
+                    s.step,
+                    t,
+                    P.EV_INTERVENTION,
+                    "INFO",
+                    "end: "
+                    + _span_text(s.step - self._intervening_since, t - self._intervening_since_s),
                 )
-                self._intervening_since = None
+                self._end_intervention(t)
             if v.empty:
                 events.add(
                     s.step,
                     t,
                     P.EV_EMPTY,
                     "ERROR",
-                    f"empty allowed set: emergency braking ({s.acceleration_mps2:.1f} m/s²)",
+                    f"empty allowed set: emergency brake ({s.acceleration_mps2:.1f} m/s²)",
                 )
             if v.stale:
-                events.add(
-                    s.step, t, P.EV_STALE, "WARN", f"stale observation of {v.stale} road users"
-                )
+                events.add(s.step, t, P.EV_STALE, "WARN", f"stale: {_plural(v.stale, 'road user')}")
         for c in s.collisions:
             if c.pair in self._pairs:
                 continue

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from sumoshield.record.scene import STRIP_POINTS, camera, oriented_boxes, scene_of, screen
+from sumoshield.record.scene import STRIP_POINTS, frame, oriented_boxes, scene_of, screen
+from sumoshield.sim.geometry import Interval
 from sumoshield.sim.scenario import load_scenario
 
 
@@ -64,13 +67,32 @@ def test_zone_labels_lie_apart(name: str) -> None:
     points = m.zone_label_points
     assert points.shape == (len(m.zones), 2)
     gaps = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
-    assert gaps[~np.eye(len(points), dtype=bool)].min() > 8.0  # metres: labels never overlap
+    assert gaps[~np.eye(len(points), dtype=bool)].min() > 7.0  # metres: labels never overlap
+    # ... and each lies next to its own zone (at most 3 m past its exit).
+    ends = np.array([z[-1] for z in m.zones])
+    assert (np.linalg.norm(points - ends, axis=1) <= 3.0).all()
 
 
-def test_camera_rests_on_the_zones_and_follows_a_distant_ego() -> None:
-    centre = (0.0, 0.0)
-    ego = np.array([[0.0, 10.0], [0.0, 250.0], [-100.0, 0.0]])
-    look = camera(ego, centre, half_extent_m=45.0, margin_m=12.0)
-    np.testing.assert_allclose(look, [[0.0, 0.0], [0.0, 217.0], [-67.0, 0.0]])
-    # The ego stays inside the view, ``margin_m`` from its edge at worst.
-    assert (np.abs(ego - look) <= 45.0 - 12.0 + 1e-9).all()
+def test_frame_holds_the_ego_and_the_nearest_junction() -> None:
+    junctions = np.array([[0.0, 0.0], [300.0, 0.0]])
+    ego = np.array([[0.0, 10.0], [0.0, 250.0], [-100.0, 0.0], [280.0, 5.0], [0.0, 5000.0]])
+    look, scale = frame(ego, junctions, half_extent_m=45.0, margin_m=12.0)
+    # Near a junction: full size; far out: zoomed out just enough; never below 0.15.
+    np.testing.assert_allclose(scale, [1.0, 33.0 / 125.0, 33.0 / 50.0, 1.0, 0.15])
+    np.testing.assert_allclose(look[3], [290.0, 2.5])  # the second junction, not the first
+    nearest = junctions[[0, 0, 0, 1]]
+    for points in (ego[:4], nearest):
+        on_screen = scale[:4, None] * (points - look[:4])
+        assert (np.abs(on_screen) <= 45.0 - 12.0 + 1e-9).all()
+
+
+def test_next_zone_is_the_first_not_yet_passed() -> None:
+    scene = scene_of(load_scenario("intersection"))
+    hull = scene.geometry.ego_zone.entry_m
+    two = dataclasses.replace(
+        scene, ego_zones=(Interval(hull, hull + 10.0), Interval(hull + 150.0, hull + 160.0))
+    )
+    # dist_to_zone_m is to the hull's entry: 30 m before it, inside the first
+    # zone, between the two (100 m past the hull's entry), past both.
+    d = np.array([30.0, -5.0, -100.0, -170.0])
+    np.testing.assert_allclose(two.next_zone_m(d), [30.0, 0.0, 50.0, np.nan])

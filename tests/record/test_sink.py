@@ -36,6 +36,15 @@ class Recording:
     def __init__(self, path: Path) -> None:
         reader = RrdReader(path)
         self.blueprints = reader.blueprints()
+        # The time panel of each blueprint, in the order they were sent.
+        self.time_panels: list[dict[str, Any]] = []
+        for store in self.blueprints:
+            panel: dict[str, Any] = {}
+            for chunk in reader.stream(store=store):
+                if chunk.entity_path == "/time_panel":
+                    for row in chunk.to_record_batch().to_pylist():
+                        panel.update({k: v for k, v in row.items() if v is not None})
+            self.time_panels.append(panel)
         self.temporal: dict[str, list[dict[str, Any]]] = defaultdict(list)
         self.static: dict[str, dict[str, Any]] = defaultdict(dict)
         for chunk in reader.stream():
@@ -110,21 +119,80 @@ def test_entities_steps_and_metadata(recorded: Recorder, name: str) -> None:
 
 
 def test_blueprint_is_present(recorded: Recorder) -> None:
-    _, rec = recorded("intersection")
-    assert len(rec.blueprints) == 1
+    result, rec = recorded("intersection")
+    # The layout sent at start, and once the first intervention is known, again with it.
+    assert len(rec.blueprints) == (2 if result.interventions else 1)
+    assert rec.time_panels[0]["TimePanelBlueprint:timeline"] == [P.SIM_TIME]
+    assert "TimePanelBlueprint:time_selection" not in rec.time_panels[0]
 
 
-@pytest.mark.parametrize("name", ["intersection", "crosswalk"])
-def test_intervention_events_match_the_summary(recorded: Recorder, name: str) -> None:
-    result, rec = recorded(name)
+def test_recording_opens_at_the_first_intervention(recorded: Recorder) -> None:
+    from sumoshield.record.sink import FOCUS_LEAD_S, FOCUS_TAIL_S
+
+    result, rec = recorded("intersection", seed=2)
+    assert result.interventions > 0
+    rows = sorted(rec.temporal[f"/{P.EV_INTERVENTION}"], key=lambda r: r[P.STEP])
+    first, end = rows[0][P.SIM_TIME].total_seconds(), rows[1][P.SIM_TIME].total_seconds()
+    # The blueprint sent at the end (the active one) selects the first
+    # intervention on sim_time and plays it in a loop.
+    panel = rec.time_panels[-1]
+    assert panel["TimePanelBlueprint:timeline"] == [P.SIM_TIME]
+    (selection,) = panel["TimePanelBlueprint:time_selection"]
+    assert selection["min"] == round((first - FOCUS_LEAD_S) * 1e9)
+    assert selection["max"] == round((end + FOCUS_TAIL_S) * 1e9)
+    assert panel["TimePanelBlueprint:loop_mode"] == [2]  # selection
+    assert panel["TimePanelBlueprint:play_state"] == [2]  # playing
+
+
+def test_every_series_has_a_name_and_time_in_seconds(recorded: Recorder) -> None:
+    from sumoshield.record.sink import MULTI_SERIES, SERIES
+
+    _, rec = recorded("intersection", seed=2)
+    for path, (name, _) in SERIES.items():
+        assert rec.static[f"/{path}"]["SeriesLines:names"] == [name], path
+    names = rec.static[f"/{P.SHIELD_ACTIONS}"]["SeriesLines:names"]
+    assert names == ["proposed by the agent", "applied"]
+    assert (
+        rec.static[f"/{P.SHIELD_VERDICT}"]["SeriesLines:names"] == MULTI_SERIES[P.SHIELD_VERDICT][0]
+    )
+    # Equal series stay visible: the first (drawn under) is wider than the second.
+    for path in (P.SHIELD_ACTIONS, P.SHIELD_VERDICT):
+        under, over = rec.static[f"/{path}"]["SeriesLines:widths"]
+        assert under > over, path
+    # Every row of every time series carries sim_time, in seconds from the start.
+    for path in (P.SPEED_EGO, P.DIST_EGO_ZONE, P.SHIELD_ACTIONS, P.SHIELD_VERDICT):
+        rows = rec.temporal[f"/{path}"]
+        assert rows and all(r[P.SIM_TIME] is not None for r in rows), path
+    times = sorted(r[P.SIM_TIME].total_seconds() for r in rec.temporal[f"/{P.SPEED_EGO}"])
+    assert times[1] - times[0] == pytest.approx(0.5)  # one decision period
+
+
+def test_distance_is_to_the_next_zone_and_stops_past_the_last(recorded: Recorder) -> None:
+    _, rec = recorded("intersection", seed=2)
+    dist = [row["Scalars:scalars"][0] for row in rec.temporal[f"/{P.DIST_EGO_ZONE}"]]
+    assert min(dist) >= 0.0  # never negative: no line running off below the plot
+    labels = [t for row in rec.temporal[f"/{P.MAP_EGO_LABEL}"] for t in row["Points2D:labels"]]
+    assert any("m to next zone" in t for t in labels)
+    assert not any(re.search(r"-\d", t) for t in labels)
+
+
+@pytest.mark.parametrize(("name", "seed"), [("intersection", 2), ("crosswalk", None)])
+def test_intervention_events_match_the_summary(
+    recorded: Recorder, name: str, seed: int | None
+) -> None:
+    result, rec = recorded(name, seed=seed)
     texts = rec.texts(P.EV_INTERVENTION)
-    starts = [t for t in texts if t.startswith("intervention start")]
+    starts = [t for t in texts if t.startswith("intervention:")]
     ends = [
-        int(m.group(1)) for t in texts if (m := re.match(r"intervention end after (\d+) steps", t))
+        int(m.group(1))
+        for t in texts
+        if (m := re.match(r"end(?: \(run ended\))?: \d+\.\d s \((\d+) steps?\)", t))
     ]
     assert len(starts) == len(ends)
     assert sum(ends) == result.interventions
-    verdict = [row["Scalars:scalars"][0] for row in rec.temporal[f"/{P.SHIELD_VERDICT}"]]
+    # "1 step", "2 steps": never "1 steps".
+    assert not any(re.search(r"\b1 steps\b", t) for t in texts)
+    verdict = [row["Scalars:scalars"][1] for row in rec.temporal[f"/{P.SHIELD_VERDICT}"]]
     assert sum(verdict) == result.interventions
     assert len(rec.texts(P.EV_EMPTY)) == result.empty_allowed_steps
 
