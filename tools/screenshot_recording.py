@@ -417,7 +417,7 @@ def screenshot(
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        wait_for_port(devtools_port, 60)
+        wait_for_port(devtools_port, timeout_s)
         with urllib.request.urlopen(f"http://127.0.0.1:{devtools_port}/json") as resp:
             pages = [t for t in json.load(resp) if t.get("type") == "page"]
         tools = DevTools(str(pages[0]["webSocketDebuggerUrl"]))
