@@ -664,7 +664,10 @@ class RerunSink:
             P.DECISION,
             indexes=index,
             columns=rr.TextDocument.columns(
-                text=[self._decision_text(s) for s in buf], media_type=["text/markdown"] * n
+                text=[
+                    self._decision_text(s, float(z)) for s, z in zip(buf, next_zone, strict=True)
+                ],
+                media_type=["text/markdown"] * n,
             ),
         )
         for s in buf:
@@ -769,10 +772,9 @@ class RerunSink:
             path, indexes=index, columns=rr.Scalars.columns(scalars=values[keep])
         )
 
-    def _decision_text(self, s: StepRecord) -> str:
+    def _decision_text(self, s: StepRecord, gap: float) -> str:
+        """The decision of a step; ``gap``: the ego's distance to its next zone (NaN: none)."""
         ego = s.snapshot.ego
-        assert self._scene is not None
-        gap = float(self._scene.next_zone_m(np.array([ego.dist_to_zone_m]))[0])
         where = (
             "past its last zone"
             if math.isnan(gap)
