@@ -36,7 +36,8 @@ class Recording:
     def __init__(self, path: Path) -> None:
         reader = RrdReader(path)
         self.blueprints = reader.blueprints()
-        # The time panel of each blueprint, in the order they were sent.
+        # The time panel of each blueprint, in the order they were sent (the
+        # reader lists blueprint stores in no particular order).
         self.time_panels: list[dict[str, Any]] = []
         for store in self.blueprints:
             panel: dict[str, Any] = {}
@@ -45,6 +46,7 @@ class Recording:
                     for row in chunk.to_record_batch().to_pylist():
                         panel.update({k: v for k, v in row.items() if v is not None})
             self.time_panels.append(panel)
+        self.time_panels.sort(key=lambda panel: panel["log_time"])
         self.temporal: dict[str, list[dict[str, Any]]] = defaultdict(list)
         self.static: dict[str, dict[str, Any]] = defaultdict(dict)
         for chunk in reader.stream():
