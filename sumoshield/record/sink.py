@@ -257,6 +257,21 @@ MULTI_SERIES: Final = {
 """Names, colours and widths of the series of each multi-series plot, in column order."""
 
 
+def _ego_label(speed_mps: float, gap_m: float, s: StepRecord) -> str:
+    """The ego's map label: speed, distance to its next zone (NaN: none left), the intervention."""
+    if gap_m >= 1:
+        where = f", {gap_m:.0f} m to next zone"
+    elif gap_m > 0:
+        where = f", {gap_m:.1f} m to next zone"
+    elif gap_m == 0:
+        where = ", in a zone"
+    else:
+        where = ""
+    intervened = s.verdict is not None and s.verdict.intervened
+    change = f" · {_action_text(s.proposed)}→{_action_text(s.applied)}" if intervened else ""
+    return f"ego {speed_mps:.1f} m/s{where}{change}"
+
+
 def _plural(n: int, noun: str) -> str:
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
@@ -609,16 +624,7 @@ class RerunSink:
         )
         # The label beside the box (a fixed distance on screen), in dark text.
         next_zone = scene.next_zone_m(dist)
-        labels = [
-            f"ego {v:.1f} m/s"
-            + (f", {z:.0f} m to next zone" if z > 0 else ", in a zone" if z == 0 else "")
-            + (
-                f" · {_action_text(s.proposed)}→{_action_text(s.applied)}"
-                if s.verdict is not None and s.verdict.intervened
-                else ""
-            )
-            for v, z, s in zip(speed, next_zone, buf, strict=True)
-        ]
+        labels = [_ego_label(v, z, s) for v, z, s in zip(speed, next_zone, buf, strict=True)]
         beside = ego_xy + np.array([EGO_LABEL_OFFSET_M, 0.0]) / scale[:, None]
         rec.send_columns(
             P.MAP_EGO_LABEL,

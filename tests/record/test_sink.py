@@ -178,6 +178,20 @@ def test_distance_is_to_the_next_zone_and_stops_past_the_last(recorded: Recorder
     assert not any(re.search(r"-\d", t) for t in labels)
 
 
+def test_ego_label_says_where_the_next_zone_is() -> None:
+    from types import SimpleNamespace
+
+    from sumoshield.record.sink import _ego_label
+
+    kept: Any = SimpleNamespace(verdict=None, proposed=2, applied=2)
+    assert _ego_label(13.5, 22.9, kept) == "ego 13.5 m/s, 23 m to next zone"
+    assert _ego_label(0.0, 0.4, kept) == "ego 0.0 m/s, 0.4 m to next zone"  # not "0 m"
+    assert _ego_label(4.0, 0.0, kept) == "ego 4.0 m/s, in a zone"
+    assert _ego_label(13.5, float("nan"), kept) == "ego 13.5 m/s"  # past its last zone
+    braked: Any = SimpleNamespace(verdict=SimpleNamespace(intervened=True), proposed=1, applied=0)
+    assert _ego_label(9.0, 5.0, braked) == "ego 9.0 m/s, 5 m to next zone · S→D"
+
+
 @pytest.mark.parametrize(("name", "seed"), [("intersection", 2), ("crosswalk", None)])
 def test_intervention_events_match_the_summary(
     recorded: Recorder, name: str, seed: int | None
