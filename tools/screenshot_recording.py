@@ -99,12 +99,19 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def wait_for_port(port: int, timeout_s: float) -> None:
+def wait_for_port(port: int, timeout_s: float, proc: subprocess.Popen[bytes] | None = None) -> None:
+    """Wait until something listens on ``port``; fail early if ``proc`` (meant to) exits."""
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
         with socket.socket() as s:
             if s.connect_ex(("127.0.0.1", port)) == 0:
                 return
+        if proc is not None and proc.poll() is not None:
+            raise RuntimeError(
+                f"{proc.args[0]} exited with status {proc.returncode} before listening on "
+                f"127.0.0.1:{port} (under a `ulimit -v` cap Chromium cannot start: it reserves "
+                "tens of GB of address space)"
+            )
         time.sleep(0.2)
     raise TimeoutError(f"nothing listens on 127.0.0.1:{port} after {timeout_s:.0f} s")
 
@@ -417,7 +424,7 @@ def screenshot(
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        wait_for_port(devtools_port, timeout_s)
+        wait_for_port(devtools_port, timeout_s, browser)
         with urllib.request.urlopen(f"http://127.0.0.1:{devtools_port}/json") as resp:
             pages = [t for t in json.load(resp) if t.get("type") == "page"]
         tools = DevTools(str(pages[0]["webSocketDebuggerUrl"]))

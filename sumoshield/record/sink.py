@@ -75,6 +75,9 @@ EGO_PATH: Final = (60, 190, 90, 160)
 LABEL_TEXT: Final = (15, 15, 15, 255)
 """Label text: rerun draws a label in its entity's colour on a light box."""
 
+ZONE_LABELS_MIN_SCALE: Final = 0.6
+"""The least map scale at which the zone labels are shown (smaller: they would overlap)."""
+
 EGO_LABEL_OFFSET_M: Final = 3.5
 """How far to the side of the ego's box (on screen, to its right) its label sits."""
 
@@ -523,8 +526,7 @@ class RerunSink:
                 labels=m.zone_labels,
                 radii=0.5,
                 colors=ZONE_LABEL,
-                show_labels=True,
-                draw_order=6.0,
+                draw_order=6.0,  # show_labels per step (a static one would win over it)
             ),
             static=True,
         )
@@ -621,6 +623,13 @@ class RerunSink:
                 ),
                 scale=np.repeat(scale[:, None], 3, axis=1).astype(np.float32),
             ),
+        )
+        # Zone labels only while the map is near full size: zoomed out, the
+        # zones shrink to a point and their labels would lie on top of each other.
+        rec.send_columns(
+            P.MAP_ZONE_LABELS,
+            indexes=index,
+            columns=rr.Points2D.columns(show_labels=(scale >= ZONE_LABELS_MIN_SCALE).tolist()),
         )
         # The label beside the box (a fixed distance on screen), in dark text.
         next_zone = scene.next_zone_m(dist)

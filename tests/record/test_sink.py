@@ -178,6 +178,15 @@ def test_distance_is_to_the_next_zone_and_stops_past_the_last(recorded: Recorder
     assert not any(re.search(r"-\d", t) for t in labels)
 
 
+def test_zone_labels_show_only_near_full_size(recorded: Recorder) -> None:
+    _, rec = recorded("intersection", seed=2)
+    assert "Points2D:show_labels" not in rec.static[f"/{P.MAP_ZONE_LABELS}"]  # it would win
+    rows = sorted(rec.temporal[f"/{P.MAP_ZONE_LABELS}"], key=lambda r: r[P.STEP])
+    shown = [r["Points2D:show_labels"] == [True] for r in rows]
+    assert not shown[0]  # the ego departs ~240 m out: the map is zoomed out
+    assert any(shown)  # near the junction: labelled
+
+
 def test_ego_label_says_where_the_next_zone_is() -> None:
     from types import SimpleNamespace
 
