@@ -12,6 +12,7 @@ the ego) with the decision step and the verdict its colour shows.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from pathlib import Path
 
 from sumoshield.abstraction.binding import ShieldCache
@@ -19,6 +20,7 @@ from sumoshield.runtime.loop import NullSink, RunConfig, bind, drive
 from sumoshield.sim.backend import GUI_VIEW, Backend, EgoVerdict, SumoLaunch
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import SumoSession
+from sumoshield.sim.signals import SignalPlan
 from sumoshield.sim.snapshot import CollisionRecord, Snapshot
 
 SETTLE_STEPS = 8
@@ -59,6 +61,9 @@ class Screenshots:
 
     def collisions(self) -> tuple[CollisionRecord, ...]:
         return self.sim.collisions()
+
+    def signal_plans(self) -> Mapping[str, SignalPlan]:
+        return self.sim.signal_plans()
 
     def show_verdict(self, verdict: EgoVerdict) -> None:
         self.sim.show_verdict(verdict)
