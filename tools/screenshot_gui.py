@@ -12,12 +12,13 @@ the ego) with the decision step and the verdict its colour shows.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.runtime.loop import NullSink, RunConfig, bind, drive
 from sumoshield.sim.backend import GUI_VIEW, Backend, EgoVerdict, SumoLaunch
+from sumoshield.sim.overlay import Observed
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import SumoSession
 from sumoshield.sim.signals import SignalPlan
@@ -65,8 +66,8 @@ class Screenshots:
     def signal_plans(self) -> Mapping[str, SignalPlan]:
         return self.sim.signal_plans()
 
-    def show_verdict(self, verdict: EgoVerdict) -> None:
-        self.sim.show_verdict(verdict)
+    def show_verdict(self, verdict: EgoVerdict, ghosts: Sequence[Observed] | None) -> None:
+        self.sim.show_verdict(verdict, ghosts)
         self.decisions += 1
         if self.decisions == 1:  # sumo-gui's first screenshot shows a stale, unzoomed view
             self.sim.api.gui.screenshot(GUI_VIEW, str(self.warmup.resolve()), 1000, 750)

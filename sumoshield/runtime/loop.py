@@ -414,7 +414,8 @@ class EgoControl:
             a = fail_safe_acceleration(ego, self.scenario, inside)
         if not self.by_sumo:
             self.sim.set_ego_speed_profile(a)
-            self.sim.show_verdict(ego_verdict(verdict))
+            ghosts = None if seen.view is None else seen.view.observations
+            self.sim.show_verdict(ego_verdict(verdict), ghosts)
         proposed = applied if verdict is None else verdict.proposed
         return Decision(verdict, proposed, applied, a)
 

@@ -9,9 +9,11 @@ libsumo and the TraCI client have the same domain API (``vehicle``, ``person``,
   fastest; one simulation per process.
 * :attr:`Backend.TRACI`: the ``sumo`` binary as a subprocess, over a TraCI
   socket; headless, same results as libsumo for the same seed (tested).
-* :attr:`Backend.GUI`: ``sumo-gui`` over TraCI, to watch a run: the viewer
-  follows the ego, whose colour shows the shield's verdict each decision step
-  (:data:`VERDICT_COLOURS`). It needs a display.
+* :attr:`Backend.GUI`: ``sumo-gui`` over TraCI, to watch a run: the view frames
+  the ego and its conflict zones, the ego's colour shows the shield's verdict each
+  decision step (:data:`VERDICT_COLOURS`), and :mod:`sumoshield.sim.overlay` draws
+  the legend, the delayed observations and what the shield believes of them. It
+  needs a display.
 
 The binaries are the ones eclipse-sumo installs (:func:`sumo_binary`), else the
 first on ``PATH``.
@@ -37,11 +39,6 @@ from sumoshield.errors import SimulationError
 
 GUI_VIEW: Final = "View #0"
 """sumo-gui's first (and only) view."""
-
-GUI_ZOOM: Final = 300.0
-"""sumo-gui's zoom (percent) while it follows the ego: about 220 m across in a
-1000-pixel view (seen in screenshots), so the crossing traffic is in view before
-it reaches the junction."""
 
 DEFAULT_GUI_DELAY_MS: Final = 1000.0
 """sumo-gui's ``--delay`` by default: real time. SUMO scales it by the step length

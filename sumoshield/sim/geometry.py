@@ -125,6 +125,11 @@ class LanePath:
             return None
         return self.offsets_m[i] + lane_pos_m
 
+    def centre_line(self, within: Interval) -> FloatArray | None:
+        """The path's centre line between two of its coordinates (None: none of it
+        lies between them)."""
+        return _piece(self, list(range(len(self.lane_ids))), within)
+
     def samples(self, step_m: float = SAMPLE_M) -> tuple[FloatArray, FloatArray]:
         """Points along the centre line every ``step_m`` and their path coordinates.
 

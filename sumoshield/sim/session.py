@@ -7,7 +7,8 @@ simulation per process and is not thread-safe: never open two libsumo sessions
 at once in a process. Each decision step the runtime calls
 :meth:`SumoSession.observe` once (one batched subscription read), sets the ego's
 acceleration with :meth:`SumoSession.set_ego_speed_profile`, shows the shield's
-verdict (:meth:`SumoSession.show_verdict`: the ego's colour in sumo-gui), then
+verdict (:meth:`SumoSession.show_verdict`: in sumo-gui the ego's colour and the
+delayed observations, :mod:`~sumoshield.sim.overlay`), then
 calls :meth:`SumoSession.step` ``steps_per_decision`` times. The layers above
 are tested on a scripted :class:`Simulator` that lives with the tests
 (``tests/sim/fakes.py``).
@@ -18,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -29,7 +30,6 @@ from sumoshield.errors import SimulationError
 from sumoshield.sim.backend import (
     DEFAULT_LAUNCH,
     GUI_VIEW,
-    GUI_ZOOM,
     OTHERS_COLOUR,
     VERDICT_COLOURS,
     Backend,
@@ -42,6 +42,7 @@ from sumoshield.sim.backend import (
 from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry, nearest_crossing_distance
 from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.modes import EGO_SPEED_MODE, STRESS_SPEED_MODE, OthersMode, SpeedMode
+from sumoshield.sim.overlay import GUI_SCHEME, Observed, ShieldOverlay, write_view_settings
 from sumoshield.sim.replay import keep_sumo_files
 from sumoshield.sim.routes import write_routes
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
@@ -85,8 +86,10 @@ class Simulator(Protocol):
         """The collisions of the last step."""
         ...
 
-    def show_verdict(self, verdict: EgoVerdict) -> None:
-        """Show this decision step's verdict (sumo-gui: the ego's colour; else nothing)."""
+    def show_verdict(self, verdict: EgoVerdict, ghosts: Sequence[Observed] | None) -> None:
+        """Show this decision step's verdict and the observations it was decided on
+        (None: nothing known). sumo-gui: the ego's colour, ghosts, believed regions
+        and zones (:mod:`~sumoshield.sim.overlay`); headless: nothing."""
         ...
 
     def signal_plans(self) -> Mapping[str, SignalPlan]:
@@ -182,6 +185,8 @@ class SumoSession:
         self._stress: Any = None
         self._ego_path_m = 0.0
         self._signals: dict[str, SignalPlan] | None = None
+        self._overlay: ShieldOverlay | None = None
+        self._ego: RoadUser | None = None
 
     # -- lifecycle ---------------------------------------------------------
     def __enter__(self) -> SumoSession:
@@ -195,6 +200,10 @@ class SumoSession:
             passed = [*self.scenario.sumo_options, *self.launch.options]
             for out in output_paths(passed):
                 inputs.make_dir(out.parent, "SUMO output", of=out)
+            if self.launch.backend is Backend.GUI:
+                settings = write_view_settings(Path(self._tmp.name))
+                passed = [*passed, "--gui-settings-file", str(settings)]
+                self._overlay = ShieldOverlay(self.scenario, self.geometry)
             self._conn = open_connection(
                 self.launch.backend, [*options, *passed], self.launch.gui_delay_ms
             )
@@ -324,11 +333,16 @@ class SumoSession:
             self._signals = read_plans(self.connection.api)
         return self._signals
 
-    def show_verdict(self, verdict: EgoVerdict) -> None:
-        """Colour the ego by the shield's verdict in sumo-gui (nothing headless)."""
-        conn = self.connection
-        if conn.has_gui and self._ego_departed and not self._ego_arrived:
-            conn.api.vehicle.setColor(EGO_ID, VERDICT_COLOURS[verdict])
+    def show_verdict(self, verdict: EgoVerdict, ghosts: Sequence[Observed] | None) -> None:
+        """In sumo-gui: colour the ego by the shield's verdict and draw the observations
+        it was decided on (``ghosts``; None: nothing known) with what the shield
+        believes of them (:class:`~sumoshield.sim.overlay.ShieldOverlay`). Headless:
+        nothing (no POI or polygon call)."""
+        if self._overlay is None or not self._ego_departed or self._ego_arrived:
+            return
+        api = self.connection.api
+        api.vehicle.setColor(EGO_ID, VERDICT_COLOURS[verdict])
+        self._overlay.draw(api, self._ego, ghosts)
 
     def _tracked_ids(self) -> dict[str, FlowSpec]:
         return {k: v.flow for k, v in self._tracked.items()}
@@ -347,9 +361,8 @@ class SumoSession:
                     ls.vehicle.setSpeed(EGO_ID, self._ego_speed)
                 ls.vehicle.setLaneChangeMode(EGO_ID, 0)  # it keeps the lane chain of its path
                 ls.vehicle.subscribe(EGO_ID, vvars)
-                if self.connection.has_gui:
-                    ls.gui.trackVehicle(GUI_VIEW, EGO_ID)
-                    ls.gui.setZoom(GUI_VIEW, GUI_ZOOM)
+                if self._overlay is not None:
+                    ls.gui.setSchema(GUI_VIEW, GUI_SCHEME)
                 continue
             flow = self._flow_of(vid)
             if flow is None:
@@ -406,6 +419,7 @@ class SumoSession:
         if ego is None or ego.path_m is None:
             raise SimulationError(f"The ego left its route (lane {ego_vars[c.VAR_LANE_ID]}).")
         self._ego_path_m = ego.path_m
+        self._ego = ego
         others: list[RoadUser] = []
         for uid in sorted(self._tracked):
             flow = self._tracked[uid].flow

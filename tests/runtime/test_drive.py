@@ -68,6 +68,9 @@ def test_each_decision_step_shows_its_verdict() -> None:
     sim = FakeSession(scripted_snapshots(snaps), arrive_at_s=3.0)
     drive(RunConfig(scenario, shielded=False), None, sim, NullSink())
     assert sim.verdicts == [(0.5 * i, EgoVerdict.UNSHIELDED) for i in range(6)]
+    # With each verdict the observations it was decided on: none known for k steps.
+    k = scenario.delay_steps
+    assert [g for _, g in sim.ghosts] == [None] * k + [()] * (6 - k)
     by_sumo = FakeSession(scripted_snapshots(snaps), arrive_at_s=3.0)
     drive(RunConfig(scenario, ego_driver=EgoDriver.SUMO), None, by_sumo, NullSink())
     assert by_sumo.verdicts == []  # SUMO's driver has no verdict to show

@@ -11,6 +11,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from sumoshield.sim.backend import EgoVerdict
+from sumoshield.sim.overlay import Observed
 from sumoshield.sim.signals import SignalPlan
 from sumoshield.sim.snapshot import CollisionRecord, Snapshot
 
@@ -33,6 +34,7 @@ class FakeSession:
     arrive_at_s: float | None = None
     accelerations: list[tuple[float, float]] = field(default_factory=list)
     verdicts: list[tuple[float, EgoVerdict]] = field(default_factory=list)
+    ghosts: list[tuple[float, tuple[Observed, ...] | None]] = field(default_factory=list)
     _time: float = 0.0
     _last: tuple[CollisionRecord, ...] = ()
 
@@ -69,9 +71,10 @@ class FakeSession:
         """The collisions of the last step."""
         return self._last
 
-    def show_verdict(self, verdict: EgoVerdict) -> None:
-        """Record the verdict shown with the time it was given."""
+    def show_verdict(self, verdict: EgoVerdict, ghosts: Sequence[Observed] | None) -> None:
+        """Record the verdict shown with the time it was given, and the observations."""
         self.verdicts.append((self._time, verdict))
+        self.ghosts.append((self._time, None if ghosts is None else tuple(ghosts)))
 
     def signal_plans(self) -> Mapping[str, SignalPlan]:
         """No traffic lights."""
