@@ -528,10 +528,12 @@ def register(sub: Any) -> None:
     which.add_argument(
         "--gui",
         action="store_true",
-        help="watch the run in sumo-gui (= --backend gui): it starts at once, follows the ego "
-        "and closes when the run ends; the ego is green while the shield keeps the agent's "
-        "action, orange when it intervenes, red when nothing is allowed (fail-safe), "
-        "magenta unshielded",
+        help="watch the run in sumo-gui (= --backend gui): it starts at once, frames the ego "
+        "and its conflict zones, and closes when the run ends; the ego is green while the "
+        "shield keeps the agent's action, orange when it intervenes, red when nothing is "
+        "allowed (fail-safe), magenta unshielded; grey ghosts are the delayed observations, "
+        "amber bands where those road users may be now, a zone is red while one may be in "
+        "it (legend in the view's corner)",
     )
     sumo.add_argument(
         "--gui-delay",

@@ -23,8 +23,8 @@ through TraCI's ``poi``, ``polygon`` and ``gui`` domains:
   road users not yet seen (the shield's phantoms) are not drawn;
 * **legend**: POIs with labels in the view's upper left corner: the ego's verdict
   colours (:data:`~sumoshield.sim.backend.VERDICT_COLOURS`), ghost, region, zone;
-* **view**: the view frames the ego and its conflict zones together (it follows
-  the ego while keeping the junction in view), and the view settings
+* **view**: the view frames the ego and its conflict zones together, at most
+  :data:`FRAME_MAX_M` across (farther out it follows the ego in), and the view settings
   (:func:`write_view_settings`) draw pedestrians four times their size.
 """
 
@@ -66,7 +66,7 @@ LEGEND_LAYER: Final = 120
 
 GHOST_SIZE_M: Final = 3.5
 """A ghost's marker (width and height)."""
-LABEL_SIZE_M: Final = 2.0
+LABEL_SIZE_M: Final = 3.0
 """The height of a POI's label (its type) in the view, in metres (sumo-gui's
 ``poiType_size`` without ``constantSize`` is in tenths of a metre: it scales it by
 0.1; seen in screenshots)."""
@@ -81,6 +81,8 @@ FRAME_PAD_M: Final = 25.0
 """Margin around the ego and its conflict zones when the view frames them."""
 FRAME_MIN_M: Final = 110.0
 """The smallest span the view shows (so the crossing traffic's approaches stay in view)."""
+FRAME_MAX_M: Final = 240.0
+"""The largest span the view shows (labels stay readable)."""
 
 LEGEND: Final[tuple[tuple[str, Colour], ...]] = (
     ("ego: shield kept the proposal", VERDICT_COLOURS[EgoVerdict.KEPT]),
@@ -332,12 +334,20 @@ class ShieldOverlay:
         return min(xs), min(ys), max(xs), max(ys)
 
     def frame_view(self, api: Any, ego: RoadUser) -> None:
-        """Show the ego and its conflict zones together, at least :data:`FRAME_MIN_M` across."""
+        """Show the ego and its conflict zones together, :data:`FRAME_MIN_M` to
+        :data:`FRAME_MAX_M` across; an ego farther out is kept near the view's edge
+        on the side of the zones (the view follows it in, then holds the junction)."""
         x0, y0, x1, y1 = self._frame or (ego.x_m, ego.y_m, ego.x_m, ego.y_m)
         x0, x1 = min(x0, ego.x_m) - FRAME_PAD_M, max(x1, ego.x_m) + FRAME_PAD_M
         y0, y1 = min(y0, ego.y_m) - FRAME_PAD_M, max(y1, ego.y_m) + FRAME_PAD_M
         span = max(x1 - x0, y1 - y0, FRAME_MIN_M)
         cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        if span > FRAME_MAX_M:
+            span = FRAME_MAX_M
+            dx, dy = cx - ego.x_m, cy - ego.y_m
+            far = max(abs(dx), abs(dy))
+            shift = span / 2 - FRAME_PAD_M  # from the ego towards the zones
+            cx, cy = ego.x_m + dx * shift / far, ego.y_m + dy * shift / far
         api.gui.setBoundary(GUI_VIEW, cx - span / 2, cy - span / 2, cx + span / 2, cy + span / 2)
 
     def place_legend(self, api: Any) -> None:
