@@ -231,7 +231,7 @@ class ShieldOverlay:
         for obs in seen:
             user, age = obs.user, obs.age
             pid = f"{PREFIX}ghost.{user.id}"
-            label = f"{user.id} seen {age * self.period_s:.1f} s ago"
+            label = f"{age * self.period_s:.1f} s ago"  # short: it must not hide the ego
             # The label on a POI of its own above the marker: a label is drawn centred
             # on its POI, its background would hide the marker.
             lx, ly = user.x_m, user.y_m + GHOST_SIZE_M / 2 + LABEL_SIZE_M
