@@ -121,7 +121,7 @@ def parse_file(path: Path, what: str, parse: Callable[[Path], _T], allowed: str)
         parse: The parser (e.g. sumolib's network reader).
         allowed: What the file must be ("a SUMO .net.xml network").
     """
-    _check_file(path, what)
+    check_input_file(path, what)
     try:
         return parse(path)
     except ConfigError:
@@ -131,7 +131,8 @@ def parse_file(path: Path, what: str, parse: Callable[[Path], _T], allowed: str)
         raise ConfigError(f"{what} {path} must be {allowed} ({detail[:200]}).") from None
 
 
-def _check_file(path: Path, what: str) -> None:
+def check_input_file(path: Path, what: str) -> None:
+    """Refuse, in one line, an input path that is missing, a folder or not a regular file."""
     path = Path(path)
     if path.is_dir():
         raise ConfigError(f"{what} {path} is a directory; a file is required.")

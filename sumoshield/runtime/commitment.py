@@ -336,12 +336,16 @@ class CommitmentShield:
         seen_s = self.now_s - age * self.period_s
         red: dict[str, tuple[float, int]] = {}
         yields: dict[str, tuple[float, int]] = {}
+        # Many streams pass one light's link (a city junction's: dozens): ask once.
+        held: dict[tuple[tuple[str, int], ...], float] = {}
         for sid, c in self.conflicts.items():
             if not self._phantoms_can_stop[sid]:
                 continue  # a phantom that cannot stop keeps its zone's times as they are
             if self.stream_of[sid] in self._run_red:
                 continue  # its drivers may pass a red light (jmDriveAfterRedTime)
-            until = held_until(self.signals, c.signal_links, seen_s, self.now_s)
+            if c.signal_links not in held:
+                held[c.signal_links] = held_until(self.signals, c.signal_links, seen_s, self.now_s)
+            until = held[c.signal_links]
             if self._mask(until):
                 red[sid] = (until, self._mask(until))
             if self.right_of_way is not RightOfWay.NONE:

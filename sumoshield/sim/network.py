@@ -9,11 +9,14 @@ line, not a ``SAXParseException``.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from sumoshield.inputs import parse_file
+from sumoshield.errors import ConfigError
+from sumoshield.inputs import check_input_file, parse_file
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,7 +46,26 @@ def _read(path: Path) -> Any:
 
 
 def read_network(path: Path, what: str = "Network file") -> NetworkFacts:
-    """Read the facts of a network file (fails with one line if it is not one)."""
+    """Read the facts of a network file (fails with one line if it is not one).
+
+    A run loads its scenario more than once (the shield's spec and game are bound
+    from it), so the facts are remembered by the file's path and the hash of its
+    bytes (:func:`_facts`): a file that changed is read again, and hashing is
+    about a hundredth of sumolib's parse (ingolstadt21's 1.9 MB: 0.28 s a parse).
+    """
+    check_input_file(path, what)
+    try:
+        digest = hashlib.blake2b(Path(path).read_bytes(), digest_size=16).hexdigest()
+    except OSError as exc:
+        raise ConfigError(f"{what} {path} cannot be read ({exc.strerror}).") from None
+    return _facts(Path(path), digest, what)
+
+
+@lru_cache(maxsize=8)
+def _facts(path: Path, digest: str, what: str) -> NetworkFacts:
+    """:func:`read_network`'s work, once per path and content (``digest``); a
+    failure is not remembered (its one line is raised each time)."""
+    del digest  # the cache key only
     net = parse_file(path, what, _read, "a SUMO .net.xml network")
     edges = net.getEdges()
     return NetworkFacts(
