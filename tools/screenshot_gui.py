@@ -12,7 +12,7 @@ the ego) with the decision step and the verdict its colour shows.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 from sumoshield.abstraction.binding import ShieldCache
@@ -20,61 +20,33 @@ from sumoshield.runtime.loop import NullSink, RunConfig, bind, drive
 from sumoshield.sim.backend import GUI_VIEW, Backend, EgoVerdict, SumoLaunch
 from sumoshield.sim.overlay import Observed
 from sumoshield.sim.scenario import load_scenario
-from sumoshield.sim.session import SumoSession
-from sumoshield.sim.signals import SignalPlan
-from sumoshield.sim.snapshot import CollisionRecord, Snapshot
+from sumoshield.sim.session import SumoSession, Watched
 
 SETTLE_STEPS = 8
 """Decision steps after the ego's departure before the first screenshot (the
 view has zoomed in on it by then)."""
 
 
-class Screenshots:
+class Screenshots(Watched):
     """A :class:`~sumoshield.runtime.loop.Simulator` around a GUI session that
     takes a screenshot the first time each verdict is shown."""
 
     def __init__(self, sim: SumoSession, out: Path, stem: str) -> None:
-        self.sim, self.out, self.stem = sim, out, stem
+        super().__init__(sim)
+        self.session, self.out, self.stem = sim, out, stem
         self.decisions = 0
         self.shot: set[EgoVerdict] = set()
         self.warmup = out / ".warmup.png"
-
-    @property
-    def time_s(self) -> float:
-        return self.sim.time_s
-
-    @property
-    def ego_departed(self) -> bool:
-        return self.sim.ego_departed
-
-    @property
-    def ego_arrived(self) -> bool:
-        return self.sim.ego_arrived
-
-    def step(self) -> tuple[CollisionRecord, ...]:
-        return self.sim.step()
-
-    def observe(self) -> Snapshot | None:
-        return self.sim.observe()
-
-    def set_ego_speed_profile(self, acceleration_mps2: float) -> None:
-        self.sim.set_ego_speed_profile(acceleration_mps2)
-
-    def collisions(self) -> tuple[CollisionRecord, ...]:
-        return self.sim.collisions()
-
-    def signal_plans(self) -> Mapping[str, SignalPlan]:
-        return self.sim.signal_plans()
 
     def show_verdict(self, verdict: EgoVerdict, ghosts: Sequence[Observed] | None) -> None:
         self.sim.show_verdict(verdict, ghosts)
         self.decisions += 1
         if self.decisions == 1:  # sumo-gui's first screenshot shows a stale, unzoomed view
-            self.sim.api.gui.screenshot(GUI_VIEW, str(self.warmup.resolve()), 1000, 750)
+            self.session.api.gui.screenshot(GUI_VIEW, str(self.warmup.resolve()), 1000, 750)
         if self.decisions > SETTLE_STEPS and verdict not in self.shot:
             self.shot.add(verdict)
             path = self.out / f"{self.stem}-{verdict.value}.png"
-            self.sim.api.gui.screenshot(GUI_VIEW, str(path.resolve()), 1000, 750)
+            self.session.api.gui.screenshot(GUI_VIEW, str(path.resolve()), 1000, 750)
             print(f"{path}: decision step {self.decisions}, t = {self.sim.time_s:.1f} s, "
                   f"ego {verdict.value}")  # fmt: skip
 

@@ -97,6 +97,45 @@ class Simulator(Protocol):
         ...
 
 
+class Watched:
+    """A :class:`Simulator` that hands every call to another one (``sim``): subclass
+    it and override what a tool or a test watches, so a new method of the protocol
+    reaches them without a copy to update."""
+
+    def __init__(self, sim: Simulator) -> None:
+        self.sim = sim
+
+    @property
+    def time_s(self) -> float:
+        return self.sim.time_s
+
+    @property
+    def ego_departed(self) -> bool:
+        return self.sim.ego_departed
+
+    @property
+    def ego_arrived(self) -> bool:
+        return self.sim.ego_arrived
+
+    def step(self) -> tuple[CollisionRecord, ...]:
+        return self.sim.step()
+
+    def observe(self) -> Snapshot | None:
+        return self.sim.observe()
+
+    def set_ego_speed_profile(self, acceleration_mps2: float) -> None:
+        self.sim.set_ego_speed_profile(acceleration_mps2)
+
+    def collisions(self) -> tuple[CollisionRecord, ...]:
+        return self.sim.collisions()
+
+    def show_verdict(self, verdict: EgoVerdict, ghosts: Sequence[Observed] | None) -> None:
+        self.sim.show_verdict(verdict, ghosts)
+
+    def signal_plans(self) -> Mapping[str, SignalPlan]:
+        return self.sim.signal_plans()
+
+
 def sumo_options(scenario: Scenario, route_file: Path) -> list[str]:
     """The SUMO command line of a scenario (without the binary)."""
     return [
@@ -554,6 +593,7 @@ __all__ = [
     "SpeedMode",
     "SumoLaunch",
     "SumoSession",
+    "Watched",
     "import_libsumo",
     "person_road_user",
 ]

@@ -39,5 +39,5 @@ def test_a_bad_network_is_refused_each_time(tmp_path: Path) -> None:
     path = tmp_path / "bad.net.xml"
     path.write_text("<net/>", encoding="utf-8")
     for _ in range(2):  # a failure is not remembered as a result
-        with pytest.raises(ConfigError, match="must be a SUMO .net.xml network"):
+        with pytest.raises(ConfigError, match=r"must be a SUMO \.net\.xml network"):
             network.read_network(path)

@@ -5,7 +5,7 @@ and a headless libsumo run that draws nothing."""
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import pytest
 
@@ -13,9 +13,8 @@ from sumoshield.runtime.loop import NullSink, RunConfig, drive
 from sumoshield.sim.backend import Backend, EgoVerdict, SumoLaunch
 from sumoshield.sim.overlay import PREFIX, Observed, ShieldOverlay
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
-from sumoshield.sim.session import SumoSession
-from sumoshield.sim.signals import SignalPlan
-from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
+from sumoshield.sim.session import SumoSession, Watched
+from sumoshield.sim.snapshot import RoadUser, Snapshot
 
 GHOST = f"{PREFIX}ghost."
 Point = tuple[float, float]
@@ -26,32 +25,18 @@ def _short(name: str, duration_s: float, seed: int = 0) -> Scenario:
     return scenario.with_overrides(seed=seed)
 
 
-class Drawn:
+class Drawn(Watched):
     """A TraCI session whose decision steps are drawn by an overlay (as in sumo-gui,
     without the view: ``sumo`` has no ``gui`` domain), and what was drawn each step."""
 
     def __init__(self, sim: SumoSession) -> None:
-        self.sim = sim
+        super().__init__(sim)
+        self.session = sim
         self.overlay = ShieldOverlay(sim.scenario, sim.geometry)
         self.snapshots: list[Snapshot] = []
         self.steps: list[
             tuple[int, tuple[Observed, ...] | None, dict[str, tuple[float, float]]]
         ] = []
-
-    @property
-    def time_s(self) -> float:
-        return self.sim.time_s
-
-    @property
-    def ego_departed(self) -> bool:
-        return self.sim.ego_departed
-
-    @property
-    def ego_arrived(self) -> bool:
-        return self.sim.ego_arrived
-
-    def step(self) -> tuple[CollisionRecord, ...]:
-        return self.sim.step()
 
     def observe(self) -> Snapshot | None:
         snap = self.sim.observe()
@@ -59,18 +44,9 @@ class Drawn:
             self.snapshots.append(snap)
         return snap
 
-    def set_ego_speed_profile(self, acceleration_mps2: float) -> None:
-        self.sim.set_ego_speed_profile(acceleration_mps2)
-
-    def collisions(self) -> tuple[CollisionRecord, ...]:
-        return self.sim.collisions()
-
-    def signal_plans(self) -> Mapping[str, SignalPlan]:
-        return self.sim.signal_plans()
-
     def show_verdict(self, verdict: EgoVerdict, ghosts: Sequence[Observed] | None) -> None:
         self.sim.show_verdict(verdict, ghosts)  # headless: draws nothing itself
-        api = self.sim.api
+        api = self.session.api
         self.overlay.draw_belief(api, ghosts)
         drawn = {
             pid: tuple(api.poi.getPosition(pid))
