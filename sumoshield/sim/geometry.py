@@ -828,6 +828,55 @@ def diverging_lanes(ego_path: LanePath, other_path: LanePath) -> list[tuple[str,
     return out
 
 
+def _clear_of(
+    net: Any, lane_id: str, ego_line: FloatArray, reach_m: float, width_m: float, length_m: float
+) -> bool:
+    """Whether a vehicle whose front is on lane ``lane_id`` keeps its whole body clear
+    of the ego's lane (assumption 8): that lane, and every lane leading into it as far
+    back as the body is long, stay farther from the ego's centre line than the ego's
+    half width plus the margin (``reach_m``) plus half the larger of the body's and
+    that lane's width.
+
+    SUMO (no sublane model) keeps a body within its lane, and puts the part of it
+    that sticks out behind the lane's start on the lanes before it, also right
+    after a lane change (it rebuilds them from the new lane backwards); a lane
+    leading in from the ego's own lanes is at distance 0, so a lane by which a
+    vehicle drives out of the ego's lanes along a connection is never clear. A lane
+    a chain reaches from the ego's lanes only by a lane change may be: a vehicle
+    there changed lanes completely, in one step, or came from elsewhere.
+    """
+    # (lane, how far back the body may still reach from its end; None: the front's
+    # lane, from whose start it reaches back the body's length, the front at 0)
+    stack: list[tuple[Any, float | None]] = [(net.getLane(lane_id), None)]
+    seen: set[str] = set()
+    while stack:
+        lane, reaching = stack.pop()
+        if lane.getID() in seen:
+            continue
+        seen.add(lane.getID())
+        radius = reach_m + max(width_m, float(lane.getWidth())) / 2
+        if _comes_near(np.asarray(lane.getShape(), dtype=np.float64), ego_line, radius):
+            return False
+        left = length_m if reaching is None else reaching - float(lane.getLength())
+        if left > 0:
+            stack.extend((before, left) for before in lane.getIncoming(onlyDirect=True))
+    return True
+
+
+def _comes_near(shape: FloatArray, line: FloatArray, radius_m: float) -> bool:
+    """Whether a polyline comes within ``radius_m`` of another: its samples every
+    :data:`SAMPLE_M` within ``radius_m`` plus half a sample (a point between two
+    samples is within half a sample of one)."""
+    points = _points(shape, SAMPLE_M)
+    radius_m += SAMPLE_M / 2
+    a, b = line[:-1], line[1:]
+    lo, hi = points.min(axis=0) - radius_m, points.max(axis=0) + radius_m
+    keep = np.all((np.maximum(a, b) >= lo) & (np.minimum(a, b) <= hi), axis=1)
+    if not keep.any():
+        return False
+    return bool((_distances(points, a[keep], b[keep]) <= radius_m).any())
+
+
 def _edge_of(lane_id: str) -> str:
     return lane_id.rsplit("_", 1)[0]
 
@@ -1296,9 +1345,11 @@ def compute_conflict_geometry(
         if any(set(ch.lane_ids) & ego_lanes for ch in chains):
             merge = merges_ahead(chains, ego_path, net)
             in_lane.append(flow.id)
+            ego_reach = scenario.ego.width_m / 2 + margin_m
             for ch in chains:
                 for lane, at in diverging_lanes(ego_path, ch):
-                    diverging[lane] = min(at, diverging.get(lane, at))
+                    if not _clear_of(net, lane, ego_line, ego_reach, flow.width_m, flow.length_m):
+                        diverging[lane] = min(at, diverging.get(lane, at))
         top = flow.top_speed_mps
         stoppable = (
             top**2 / (2 * max(flow.decel_mps2, flow.emergency_decel_mps2))

@@ -15,16 +15,28 @@ last one, a period on.
 from __future__ import annotations
 
 import itertools
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.games.occupancy import shift, upward
 from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.loop import RunConfig, bind
-from sumoshield.sim.geometry import LanePath, _edge_of, _nearest_ahead, _read_net, route_chains
-from sumoshield.sim.scenario import RoadUserKind, load_scenario
+from sumoshield.sim.geometry import (
+    DEFAULT_MARGIN_M,
+    ConflictGeometry,
+    LanePath,
+    _distances,
+    _edge_of,
+    _nearest_ahead,
+    _read_net,
+    diverging_lanes,
+    route_chains,
+)
+from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 from tests.sim.generated import grid_scenario, netgenerate, vehicle_flow
 
@@ -185,3 +197,90 @@ def test_a_farther_vehicle_that_can_stop_occupies_no_more(grid3: Path) -> None:
             assert far_t & ~near_t == 0, (k, j)
             checked += 1
     assert checked > 1000
+
+
+AHEAD = {
+    # Along the ego's lanes, then a lane change on B1B2 to the lane beside the ego's
+    # (the ego's lane does not turn left at B2).
+    "ahead_left": ["B0B1", "B1B2", "B2A2"],
+    # Along the ego's lane, then right at B1: a connection out of the ego's lane.
+    "ahead_right": ["B0B1", "B1C1"],
+}
+
+
+@pytest.fixture(scope="module")
+def grid3_ahead(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("grid3_ahead")
+    net = root / "grid3.net.xml"
+    grid = ("--grid", "--grid.number", "3", "--grid.length", "150", "--default.speed", "13.89")
+    netgenerate(net, *grid, "--default.lanenumber", "3", "-j", "priority")
+    text = grid_scenario("grid3.net.xml", 150.0, 140.0, "delay_steps = 1\n")
+    for fid, route in AHEAD.items():
+        text += vehicle_flow(fid, route, 900.0, ignore_foe_prob=0.0)
+    scenario = root / "grid3_ahead.toml"
+    scenario.write_text(text)
+    return scenario
+
+
+def _candidates(sc: Scenario, geometry: ConflictGeometry) -> dict[str, set[str]]:
+    """Per flow, the lanes by which its chains leave the ego's lanes (before the
+    clearance test)."""
+    net = _read_net(sc.network)
+    out: dict[str, set[str]] = {}
+    for flow in sc.flows:
+        for ch in route_chains(net, flow.route):
+            lanes = {lane for lane, _ in diverging_lanes(geometry.ego_path, ch)}
+            out.setdefault(flow.id, set()).update(lanes)
+    return out
+
+
+def test_a_lane_beside_the_egos_is_no_way_out_of_them(grid3_ahead: Path) -> None:
+    """A vehicle that changed to the lane beside the ego's is beside the ego, not
+    ahead of it; one turning off the ego's lane along a connection is still ahead
+    of it there, and so on the lanes of the edge it turns onto while its back may
+    be on the turn (assumption 8)."""
+    sc = load_scenario(grid3_ahead)
+    geometry = ShieldCache().geometry(sc)
+    candidates = _candidates(sc, geometry)
+    kept = {lane for lane, _ in geometry.diverging}
+    assert "B1B2_1" in candidates["ahead_left"]
+    assert "B1B2_1" not in kept
+    assert {":B1_12_0", "B1C1_0"} <= candidates["ahead_right"] & kept  # the right turn
+
+
+def test_bodies_on_lanes_dropped_as_beside_are_clear_of_the_egos_lane_in_sumo(
+    grid3_ahead: Path,
+) -> None:
+    """SUMO's drivers changing lanes and turning: whenever a vehicle's front is on a
+    lane dropped from the ways out of the ego's lanes, its body (SUMO's rectangle:
+    front, heading, length, width) stays farther from the ego's centre line than
+    the ego's half width plus the margin."""
+    import libsumo
+
+    sc = load_scenario(grid3_ahead)
+    geometry = ShieldCache().geometry(sc)
+    kept = {lane for lane, _ in geometry.diverging}
+    dropped = set().union(*_candidates(sc, geometry).values()) - kept
+    assert dropped
+    ego_line = np.array([pt for shape in geometry.ego_path.shapes for pt in shape])
+    reach = sc.ego.width_m / 2 + DEFAULT_MARGIN_M
+    checked = 0
+    with SumoSession(sc, OthersMode.SUMO, geometry=geometry) as sim:
+        while sim.time_s < 130.0:
+            sim.step()
+            for vid in libsumo.vehicle.getIDList():
+                if libsumo.vehicle.getLaneID(vid) not in dropped:
+                    continue
+                x, y = libsumo.vehicle.getPosition(vid)
+                a = math.radians(libsumo.vehicle.getAngle(vid))
+                heading = np.array([math.sin(a), math.cos(a)])
+                side = np.array([heading[1], -heading[0]])
+                length = libsumo.vehicle.getLength(vid)
+                half = libsumo.vehicle.getWidth(vid) / 2
+                t = np.linspace(0.0, 1.0, 21)[:, None]
+                axis = np.array([x, y]) - t * length * heading
+                body = np.vstack([axis + s * half * side for s in (-1.0, 0.0, 1.0)])
+                gap = float(_distances(body, ego_line[:-1], ego_line[1:]).min())
+                assert gap > reach, (vid, libsumo.vehicle.getLaneID(vid), sim.time_s, gap)
+                checked += 1
+    assert checked > 100
