@@ -22,6 +22,7 @@ from sumoshield.errors import ConfigError, SumoShieldError
 from sumoshield.games.solve import DelayedStrategy, InfoModel
 from sumoshield.games.spec import ShieldSpec
 from sumoshield.shield.artifact import (
+    MAX_HORIZON,
     ShieldArtifact,
     cache_dir,
     cache_name,
@@ -29,7 +30,7 @@ from sumoshield.shield.artifact import (
     save_artifact,
 )
 from sumoshield.shield.synth import stderr_log, synthesize
-from sumoshield.shield.verify import MAX_DELAY, verify_against_spec
+from sumoshield.shield.verify import verify_against_spec
 
 
 def peak_rss_mb() -> float:
@@ -172,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument("spec", help="shield spec TOML (e.g. shields/paper-intersection.toml)")
     synth.add_argument(
         "--delay",
-        type=inputs.int_in(0, MAX_DELAY),
+        type=inputs.int_in(0, MAX_HORIZON),
         default=3,
         help="largest delay K in decision steps (a step is the spec's round_s, or its "
         "scenario's decision_period_s: 0.5 s in the bundled traffic specs, so 3 = 1.5 s); "

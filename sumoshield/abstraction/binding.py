@@ -47,6 +47,7 @@ from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
 from sumoshield.shield.cache import load_cached
 from sumoshield.shield.shield import Shield
 from sumoshield.shield.synth import stderr_log, stderr_progress, synthesize
+from sumoshield.sim.budget import DelayBudget
 from sumoshield.sim.geometry import (
     ConflictGeometry,
     conflict_geometry,
@@ -75,10 +76,8 @@ class BoundShield:
         spec_path: The shield spec used.
         spec_hash: Its hash (also in the artifact's metadata).
         info_model: Ego-exact or full state.
-        injected_delay: The delay the run injects (``delay_steps``).
-        bound: The shield's delay bound ``k`` (``--shield-delay``, default the injected delay).
-        horizon: Delays the shield is solved for: ``0 .. horizon`` (more than
-            ``bound`` when lost frames make observations older).
+        budget: The run's delays: the injected one, the shield's bound ``k`` and
+            the horizon ``H`` it is solved to, and whether the run is unsound.
         assumptions: The environment assumptions the shield is sound under.
         scenario: The scenario it is bound to.
         geometry: Its conflict geometry.
@@ -88,9 +87,7 @@ class BoundShield:
     spec_path: Path
     spec_hash: str
     info_model: InfoModel
-    injected_delay: int
-    bound: int
-    horizon: int
+    budget: DelayBudget
     assumptions: tuple[tuple[str, str], ...] = ()
     scenario: Scenario | None = None
     geometry: ConflictGeometry | None = None
@@ -113,11 +110,6 @@ class BoundShield:
         return max(
             (k.keep_walking_mps for k in self.kinds if isinstance(k, KindOccupancy)), default=0.0
         )
-
-    @property
-    def unsound(self) -> bool:
-        """The injected delay exceeds the bound (only with ``--allow-unsound``)."""
-        return self.injected_delay > self.bound
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -186,29 +178,29 @@ class ShieldCache:
         return self._built_for[spec.path]
 
     def shield(
-        self, spec: ShieldSpec, info_model: InfoModel, delay: int, quiet: bool = False
+        self, spec: ShieldSpec, info_model: InfoModel, horizon: int, quiet: bool = False
     ) -> Shield:
-        """The cached shield for a spec covering ``0 .. delay``, synthesised once if missing.
+        """The cached shield for a spec covering ``0 .. horizon``, synthesised once if missing.
 
         A shield file already loaded for a larger delay serves smaller ones. A file
         read from the shield cache is checked first (:func:`~sumoshield.shield.cache.
         load_cached`: a bad one is set aside); one synthesised here is used as built.
         """
         for (spec_hash, model, k), loaded in reversed(self._shields.items()):
-            if spec_hash == spec.spec_hash and model == info_model.value and k >= delay:
+            if spec_hash == spec.spec_hash and model == info_model.value and k >= horizon:
                 self._shields.move_to_end((spec_hash, model, k))
                 return loaded
-        shield = load_cached(spec, info_model, delay)
+        shield = load_cached(spec, info_model, horizon)
         if shield is None:
             if not quiet:
                 print(
                     f"sumoshield: synthesising {spec.path.name} ({info_model.value}, "
-                    f"delays 0..{delay}) into {cache_dir()} ...",
+                    f"delays 0..{horizon}) into {cache_dir()} ...",
                     file=sys.stderr,
                 )
             log, progress = (None, None) if quiet else (stderr_log, stderr_progress)
-            artifact, _ = synthesize(spec, delay, info_model, progress=progress, log=log)
-            found = cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, delay)
+            artifact, _ = synthesize(spec, horizon, info_model, progress=progress, log=log)
+            found = cache_dir() / cache_name(spec.game, spec.spec_hash, info_model.value, horizon)
             if log is not None:
                 log(f"writing {artifact.nbytes / 1e6:,.0f} MB to {found}")
             save_artifact(artifact, found)
@@ -282,14 +274,14 @@ def bind_shield(
     scenario: Scenario,
     info_model: InfoModel,
     spec_override: Path | None,
-    bound: int,
-    horizon: int,
-    allow_unsound: bool,
+    budget: DelayBudget,
     cache: ShieldCache,
     quiet: bool = False,
     composed: bool = True,
 ) -> BoundShield:
-    """The shield for a run of ``scenario`` with delay bound ``bound``, solved to ``horizon``.
+    """The shield for a run of ``scenario`` with the delays of ``budget`` (made by
+    :meth:`DelayBudget.of`, which refused an unsound run without ``--allow-unsound``):
+    sound for its bound, solved to its horizon.
 
     Ego-exact SUMO shields are composed (:func:`_bind_composed`) unless
     ``composed`` is False: then the solved tables of the spec's one kind are
@@ -297,23 +289,16 @@ def bind_shield(
     users is not promised to stay non-empty).
 
     Raises:
-        ConfigError: If the injected delay exceeds the bound (without
-            ``allow_unsound``), the spec does not match the scenario, or does
-            not cover its kinds of road users.
+        ConfigError: If the spec does not match the scenario, or does not cover
+            its kinds of road users.
     """
-    k = scenario.delay_steps
-    if k > bound and not allow_unsound:
-        raise ConfigError(
-            f"The 'delay_steps' parameter of scenario {scenario.source.name} is {k}, above the "
-            f"shield's bound {bound}; pass --allow-unsound to run it anyway."
-        )
     geometry = cache.geometry(scenario)
     kinds = crossing_kinds(geometry)
     assumed = scenario.pedestrians.value if scenario.shield_auto and not spec_override else None
     spec = cache.spec(shield_spec_for(scenario, info_model, spec_override), assumed)
     sumo = isinstance(spec.parameters, SumoShieldParams)
     if composed and info_model is InfoModel.EGO_EXACT and sumo:
-        return _bind_composed(spec, scenario, geometry, kinds, bound, horizon, cache)
+        return _bind_composed(spec, scenario, geometry, kinds, budget, cache)
     merging = next((c for c in geometry.vehicles if c.merges), None)
     if merging is not None:
         ego_lanes = set(geometry.ego_path.lane_ids)
@@ -329,7 +314,7 @@ def bind_shield(
             f"shield (ego-exact) keeps a zone per place, and this run's shield is "
             f"{info_model.value}{'' if composed else ', not composed'}."
         )
-    ks = _kind_shield(spec, scenario, info_model, horizon, cache, quiet)
+    ks = _kind_shield(spec, scenario, info_model, budget.horizon, cache, quiet)
     if {ks.kind} != kinds:
         raise ConfigError(
             f"Shield spec {spec.path.name} covers {ks.kind.value}s, but scenario "
@@ -341,9 +326,7 @@ def bind_shield(
         spec.path,
         spec.spec_hash,
         info_model,
-        k,
-        bound,
-        horizon,
+        budget,
         tuple(sorted((k, v) for k, v in spec.assumptions.items() if k in _kinds_named(kinds))),
     )
 
@@ -353,8 +336,7 @@ def _bind_composed(
     scenario: Scenario,
     geometry: ConflictGeometry,
     kinds: set[RoadUserKind],
-    bound: int,
-    horizon: int,
+    budget: DelayBudget,
     cache: ShieldCache,
 ) -> BoundShield:
     """The composed shield: one game per kind of road user crossing the ego, all at once.
@@ -384,9 +366,7 @@ def _bind_composed(
         spec.path,
         spec.spec_hash,
         InfoModel.EGO_EXACT,
-        scenario.delay_steps,
-        bound,
-        horizon,
+        budget,
         tuple(sorted((k, v) for k, v in _composed_assumptions(params, scenario) if k in named)),
         scenario,
         geometry,
@@ -421,7 +401,7 @@ def _kind_shield(
     spec: ShieldSpec,
     scenario: Scenario,
     info_model: InfoModel,
-    delay: int,
+    horizon: int,
     cache: ShieldCache,
     quiet: bool,
 ) -> KindShield:
@@ -435,7 +415,7 @@ def _kind_shield(
                 "only; pass --info-model full-state."
             )
         game = bind(REFERENCE_GAMES[spec.game], SumoShieldParams(), scenario, geometry)
-        return reference_kind(cache.shield(spec, info_model, delay, quiet), game, spec.parameters)
+        return reference_kind(cache.shield(spec, info_model, horizon, quiet), game, spec.parameters)
     if not isinstance(spec.parameters, SumoShieldParams):
         raise ConfigError(
             f"Shield spec {spec.path.name} is a {spec.game} game, not a SUMO shield; "
@@ -443,7 +423,7 @@ def _kind_shield(
         )
     game = bind(spec.game, spec.parameters, scenario, geometry)
     check_matches(spec.path.name, cache.built_for(spec).params, game.params)
-    shield = cache.shield(spec, info_model, delay, quiet)
+    shield = cache.shield(spec, info_model, horizon, quiet)
     return KindShield(game.kind, shield, game, cache.phantoms(game))
 
 

@@ -94,8 +94,8 @@ def recording_path(arg: str, config: RunConfig) -> Path:
     name = f"{sc.name}-delay{sc.delay_steps}-seed{sc.seed}"
     if not config.shielded:
         name += "-unshielded"
-    elif config.shield_delay is not None and config.shield_delay < sc.delay_steps:
-        name += f"-unsound-shield{config.shield_delay}"
+    elif (budget := config.budget).unsound:
+        name += f"-unsound-shield{budget.bound}"
     if config.info_model.value != "ego-exact":
         name += f"-{config.info_model.value}"
     return Path("runs") / f"{name}.rrd"
@@ -367,10 +367,9 @@ class RerunSink:
         rec.set_sinks(*self._sinks(), default_blueprint=blueprint())
         self._rec = rec
         state = "shielded" if config.shielded else "unshielded"
-        if meta.get("unsound"):
-            state = (
-                f"UNSOUND: injected delay {sc.delay_steps} > shield bound {meta['shield_delay']}"
-            )
+        if shield is not None and shield.budget.unsound:
+            budget = shield.budget
+            state = f"UNSOUND: injected delay {budget.injected} > shield bound {budget.bound}"
         rec.send_recording_name(f"{sc.name} · delay {sc.delay_steps} · seed {sc.seed} · {state}")
         props = {k: v for k, v in meta.items() if v is not None}
         props.update(

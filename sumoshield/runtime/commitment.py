@@ -118,9 +118,7 @@ class CommitmentShield:
         )
         self.lengths = {f.id: f.length_m for f in vehicles}
         self.in_lane = bool(geometry.in_lane)
-        self.k = bound.bound
-        self.horizon = bound.horizon
-        self.trust_stale = bound.unsound
+        self.budget = bound.budget
         self.labels = bound.labels
         self.full_mask = (1 << len(self.labels)) - 1
         self._fronts: deque[float] = deque(maxlen=64)
@@ -182,8 +180,8 @@ class CommitmentShield:
         then = self._fronts[max(-len(self._fronts), -1 - (view.age if view else 0))]
         if view is None:  # nothing known: anyone may be anywhere (leaders: see docs)
             return {z.key: self.kinds[z.kind].everything for z in self.zones}, [], 0
-        age = min(view.age, self.k) if self.trust_stale else view.age
-        if age > self.horizon:
+        age = self.budget.read_age(view.age)
+        if age > self.budget.horizon:
             return None
         for obs in view.observations:
             self._seen.add(obs.user.id)

@@ -23,9 +23,9 @@ shield's phantoms at age ``a``.
 
 **Soundness under losses.** The assumption is that at most ``L =
 max_consecutive_losses`` consecutive frames are lost. Then the newest delivered
-frame at or before ``t - k`` is at most ``H = k + L`` steps old
-(:func:`history_horizon`, the one place this bound is computed: the binding
-solves the shield for every delay ``0..H`` and the injector keeps ``H + 1``
+frame at or before ``t - k`` is at most ``H = k + L`` steps old (the horizon
+of the run's :class:`~sumoshield.sim.budget.DelayBudget`: the binding solves
+the shield for every delay ``0..H``, and the injector keeps ``k + L + 1``
 frames). A frame of age ``a`` is read against the table solved for delay ``a``:
 that is exact knowledge, not a guess, so every allowed action keeps the ego safe
 against every state the road user can be in now. The allowed set also stays
@@ -66,17 +66,6 @@ from sumoshield.sim.scenario import DelayMode
 from sumoshield.sim.snapshot import RoadUser
 
 
-def history_horizon(delay_steps: int, mode: DelayMode, max_consecutive_losses: int) -> int:
-    """``H``: the largest observation age a run can ask the shield about.
-
-    ``k`` for fixed and random delays; ``k + L`` in drop mode, where at most ``L``
-    consecutive frames are assumed lost. The shield is solved for delays ``0..H``.
-    """
-    if mode is DelayMode.DROP:
-        return delay_steps + max_consecutive_losses
-    return delay_steps
-
-
 @dataclass(frozen=True, slots=True)
 class DelayedObservation:
     """An observation as the shield has it: ``age`` decision steps old."""
@@ -112,13 +101,14 @@ class DelayInjector:
     """Timestamped observations of the other road users, delayed and possibly lost.
 
     Args:
-        delay_steps: ``k``, the delay bound (fixed delay in the fixed and drop modes).
+        delay_steps: ``k``, the injected delay (fixed in the fixed and drop modes,
+            the largest in the random mode).
         mode: Fixed, random or drop.
         drop_probability: Loss probability of each frame (drop mode).
         seed: Seeds the random delays and losses.
         max_consecutive_losses: ``L``, the losses in a row the shield is sound
-            under (drop mode); with :func:`history_horizon` it sets how far back
-            the view may reach.
+            under (drop mode); with ``k`` it sets how far back the view may reach,
+            the horizon ``k + L``.
     """
 
     def __init__(
@@ -129,11 +119,11 @@ class DelayInjector:
         seed: int = 0,
         max_consecutive_losses: int = 0,
     ) -> None:
-        self.k = delay_steps
+        self.delay_steps = delay_steps
         self.mode = mode
         self.drop_probability = drop_probability
         self.rng = np.random.default_rng(seed)
-        self.horizon = history_horizon(delay_steps, mode, max_consecutive_losses)
+        self.horizon = delay_steps + mode.counted_losses(max_consecutive_losses)
         self._frames: deque[_Frame] = deque(maxlen=self.horizon + 1)
 
     def send(self, step: int, users: tuple[RoadUser, ...]) -> None:
@@ -152,20 +142,20 @@ class DelayInjector:
         if frame is None:
             return None
         age = step - frame.step
-        stale = age > self.k
+        stale = age > self.delay_steps
         return DelayedView(age, tuple(DelayedObservation(user, age, stale) for user in frame.users))
 
     def beyond_bound(self, step: int) -> bool:
         """More than ``L`` frames in a row were lost: the newest delivered one
         (or the start of the run) is older than the horizon ``H``."""
-        if step < self.k:
+        if step < self.delay_steps:
             return False
         frame = self._newest_delivered(step)
         newest = -1 if frame is None else frame.step  # the run's start counts as a frame
         return step - newest > self.horizon
 
     def _newest_delivered(self, step: int) -> _Frame | None:
-        target = step - self.k
+        target = step - self.delay_steps
         for frame in reversed(self._frames):
             if frame.step > target:
                 continue

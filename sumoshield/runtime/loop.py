@@ -26,16 +26,12 @@ from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import Agent, RecklessAgent, agent_name, propose
 from sumoshield.runtime.commitment import CommitmentShield
-from sumoshield.runtime.delay import (
-    DelayedObservation,
-    DelayedView,
-    DelayInjector,
-    history_horizon,
-)
+from sumoshield.runtime.delay import DelayedObservation, DelayedView, DelayInjector
 from sumoshield.runtime.traffic import Assessment, TrafficShield, Verdict
 from sumoshield.sim.backend import DEFAULT_LAUNCH, EgoVerdict, SumoLaunch, backend_binary
+from sumoshield.sim.budget import DelayBudget
 from sumoshield.sim.ids import EGO_ID
-from sumoshield.sim.scenario import MAX_DELAY_STEPS, Scenario
+from sumoshield.sim.scenario import Scenario
 from sumoshield.sim.session import OthersMode, Simulator, SumoSession
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
 
@@ -87,6 +83,13 @@ class RunConfig:
     sumo: SumoLaunch = DEFAULT_LAUNCH
     stress_breaks_assumptions: bool = False
     agent: Agent | None = None
+
+    @property
+    def budget(self) -> DelayBudget:
+        """The run's delays: the injected one, the shield's bound and its horizon
+        (:meth:`DelayBudget.of`, which checks them against the limits and refuses
+        an unsound run without ``allow_unsound``)."""
+        return DelayBudget.of(self.scenario, self.shield_delay, self.allow_unsound)
 
 
 class Comparison(enum.Enum):
@@ -235,15 +238,6 @@ class DecisionLog(NullSink):
         )
 
 
-def check_shield_delay(shield_delay: int) -> None:
-    """The shield's delay bound has the range of a scenario's ``delay_steps``."""
-    if isinstance(shield_delay, bool) or not 0 <= shield_delay <= MAX_DELAY_STEPS:
-        raise ConfigError(
-            f"The 'shield_delay' parameter of the run (--shield-delay) must be an int in "
-            f"[0, {MAX_DELAY_STEPS}]. Got {shield_delay!r} instead."
-        )
-
-
 def fail_safe_acceleration(ego: RoadUser, scenario: Scenario, inside: bool | None = None) -> float:
     """What the ego does when no action is allowed (an empty set, or knowing nothing).
 
@@ -275,20 +269,8 @@ def bind(
     False binds an ego-exact run's solved tables instead (:func:`bind_shield`)."""
     if not config.shielded or config.ego_driver is EgoDriver.SUMO:
         return None
-    sc = config.scenario
-    bound = config.shield_delay if config.shield_delay is not None else sc.delay_steps
-    check_shield_delay(bound)
-    return bind_shield(
-        sc,
-        config.info_model,
-        config.shield_spec,
-        bound,
-        history_horizon(bound, sc.delay_mode, sc.max_consecutive_losses),
-        config.allow_unsound,
-        cache,
-        quiet,
-        composed,
-    )
+    sc, budget = config.scenario, config.budget
+    return bind_shield(sc, config.info_model, config.shield_spec, budget, cache, quiet, composed)
 
 
 def run(
@@ -476,7 +458,9 @@ def drive(
         )
     k = sc.delay_steps
     shielded = shield is not None
-    shield_delay = k if shield is None else shield.bound
+    budget = None if shield is None else shield.budget
+    shield_delay = None if budget is None else budget.bound
+    unsound = budget is not None and budget.unsound
     control = EgoControl(config, shield, sim)
     agent = config.agent if config.agent is not None else RecklessAgent(sc.ego.target_speed_mps)
     meta = {
@@ -485,8 +469,8 @@ def drive(
         "delay": k,
         "info_model": config.info_model.value,
         "shielded": shielded,
-        "shield_delay": shield_delay if shielded else None,
-        "unsound": shielded and k > shield_delay,
+        "shield_delay": shield_delay,
+        "unsound": unsound,
         "others": config.others.value,
         "ego_driver": config.ego_driver.value,
         "shield_artifact_hash": None if shield is None else shield.spec_hash,
@@ -550,8 +534,8 @@ def drive(
         info_model=config.info_model.value,
         others=config.others.value,
         ego_driver=config.ego_driver.value,
-        shield_delay=shield_delay if shielded else None,
-        unsound=shielded and k > shield_delay,
+        shield_delay=shield_delay,
+        unsound=unsound,
         assumptions=None if shield is None else shield.assumptions_text,
         steps=control.steps,
         collisions=len(pairs),

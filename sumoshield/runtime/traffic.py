@@ -89,24 +89,21 @@ class TrafficShield:
     def __init__(self, bound: BoundShield) -> None:
         """
         Args:
-            bound: The shield bound to the run: its delay bound ``k``, the horizon
-                ``H`` it is solved to (:func:`~sumoshield.runtime.delay.history_horizon`),
-                the injected delay (observations age from it to it plus ``H - k``
-                lost frames). When it is unsound (the injected delay exceeds ``k``,
-                only with ``--allow-unsound``), observations older than ``k`` are
-                treated as if they were ``k`` steps old (what an unsound shield under
-                a larger delay does); otherwise they fail closed.
+            bound: The shield bound to the run, with its delay budget: the
+                injected delay, the bound ``k`` and the horizon ``H`` it is solved
+                to (observations age through :attr:`~sumoshield.sim.budget.DelayBudget.ages`).
+                When it is unsound (the injected delay exceeds ``k``, only with
+                ``--allow-unsound``), observations older than ``k`` are read as if
+                they were ``k`` steps old (:meth:`~sumoshield.sim.budget.DelayBudget.read_age`:
+                what an unsound shield under a larger delay does); otherwise they
+                fail closed.
         """
         self.bound = bound
         if bound.composed:
             raise TypeError("a composed shield is decided by runtime.commitment")
         self.kinds = {k.kind: k for k in bound.kinds if isinstance(k, KindShield)}
-        self.k = bound.bound
-        self.horizon = bound.horizon
-        first = min(bound.injected_delay, self.k)
-        self.ages = range(first, first + self.horizon - self.k + 1)  # the ages a run brings
-        self.trust_stale = bound.unsound
-        if not self.trust_stale:
+        self.budget = bound.budget
+        if not self.budget.unsound:
             self._check_loss_proof()
         self.info_model = bound.info_model
         self.labels = bound.labels
@@ -118,13 +115,14 @@ class TrafficShield:
     def _check_loss_proof(self) -> None:
         """Refuse up front a horizon whose lost frames could empty the allowed set.
 
-        Observations may age through :attr:`ages`, one lost frame at a time: each
+        Observations may age through the budget's ages, one lost frame at a time: each
         step ``a -> a + 1`` must keep every allowed action's outcome winning
         (:meth:`~sumoshield.shield.shield.Shield.loss_proof`).
         """
-        lo, hi = self.ages[0], self.ages[-1]
+        ages = self.budget.ages
+        lo, hi = ages[0], ages[-1]
         for ks in self.kinds.values():
-            for age in self.ages[:-1]:
+            for age in ages[:-1]:
                 if not ks.shield.loss_proof(age):
                     raise ConfigError(
                         f"The {ks.kind.value} shield of scenario {ks.game.scenario.source.name} "
@@ -151,12 +149,12 @@ class TrafficShield:
             if self.info_model is InfoModel.FULL_STATE:
                 limit = min(limit, len(self._ego_cells) - 1)
             if view is None:  # nothing known: the other may be anywhere
-                d = min(self.horizon, limit)
+                d = min(self.budget.horizon, limit)
                 state, hist = self._knowledge(ks, d)
                 mask &= ks.any_other(d, state, hist)
                 continue
             # Every observation of a view has the view's age (one frame, or all k old).
-            age = min(view.age, self.k) if self.trust_stale else view.age
+            age = self.budget.read_age(view.age)
             if age > limit:
                 mask = 0  # no sound strategy for an observation this old: fail closed
                 continue

@@ -31,6 +31,12 @@ from sumoshield.inputs import check_output_path, make_dir, write_atomically
 FORMAT = "sumoshield-shield"
 FORMAT_VERSION = 1
 
+MAX_HORIZON = 12
+"""The largest delay ``K`` an artifact holds (it is solved for delays ``0 .. K``): the
+one limit that a run's delay budget (:class:`~sumoshield.sim.budget.DelayBudget`, whose
+horizon is its bound plus the lost frames in drop mode), scenario validation,
+synthesis, the CLI's ``synth --delay`` and the certificate check all read."""
+
 
 @dataclass(frozen=True, eq=False)
 class ShieldArtifact:

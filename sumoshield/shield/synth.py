@@ -34,7 +34,7 @@ from sumoshield.games.solve import (
     solve_ego_exact,
 )
 from sumoshield.games.spec import Heuristic, ShieldSpec
-from sumoshield.shield.artifact import ShieldArtifact
+from sumoshield.shield.artifact import MAX_HORIZON, ShieldArtifact
 
 CHUNK_ENTRIES = 1 << 24
 """Knowledge states the solver evaluates at once (bounds its working memory)."""
@@ -153,6 +153,12 @@ def synthesize(
         raise ConfigError(
             f"The information model of game {spec.game} ({spec.path.name}) must be one of "
             f"{allowed}. Got '{model.value}' instead."
+        )
+    if isinstance(max_delay, bool) or not 0 <= max_delay <= MAX_HORIZON:
+        # An artifact above the limit would be refused by every load: never build one.
+        raise ConfigError(
+            f"The largest delay of a synthesis of {spec.game} ({spec.path.name}) must be an "
+            f"int in [0, {MAX_HORIZON}]. Got {max_delay!r} instead."
         )
     limit = max_memory_bytes if max_memory_bytes is not None else default_max_memory_bytes()
     solve_to = max_delay

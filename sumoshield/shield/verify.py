@@ -67,10 +67,7 @@ from sumoshield.games.game import BoolArray, Game
 from sumoshield.games.solve import InfoModel, inflate_unsafe, mask_dtype
 from sumoshield.games.spec import ShieldSpec
 from sumoshield.inputs import write_atomically
-from sumoshield.shield.artifact import ShieldArtifact
-
-MAX_DELAY = 12
-"""Largest delay an artifact may hold (the CLI's ``--delay`` bound)."""
+from sumoshield.shield.artifact import MAX_HORIZON, ShieldArtifact
 
 CHUNK_ENTRIES = 1 << 22
 """Gathered entries per chunk of rows (bounds the checker's working memory)."""
@@ -144,9 +141,9 @@ def check_structure(artifact: ShieldArtifact, where: str | None = None) -> None:
         not isinstance(delays, list)
         or not delays
         or delays != list(range(len(delays)))
-        or len(delays) > MAX_DELAY + 1
+        or len(delays) > MAX_HORIZON + 1
     ):
-        raise fail(f"lists delays {delays!r}; expected 0, 1, ..., K with K <= {MAX_DELAY}")
+        raise fail(f"lists delays {delays!r}; expected 0, 1, ..., K with K <= {MAX_HORIZON}")
     held = sorted(name for name in arrays if name.startswith("allowed_"))
     want = sorted(f"allowed_{k}" for k in delays)
     if held != want:

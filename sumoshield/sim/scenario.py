@@ -27,6 +27,7 @@ from sumoshield.errors import ConfigError
 from sumoshield.games.longitudinal import action_accelerations
 from sumoshield.inputs import read_toml
 from sumoshield.sim import files
+from sumoshield.sim.budget import MAX_DELAY_STEPS, DelayBudget
 from sumoshield.sim.demand import Demand, OwnEdgeTraffic, PickedEgo, Stream, read_demand
 from sumoshield.sim.ids import EGO_ID, EGO_TYPE
 from sumoshield.sim.network import NetworkFacts, read_network
@@ -34,14 +35,6 @@ from sumoshield.sim.sumo_args import check_pass_through
 
 DEFAULT_SENSING_RANGE_M: Final[float] = 250.0
 """The sensing range of a scenario that names none (the bundled ones see this far)."""
-
-MAX_DELAY_STEPS: Final[int] = 8
-
-MAX_SHIELD_DELAY: Final[int] = 12
-"""The largest observation age a shield is solved for (``delay_steps``, plus
-``max_consecutive_losses`` in drop mode); equals ``shield.verify.MAX_DELAY``,
-the largest delay an artifact may hold (a test keeps them equal)."""
-"""Largest observation delay (in decision steps) a scenario may ask for."""
 
 DEFAULT_MAX_CONSECUTIVE_LOSSES: Final[int] = 3
 """Lost frames in a row that a drop-mode shield is solved for by default."""
@@ -64,6 +57,11 @@ class DelayMode(enum.Enum):
     DROP = "drop"
     """Fixed delay, and each step's frame of observations is lost with
     ``drop_probability``; at most ``max_consecutive_losses`` in a row are assumed."""
+
+    def counted_losses(self, max_consecutive_losses: int) -> int:
+        """The lost frames in a row that make an observation older than the delay:
+        ``max_consecutive_losses`` in drop mode, none in the others (nothing is lost)."""
+        return max_consecutive_losses if self is DelayMode.DROP else 0
 
 
 class RoadUserKind(enum.Enum):
@@ -241,7 +239,8 @@ class Scenario:
         seed: Seed of SUMO and of every random choice of the harness.
         ego: The ego vehicle.
         flows: The other road users.
-        delay_steps: Observation delay bound, in decision steps.
+        delay_steps: The observation delay a run injects, in decision steps (the
+            shield's bound too unless a run gives another: :mod:`.budget`).
         delay_mode: How observations are delayed.
         drop_probability: Probability to lose a step's frame (``drop`` mode).
         shield: Path of the shield spec, or None.
@@ -384,13 +383,9 @@ def _with_density(
 
 
 def _check_history(label: str, delay: int, mode: DelayMode, losses: int) -> None:
-    """Drop mode solves the shield for ``delay + losses``: at most :data:`MAX_SHIELD_DELAY`."""
-    if mode is DelayMode.DROP and delay + losses > MAX_SHIELD_DELAY:
-        raise ConfigError(
-            f"The 'delay_steps' ({delay}) and 'max_consecutive_losses' ({losses}) parameters "
-            f"of {label} add up to {delay + losses} in drop mode; they must add up to at most "
-            f"{MAX_SHIELD_DELAY}, the largest delay a shield is solved for."
-        )
+    """Drop mode solves the shield for ``delay + losses``: the scenario's own delay
+    budget must fit the largest shield (:meth:`DelayBudget.check_history`)."""
+    DelayBudget.check_history(label, delay, mode.counted_losses(losses))
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

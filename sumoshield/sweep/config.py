@@ -35,7 +35,8 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.inputs import read_toml
 from sumoshield.runtime.loop import EgoDriver
 from sumoshield.sim import files
-from sumoshield.sim.scenario import MAX_DELAY_STEPS, MAX_DENSITY_PER_H, Scenario, load_scenario
+from sumoshield.sim.budget import MAX_DELAY_STEPS
+from sumoshield.sim.scenario import MAX_DENSITY_PER_H, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
 
 ALLOWED_KEYS: Final[tuple[str, ...]] = (

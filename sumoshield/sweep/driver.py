@@ -80,33 +80,30 @@ def prepare_shields(
 ) -> list[tuple[Path, InfoModel, int]]:
     """Synthesise (or find cached) every shield the tasks need, once, in this process.
 
-    One artifact per spec and information model, for the largest delay the
-    sweep asks of it; an artifact for delays 0..K serves every delay up to K.
-    Returns the (spec, model, largest delay) triples prepared.
+    One artifact per spec and information model, for the largest horizon the
+    sweep's runs ask of it (their :attr:`~sumoshield.sim.budget.DelayBudget.horizon`);
+    an artifact for delays 0..K serves every horizon up to K. Returns the (spec,
+    model, largest horizon) triples prepared.
     """
     from sumoshield.abstraction.binding import ShieldCache, shield_spec_for
-    from sumoshield.runtime.delay import history_horizon
 
     need: dict[tuple[Path, InfoModel], int] = {}
     for t in tasks:
         if t.config.shielded:
-            sc = t.config.scenario
             config = t.config
-            bound = config.shield_delay if config.shield_delay is not None else sc.delay_steps
-            solve_to = history_horizon(bound, sc.delay_mode, sc.max_consecutive_losses)
             key = (
                 shield_spec_for(config.scenario, config.info_model, config.shield_spec),
                 config.info_model,
             )
-            need[key] = max(need.get(key, 0), solve_to)
+            need[key] = max(need.get(key, 0), config.budget.horizon)
     prepared = []
     cache = ShieldCache()  # the parent does not run simulations: dropped at the end
-    for (spec, model), delay in sorted(
+    for (spec, model), horizon in sorted(
         need.items(), key=lambda kv: (str(kv[0][0]), kv[0][1].value)
     ):
-        cache.shield(cache.spec(spec), model, delay, quiet)
+        cache.shield(cache.spec(spec), model, horizon, quiet)
         cache.drop_shields()
-        prepared.append((spec, model, delay))
+        prepared.append((spec, model, horizon))
     return prepared
 
 

@@ -353,3 +353,14 @@ def test_default_recording_path() -> None:
     assert recording_path("x/y.rrd", RunConfig(sc)) == Path("x/y.rrd")
     unsound = RunConfig(sc, shield_delay=1, allow_unsound=True)
     assert recording_path("", unsound) == Path("runs/intersection-delay3-seed7-unsound-shield1.rrd")
+
+
+def test_an_unsound_run_says_so_in_its_name_and_properties(tmp_path: Path) -> None:
+    out = tmp_path / "unsound.rrd"
+    sc = short("intersection", seconds=15.0).with_overrides(delay=3)
+    run(RunConfig(sc, shield_delay=1, allow_unsound=True), RerunSink(out), quiet=True)
+    rec = Recording(out)
+    name = "intersection · delay 3 · seed 0 · UNSOUND: injected delay 3 > shield bound 1"
+    assert rec.static["/__properties"]["RecordingInfo:name"] == [name]
+    props = rec.static["/__properties/run"]
+    assert (props["delay"], props["shield_delay"], props["unsound"]) == ([3], [1], [True])

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from sumoshield.runtime.delay import DelayInjector, history_horizon
+from sumoshield.runtime.delay import DelayInjector
+from sumoshield.sim.budget import DelayBudget
 from sumoshield.sim.scenario import DelayMode, RoadUserKind
 from sumoshield.sim.snapshot import RoadUser
 
@@ -98,7 +99,7 @@ def test_the_contents_of_a_lost_frame_are_never_used() -> None:
 
 def test_history_reaches_back_to_the_horizon_and_no_further() -> None:
     k, losses = 2, 3
-    horizon = history_horizon(k, DelayMode.DROP, losses)
+    horizon = DelayBudget(k, k, DelayMode.DROP.counted_losses(losses)).horizon
     assert horizon == 5
     # Frame 0 delivered, then exactly L lost, then delivered.
     inj = lossy(k, losses, [False, True, True, True, False, False, False])
@@ -140,10 +141,10 @@ def test_drop_probability_one_sees_nobody_and_is_beyond_the_bound_from_h_on() ->
 
 
 def test_the_horizon_is_k_without_losses() -> None:
-    assert history_horizon(3, DelayMode.FIXED, 3) == 3
-    assert history_horizon(3, DelayMode.RANDOM, 3) == 3
-    assert history_horizon(3, DelayMode.DROP, 3) == 6
-    assert history_horizon(0, DelayMode.DROP, 0) == 0
+    assert DelayInjector(3, DelayMode.FIXED, max_consecutive_losses=3).horizon == 3
+    assert DelayInjector(3, DelayMode.RANDOM, max_consecutive_losses=3).horizon == 3
+    assert DelayInjector(3, DelayMode.DROP, max_consecutive_losses=3).horizon == 6
+    assert DelayInjector(0, DelayMode.DROP, max_consecutive_losses=0).horizon == 0
     assert DelayInjector(3, DelayMode.DROP, 0.1, max_consecutive_losses=2).horizon == 5
 
 

@@ -15,7 +15,6 @@ from sumoshield.data import DATA_DIR
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import RecklessAgent
-from sumoshield.runtime.delay import history_horizon
 from sumoshield.runtime.loop import (
     Comparison,
     EgoDriver,
@@ -28,6 +27,7 @@ from sumoshield.runtime.loop import (
 )
 from sumoshield.runtime.traffic import TrafficShield
 from sumoshield.sim.backend import DEFAULT_LAUNCH, Backend, SumoLaunch
+from sumoshield.sim.budget import DelayBudget
 from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import DelayMode, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode
@@ -155,7 +155,7 @@ class Steps:
 
 def test_all_frames_lost_sees_nobody_and_fails_closed() -> None:
     sc = lossy("crosswalk", 1.0, delay=3, seed=1)
-    horizon = history_horizon(3, DelayMode.DROP, sc.max_consecutive_losses)
+    horizon = 3 + sc.max_consecutive_losses  # drop mode: k + L
     sink = Steps()
     r = run(RunConfig(sc), sink, quiet=True)
     assert all(s.view is None for s in sink.steps)
@@ -191,7 +191,7 @@ def test_the_loss_check_covers_the_ages_a_run_below_the_bound_brings() -> None:
     with pytest.raises(ConfigError, match=re.escape("the run needs ages 0..3 (delay 0 plus")):
         traffic_shield(sc, InfoModel.FULL_STATE, 2)
     shield = traffic_shield(lossy("crosswalk", 0.2, delay=1), InfoModel.EGO_EXACT, 2)
-    assert list(shield.ages) == [1, 2, 3, 4] and shield.horizon == 5
+    assert list(shield.budget.ages) == [1, 2, 3, 4] and shield.budget.horizon == 5
 
 
 def test_delay_above_the_shields_bound_needs_allow_unsound() -> None:
@@ -326,9 +326,10 @@ def test_the_synthesis_horizon_is_worked_out_in_one_place() -> None:
     from sumoshield.sweep.task import RunTask
 
     sc = dataclasses.replace(lossy("crosswalk", 0.2, delay=2), max_consecutive_losses=2)
-    horizon = history_horizon(2, DelayMode.DROP, 2)
+    horizon = 2 + 2  # drop mode: k + L
     shield = traffic_shield(sc, InfoModel.EGO_EXACT, 2)
-    assert shield.horizon == shield.bound.horizon == horizon == 4
+    assert shield.budget is shield.bound.budget and shield.budget.horizon == horizon
+    assert shield.budget == RunConfig(sc, shield_delay=2).budget == DelayBudget(2, 2, 2)
     assert all(ks.shield.max_delay >= horizon for ks in shield.kinds.values())
     point = GridPoint("crosswalk", 2, None, 0, True, InfoModel.EGO_EXACT, OthersMode.SUMO)
     [(_, _, solved)] = prepare_shields([RunTask(point, RunConfig(sc))], quiet=True)

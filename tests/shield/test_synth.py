@@ -9,11 +9,12 @@ import pytest
 
 from sumoshield.abstraction.kinds import load_any_spec as load_spec
 from sumoshield.data import DATA_DIR
-from sumoshield.errors import MemoryBudgetError
+from sumoshield.errors import ConfigError, MemoryBudgetError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import ShieldSpec
 from sumoshield.shield import synth
+from sumoshield.shield.artifact import MAX_HORIZON
 from sumoshield.shield.synth import synthesize
 from tests.conftest import run_cli
 
@@ -116,3 +117,12 @@ def test_the_default_budget_respects_an_address_space_limit(
     inf = synth.resource.RLIM_INFINITY
     monkeypatch.setattr(synth.resource, "getrlimit", lambda _r: (inf, inf))
     assert synth.default_max_memory_bytes() == synth.physical_memory_bytes() * 3 // 4
+
+
+@pytest.mark.usefixtures("nothing_is_built")
+def test_an_artifact_above_the_largest_delay_is_never_built() -> None:
+    """Every load would refuse it (the certificate check's limit), so synthesis does too."""
+    spec = load_spec(DATA_DIR / "shields" / "paper-intersection.toml")
+    msg = f"must be an int in [0, {MAX_HORIZON}]. Got {MAX_HORIZON + 1} instead."
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        synthesize(spec, MAX_HORIZON + 1)

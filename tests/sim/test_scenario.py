@@ -105,10 +105,6 @@ def test_loss_assumption_defaults_to_three_and_is_checked() -> None:
 
 def test_drop_mode_history_fits_the_largest_shield_delay() -> None:
     """delay 8 + 5 losses in drop mode would ask for a K = 13 shield: refused up front."""
-    from sumoshield.shield.verify import MAX_DELAY
-    from sumoshield.sim.scenario import MAX_SHIELD_DELAY
-
-    assert MAX_SHIELD_DELAY == MAX_DELAY
     raw = _raw()
     raw |= {"delay_mode": "drop", "delay_steps": 8, "max_consecutive_losses": 5}
     with pytest.raises(ConfigError, match=r"add up to 13 in drop mode; .* at most 12"):
