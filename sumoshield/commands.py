@@ -23,15 +23,17 @@ DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 """Where ``run --connect`` streams by default: a viewer started with ``rerun``."""
 
 
-def build_config(args: argparse.Namespace) -> Any:
-    """A :class:`~sumoshield.runtime.loop.RunConfig` from ``run``'s arguments."""
+def build_config(args: argparse.Namespace, cache: ShieldCache | None = None) -> Any:
+    """A :class:`~sumoshield.runtime.loop.RunConfig` from ``run``'s arguments (its
+    scenario loaded through ``cache`` if given, where the run's shield finds it)."""
     from sumoshield.runtime.loop import EgoDriver, RunConfig
     from sumoshield.sim.scenario import RightOfWay, load_scenario
     from sumoshield.sim.session import OthersMode
 
     launch = build_launch(args)
 
-    scenario = load_scenario(_scenario_arg(args))
+    where = _scenario_arg(args)
+    scenario = load_scenario(where) if cache is None else cache.scenario(where)
     scenario = scenario.with_overrides(
         delay=args.delay,
         seed=args.seed,
@@ -167,7 +169,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             check_spawn(os.environ)
         if args.connect is not None:
             check_viewer(args.connect)
-    config = build_config(args)
+    cache = ShieldCache()
+    config = build_config(args, cache)
     sink = None
     if args.record is not None or args.connect is not None or args.spawn:
         from sumoshield.record import RerunSink, recording_path
@@ -178,7 +181,6 @@ def cmd_run(args: argparse.Namespace) -> int:
             else inputs.check_output_path(recording_path(args.record, config), "--record path")
         )
         sink = RerunSink(path, connect=args.connect, spawn=args.spawn)
-    cache = ShieldCache()
     result = run(config, sink, quiet=args.json, cache=cache)
     wanted = not args.json if args.compare is None else args.compare
     compared = compare(config, cache, quiet=args.json) if wanted else []

@@ -25,7 +25,6 @@ from sumoshield.abstraction.cells import KindShield
 from sumoshield.abstraction.derive import (
     SumoGame,
     SumoShieldParams,
-    bind,
     check_matches,
     spec_kind,
 )
@@ -35,14 +34,17 @@ from sumoshield.abstraction.kinds import (
     auto_spec,
     auto_spec_path,
     load_any_spec,
-    scenario_game,
+    spec_scenario_path,
+    sumo_kinds,
 )
 from sumoshield.abstraction.occupancy import KindOccupancy, near_jump
 from sumoshield.abstraction.phantoms import Phantoms, phantom_cells
+from sumoshield.abstraction.world import World
+from sumoshield.data import locate
 from sumoshield.errors import ConfigError
 from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.games.solve import InfoModel
-from sumoshield.games.spec import ShieldSpec
+from sumoshield.games.spec import GameKind, ShieldSpec
 from sumoshield.shield.artifact import cache_dir, cache_name, save_artifact
 from sumoshield.shield.cache import load_cached
 from sumoshield.shield.shield import Shield
@@ -53,6 +55,7 @@ from sumoshield.sim.geometry import (
     conflict_geometry,
     merge_refusal,
 )
+from sumoshield.sim.network import read_network
 from sumoshield.sim.scenario import (
     RightOfWay,
     RoadUserKind,
@@ -60,6 +63,9 @@ from sumoshield.sim.scenario import (
     load_scenario,
     right_of_way_refusal,
 )
+
+WORLDS_KEPT = 8
+"""Worlds a :class:`ShieldCache` keeps (a sweep worker's runs move from scenario to scenario)."""
 
 REFERENCE_GAMES = {"paper-intersection": "sumo-intersection", "paper-crosswalk": "sumo-crosswalk"}
 """The paper's games that can shield a SUMO run, and the SUMO game giving their geometry."""
@@ -79,8 +85,8 @@ class BoundShield:
         budget: The run's delays: the injected one, the shield's bound ``k`` and
             the horizon ``H`` it is solved to, and whether the run is unsound.
         assumptions: The environment assumptions the shield is sound under.
-        scenario: The scenario it is bound to.
-        geometry: Its conflict geometry.
+        world: The run's world it is bound to: its scenario, network and
+            conflict geometry (the session and the recorder read them from here).
     """
 
     kinds: tuple[KindShield | KindOccupancy, ...]
@@ -89,8 +95,17 @@ class BoundShield:
     info_model: InfoModel
     budget: DelayBudget
     assumptions: tuple[tuple[str, str], ...] = ()
-    scenario: Scenario | None = None
-    geometry: ConflictGeometry | None = None
+    world: World | None = None
+
+    @property
+    def scenario(self) -> Scenario | None:
+        """The scenario it is bound to (None: not bound to a world)."""
+        return None if self.world is None else self.world.scenario
+
+    @property
+    def geometry(self) -> ConflictGeometry | None:
+        """Its conflict geometry (None: not bound to a world)."""
+        return None if self.world is None else self.world.geometry
 
     @property
     def composed(self) -> bool:
@@ -130,9 +145,41 @@ class ShieldCache:
     _specs: dict[tuple[Path, str | None], ShieldSpec] = field(default_factory=dict)
     _shields: OrderedDict[tuple[str, str, int], Shield] = field(default_factory=OrderedDict)
     _geometry: dict[tuple[Any, ...], ConflictGeometry] = field(default_factory=dict)
-    _built_for: dict[Path, SumoGame] = field(default_factory=dict)
+    _scenarios: dict[Path, Scenario] = field(default_factory=dict)
+    _worlds: dict[Scenario, World] = field(default_factory=dict)
     _phantoms: dict[tuple[Any, ...], Phantoms] = field(default_factory=dict)
     _occupancy: dict[tuple[Any, ...], KindOccupancy] = field(default_factory=dict)
+
+    def scenario(self, name_or_path: str | Path) -> Scenario:
+        """A scenario, loaded once per file (:func:`~sumoshield.sim.scenario.load_scenario`:
+        a bundled name or a TOML path). A run's scenario and the one its shield's
+        spec names are often one file: it is read once for both."""
+        key = locate(name_or_path, "scenarios").resolve()
+        found = self._scenarios.get(key)
+        if found is None:
+            found = self._scenarios[key] = load_scenario(name_or_path)
+        return found
+
+    def world(self, scenario: Scenario) -> World:
+        """The world of a scenario, made once per scenario (equal scenarios share it)
+        and its conflict geometry once per network and routes (:meth:`geometry`)."""
+        found = self._worlds.get(scenario)
+        if found is None:
+            network = read_network(scenario.network)
+            found = self._worlds[scenario] = World(scenario, network, self.geometry(scenario))
+            while len(self._worlds) > WORLDS_KEPT:
+                del self._worlds[next(iter(self._worlds))]
+        return found
+
+    @property
+    def kinds(self) -> dict[str, GameKind]:
+        """The game kinds a spec may name, the SUMO ones derived from this cache's worlds."""
+        return sumo_kinds(self.spec_game)
+
+    def spec_game(self, game: str, params: SumoShieldParams, spec_dir: Path) -> SumoGame:
+        """The game a SUMO spec was derived for, from the world of the scenario it
+        names (loaded once): what its hash, its size and its build read."""
+        return self.world(self.scenario(spec_scenario_path(params, spec_dir))).game(game, params)
 
     def spec(self, path: Path, pedestrians: str | None = None) -> ShieldSpec:
         """A shield spec, parsed once (an auto spec's path: derived from its scenario,
@@ -142,40 +189,39 @@ class ShieldCache:
         if key not in self._specs:
             if path.name.endswith(AUTO_SUFFIX) and not path.is_file():
                 source = path.with_name(path.name.removesuffix(AUTO_SUFFIX) + ".toml")
-                scenario = load_scenario(source)
-                geometry = self.geometry(scenario)
+                scenario = self.scenario(source)
+                geometry = self.world(scenario).geometry
                 tops = [
                     f.top_speed_mps
                     for f in scenario.flows
                     if geometry.vehicle_conflict(f.id) is not None
                 ]
                 self._specs[key] = auto_spec(
-                    source, crossing_kinds(geometry), max(tops, default=0.0), pedestrians
-                )
+                    scenario, crossing_kinds(geometry), max(tops, default=0.0), pedestrians,
+                    self.kinds,
+                )  # fmt: skip
             else:
-                self._specs[key] = load_any_spec(path)
+                self._specs[key] = load_any_spec(path, self.kinds)
         return self._specs[key]
 
     def geometry(self, scenario: Scenario) -> ConflictGeometry:
-        """Conflict geometry, computed once per network and routes."""
+        """Conflict geometry, computed once per what it depends on: the network, the
+        ego, the flows (their speeds too: a zone's top speed is the flow's) and the
+        decision period; not the seed, the delay or the assumptions, so a sweep's
+        runs of one scenario share it."""
         key = (
-            scenario.network,
-            scenario.ego.route,
-            scenario.ego.width_m,
-            tuple((f.id, f.kind, f.route, f.vclass, f.width_m, f.length_m) for f in scenario.flows),
-        )
+            scenario.network, scenario.ego, scenario.flows, scenario.decision_period_s,
+            scenario.source,
+        )  # fmt: skip
         if key not in self._geometry:
             self._geometry[key] = conflict_geometry(scenario)
         return self._geometry[key]
 
     def built_for(self, spec: ShieldSpec) -> SumoGame:
         """The game a SUMO spec was derived for (from the scenario it names)."""
-        if spec.path not in self._built_for:
-            params = spec.parameters
-            assert isinstance(params, SumoShieldParams)
-            scenario = load_scenario((spec.path.parent / params.scenario).resolve())
-            self._built_for[spec.path] = scenario_game(spec.game, params, scenario)
-        return self._built_for[spec.path]
+        params = spec.parameters
+        assert isinstance(params, SumoShieldParams)
+        return self.spec_game(spec.game, params, spec.path.parent)
 
     def shield(
         self, spec: ShieldSpec, info_model: InfoModel, horizon: int, quiet: bool = False
@@ -292,13 +338,14 @@ def bind_shield(
         ConfigError: If the spec does not match the scenario, or does not cover
             its kinds of road users.
     """
-    geometry = cache.geometry(scenario)
+    world = cache.world(scenario)
+    geometry = world.geometry
     kinds = crossing_kinds(geometry)
     assumed = scenario.pedestrians.value if scenario.shield_auto and not spec_override else None
     spec = cache.spec(shield_spec_for(scenario, info_model, spec_override), assumed)
     sumo = isinstance(spec.parameters, SumoShieldParams)
     if composed and info_model is InfoModel.EGO_EXACT and sumo:
-        return _bind_composed(spec, scenario, geometry, kinds, budget, cache)
+        return _bind_composed(spec, world, kinds, budget, cache)
     merging = next((c for c in geometry.vehicles if c.merges), None)
     if merging is not None:
         ego_lanes = set(geometry.ego_path.lane_ids)
@@ -314,7 +361,7 @@ def bind_shield(
             f"shield (ego-exact) keeps a zone per place, and this run's shield is "
             f"{info_model.value}{'' if composed else ', not composed'}."
         )
-    ks = _kind_shield(spec, scenario, info_model, budget.horizon, cache, quiet)
+    ks = _kind_shield(spec, world, info_model, budget.horizon, cache, quiet)
     if {ks.kind} != kinds:
         raise ConfigError(
             f"Shield spec {spec.path.name} covers {ks.kind.value}s, but scenario "
@@ -328,13 +375,13 @@ def bind_shield(
         info_model,
         budget,
         tuple(sorted((k, v) for k, v in spec.assumptions.items() if k in _kinds_named(kinds))),
+        world,
     )
 
 
 def _bind_composed(
     spec: ShieldSpec,
-    scenario: Scenario,
-    geometry: ConflictGeometry,
+    world: World,
     kinds: set[RoadUserKind],
     budget: DelayBudget,
     cache: ShieldCache,
@@ -346,6 +393,7 @@ def _bind_composed(
     Nothing is synthesised: the composed shield reads the games' occupancy times
     (:class:`~sumoshield.abstraction.occupancy.KindOccupancy`), computed here.
     """
+    scenario, geometry = world.scenario, world.geometry
     refusal = right_of_way_refusal(scenario)
     if refusal is not None:
         raise refusal
@@ -355,7 +403,7 @@ def _bind_composed(
     games = []
     for kind in sorted(kinds, key=lambda k: k.value):
         name = spec.game if kind is own else AUTO_GAMES[kind]
-        game = bind(name, params, scenario, geometry)
+        game = world.game(name, params)
         if kind is own:  # the ego's axis is not used here (its plans are simulated)
             built = dataclasses.replace(cache.built_for(spec).params, ego=game.params.ego)
             check_matches(spec.path.name, built, game.params)
@@ -368,8 +416,7 @@ def _bind_composed(
         InfoModel.EGO_EXACT,
         budget,
         tuple(sorted((k, v) for k, v in _composed_assumptions(params, scenario) if k in named)),
-        scenario,
-        geometry,
+        world,
     )
 
 
@@ -399,13 +446,12 @@ def _kinds_named(kinds: set[RoadUserKind]) -> set[str]:
 
 def _kind_shield(
     spec: ShieldSpec,
-    scenario: Scenario,
+    world: World,
     info_model: InfoModel,
     horizon: int,
     cache: ShieldCache,
     quiet: bool,
 ) -> KindShield:
-    geometry = cache.geometry(scenario)
     if spec.game in REFERENCE_GAMES:
         from sumoshield.abstraction.reference import reference_kind
 
@@ -414,14 +460,14 @@ def _kind_shield(
                 f"The reference game of shield spec {spec.path.name} has the full-state model "
                 "only; pass --info-model full-state."
             )
-        game = bind(REFERENCE_GAMES[spec.game], SumoShieldParams(), scenario, geometry)
+        game = world.game(REFERENCE_GAMES[spec.game], SumoShieldParams())
         return reference_kind(cache.shield(spec, info_model, horizon, quiet), game, spec.parameters)
     if not isinstance(spec.parameters, SumoShieldParams):
         raise ConfigError(
             f"Shield spec {spec.path.name} is a {spec.game} game, not a SUMO shield; "
             "use a sumo-vehicles or sumo-pedestrians spec (e.g. shields/sumo-intersection.toml)."
         )
-    game = bind(spec.game, spec.parameters, scenario, geometry)
+    game = world.game(spec.game, spec.parameters)
     check_matches(spec.path.name, cache.built_for(spec).params, game.params)
     shield = cache.shield(spec, info_model, horizon, quiet)
     return KindShield(game.kind, shield, game, cache.phantoms(game))

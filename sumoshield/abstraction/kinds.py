@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -25,9 +26,8 @@ from sumoshield.abstraction.derive import (
     bind,
 )
 from sumoshield.errors import ConfigError
-from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import GameSize
-from sumoshield.games.longitudinal import ABSTRACTION_VERSION
+from sumoshield.games.longitudinal import ABSTRACTION_VERSION, LongitudinalParams
 from sumoshield.games.solve import InfoModel
 from sumoshield.games.spec import KINDS, GameKind, ShieldSpec, load_spec, parse_spec
 from sumoshield.sim.geometry import conflict_geometry
@@ -36,54 +36,67 @@ from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 SUMO_GAMES = (*VEHICLE_GAMES, *PEDESTRIAN_GAMES)
 
 
+SpecGame = Callable[[str, SumoShieldParams, Path], SumoGame]
+"""Where a SUMO spec's game comes from: ``(game, parameters, spec folder)`` to the
+game derived for the scenario the spec names (:func:`spec_game` reads it from
+disk; a :class:`~sumoshield.abstraction.binding.ShieldCache` from its worlds)."""
+
+
 def scenario_game(game: str, p: SumoShieldParams, scenario: Scenario) -> SumoGame:
     """The SUMO game of a spec's kind and grid for a scenario (reads its network)."""
     return bind(game, p, scenario, conflict_geometry(scenario))
 
 
 def spec_game(game: str, p: SumoShieldParams, spec_dir: Path) -> SumoGame:
-    """The game a spec was derived for: from the scenario it names."""
-    return scenario_game(game, p, load_scenario((spec_dir / p.scenario).resolve()))
+    """The game a spec was derived for: from the scenario it names, read from disk."""
+    return scenario_game(game, p, load_scenario(spec_scenario_path(p, spec_dir)))
 
 
-def _build(game: str, p: SumoShieldParams, spec_dir: Path) -> FactoredGame:
-    return spec_game(game, p, spec_dir).game(game)
+def spec_scenario_path(p: SumoShieldParams, spec_dir: Path) -> Path:
+    """The scenario file a SUMO spec names (relative to the spec's folder)."""
+    return (spec_dir / p.scenario).resolve()
 
 
-def _size(game: str, p: SumoShieldParams, spec_dir: Path) -> GameSize:
+def _size(params: LongitudinalParams) -> GameSize:
     """The game's state counts from its derived parameters (nothing is built)."""
-    params = spec_game(game, p, spec_dir).params
     other = params.vehicle if params.vehicle is not None else params.pedestrian
     assert other is not None
     return GameSize.factored(len(params.ego_accel_mps2), params.ego.n_states, other.n_states)
 
 
-def _fingerprint(game: str, p: SumoShieldParams, spec_dir: Path) -> dict[str, Any]:
+def _fingerprint(params: LongitudinalParams) -> dict[str, Any]:
     """The derived physical parameters and the abstraction's version: part of the spec hash."""
-    derived = dataclasses.asdict(spec_game(game, p, spec_dir).params)
+    derived = dataclasses.asdict(params)
     derived["abstraction_version"] = ABSTRACTION_VERSION
     return derived
 
 
-def _sumo_kind(game: str) -> GameKind:
+def _sumo_kind(game: str, games: SpecGame) -> GameKind:
     return GameKind(
         SumoShieldParams,
-        lambda p, d: _build(game, p, d),
+        lambda p, d: games(game, p, d).game(game),
         (InfoModel.EGO_EXACT, InfoModel.FULL_STATE),
         SUMO_BOUNDS,
-        lambda p, d: _size(game, p, d),
-        lambda p, d: _fingerprint(game, p, d),
+        lambda p, d: _size(games(game, p, d).params),
+        lambda p, d: _fingerprint(games(game, p, d).params),
         ASSUMPTIONS,
     )
 
 
-ALL_KINDS: dict[str, GameKind] = {**KINDS, **{g: _sumo_kind(g) for g in SUMO_GAMES}}
-"""The paper's games and the SUMO games."""
+def sumo_kinds(games: SpecGame = spec_game) -> dict[str, GameKind]:
+    """The paper's games and the SUMO games, whose games (for building, sizing and
+    the spec hash) come from ``games``."""
+    return {**KINDS, **{g: _sumo_kind(g, games) for g in SUMO_GAMES}}
 
 
-def load_any_spec(path: Path) -> ShieldSpec:
-    """Read and validate a spec of any game kind (the paper's or a SUMO one)."""
-    return load_spec(path, ALL_KINDS)
+ALL_KINDS: dict[str, GameKind] = sumo_kinds()
+"""The paper's games and the SUMO games (a SUMO spec's scenario read from disk)."""
+
+
+def load_any_spec(path: Path, kinds: Mapping[str, GameKind] = ALL_KINDS) -> ShieldSpec:
+    """Read and validate a spec of any game kind (the paper's or a SUMO one; ``kinds``:
+    :func:`sumo_kinds` with another source of the SUMO games)."""
+    return load_spec(path, kinds)
 
 
 AUTO_SUFFIX = ".auto-shield.toml"
@@ -106,10 +119,11 @@ game stays near the bundled one's 11.6M states (about 4 GiB to synthesise)."""
 
 
 def auto_spec(
-    scenario_path: Path,
+    scenario: Scenario,
     kinds: set[RoadUserKind],
     other_top_speed_mps: float = 0.0,
     pedestrians: str | None = None,
+    all_kinds: Mapping[str, GameKind] = ALL_KINDS,
 ) -> ShieldSpec:
     """The shield spec ``shield = "auto"`` stands for, built in memory.
 
@@ -126,12 +140,15 @@ def auto_spec(
     parameters also carry the pedestrian grid: the composed shield binds one
     game per kind from it (:func:`sumoshield.abstraction.binding.bind_shield`).
 
-    ``pedestrians`` replaces the scenario file's pedestrian assumption (a run's
-    scenario with another one, :meth:`~sumoshield.sim.scenario.Scenario.with_overrides`).
+    ``scenario`` is the scenario file's, as loaded (its ``source`` names the spec);
+    ``pedestrians`` replaces its pedestrian assumption (a run's scenario with
+    another one, :meth:`~sumoshield.sim.scenario.Scenario.with_overrides`);
+    ``all_kinds`` as for :func:`load_any_spec`.
 
     Raises:
         ConfigError: If no road user crosses the ego.
     """
+    scenario_path = scenario.source
     name = scenario_path.name
     if not kinds:
         raise ConfigError(
@@ -139,7 +156,6 @@ def auto_spec(
             "from the road users crossing the ego; none cross it."
         )
     kind = RoadUserKind.VEHICLE if RoadUserKind.VEHICLE in kinds else RoadUserKind.PERSON
-    scenario = load_scenario(scenario_path)
     ego = scenario.ego
     step = min(1.0, min(ego.accel_mps2, ego.decel_mps2) * scenario.decision_period_s)
     sensing = scenario.sensing_range_m
@@ -172,4 +188,4 @@ def auto_spec(
         "parameters": params,
         "assumptions": assumptions,
     }  # fmt: skip
-    return parse_spec(raw, auto_spec_path(scenario_path.resolve()), ALL_KINDS)
+    return parse_spec(raw, auto_spec_path(scenario_path.resolve()), all_kinds)

@@ -38,7 +38,7 @@ import numpy as np
 
 from sumoshield.abstraction.derive import SumoGame
 from sumoshield.errors import ConfigError
-from sumoshield.sim.geometry import VehicleConflict, nearest_crossing_distance
+from sumoshield.sim.geometry import VehicleConflict, nearest_crossing_distance, read_net
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind
 
 
@@ -176,10 +176,9 @@ def _stream_phantoms(
 def _pedestrian_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
     axis = game.params.pedestrian
     assert axis is not None
-    import sumolib
     from sumolib.geomhelper import positionAtShapeOffset
 
-    net = sumolib.net.readNet(str(game.scenario.network), withPedestrianConnections=True)
+    net = read_net(game.scenario.network)  # the geometry's (its normal edges' lanes are alike)
     edge = {axis.n_states - 1}  # walking in from beyond the tracked distance
     cells: set[int] = set()
     for flow in game.scenario.flows:

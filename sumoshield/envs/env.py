@@ -222,7 +222,7 @@ class SumoShieldEnv(gym.Env[np.ndarray, Any]):
         session = SumoSession(
             sc,
             self.others,
-            geometry=self.cache.geometry(sc),
+            geometry=self.cache.world(sc).geometry,
             stress_walk_min_mps=0.0 if shield is None else shield.keep_walking_mps,
         )
         sim = self._stack.enter_context(session)

@@ -11,7 +11,6 @@ looks like SUMO's GUI. Headings are SUMO's (degrees, 0 = north, clockwise).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
@@ -206,24 +205,26 @@ class Scene:
         return np.asarray(np.where(np.isfinite(gap), gap, np.nan), dtype=np.float64)
 
 
-@lru_cache(maxsize=8)
 def geometry_of(scenario: Scenario) -> ConflictGeometry:
-    """The scenario's conflict geometry (cached)."""
+    """The scenario's conflict geometry, for a scene drawn outside a run (a run's
+    recorder is handed its world's)."""
     return conflict_geometry(scenario)
 
 
-@lru_cache(maxsize=8)
 def scene_of(
-    scenario: Scenario, kind_top_speed_mps: tuple[tuple[RoadUserKind, float], ...] = ()
+    scenario: Scenario,
+    kind_top_speed_mps: tuple[tuple[RoadUserKind, float], ...] = (),
+    geometry: ConflictGeometry | None = None,
 ) -> Scene:
-    """The scene of a scenario (cached: runs of one scenario share it).
+    """The scene of a scenario (a few milliseconds: built for each recorded run).
 
     Args:
         scenario: The scenario.
         kind_top_speed_mps: The shield's top speed per kind of road user (its
             game's axis), overriding the flows' own top speeds for the forward sets.
+        geometry: Its conflict geometry, the run's (None: :func:`geometry_of`).
     """
-    geometry = geometry_of(scenario)
+    geometry = geometry if geometry is not None else geometry_of(scenario)
     tops = dict(kind_top_speed_mps)
     streams: dict[str, StreamPath] = {}
     for flow in scenario.flows:

@@ -39,6 +39,7 @@ from sumoshield.sim.scenario import RoadUserKind, Scenario
 
 if TYPE_CHECKING:
     from sumoshield.abstraction.binding import BoundShield
+    from sumoshield.abstraction.world import World
     from sumoshield.runtime.loop import RunConfig, RunResult, StepRecord
     from sumoshield.sim.snapshot import CollisionRecord
 
@@ -357,12 +358,18 @@ class RerunSink:
     # -- Sink protocol -----------------------------------------------------
 
     def start(
-        self, config: RunConfig, meta: dict[str, Any], shield: BoundShield | None = None
+        self,
+        config: RunConfig,
+        meta: dict[str, Any],
+        shield: BoundShield | None = None,
+        world: World | None = None,
     ) -> None:
-        """Open the file, send the blueprint, metadata and the static map."""
+        """Open the file, send the blueprint, metadata and the static map (drawn
+        from the run's world)."""
         sc = config.scenario
         self._scenario = sc
-        self._scene = scene_of(sc, _shield_top_speeds(shield))
+        geometry = None if world is None else world.geometry
+        self._scene = scene_of(sc, _shield_top_speeds(shield), geometry)
         rec = rr.RecordingStream(APPLICATION_ID, recording_id=None)
         rec.set_sinks(*self._sinks(), default_blueprint=blueprint())
         self._rec = rec

@@ -21,6 +21,7 @@ import numpy as np
 
 from sumoshield._version import __version__
 from sumoshield.abstraction.binding import BoundShield, ShieldCache, bind_shield
+from sumoshield.abstraction.world import World
 from sumoshield.errors import ConfigError
 from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.games.solve import InfoModel
@@ -199,8 +200,14 @@ class Sink(Protocol):
     """Where a run's steps go (the rerun recording is one)."""
 
     def start(
-        self, config: RunConfig, meta: dict[str, Any], shield: BoundShield | None = None
-    ) -> None: ...
+        self,
+        config: RunConfig,
+        meta: dict[str, Any],
+        shield: BoundShield | None = None,
+        world: World | None = None,
+    ) -> None:
+        """Begin a run: its config, metadata, shield (None: unshielded) and world
+        (the scenario's geometry; None: a loop over a fake simulator)."""
 
     def record(self, step: StepRecord) -> None: ...
 
@@ -211,7 +218,11 @@ class NullSink:
     """Records nothing."""
 
     def start(
-        self, config: RunConfig, meta: dict[str, Any], shield: BoundShield | None = None
+        self,
+        config: RunConfig,
+        meta: dict[str, Any],
+        shield: BoundShield | None = None,
+        world: World | None = None,
     ) -> None:
         pass
 
@@ -297,8 +308,8 @@ def run(
         )
     backend_binary(config.sumo.backend)  # a missing SUMO binary fails before synthesis
     cache = cache if cache is not None else ShieldCache()
+    world = cache.world(config.scenario)  # read once; the binding finds it in the cache
     shield = bind(config, cache, quiet)
-    geometry = cache.geometry(config.scenario)
     # Stress mode drives pedestrians at the edge of the shield's assumption (on a
     # crossing no slower than keep-walking's least speed), or past it if asked to.
     walk_min = 0.0
@@ -307,13 +318,13 @@ def run(
     with SumoSession(
         config.scenario,
         config.others,
-        geometry=geometry,
+        geometry=world.geometry,
         drive_ego=not by_sumo,
         launch=config.sumo,
         stress_walk_min_mps=walk_min,
         stress_runs_red=config.stress_breaks_assumptions,
     ) as sim:
-        return drive(config, shield, sim, sink or NullSink(), start_wall)
+        return drive(config, shield, sim, sink or NullSink(), start_wall, world)
 
 
 class EgoControl:
@@ -447,8 +458,10 @@ def drive(
     sim: Simulator,
     sink: Sink,
     start_wall: float | None = None,
+    world: World | None = None,
 ) -> RunResult:
-    """The loop of one run over any :class:`Simulator` (a fake one in unit tests)."""
+    """The loop of one run over any :class:`Simulator` (a fake one in unit tests);
+    ``world`` is handed to the sink (the recorder draws its geometry)."""
     start_wall = time.perf_counter() if start_wall is None else start_wall
     sc = config.scenario
     by_sumo = config.ego_driver is EgoDriver.SUMO
@@ -484,7 +497,7 @@ def drive(
     records: list[tuple[float, str, str, str]] = []
     depart_t: float | None = None
     arrive_t: float | None = None
-    sink.start(config, meta, shield)
+    sink.start(config, meta, shield, world)
     while sim.time_s < sc.end_s and not sim.ego_arrived:
         if not sim.ego_departed:
             sim.step()

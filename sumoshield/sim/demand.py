@@ -66,6 +66,7 @@ from typing import Any, Final, NoReturn
 from sumoshield.errors import ConfigError
 from sumoshield.inputs import parse_file
 from sumoshield.sim.ids import EGO_ID
+from sumoshield.sim.network import read_net
 from sumoshield.sim.trips import routed
 
 _ID: Final = re.compile(r'\bid="([^"]*)"')
@@ -524,12 +525,9 @@ def _user(file: str, el: ET.Element, parsed: _Parsed) -> _User:
     )
 
 
-@lru_cache(maxsize=4)
-def _net(path: Path, mtime_ns: int) -> Any:
-    """The network, read once per file version (``mtime_ns``: an edited file is read again)."""
-    import sumolib
-
-    return sumolib.net.readNet(str(path), withInternal=True)
+def _net(path: Path) -> Any:
+    """The network, parsed once per content (:func:`sumoshield.sim.network.read_net`)."""
+    return read_net(path)
 
 
 def _check_edges(net: Any, route: tuple[str, ...], file: str, who: str) -> None:
@@ -660,7 +658,7 @@ def read_demand_files(
     parsed = _Parsed()
     for path in files:
         _read_file(routed(Path(path), Path(network)), parsed, Path(path).name)
-    net = _net(Path(network), Path(network).stat().st_mtime_ns)
+    net = _net(Path(network))
     seen: set[str] = set()
     for u in parsed.users:
         if u.id in seen or u.id == EGO_ID:

@@ -49,6 +49,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sumoshield.errors import ConfigError
+from sumoshield.sim import network
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 from sumoshield.sim.snapshot import place_key
 
@@ -370,11 +371,14 @@ class ConflictGeometry:
         return {k: tuple(v) for k, v in out.items()}
 
 
-@lru_cache(maxsize=8)
-def _read_net(path: Path) -> Any:
-    import sumolib
+def read_net(path: Path) -> Any:
+    """The sumolib network with internal edges and pedestrian connections, parsed
+    once per content (:func:`sumoshield.sim.network.read_net`): the conflict
+    geometry, the phantoms and the recorder's map all walk it."""
+    return network.read_net(path)
 
-    return sumolib.net.readNet(str(path), withInternal=True, withPedestrianConnections=True)
+
+_read_net = read_net
 
 
 def route_path(net: Any, edges: tuple[str, ...], vclass: str = "passenger") -> LanePath:

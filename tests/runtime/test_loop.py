@@ -143,7 +143,9 @@ class Steps:
     def __init__(self) -> None:
         self.steps: list[StepRecord] = []
 
-    def start(self, config: RunConfig, meta: dict[str, Any], shield: Any = None) -> None:
+    def start(
+        self, config: RunConfig, meta: dict[str, Any], shield: Any = None, world: Any = None
+    ) -> None:
         pass
 
     def record(self, step: StepRecord) -> None:

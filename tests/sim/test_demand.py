@@ -312,11 +312,12 @@ def test_auto_shield_covers_both_kinds(net: Path) -> None:
     """Vehicles and pedestrians both crossing the ego: one spec with both grids and
     both assumptions (the composed shield binds one game per kind from it)."""
     path = scenario_file(net, extra='own_edge_traffic = "drop"\nshield = "auto"')
-    spec = auto_spec(path, {RoadUserKind.VEHICLE, RoadUserKind.PERSON})
+    scenario = load_scenario(path)
+    spec = auto_spec(scenario, {RoadUserKind.VEHICLE, RoadUserKind.PERSON})
     assert spec.game == "sumo-vehicles"
     assert spec.assumptions == {"pedestrians": "route-following", "vehicles": "route-following"}
     with pytest.raises(ConfigError, match=re.escape("none cross it")):
-        auto_spec(path, set())
+        auto_spec(scenario, set())
 
 
 PEOPLE = """<routes>

@@ -25,6 +25,8 @@ def test_facts_are_read_once_per_content(tmp_path: Path, monkeypatch: pytest.Mon
     monkeypatch.setattr(network, "_read", counting)
     first = network.read_network(path)
     assert network.read_network(path) is first and len(reads) == 1  # remembered
+    assert network.read_network(path, "Network file (of a scenario)") is first  # by any name
+    assert len(reads) == 1
     # The same bytes under another edge length: a changed file is read again.
     text = path.read_text(encoding="utf-8")
     edge = next(e for e, n in first.length_m.items() if n > 10)

@@ -1,0 +1,87 @@
+"""A run's world: the scenario, its network and geometry read once, games derived once."""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import pytest
+import sumolib
+
+from sumoshield.abstraction import binding, derive, world
+from sumoshield.abstraction.binding import ShieldCache
+from sumoshield.abstraction.derive import SumoShieldParams
+from sumoshield.games.solve import InfoModel
+from sumoshield.runtime.loop import NullSink, RunConfig, run
+from sumoshield.sim import geometry, network
+from sumoshield.sim.scenario import load_scenario
+
+
+@pytest.fixture
+def reads(monkeypatch: pytest.MonkeyPatch) -> Counter[str]:
+    """Counts the world's reads (scenario files, networks, geometry, derived games),
+    starting from a process that has read nothing."""
+    counts: Counter[str] = Counter()
+
+    def counting(module: Any, name: str) -> None:
+        real = getattr(module, name)
+
+        def wrapped(*args: Any, **kwargs: Any) -> Any:
+            counts[name] += 1
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(module, name, wrapped)
+
+    counting(binding, "load_scenario")
+    counting(geometry, "compute_conflict_geometry")
+    counting(world, "bind")
+    counting(sumolib.net, "readNet")
+    monkeypatch.setattr(geometry, "_GEOMETRIES", {})
+    monkeypatch.setattr(network, "_READ", {})
+    return counts
+
+
+def test_a_run_reads_its_world_once(reads: Counter[str]) -> None:
+    """The run's scenario, the spec's scenario (the same file), the spec hash, the
+    binding and the session share one world: each read once, one game derived."""
+    cache = ShieldCache()
+    sc = cache.scenario("crosswalk").with_overrides(seed=2)
+    run(RunConfig(sc, shielded=True), NullSink(), quiet=True, cache=cache)
+    # The scenario file once (the spec's; the run's is the same file, from the cache);
+    # its network parsed once (facts, geometry and phantoms); the geometry once; one
+    # game for the spec's scenario (its hash and the check that the shield fits)
+    # and one for the run's (another seed, the same physics).
+    assert reads == Counter(load_scenario=1, readNet=1, compute_conflict_geometry=1, bind=2), reads
+    reads.clear()
+    run(RunConfig(sc.with_overrides(seed=3), shielded=True), NullSink(), quiet=True, cache=cache)
+    assert reads == Counter(bind=1), reads  # a worker's next run: only its own game
+
+
+def test_a_world_derives_each_game_once() -> None:
+    sc = load_scenario("crosswalk")
+    w = ShieldCache().world(sc)
+    game = w.game("sumo-crosswalk", SumoShieldParams())
+    assert w.game("sumo-crosswalk", SumoShieldParams()) is game
+    other = w.game("sumo-crosswalk", SumoShieldParams(pedestrian_speed_margin=2.0))
+    assert other is not game and other.params != game.params
+    assert game.params == derive.bind("sumo-crosswalk", SumoShieldParams(), sc, w.geometry).params
+
+
+def test_equal_scenarios_share_a_world_and_others_do_not() -> None:
+    cache = ShieldCache()
+    sc = load_scenario("crosswalk")
+    assert cache.world(sc) is cache.world(load_scenario("crosswalk"))
+    assert cache.world(sc.with_overrides(seed=5)) is not cache.world(sc)
+    assert cache.world(sc.with_overrides(seed=5)).geometry is cache.world(sc).geometry
+
+
+def test_the_spec_hash_reads_no_scenario_of_its_own(reads: Counter[str]) -> None:
+    """A SUMO spec's hash covers the game derived for its scenario: taken from the
+    cache's world of that scenario, not from a scenario loaded again."""
+    cache = ShieldCache()
+    sc = cache.scenario("crosswalk")
+    spec = cache.spec(binding.shield_spec_for(sc, InfoModel.EGO_EXACT, None))
+    assert reads["load_scenario"] == 1
+    from sumoshield.abstraction.kinds import load_any_spec
+
+    assert load_any_spec(spec.path).spec_hash == spec.spec_hash  # the same hash from disk
