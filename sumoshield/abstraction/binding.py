@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -206,12 +206,12 @@ class ShieldCache:
 
     def geometry(self, scenario: Scenario) -> ConflictGeometry:
         """Conflict geometry, computed once per what it depends on: the network, the
-        ego, the flows (their speeds too: a zone's top speed is the flow's) and the
-        decision period; not the seed, the delay or the assumptions, so a sweep's
-        runs of one scenario share it."""
+        ego, the flows (their speeds too: a zone's top speed is the flow's, but not
+        their densities), the sensing range and the decision period; not the seed,
+        the delay or the assumptions, so a sweep's runs of one scenario share it."""
         key = (
-            scenario.network, scenario.ego, scenario.flows, scenario.decision_period_s,
-            scenario.source,
+            scenario.network, scenario.ego, tuple(replace(f, per_h=0.0) for f in scenario.flows),
+            scenario.sensing_range_m, scenario.decision_period_s, scenario.source,
         )  # fmt: skip
         if key not in self._geometry:
             self._geometry[key] = conflict_geometry(scenario)

@@ -1295,29 +1295,16 @@ def crossing_conflicts(
     return tuple(result)
 
 
-_GEOMETRIES: dict[tuple[Any, ...], ConflictGeometry] = {}
-GEOMETRIES_KEPT: Final[int] = 8
-"""How many scenarios' geometries :func:`conflict_geometry` keeps."""
-
-
 def conflict_geometry(scenario: Scenario, margin_m: float = DEFAULT_MARGIN_M) -> ConflictGeometry:
-    """Every conflict zone of a scenario, from its network: computed once per process
-    for what it depends on (network, ego, flows, decision period; not the seed, the
-    delay or the assumptions), which the session, the binding, the spec's game and
-    the recorder all ask for.
+    """Every conflict zone of a scenario, from its network (:func:`compute_conflict_geometry`;
+    tens of milliseconds, nothing remembered here). A run computes it once, in its
+    world (:meth:`sumoshield.abstraction.binding.ShieldCache.world`), which hands
+    it to the binding, the session and the recorder.
 
     Raises:
         ConfigError: As :func:`compute_conflict_geometry`.
     """
-    key = (
-        scenario.network, scenario.ego, scenario.flows, scenario.decision_period_s,
-        scenario.source, margin_m,
-    )  # fmt: skip
-    if key not in _GEOMETRIES:
-        if len(_GEOMETRIES) >= GEOMETRIES_KEPT:
-            del _GEOMETRIES[next(iter(_GEOMETRIES))]
-        _GEOMETRIES[key] = compute_conflict_geometry(scenario, margin_m)
-    return _GEOMETRIES[key]
+    return compute_conflict_geometry(scenario, margin_m)
 
 
 def compute_conflict_geometry(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections import Counter
 from typing import Any
 
@@ -14,6 +15,7 @@ from sumoshield.abstraction.derive import SumoShieldParams
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import NullSink, RunConfig, run
 from sumoshield.sim import geometry, network
+from sumoshield.sim.geometry import conflict_geometry
 from sumoshield.sim.scenario import load_scenario
 
 
@@ -36,7 +38,6 @@ def reads(monkeypatch: pytest.MonkeyPatch) -> Counter[str]:
     counting(geometry, "compute_conflict_geometry")
     counting(world, "bind")
     counting(sumolib.net, "readNet")
-    monkeypatch.setattr(geometry, "_GEOMETRIES", {})
     monkeypatch.setattr(network, "_READ", {})
     return counts
 
@@ -85,3 +86,17 @@ def test_the_spec_hash_reads_no_scenario_of_its_own(reads: Counter[str]) -> None
     from sumoshield.abstraction.kinds import load_any_spec
 
     assert load_any_spec(spec.path).spec_hash == spec.spec_hash  # the same hash from disk
+
+
+def test_geometry_is_shared_across_densities_and_seeds_not_speeds_or_sensing() -> None:
+    """What the geometry depends on keys it: a sweep's densities and seeds share one;
+    faster flows (a zone's top speed) or another sensing range do not."""
+    cache = ShieldCache()
+    sc = load_scenario("intersection")
+    g = cache.geometry(sc)
+    assert cache.geometry(sc.with_overrides(density_per_h=300.0, seed=4)) is g
+    faster = tuple(dataclasses.replace(f, speed_factor_max=1.5) for f in sc.flows)
+    assert cache.geometry(dataclasses.replace(sc, flows=faster)) is not g
+    nearer = dataclasses.replace(sc, sensing_range_m=sc.sensing_range_m - 20)
+    assert cache.geometry(nearer) is not g
+    assert cache.geometry(nearer) == conflict_geometry(nearer)
