@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections import Counter
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -100,3 +101,35 @@ def test_geometry_is_shared_across_densities_and_seeds_not_speeds_or_sensing() -
     nearer = dataclasses.replace(sc, sensing_range_m=sc.sensing_range_m - 20)
     assert cache.geometry(nearer) is not g
     assert cache.geometry(nearer) == conflict_geometry(nearer)
+
+
+class Started(NullSink):
+    """Keeps what a run's sink is started with."""
+
+    def start(self, config: Any, meta: Any, shield: Any = None, world: Any = None) -> None:
+        self.shield, self.world = shield, world
+
+
+def test_the_binding_and_the_recorder_are_handed_the_runs_world(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    cache = ShieldCache()
+    sc = load_scenario("crosswalk").with_overrides(seed=1)
+    started = Started()
+    run(RunConfig(sc), started, quiet=True, cache=cache)
+    assert started.world is cache.world(sc)
+    assert started.shield.world is started.world
+    # The recorder draws the world's geometry, not one of its own.
+    from sumoshield.record import RerunSink
+    from sumoshield.record import sink as sink_module
+
+    drawn: list[Any] = []
+    real = sink_module.scene_of
+
+    def scene_of(*args: Any) -> Any:
+        drawn.append(args[-1])
+        return real(*args)
+
+    monkeypatch.setattr(sink_module, "scene_of", scene_of)
+    run(RunConfig(sc), RerunSink(tmp_path / "r.rrd"), quiet=True, cache=cache)
+    assert drawn == [cache.world(sc).geometry] and drawn[0] is cache.world(sc).geometry
