@@ -82,11 +82,16 @@ class Case:
     prints: str
     prepare: Callable[[Path], None] | None = None
     slow: bool = False
+    needs: tuple[str, ...] = ()
+    """Modules of an optional extra the tool needs: the case is skipped without them."""
 
 
 HELP = ("--help",)
 TAKEOVER_ARGS = ("--seeds", "1", "--delays", "0", "--scenarios", "crosswalk", "--workers", "1")
 TAKEOVER_ARGS += ("--out", "{tmp}/takeover")
+RL = ("stable_baselines3", "sb3_contrib", "torch")
+TRAIN_ARGS = ("--timesteps", "256", "--seeds", "1", "--delays", "0", "--eval-seeds", "1000:1001")
+TRAIN_ARGS += ("--out", "{tmp}/rl")
 
 CASES = [
     Case("bench_demand", ("--vehicles", "10"), "10 vehicles"),
@@ -159,6 +164,9 @@ CASES = [
     # Needs Chromium and rerun's web viewer, and waits for it to load.
     Case("screenshot_recording", HELP, "--chromium"),
     Case("summarize_safety", ("sweep", "sweep"), "shielded: 2 runs", _sweep),
+    Case("train_shielded", HELP, "--eval-seeds"),
+    # The rl extra (torch): skipped where it is not installed, as in CI.
+    Case("train_shielded", TRAIN_ARGS, "learning_curve.png", needs=RL),
 ]
 
 
@@ -176,6 +184,8 @@ def test_every_tool_has_a_smoke_case() -> None:
     [pytest.param(c, id=_id(c), marks=[pytest.mark.slow] if c.slow else []) for c in CASES],
 )
 def test_tool_runs(case: Case, tmp_path: Path) -> None:
+    for module in case.needs:
+        pytest.importorskip(module)
     if case.prepare is not None:
         case.prepare(tmp_path)
     args = [a.replace("{tmp}", str(tmp_path)) for a in case.args]
