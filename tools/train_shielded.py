@@ -310,6 +310,8 @@ def plot(
     edges = np.linspace(0, timesteps, 11)
     mids = (edges[:-1] + edges[1:]) / 2
     colors = {"ppo": "tab:red", "ppo-shield": "tab:blue", "maskable": "tab:green"}
+    # The two shielded variants often lie on one another (0 collisions): dashes show both.
+    styles = {"ppo": "-", "ppo-shield": "--", "maskable": ":"}
     fig, axes = plt.subplots(2, len(delays), figsize=(5 * len(delays), 7), squeeze=False)
     for j, d in enumerate(delays):
         top, bottom = axes[0][j], axes[1][j]
@@ -320,11 +322,11 @@ def plot(
             n = len(runs)
             mean, half = band(np.stack([cumulative(eps, grid) for eps in runs]))
             label = f"{variant} (n={n})"
-            top.plot(grid, mean, color=colors[variant], label=label)
+            top.plot(grid, mean, styles[variant], color=colors[variant], label=label, lw=2)
             top.fill_between(grid, mean - half, mean + half, color=colors[variant], alpha=0.2)
             share = np.stack([binned_arrivals(eps, edges) for eps in runs])
             m, h = band(share)
-            bottom.plot(mids, m, marker="o", color=colors[variant], label=label)
+            bottom.plot(mids, m, styles[variant], marker="o", color=colors[variant], label=label)
             bottom.fill_between(mids, m - h, m + h, color=colors[variant], alpha=0.2)
         top.set_title(f"{SCENARIO}, delay {d} (shield bound {d})")
         top.set_ylabel("collisions during training (cumulative)")
