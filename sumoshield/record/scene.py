@@ -316,7 +316,7 @@ def _static_map(scenario: Scenario, geometry: ConflictGeometry) -> StaticMap:
 JUNCTION_RADIUS_M = 30.0
 """Zones whose middles lie this near one group's middle belong to one junction."""
 
-LABEL_OFFSET_M = 2.5
+LABEL_OFFSET_M = 3.0
 """How far past a zone's exit its label sits: next to the zone, apart from the others."""
 
 

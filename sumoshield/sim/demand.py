@@ -496,6 +496,11 @@ def _user(file: str, el: ET.Element, parsed: _Parsed) -> _User:
     else:
         walk_speed = None
         route = _route_of(file, el, what, parsed)
+        lateral = el.get("departPosLat")
+        if lateral is not None and lateral not in ("center", "0", "0.0"):
+            _fail(file, f"'departPosLat' of {what}",
+                  '"center" or 0 (the shield assumes every vehicle on its lane\'s centre '
+                  "line, docs/soundness.md assumption 19)", lateral)  # fmt: skip
         for child in el:
             if child.tag not in ("route", "param"):
                 _fail(file, f"child of {what}", "a <route> or <param> (stops are not modelled)",

@@ -25,10 +25,13 @@ horizontal dimension, so any orientation is covered) centred at ``c`` covers
 
 Over-approximation
 ------------------
-Bodies are bounded by their centre line swept by a disk: another vehicle of
-width ``w`` in a lane of width ``W`` lies within ``max(w, W)/2`` of its lane's
-centre line; the ego, which keeps its lane (lane changes off) and its lane's
-centre (SUMO's sublane model is off), within ``w/2``. Two bodies can
+Bodies are bounded by their centre line swept by a disk: a vehicle of width
+``w`` lies within ``w/2`` of its lane's centre line, the ego (which keeps its
+lane: lane changes off) and every other vehicle alike, since SUMO without its
+sublane model drives every vehicle on its lane's centre line (the harness
+refuses ``--lateral-resolution`` and ``--lanechange.duration``, and the demand
+reader a ``departPosLat`` off the centre, the one thing that moves a vehicle
+off it there: assumption 19). Two bodies can
 only overlap where the centre lines come closer than the sum of these radii plus
 ``margin_m``. The zone is the hull of all such path coordinates (sampled every
 ``SAMPLE_M`` and widened by one sample), so it is generous rather than tight.
@@ -721,7 +724,7 @@ def vehicle_conflict(
     # The two lanes on which it leaves the ego's lane are the car-following rule's too:
     # there it is still ahead of the ego, beside its lane (ConflictGeometry.diverging).
     shared |= frozenset(lane for lane, _ in diverging_lanes(ego_path, other_path))
-    radius = ego_width_m / 2 + max(other_width_m, other_path.max_width_m) / 2 + margin_m
+    radius = ego_width_m / 2 + other_width_m / 2 + margin_m
     # Each run of consecutive lanes it does not share is a polyline of its own (joining
     # a run before the shared lanes to one after them would draw a segment along them).
     runs: list[list[int]] = []
@@ -838,8 +841,8 @@ def _clear_of(
     """Whether a vehicle whose front is on lane ``lane_id`` keeps its whole body clear
     of the ego's lane (assumption 8): that lane, and every lane leading into it as far
     back as the body is long, stay farther from the ego's centre line than the ego's
-    half width plus the margin (``reach_m``) plus half the larger of the body's and
-    that lane's width.
+    half width plus the margin (``reach_m``) plus half the body's width (it drives on
+    its lane's centre line, assumption 19).
 
     SUMO (no sublane model) keeps a body within its lane, and puts the part of it
     that sticks out behind the lane's start on the lanes before it, also right
@@ -858,7 +861,7 @@ def _clear_of(
         if lane.getID() in seen:
             continue
         seen.add(lane.getID())
-        radius = reach_m + max(width_m, float(lane.getWidth())) / 2
+        radius = reach_m + width_m / 2
         if _comes_near(np.asarray(lane.getShape(), dtype=np.float64), ego_line, radius):
             return False
         left = length_m if reaching is None else reaching - float(lane.getLength())

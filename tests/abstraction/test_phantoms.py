@@ -172,11 +172,11 @@ SCHEDULED = {"near": (["A1B1", "B1C1"], 100.0), "other_way": (["C1B1", "B1A1"], 
 """Two streams of a route file, inserted in view: insertion phantoms only."""
 
 IN_ZONE = {"in_zone": (["B1C1"], 0.0), "other_way": (["C1B1", "B1A1"], 0.0)}
-"""The same on a grid whose junctions are 1 m across: the first starts at B1, where
-the first 0.5 m of its edge are inside its zone with the ego."""
+"""The same on a grid whose junctions are of radius 0.1 m: the first starts at B1,
+1.7 m from the ego's centre line, inside its zone with the ego."""
 
-TIGHT = ["--junctions.corner-detail", "0", "--default.junctions.radius", "1"]
-"""netgenerate options (after the priority grid's) for junctions 1 m across."""
+TIGHT = ["--junctions.corner-detail", "0", "--default.junctions.radius", "0.1"]
+"""netgenerate options (after the priority grid's) for junctions of radius 0.1 m."""
 
 
 def _route_file(

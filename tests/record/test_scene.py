@@ -70,7 +70,7 @@ def test_zone_labels_lie_apart(name: str) -> None:
     assert gaps[~np.eye(len(points), dtype=bool)].min() > 7.0  # metres: labels never overlap
     # ... and each lies next to its own zone (at most 3 m past its exit).
     ends = np.array([z[-1] for z in m.zones])
-    assert (np.linalg.norm(points - ends, axis=1) <= 3.0).all()
+    assert (np.linalg.norm(points - ends, axis=1) <= 3.0 + 1e-9).all()
 
 
 def test_frame_holds_the_ego_and_the_nearest_junction() -> None:

@@ -236,6 +236,12 @@ def test_ego_picked_from_the_demand(net: Path) -> None:
          "</vehicle></routes>", "", EGO,
          "The 'departPos' of vehicle 'v' in demand file traffic.rou.xml must be a number, base, "
          "free, last, random, random_free, splitFront, stop. Got 'middle' instead."),
+        # SUMO keeps such a vehicle off its lane's centre line (assumption 19).
+        ('<routes><vehicle id="v" depart="0" departPosLat="right"><route edges="A1B1 B1C1"/>'
+         "</vehicle></routes>", "", EGO,
+         "The 'departPosLat' of vehicle 'v' in demand file traffic.rou.xml must be \"center\" "
+         "or 0 (the shield assumes every vehicle on its lane's centre line, docs/soundness.md "
+         "assumption 19). Got 'right' instead."),
         ('<routes><vehicle id="v" depart="0" type="bus"><route edges="A1B1 B1C1"/></vehicle>'
          "</routes>", "", EGO,
          "The 'type' of vehicle 'v' in demand file traffic.rou.xml must be a vType defined "

@@ -17,13 +17,13 @@ def test_intersection_zones() -> None:
     we = g.vehicle_conflict("west_east")
     ew = g.vehicle_conflict("east_west")
     assert we is not None and ew is not None
-    # Lanes are 3.2 m wide and the ego 1.8 m: bodies within 0.9 + 1.6 + 0.5 m of the
-    # centre lines (the ego keeps its lane's centre; others may be anywhere in theirs).
-    assert (we.ego_zone.entry_m, we.ego_zone.exit_m) == pytest.approx((245.35, 251.45))
-    assert (we.other_zone.entry_m, we.other_zone.exit_m) == pytest.approx((248.55, 254.60))
-    assert (ew.ego_zone.entry_m, ew.ego_zone.exit_m) == pytest.approx((248.55, 254.60))
-    assert (ew.other_zone.entry_m, ew.other_zone.exit_m) == pytest.approx((245.35, 251.45))
-    assert (g.ego_zone.entry_m, g.ego_zone.exit_m) == pytest.approx((245.35, 254.60))
+    # Cars 1.8 m wide on their lanes' centre lines (assumption 19): bodies overlap only
+    # where the centre lines come within 0.9 + 0.9 + 0.5 m (sampled every 5 cm).
+    assert (we.ego_zone.entry_m, we.ego_zone.exit_m) == pytest.approx((246.05, 250.70))
+    assert (we.other_zone.entry_m, we.other_zone.exit_m) == pytest.approx((249.30, 253.90))
+    assert (ew.ego_zone.entry_m, ew.ego_zone.exit_m) == pytest.approx((249.30, 253.90))
+    assert (ew.other_zone.entry_m, ew.other_zone.exit_m) == pytest.approx((246.05, 250.70))
+    assert (g.ego_zone.entry_m, g.ego_zone.exit_m) == pytest.approx((246.05, 253.90))
 
 
 def test_crosswalk_zones() -> None:

@@ -251,8 +251,9 @@ def test_a_lane_beside_the_egos_is_no_way_out_of_them(grid3_ahead: Path) -> None
 def test_bodies_on_lanes_dropped_as_beside_are_clear_of_the_egos_lane_in_sumo(
     grid3_ahead: Path,
 ) -> None:
-    """SUMO's drivers changing lanes and turning: whenever a vehicle's front is on a
-    lane dropped from the ways out of the ego's lanes, its body (SUMO's rectangle:
+    """SUMO's drivers changing lanes and turning: no vehicle is ever off its lane's
+    centre line (assumption 19), and whenever a vehicle's front is on a lane
+    dropped from the ways out of the ego's lanes, its body (SUMO's rectangle:
     front, heading, length, width) stays farther from the ego's centre line than
     the ego's half width plus the margin."""
     import libsumo
@@ -264,11 +265,13 @@ def test_bodies_on_lanes_dropped_as_beside_are_clear_of_the_egos_lane_in_sumo(
     assert dropped
     ego_line = np.array([pt for shape in geometry.ego_path.shapes for pt in shape])
     reach = sc.ego.width_m / 2 + DEFAULT_MARGIN_M
-    checked = 0
+    checked = centred = 0
     with SumoSession(sc, OthersMode.SUMO, geometry=geometry) as sim:
         while sim.time_s < 130.0:
             sim.step()
             for vid in libsumo.vehicle.getIDList():
+                assert libsumo.vehicle.getLateralLanePosition(vid) == 0.0, (vid, sim.time_s)
+                centred += 1
                 if libsumo.vehicle.getLaneID(vid) not in dropped:
                     continue
                 x, y = libsumo.vehicle.getPosition(vid)
@@ -284,3 +287,4 @@ def test_bodies_on_lanes_dropped_as_beside_are_clear_of_the_egos_lane_in_sumo(
                 assert gap > reach, (vid, libsumo.vehicle.getLaneID(vid), sim.time_s, gap)
                 checked += 1
     assert checked > 100
+    assert centred > 10_000

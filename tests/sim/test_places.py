@@ -82,7 +82,7 @@ def test_every_overlap_is_in_one_place(grid: Path) -> None:
     for flow in (f for f in sc.flows if f.id in TWICE):
         places = geo.places(flow.id)
         for chain in g.route_chains(net, flow.route, flow.vclass):
-            radius = sc.ego.width_m / 2 + max(flow.width_m, chain.max_width_m) / 2
+            radius = sc.ego.width_m / 2 + flow.width_m / 2  # on centre lines (assumption 19)
             radius += g.DEFAULT_MARGIN_M
             coords, points = chain.samples(CHECK_STEP_M)
             for (lane, pos), point in zip(_on_lanes(chain, coords), points, strict=True):
@@ -96,7 +96,7 @@ def test_every_overlap_is_in_one_place(grid: Path) -> None:
                         ok |= in_ego and -c.zone_length_m - tol <= d <= tol
                     assert ok, (flow.id, lane, round(pos, 2), round(float(x), 2))
                     checked += 1
-    assert checked > 300
+    assert checked > 200  # 272 pairs near each other on these networks
 
 
 @pytest.mark.parametrize(

@@ -36,11 +36,12 @@ def minor_roads(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_the_geometry_reads_who_yields(minor_roads: Path) -> None:
     """The right-of-way table of B1: the minor road and the oncoming left turn yield
     to the ego on the major road; a left turner waits at SUMO's internal waiting
-    position, inside its (margined) zone; from the minor road the ego yields."""
+    position, which is no farther than 4 m into its zone (here just before it:
+    bodies on centre lines, assumption 19); from the minor road the ego yields."""
     g = conflict_geometry(load_scenario(minor_roads))
     got = {c.stream_id: (c.yields_to_ego, c.wait_d_m) for c in g.vehicles}
     assert got["west_east"] == (True, 0.0) and got["east_west"] == (True, 0.0)
-    assert got["left"][0] and -4.0 < got["left"][1] < -1.0
+    assert got["left"][0] and -4.0 < got["left"][1] <= 0.0
     text = minor_roads.read_text().replace('route = ["B0B1", "B1B2"]', 'route = ["A1B1", "B1C1"]')
     text = text.split("\n[[flows]]")[0] + vehicle_flow("major", ["B0B1", "B1B2"], 600.0)
     swapped = minor_roads.with_name("swapped.toml")
