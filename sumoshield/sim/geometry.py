@@ -855,12 +855,13 @@ def _clear_of(
     # (lane, how far back the body may still reach from its end; None: the front's
     # lane, from whose start it reaches back the body's length, the front at 0)
     stack: list[tuple[Any, float | None]] = [(net.getLane(lane_id), None)]
-    seen: set[str] = set()
+    farthest: dict[str, float] = {}  # per lane, the most the body reached back from it
     while stack:
         lane, reaching = stack.pop()
-        if lane.getID() in seen:
-            continue
-        seen.add(lane.getID())
+        key = math.inf if reaching is None else reaching
+        if farthest.get(lane.getID(), -math.inf) >= key:
+            continue  # reached before with as much of the body left, or more
+        farthest[lane.getID()] = key
         radius = reach_m + width_m / 2
         if _comes_near(np.asarray(lane.getShape(), dtype=np.float64), ego_line, radius):
             return False
