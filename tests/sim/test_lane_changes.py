@@ -50,18 +50,24 @@ FLOWS = {
 }
 
 
-@pytest.fixture(scope="module")
-def grid3(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("grid3")
-    net = root / "grid3.net.xml"
+def _grid3(
+    root: Path, flows: dict[str, list[str]], per_h: float, duration_s: float, depart_s: float
+) -> Path:
+    """A scenario on a 3x3 grid of three-lane roads with priority junctions, with
+    ``flows`` of SUMO's drivers (who yield) and the ego crossing B1 northwards."""
     grid = ("--grid", "--grid.number", "3", "--grid.length", "150", "--default.speed", "13.89")
-    netgenerate(net, *grid, "--default.lanenumber", "3", "-j", "priority")
-    text = grid_scenario("grid3.net.xml", 120.0, 30.0, "delay_steps = 1\n")
-    for fid, route in FLOWS.items():
-        text += vehicle_flow(fid, route, 500.0, ignore_foe_prob=0.0)
+    netgenerate(root / "grid3.net.xml", *grid, "--default.lanenumber", "3", "-j", "priority")
+    text = grid_scenario("grid3.net.xml", duration_s, depart_s, "delay_steps = 1\n")
+    for fid, route in flows.items():
+        text += vehicle_flow(fid, route, per_h, ignore_foe_prob=0.0)
     scenario = root / "grid3.toml"
     scenario.write_text(text)
     return scenario
+
+
+@pytest.fixture(scope="module")
+def grid3(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _grid3(tmp_path_factory.mktemp("grid3"), FLOWS, 500.0, 120.0, 30.0)
 
 
 def test_every_connection_of_a_route_is_on_a_chain(grid3: Path) -> None:
@@ -210,16 +216,8 @@ AHEAD = {
 
 @pytest.fixture(scope="module")
 def grid3_ahead(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("grid3_ahead")
-    net = root / "grid3.net.xml"
-    grid = ("--grid", "--grid.number", "3", "--grid.length", "150", "--default.speed", "13.89")
-    netgenerate(net, *grid, "--default.lanenumber", "3", "-j", "priority")
-    text = grid_scenario("grid3.net.xml", 150.0, 140.0, "delay_steps = 1\n")
-    for fid, route in AHEAD.items():
-        text += vehicle_flow(fid, route, 900.0, ignore_foe_prob=0.0)
-    scenario = root / "grid3_ahead.toml"
-    scenario.write_text(text)
-    return scenario
+    # The ego departs late: until then the streams fill the ego's lanes unhindered.
+    return _grid3(tmp_path_factory.mktemp("grid3_ahead"), AHEAD, 900.0, 150.0, 140.0)
 
 
 def _candidates(sc: Scenario, geometry: ConflictGeometry) -> dict[str, set[str]]:
