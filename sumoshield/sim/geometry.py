@@ -863,26 +863,14 @@ def _clear_of(
             continue  # reached before with as much of the body left, or more
         farthest[lane.getID()] = key
         radius = reach_m + width_m / 2
-        if _comes_near(np.asarray(lane.getShape(), dtype=np.float64), ego_line, radius):
+        # Its samples within the radius plus half a sample: a point between two
+        # samples is within half a sample of one.
+        if _near_interval(_lane_path([lane]), ego_line, radius + SAMPLE_M / 2) is not None:
             return False
         left = length_m if reaching is None else reaching - float(lane.getLength())
         if left > 0:
             stack.extend((before, left) for before in lane.getIncoming(onlyDirect=True))
     return True
-
-
-def _comes_near(shape: FloatArray, line: FloatArray, radius_m: float) -> bool:
-    """Whether a polyline comes within ``radius_m`` of another: its samples every
-    :data:`SAMPLE_M` within ``radius_m`` plus half a sample (a point between two
-    samples is within half a sample of one)."""
-    points = _points(shape, SAMPLE_M)
-    radius_m += SAMPLE_M / 2
-    a, b = line[:-1], line[1:]
-    lo, hi = points.min(axis=0) - radius_m, points.max(axis=0) + radius_m
-    keep = np.all((np.maximum(a, b) >= lo) & (np.minimum(a, b) <= hi), axis=1)
-    if not keep.any():
-        return False
-    return bool((_distances(points, a[keep], b[keep]) <= radius_m).any())
 
 
 def _edge_of(lane_id: str) -> str:
