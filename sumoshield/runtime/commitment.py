@@ -36,7 +36,7 @@ import math
 import time
 from collections import deque
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -84,11 +84,14 @@ class Plans:
         fronts: ``(plans, steps + 1)``: the ego's front path coordinate at every
             SUMO step from now (index 0: now).
         settled: Per plan, the ego is at a standstill for good by the last step.
+        zone_bits: Per zone span, :meth:`CommitmentShield.zone_times` (a waiting
+            ego's plans are asked again step after step).
     """
 
     first: np.ndarray
     fronts: np.ndarray
     settled: np.ndarray
+    zone_bits: dict[tuple[float, float], list[int]] = field(default_factory=dict)
 
 
 class CommitmentShield:
@@ -158,7 +161,10 @@ class CommitmentShield:
         # departures; the road users seen so far; per stream, the first not seen.
         self._schedule = sc.demand.schedule(sc.begin_s) if sc.demand is not None else {}
         self._seen: set[str] = set()
-        self._next: dict[str, int] = {}
+        self._next: dict[str, int] = {}  # per stream
+        # Per frame age, per zone: (key, phantoms, those entering the range, the
+        # stream if its schedule applies): :meth:`_phantoms`.
+        self._static_phantoms: dict[int, list[tuple[str, int, int | None, str | None]]] = {}
         # Streams whose drivers may pass a red light: never held at red (nor given way).
         streams = sc.demand.streams if sc.demand is not None else ()
         self._run_red = frozenset(s.id for s in streams if s.type.may_run_red)
@@ -185,7 +191,8 @@ class CommitmentShield:
             return None
         for obs in view.observations:
             self._seen.add(obs.user.id)
-        occupied = {z.key: self._phantom(z.kind, age, z.key) for z in self.zones}
+        phantoms = self._phantoms(age)
+        occupied = dict(phantoms)
         leaders: list[Leader] = []
         cars: list[tuple[RoadUser, int]] = []  # crossing vehicles and their zone's times
         stale = 0
@@ -196,7 +203,7 @@ class CommitmentShield:
         if self.keep_walking_mps > 0:
             self._forget({o.user.id for o in view.observations})
         if self.signals or self.right_of_way is RightOfWay.PRIORITY:
-            self._hold(occupied, cars, age, then)
+            self._hold(occupied, phantoms, cars, age, then)
         return occupied, leaders, stale
 
     def _observed(
@@ -245,8 +252,8 @@ class CommitmentShield:
                 occupied[key] |= times
 
     # -- phantoms and the demand's schedule ----------------------------------------
-    def _phantom(self, kind: RoadUserKind, age: int, key: str) -> int:
-        """The phantoms of a zone: :meth:`KindOccupancy.phantom`, less what the
+    def _phantoms(self, age: int) -> dict[str, int]:
+        """Per zone, its phantoms: :meth:`KindOccupancy.phantom`, less what the
         demand's schedule rules out (assumption 15).
 
         A stream of the demand's explicit vehicles (a route file's ``<vehicle>``s,
@@ -256,25 +263,49 @@ class CommitmentShield:
         ``depart`` among them on (none left: none); those entering through the
         sensing range's edge are kept as they are.
         """
-        occupancy = self.kinds[kind]
-        bits = occupancy.phantom(age, key)
-        times = self._schedule.get(self.stream_of.get(key, key))
-        entering = occupancy.phantom_entering(age, key) if times is not None else None
-        if times is None or entering is None:
-            return bits
-        i = self._next.get(key, 0)
+        static = self._static_phantoms.get(age)
+        if static is None:  # what does not change with the time: once per frame age
+            static = []
+            for z in self.zones:
+                occupancy = self.kinds[z.kind]
+                sid = self.stream_of.get(z.key, z.key)
+                timed = sid in self._schedule
+                entering = occupancy.phantom_entering(age, z.key) if timed else None
+                scheduled = sid if entering is not None else None
+                static.append((z.key, occupancy.phantom(age, z.key), entering, scheduled))
+            self._static_phantoms[age] = static
+        ahead: dict[str, int | None] = {}
+        out: dict[str, int] = {}
+        for key, bits, entering, stream in static:
+            if stream is None or entering is None:
+                out[key] = bits
+                continue
+            if stream not in ahead:
+                ahead[stream] = self._next_departure(stream)
+            periods = ahead[stream]
+            if periods is None:  # all of them seen: only those entering the range
+                out[key] = entering
+                continue
+            inserted = bits & ~entering if periods > 0 else bits
+            if periods <= 0 or not inserted:
+                out[key] = bits
+                continue
+            first = (inserted & -inserted).bit_length() - 1  # upward closed from there
+            start = min(first + periods, HORIZON - 1)
+            out[key] = entering | (FULL ^ ((1 << start) - 1))
+        return out
+
+    def _next_departure(self, stream: str) -> int | None:
+        """Periods from now until the earliest ``depart`` of a vehicle of ``stream``
+        not seen yet (None: every one was seen)."""
+        times = self._schedule[stream]
+        i = self._next.get(stream, 0)
         while i < len(times) and times[i][1] in self._seen:
             i += 1
-        self._next[key] = i
+        self._next[stream] = i
         if i == len(times):
-            return entering
-        ahead = math.floor((times[i][0] - self.now_s) / self.period_s + 1e-9)
-        inserted = bits & ~entering if ahead > 0 else bits
-        if ahead <= 0 or not inserted:
-            return bits
-        first = (inserted & -inserted).bit_length() - 1  # upward closed from there
-        start = min(first + ahead, HORIZON - 1)
-        return entering | (FULL ^ ((1 << start) - 1))
+            return None
+        return math.floor((times[i][0] - self.now_s) / self.period_s + 1e-9)
 
     # -- traffic lights -----------------------------------------------------------
     def _phantoms_stop(self, kind: KindOccupancy, stream: str) -> bool:
@@ -299,6 +330,7 @@ class CommitmentShield:
     def _hold(
         self,
         occupied: dict[str, int],
+        phantoms: dict[str, int],
         cars: list[tuple[RoadUser, int]],
         age: int,
         then: float,
@@ -328,6 +360,9 @@ class CommitmentShield:
         follows the ego through (SUMO's drivers keep their gap to a foe inside the
         junction as to a leader): it still yields.
 
+        ``phantoms``: per zone, its phantoms' times (:meth:`_phantom`), which
+        ``occupied`` started from.
+
         Returns:
             Per vehicle held, the time its hold ends (for checks).
         """
@@ -336,6 +371,8 @@ class CommitmentShield:
         yields: dict[str, tuple[float, int]] = {}
         # Many streams pass one light's link (a city junction's: dozens): ask once.
         held: dict[tuple[tuple[str, int], ...], float] = {}
+        yielding: dict[tuple[bool, tuple[tuple[str, int], ...], tuple[str, int] | None], float] = {}
+        masks: dict[float, int] = {}
         for sid, c in self.conflicts.items():
             if not self._phantoms_can_stop[sid]:
                 continue  # a phantom that cannot stop keeps its zone's times as they are
@@ -344,13 +381,22 @@ class CommitmentShield:
             if c.signal_links not in held:
                 held[c.signal_links] = held_until(self.signals, c.signal_links, seen_s, self.now_s)
             until = held[c.signal_links]
-            if self._mask(until):
-                red[sid] = (until, self._mask(until))
+            if until not in masks:
+                masks[until] = self._mask(until)
+            if masks[until]:
+                red[sid] = (until, masks[until])
             if self.right_of_way is not RightOfWay.NONE:
-                ego = self.ego_links[sid]
-                until = yield_until(self.right_of_way, self.signals, c, ego, self.now_s)
-                if self._mask(until):
-                    yields[sid] = (until, self._mask(until))
+                # What yield_until reads of a conflict: many streams share it.
+                asked = (c.yields_to_ego, c.signal_links, self.ego_links[sid])
+                if asked not in yielding:
+                    yielding[asked] = yield_until(
+                        self.right_of_way, self.signals, c, asked[2], self.now_s
+                    )
+                until = yielding[asked]
+                if until not in masks:
+                    masks[until] = self._mask(until)
+                if masks[until]:
+                    yields[sid] = (until, masks[until])
         kind = self.kinds.get(RoadUserKind.VEHICLE)
         self._held = {k: t for k, t in self._held.items() if t > self.now_s}
         self._yielded = {k: t for k, t in self._yielded.items() if t > self.now_s}
@@ -396,9 +442,7 @@ class CommitmentShield:
         for sid in red.keys() | yields.keys():
             mask = red.get(sid, (0.0, 0))[1] | yields.get(sid, (0.0, 0))[1]
             if sid in occupied:
-                occupied[sid] = (self._phantom(RoadUserKind.VEHICLE, age, sid) & ~mask) | mine.get(
-                    sid, 0
-                )
+                occupied[sid] = (phantoms[sid] & ~mask) | mine.get(sid, 0)
         return out
 
     def _mask(self, until: float) -> int:
@@ -534,6 +578,12 @@ class CommitmentShield:
 
     def zone_times(self, plans: Plans, zone: EgoZone) -> list[int]:
         """Per plan, the periods in which the ego may occupy ``zone`` (bit sets)."""
+        span = (zone.entry_m, zone.exit_m)
+        if span not in plans.zone_bits:
+            plans.zone_bits[span] = self._zone_times(plans, zone)
+        return plans.zone_bits[span]
+
+    def _zone_times(self, plans: Plans, zone: EgoZone) -> list[int]:
         b = plans.fronts[:, :: self.n_sub]  # (plans, periods + 1)
         n = b.shape[1] - 1
         touch = (b[:, 1:] >= zone.entry_m - EPS_M) & (b[:, :-1] <= zone.exit_m + EPS_M)
@@ -541,9 +591,10 @@ class CommitmentShield:
         inside_last = (last >= zone.entry_m - EPS_M) & (last <= zone.exit_m + EPS_M)
         # Settled: it stays where it is; unsettled at the horizon: it may still come.
         forever = np.where(plans.settled, inside_last, last <= zone.exit_m + EPS_M)
+        packed = np.packbits(touch, axis=1, bitorder="little")  # one row of bytes a plan
         out = []
-        for row, tail in zip(touch, forever, strict=True):
-            bits = int.from_bytes(np.packbits(row, bitorder="little").tobytes(), "little")
+        for row, tail in zip(packed, forever, strict=True):
+            bits = int.from_bytes(row.tobytes(), "little")
             if tail:  # every period from the last simulated one on (the bucket at least)
                 bits |= FULL ^ ((1 << min(n, HORIZON - 1)) - 1)
             out.append(bits & FULL)
@@ -619,17 +670,20 @@ class CommitmentShield:
         safe = self.behind_leaders(plans, leaders)
         if self.signals and self.stops:
             safe &= self.obeys_signals(plans, front)
-        ego_times: dict[tuple[float, float], list[int]] = {}  # zones often coincide
+        # Zones often coincide (a city junction's: dozens of streams on one span):
+        # the ego meets a span's road users in the union of their times.
+        spans: dict[tuple[float, float], tuple[EgoZone, int]] = {}
         for zone in self.zones:
-            if zone.exit_m <= front or not occupied[zone.key]:
+            times = occupied[zone.key]
+            if zone.exit_m <= front or not times:
                 continue
+            span = (zone.entry_m, zone.exit_m)
+            first, union = spans.get(span, (zone, 0))
+            spans[span] = (first, union | times)
+        for zone, times in spans.values():
             if not safe.any():
                 break
-            span = (zone.entry_m, zone.exit_m)
-            if span not in ego_times:
-                ego_times[span] = self.zone_times(plans, zone)
-            times = occupied[zone.key]
-            for i, bits in enumerate(ego_times[span]):
+            for i, bits in enumerate(self.zone_times(plans, zone)):
                 if bits & times:
                     safe[i] = False
         mask = 0

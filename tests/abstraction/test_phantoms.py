@@ -240,7 +240,8 @@ def _first_sightings(path: Path, others: OthersMode) -> tuple[int, int, int]:
                 checked += 1
             shield._seen.update(u.id for u in others)
             shield.now_s = sim.time_s
-            before = {s: shield._phantom(RoadUserKind.VEHICLE, 0, s) for s in shield._schedule}
+            phantoms = shield._phantoms(0)
+            before = {s: phantoms[s] for s in shield._schedule}
             empty += sum(1 for b in before.values() if b == 0 or b == 1 << 159)
             for _ in range(sc.steps_per_decision):
                 sim.step()

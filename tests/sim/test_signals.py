@@ -160,9 +160,14 @@ def held_spy(monkeypatch: pytest.MonkeyPatch) -> None:
     original = commitment.CommitmentShield._hold
 
     def spy(
-        self: commitment.CommitmentShield, occupied: Any, cars: Any, age: int, then: float
+        self: commitment.CommitmentShield,
+        occupied: Any,
+        phantoms: Any,
+        cars: Any,
+        age: int,
+        then: float,
     ) -> dict[str, float]:
-        out = original(self, occupied, cars, age, then)
+        out = original(self, occupied, phantoms, cars, age, then)
         for uid, until in out.items():
             HELD[uid] = min(until, HELD.get(uid, math.inf))
         return out
