@@ -46,7 +46,21 @@ def test_wheel_holds_the_bundled_files(wheel: Path) -> None:
         "sumoshield/data/shields/layouts/park2.txt",
     ):
         assert name in names, name
-    assert not any(n.startswith(("tests/", "tools/")) for n in names)
+    # Every file of the checkout's top-level folders, mapped into the package, and
+    # nothing of them at the wheel's top level.
+    for folder in ("networks", "scenarios", "shields"):
+        files = {
+            p.relative_to(REPO).as_posix()
+            for p in (REPO / folder).rglob("*")
+            if p.is_file() and "__pycache__" not in p.parts
+        }
+        assert files
+        assert {n for n in names if n.startswith(f"sumoshield/data/{folder}/")} == {
+            f"sumoshield/data/{f}" for f in files
+        }
+    assert not any(
+        n.startswith(("tests/", "tools/", "networks/", "scenarios/", "shields/")) for n in names
+    )
 
 
 def test_installed_wheel_runs_a_shielded_scenario(wheel: Path, tmp_path: Path) -> None:

@@ -1,8 +1,8 @@
 """Every bundled file of the SUMO layer, named in one place.
 
-The files live in the package (:mod:`sumoshield.data`, found through
-importlib.resources), so an installed wheel works without a checkout. Nothing is
-read at import time.
+The files live at the repository's top level and in the wheel's package data
+(:mod:`sumoshield.data` finds them in either), so an installed wheel works
+without a checkout. Nothing is read at import time.
 """
 
 from __future__ import annotations
