@@ -61,6 +61,10 @@ WAIT_SLACK_M = 0.25
 the waiting position to within a step's travel at a crawl); half the zone's margin
 (``DEFAULT_MARGIN_M``)."""
 
+SHORT_PERIODS = 24
+"""The horizon (periods) the plans are driven over first: one that does not bring
+every plan to rest is driven again over the whole :data:`HORIZON`."""
+
 LEADER_GAP_M = 0.25
 """The least gap kept to the leader's worst-case back (SUMO reports a collision
 at a negative gap; ``--collision.mingap-factor 0``)."""
@@ -557,24 +561,69 @@ class CommitmentShield:
                     then.append(self.accel[x])
                     release.append(r)
         first_a = np.array(first)
-        acc0 = self.accel[first_a]
-        then_a, rel = np.array(then), np.array(release)
-        ramp = np.arange(1, self.n_sub + 1) * self.dt
-        s = np.full(len(first_a), front_m)
-        v = np.full(len(first_a), speed_mps)
-        chunks = [s[:, None].copy()]
-        settled = np.zeros(len(first_a), dtype=bool)
-        for t in range(HORIZON):
-            acc = acc0 if t == 0 else np.where(s < rel, then_a, -self.brake_mps2)
-            vs = np.minimum(np.maximum(v[:, None] + acc[:, None] * ramp, 0.0), self.max_speed_mps)
-            ss = s[:, None] + self.dt * np.cumsum(vs, axis=1)
-            chunks.append(ss)
-            s, v = ss[:, -1], vs[:, -1]
-            nxt = np.where(s < rel, then_a, -self.brake_mps2)
-            settled = (v <= 0.0) & (nxt <= 0.0)
-            if settled.all():
-                break
-        return Plans(first_a, np.hstack(chunks), settled)
+        fronts, settled = self._drive(
+            front_m, speed_mps, self.accel[first_a], np.array(then), np.array(release)
+        )
+        return Plans(first_a, fronts, settled)
+
+    def _drive(
+        self, front_m: float, speed_mps: float, acc0: np.ndarray, then: np.ndarray, rel: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_drive_for` over a short horizon first (most plans come to rest
+        within it, and then the result is the same), else over :data:`HORIZON`."""
+        fronts, settled, done = self._drive_for(SHORT_PERIODS, front_m, speed_mps, acc0, then, rel)
+        if done:
+            return fronts, settled
+        fronts, settled, _ = self._drive_for(HORIZON, front_m, speed_mps, acc0, then, rel)
+        return fronts, settled
+
+    def _drive_for(
+        self,
+        horizon: int,
+        front_m: float,
+        speed_mps: float,
+        acc0: np.ndarray,
+        then: np.ndarray,
+        rel: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Each plan as SUMO steps it: ``acc0`` for one period, then ``then`` from each
+        period start before ``rel``, then the brake; speeds clipped to ``[0, max]``
+        at every SUMO step from the period's start speed (assumption 4).
+
+        In closed form per phase (the same trajectory as stepping period by period,
+        to rounding: ``tests/runtime/test_commitment.py``). Returns the fronts at
+        every SUMO step, ``(plans, n_sub * periods + 1)``, up to the first period
+        that ends with every plan at a standstill for good (at most ``horizon``),
+        per plan whether it does, and whether all do.
+        """
+        n, dt, top, brake = self.n_sub, self.dt, self.max_speed_mps, self.brake_mps2
+        k = np.arange(1, n * horizon + 1) * dt  # time since a phase's start, per step
+        # The first period, then ``then`` from its end on (it holds until the release).
+        v1 = np.clip(speed_mps + acc0[:, None] * k[None, :n], 0.0, top)
+        v2 = np.clip(v1[:, -1:] + then[:, None] * k[None, :-n], 0.0, top)
+        v = np.hstack([v1, v2])
+        s = front_m + dt * np.cumsum(v, axis=1)
+        # The period from whose start on it brakes: the first (from the second on)
+        # that starts at or past the release.
+        starts = s[:, n - 1 :: n][:, : horizon - 1]  # the fronts at periods 1 .. H-1
+        past = starts >= rel[:, None]
+        brake_at = np.where(past.any(axis=1), past.argmax(axis=1) + 1, horizon)
+        b = n * brake_at  # its first braking SUMO step (index from 0: step b + 1)
+        rows = np.arange(len(acc0))
+        vb = np.where(brake_at < horizon, v[rows, np.minimum(b, n * horizon) - 1], 0.0)
+        since = np.arange(n * horizon)[None, :] - (b[:, None] - 1)  # steps since then
+        braking = np.clip(vb[:, None] - brake * dt * since, 0.0, top)
+        v = np.where(since > 0, braking, v)
+        fronts = np.hstack([np.full((len(acc0), 1), front_m), front_m + dt * np.cumsum(v, axis=1)])
+        # At rest for good at a period's end: stopped, and what follows does not
+        # accelerate (the brake, or ``then`` <= 0 before the release).
+        periods = np.arange(1, horizon + 1)
+        stopped = v[:, n - 1 :: n] <= 0.0
+        holds = (periods[None, :] >= brake_at[:, None]) | (then[:, None] <= 0.0)
+        at_rest = stopped & holds
+        done = at_rest.all(axis=0)
+        last = int(done.argmax()) + 1 if done.any() else horizon
+        return fronts[:, : n * last + 1], at_rest[:, last - 1], bool(done.any())
 
     def zone_times(self, plans: Plans, zone: EgoZone) -> list[int]:
         """Per plan, the periods in which the ego may occupy ``zone`` (bit sets)."""

@@ -70,6 +70,53 @@ def test_the_plans_are_what_sumo_does() -> None:
     assert checked > 50 and dt > 0
 
 
+def _stepped(
+    shield: CommitmentShield,
+    front_m: float,
+    speed_mps: float,
+    acc0: np.ndarray,
+    then: np.ndarray,
+    rel: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The plans stepped period by period, as SUMO drives them (the reference)."""
+    from sumoshield.games.occupancy import HORIZON
+
+    ramp = np.arange(1, shield.n_sub + 1) * shield.dt
+    s = np.full(len(acc0), front_m)
+    v = np.full(len(acc0), speed_mps)
+    chunks = [s[:, None].copy()]
+    settled = np.zeros(len(acc0), dtype=bool)
+    for t in range(HORIZON):
+        acc = acc0 if t == 0 else np.where(s < rel, then, -shield.brake_mps2)
+        vs = np.minimum(np.maximum(v[:, None] + acc[:, None] * ramp, 0.0), shield.max_speed_mps)
+        ss = s[:, None] + shield.dt * np.cumsum(vs, axis=1)
+        chunks.append(ss)
+        s, v = ss[:, -1], vs[:, -1]
+        settled = (v <= 0.0) & (np.where(s < rel, then, -shield.brake_mps2) <= 0.0)
+        if settled.all():
+            break
+    return np.hstack(chunks), settled
+
+
+def test_the_plans_in_closed_form_are_the_plans_stepped() -> None:
+    """The shield's plans (computed per phase in closed form) are the trajectories
+    stepped period by period, for random states, first actions and release points."""
+    shield = shield_for("intersection", seed=1)
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        n = int(rng.integers(1, 12))
+        acc0 = rng.choice(shield.accel, n)
+        then = rng.choice([-shield.brake_mps2, *shield.accel[1:]], n)
+        front = float(rng.uniform(-50.0, 50.0))
+        rel = np.where(then < 0, -np.inf, front + rng.uniform(-5.0, 200.0, n))
+        speed = float(rng.choice([0.0, rng.uniform(0.0, shield.max_speed_mps)]))
+        fronts, settled = shield._drive(front, speed, acc0, then, rel)
+        want, want_settled = _stepped(shield, front, speed, acc0, then, rel)
+        assert fronts.shape == want.shape
+        np.testing.assert_allclose(fronts, want, rtol=0, atol=1e-9)
+        assert (settled == want_settled).all()
+
+
 def test_the_car_ahead_holds_the_ego_back() -> None:
     """A leader close ahead that may brake as hard as it can: no accelerating into it."""
     shield = shield_for("intersection-following", delay=2)
