@@ -166,9 +166,9 @@ class CommitmentShield:
         self._schedule = sc.demand.schedule(sc.begin_s) if sc.demand is not None else {}
         self._seen: set[str] = set()
         self._next: dict[str, int] = {}  # per stream
-        # Per frame age, per zone: (key, phantoms, those entering the range, the
-        # stream if its schedule applies): :meth:`_phantoms`.
-        self._static_phantoms: dict[int, list[tuple[str, int, int | None, str | None]]] = {}
+        # Per frame age, per zone: (exit, key, phantoms, those entering the range,
+        # the stream if its schedule applies): :meth:`_phantoms`.
+        self._static_phantoms: dict[int, list[tuple[float, str, int, int | None, str | None]]] = {}
         # Streams whose drivers may pass a red light: never held at red (nor given way).
         streams = sc.demand.streams if sc.demand is not None else ()
         self._run_red = frozenset(s.id for s in streams if s.type.may_run_red)
@@ -195,7 +195,9 @@ class CommitmentShield:
             return None
         for obs in view.observations:
             self._seen.add(obs.user.id)
-        phantoms = self._phantoms(age)
+        # Zones the ego is past no longer matter (it never goes back): left out.
+        front = self._fronts[-1] if self._fronts else -math.inf
+        phantoms = self._phantoms(age, front)
         occupied = dict(phantoms)
         leaders: list[Leader] = []
         cars: list[tuple[RoadUser, int]] = []  # crossing vehicles and their zone's times
@@ -256,9 +258,10 @@ class CommitmentShield:
                 occupied[key] |= times
 
     # -- phantoms and the demand's schedule ----------------------------------------
-    def _phantoms(self, age: int) -> dict[str, int]:
-        """Per zone, its phantoms: :meth:`KindOccupancy.phantom`, less what the
-        demand's schedule rules out (assumption 15).
+    def _phantoms(self, age: int, front_m: float = -math.inf) -> dict[str, int]:
+        """Per zone the ego's front has not passed the exit of, its phantoms:
+        :meth:`KindOccupancy.phantom`, less what the demand's schedule rules out
+        (assumption 15).
 
         A stream of the demand's explicit vehicles (a route file's ``<vehicle>``s,
         no ``<flow>``) has its vehicles inserted by SUMO no earlier than their
@@ -276,11 +279,14 @@ class CommitmentShield:
                 timed = sid in self._schedule
                 entering = occupancy.phantom_entering(age, z.key) if timed else None
                 scheduled = sid if entering is not None else None
-                static.append((z.key, occupancy.phantom(age, z.key), entering, scheduled))
+                bits = occupancy.phantom(age, z.key)
+                static.append((z.exit_m, z.key, bits, entering, scheduled))
             self._static_phantoms[age] = static
         ahead: dict[str, int | None] = {}
         out: dict[str, int] = {}
-        for key, bits, entering, stream in static:
+        for exit_m, key, bits, entering, stream in static:
+            if exit_m <= front_m:
+                continue
             if stream is None or entering is None:
                 out[key] = bits
                 continue
@@ -378,7 +384,7 @@ class CommitmentShield:
         yielding: dict[tuple[bool, tuple[tuple[str, int], ...], tuple[str, int] | None], float] = {}
         masks: dict[float, int] = {}
         for sid, c in self.conflicts.items():
-            if not self._phantoms_can_stop[sid]:
+            if sid not in occupied or not self._phantoms_can_stop[sid]:
                 continue  # a phantom that cannot stop keeps its zone's times as they are
             if self.stream_of[sid] in self._run_red:
                 continue  # its drivers may pass a red light (jmDriveAfterRedTime)
@@ -723,9 +729,9 @@ class CommitmentShield:
         # the ego meets a span's road users in the union of their times.
         spans: dict[tuple[float, float], tuple[EgoZone, int]] = {}
         for zone in self.zones:
-            times = occupied[zone.key]
-            if zone.exit_m <= front or not times:
+            if zone.exit_m <= front or not occupied[zone.key]:
                 continue
+            times = occupied[zone.key]
             span = (zone.entry_m, zone.exit_m)
             first, union = spans.get(span, (zone, 0))
             spans[span] = (first, union | times)
