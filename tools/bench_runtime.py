@@ -3,7 +3,9 @@
 For each seed, the shielded run (the full loop: observe, delay, shield, actuate)
 is timed, then SUMO is stepped bare (no observation, no shield, the ego at a
 constant speed) for exactly as many SUMO steps. The ratio is the loop's cost over
-SUMO's own. The shield's decision time is reported per step and per road user.
+SUMO's own, in wall time and in this process's CPU time (libsumo runs in it; on a
+shared machine the CPU ratio is the steadier one). The shield's decision time is
+reported per step and per road user.
 
     uv run python tools/bench_runtime.py [SCENARIO] [--seeds N] [--info-model M] [--others O]
 """
@@ -23,14 +25,15 @@ from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 
 
-def bare(scenario_name: str, seed: int, sumo_steps: int) -> float:
+def bare(scenario_name: str, seed: int, sumo_steps: int) -> tuple[float, float]:
+    """Wall and CPU seconds of ``sumo_steps`` bare SUMO steps."""
     sc = load_scenario(scenario_name).with_overrides(seed=seed)
     geometry = conflict_geometry(sc)  # a shielded run takes it from its cache: not timed
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     with SumoSession(sc, geometry=geometry) as sim:
         for _ in range(sumo_steps):
             sim.step()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def main() -> None:
@@ -46,22 +49,28 @@ def main() -> None:
     cache = ShieldCache()
     run(RunConfig(base, info_model=model), quiet=True, cache=cache)
     shielded, bare_s, per_step, per_user = [], [], [], []
+    shielded_cpu, bare_cpu = [], []
     for seed in range(args.seeds):
         sc = base.with_overrides(seed=seed)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         r = run(RunConfig(sc, info_model=model, others=others), quiet=True, cache=cache)
         shielded.append(time.perf_counter() - start)
+        shielded_cpu.append(time.process_time() - cpu)
         # SUMO steps the run made: waiting for the ego, then its decision steps.
         waited = sc.ego.depart_s - sc.begin_s  # a configuration's begin is not 0
         sumo_steps = round((waited + r.steps * sc.decision_period_s) / sc.step_length_s)
-        bare_s.append(bare(args.scenario, seed, sumo_steps))
+        wall, used = bare(args.scenario, seed, sumo_steps)
+        bare_s.append(wall)
+        bare_cpu.append(used)
         assert r.shield_decide_us_mean is not None
         per_step.append(r.shield_decide_us_mean)
         per_user.append(r.shield_decide_us_mean / max(r.road_users_mean, 1.0))
     ratio = np.sum(shielded) / np.sum(bare_s)
+    cpu_ratio = np.sum(shielded_cpu) / np.sum(bare_cpu)
     print(
         f"{args.scenario} ({model.value}, others {others.value}), {args.seeds} seeds: "
-        f"shielded {np.sum(shielded):.2f} s, bare {np.sum(bare_s):.2f} s, ratio {ratio:.2f}x "
+        f"shielded {np.sum(shielded):.2f} s, bare {np.sum(bare_s):.2f} s, ratio {ratio:.2f}x; "
+        f"CPU {np.sum(shielded_cpu):.2f} s against {np.sum(bare_cpu):.2f} s, {cpu_ratio:.2f}x "
         "(target <= 1.3x)"
     )
     print(
