@@ -147,7 +147,7 @@ def test_recording_opens_at_the_first_intervention(recorded: Recorder) -> None:
 
 
 def test_every_series_has_a_name_and_time_in_seconds(recorded: Recorder) -> None:
-    from sumoshield.record.sink import MULTI_SERIES, SERIES
+    from sumoshield.record.series import MULTI_SERIES, SERIES
 
     _, rec = recorded("intersection", seed=2)
     for path, (name, _) in SERIES.items():
@@ -190,7 +190,7 @@ def test_zone_labels_show_only_near_full_size(recorded: Recorder) -> None:
 def test_ego_label_says_where_the_next_zone_is() -> None:
     from types import SimpleNamespace
 
-    from sumoshield.record.sink import _ego_label
+    from sumoshield.record.entities import _ego_label
 
     kept: Any = SimpleNamespace(verdict=None, proposed=2, applied=2)
     assert _ego_label(13.5, 22.9, kept) == "ego 13.5 m/s, 23 m to next zone"
