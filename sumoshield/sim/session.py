@@ -16,16 +16,12 @@ are tested on a scripted :class:`Simulator` that lives with the tests
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Protocol
 
-from sumoshield import inputs
 from sumoshield.errors import SimulationError
 from sumoshield.sim.backend import (
     DEFAULT_LAUNCH,
@@ -37,19 +33,17 @@ from sumoshield.sim.backend import (
     SumoConnection,
     SumoLaunch,
     import_libsumo,
-    open_connection,
 )
-from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry, nearest_crossing_distance
+from sumoshield.sim.geometry import ConflictGeometry, conflict_geometry
 from sumoshield.sim.ids import EGO_ID
+from sumoshield.sim.launch import start_sumo, sumo_options
 from sumoshield.sim.modes import EGO_SPEED_MODE, STRESS_SPEED_MODE, OthersMode, SpeedMode
-from sumoshield.sim.overlay import GUI_SCHEME, Observed, ShieldOverlay, write_view_settings
-from sumoshield.sim.replay import keep_sumo_files
-from sumoshield.sim.routes import write_routes
-from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
+from sumoshield.sim.observation import ObservationMap, person_road_user
+from sumoshield.sim.overlay import GUI_SCHEME, Observed, ShieldOverlay
+from sumoshield.sim.scenario import FlowSpec, Scenario
 from sumoshield.sim.signals import SignalPlan, read_plans
 from sumoshield.sim.snapshot import CollisionRecord, RoadUser, Snapshot
 from sumoshield.sim.stress import StressDriver
-from sumoshield.sim.sumo_args import output_paths
 
 
 class Simulator(Protocol):
@@ -136,34 +130,6 @@ class Watched:
         return self.sim.signal_plans()
 
 
-def sumo_options(scenario: Scenario, route_file: Path) -> list[str]:
-    """The SUMO command line of a scenario (without the binary)."""
-    return [
-        "--net-file", str(scenario.network),
-        "--route-files", str(route_file),
-        "--step-length", repr(scenario.step_length_s),
-        "--seed", str(scenario.seed),
-        "--begin", repr(scenario.begin_s),
-        "--end", repr(scenario.end_s),
-        "--collision.check-junctions", "true",
-        "--collision.action", "warn",
-        "--intermodal-collision.action", "warn",
-        "--collision.mingap-factor", "0",
-        "--time-to-teleport", "-1",
-        "--time-to-teleport.disconnected", "-1",
-        "--pedestrian.model", "striping",
-        "--no-step-log", "true",
-        "--no-warnings", "true",
-        "--duration-log.disable", "true",
-        "--verbose", "false",
-    ]  # fmt: skip
-
-
-@dataclass(slots=True)
-class _Tracked:
-    flow: FlowSpec
-
-
 class SumoSession:
     """One SUMO simulation of a scenario (a context manager).
 
@@ -210,11 +176,10 @@ class SumoSession:
         self.drive_ego = drive_ego
         self.launch = launch
         self.geometry = geometry if geometry is not None else conflict_geometry(scenario)
-        self._places = self.geometry.by_stream()
+        self._map = ObservationMap(scenario, self.geometry)
         self._conn: SumoConnection | None = None
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
-        self._flows = {f.id: f for f in scenario.flows}
-        self._tracked: dict[str, _Tracked] = {}
+        self._tracked: dict[str, FlowSpec] = {}
         self._ego_departed = False
         self._ego_arrived = False
         self._ego_speed = 0.0
@@ -222,7 +187,6 @@ class SumoSession:
         self._time = 0.0
         self._last: tuple[CollisionRecord, ...] = ()
         self._stress: Any = None
-        self._ego_path_m = 0.0
         self._signals: dict[str, SignalPlan] | None = None
         self._overlay: ShieldOverlay | None = None
         self._ego: RoadUser | None = None
@@ -231,33 +195,9 @@ class SumoSession:
     def __enter__(self) -> SumoSession:
         self._tmp = tempfile.TemporaryDirectory(prefix="sumoshield-")
         try:
-            ego_lane = int(self.geometry.ego_path.lane_ids[0].rsplit("_", 1)[1])
-            routes = write_routes(self.scenario, Path(self._tmp.name) / "routes.rou.xml", ego_lane)
-            options = sumo_options(self.scenario, routes)
-            if self.launch.keep_files is not None:
-                keep_sumo_files(self.launch.keep_files, options, routes)
-            passed = [*self.scenario.sumo_options, *self.launch.options]
-            for out in output_paths(passed):
-                inputs.make_dir(out.parent, "SUMO output", of=out)
-            if self.launch.backend is Backend.GUI:
-                settings = write_view_settings(Path(self._tmp.name))
-                passed = [*passed, "--gui-settings-file", str(settings)]
-                self._overlay = ShieldOverlay(self.scenario, self.geometry)
-            self._conn = open_connection(
-                self.launch.backend, [*options, *passed], self.launch.gui_delay_ms
+            self._conn, self._overlay = start_sumo(
+                self.scenario, self.geometry, self.launch, Path(self._tmp.name)
             )
-            conn = self._conn
-            c = conn.constants
-            subscribed = [
-                c.VAR_DEPARTED_VEHICLES_IDS,
-                c.VAR_ARRIVED_VEHICLES_IDS,
-                c.VAR_DEPARTED_PERSONS_IDS,
-                c.VAR_ARRIVED_PERSONS_IDS,
-            ]
-            try:
-                conn.api.simulation.subscribe(subscribed)
-            except conn.errors as err:  # TraCI: SUMO stopped right after starting
-                raise SimulationError(f"SUMO failed to start: {conn.sumo_error() or err}") from None
             if self.others is OthersMode.STRESS:
                 self._stress = StressDriver(
                     self.scenario, self.geometry, self.stress_walk_min_mps, self.stress_runs_red
@@ -384,7 +324,7 @@ class SumoSession:
         self._overlay.draw(api, self._ego, ghosts)
 
     def _tracked_ids(self) -> dict[str, FlowSpec]:
-        return {k: v.flow for k, v in self._tracked.items()}
+        return dict(self._tracked)
 
     def _after_step(self, ls: Any) -> None:
         c = self.connection.constants
@@ -403,12 +343,12 @@ class SumoSession:
                 if self._overlay is not None:
                     ls.gui.setSchema(GUI_VIEW, GUI_SCHEME)
                 continue
-            flow = self._flow_of(vid)
+            flow = self._map.flow_of(vid)
             if flow is None:
                 continue
-            crossing = flow.id in self._places
-            if crossing or flow.id in self.geometry.in_lane:
-                self._tracked[vid] = _Tracked(flow)
+            crossing = self._map.crosses(flow)
+            if self._map.tracks_vehicles_of(flow):
+                self._tracked[vid] = flow
                 ls.vehicle.subscribe(vid, vvars)
                 if self.connection.has_gui:
                     ls.vehicle.setColor(vid, OTHERS_COLOUR)
@@ -418,9 +358,9 @@ class SumoSession:
                     self._stress.on_depart(ls, vid, flow)
         if self.geometry.crossings:
             for pid in sub.get(c.VAR_DEPARTED_PERSONS_IDS, ()):
-                flow = self._flow_of(pid)
+                flow = self._map.flow_of(pid)
                 if flow is not None:
-                    self._tracked[pid] = _Tracked(flow)
+                    self._tracked[pid] = flow
                     ls.person.subscribe(pid, pvars)
                     if self._stress is not None:
                         self._stress.on_depart(ls, pid, flow)
@@ -430,16 +370,6 @@ class SumoSession:
             self._tracked.pop(vid, None)
         for pid in sub.get(c.VAR_ARRIVED_PERSONS_IDS, ()):
             self._tracked.pop(pid, None)
-
-    def _flow_of(self, sumo_id: str) -> FlowSpec | None:
-        """The flow (or demand stream) a SUMO id belongs to: TOML flows name their road
-        users ``<flow id>.<n>``; the demand keeps its files' ids
-        (:meth:`~sumoshield.sim.demand.Demand.stream_of`)."""
-        demand = self.scenario.demand
-        stream = None if demand is None else demand.stream_of(sumo_id)
-        if stream is not None:
-            return self._flows[stream]
-        return self._flows.get(sumo_id.rpartition(".")[0])
 
     def observe(self) -> Snapshot | None:
         """One batched read of the ego and every relevant road user.
@@ -451,136 +381,10 @@ class SumoSession:
         ls, c = self.api, self.connection.constants
         vehicles = ls.vehicle.getAllSubscriptionResults()
         persons = ls.person.getAllSubscriptionResults() if self.geometry.crossings else {}
-        ego_vars = vehicles.get(EGO_ID)
-        if ego_vars is None:
-            return None
-        ego = self._vehicle_user(EGO_ID, EGO_ID, self.scenario.ego.length_m, ego_vars, c)
-        if ego is None or ego.path_m is None:
-            raise SimulationError(f"The ego left its route (lane {ego_vars[c.VAR_LANE_ID]}).")
-        self._ego_path_m = ego.path_m
-        self._ego = ego
-        others: list[RoadUser] = []
-        for uid in sorted(self._tracked):
-            flow = self._tracked[uid].flow
-            if flow.kind is RoadUserKind.VEHICLE:
-                values = vehicles.get(uid)
-                user = (
-                    None
-                    if values is None
-                    else self._vehicle_user(uid, flow.id, flow.length_m, values, c)
-                )
-            else:
-                values = persons.get(uid)
-                user = None if values is None else self._person_user(uid, flow, values, c)
-            if user is not None and self._sensed(user, flow):
-                others.append(user)
-        return Snapshot(self._time, ego, tuple(others))
-
-    def _sensed(self, user: RoadUser, flow: FlowSpec) -> bool:
-        """Within the scenario's sensing range of its conflict zone."""
-        limit = self.scenario.sensing_range_m
-        if user.kind is RoadUserKind.VEHICLE:
-            if user.path_m is not None and abs(user.path_m - self._ego_path_m) <= limit:
-                return True  # in the ego's lane, within the range of the ego
-            # Within range of any place's zone: then seen at each (more than the
-            # range promises at the farther places, never less).
-            return min([user.dist_to_zone_m, *(d for d, _ in user.places)]) <= limit
-        size = max(flow.length_m, flow.width_m)
-        return nearest_crossing_distance(self.geometry.crossings, size, user.x_m, user.y_m) <= limit
-
-    def _vehicle_user(
-        self, uid: str, stream: str, length: float, values: dict[int, Any], c: Any
-    ) -> RoadUser | None:
-        lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
-        path_m = self.geometry.ego_path.coordinate(lane, pos)
-        diverging = False
-        places: list[tuple[float, float]] = []
-        if path_m is None and stream != EGO_ID:
-            split = self.geometry.diverging_at(lane)
-            path_m = None if split is None else split + pos  # leaving the ego's lanes
-            diverging = split is not None
-        if stream == EGO_ID:
-            zone = self.geometry.ego_zone
-            dist = None if path_m is None else zone.entry_m - path_m
-            zone_length = zone.length_m
-        else:
-            conflicts = self._places.get(stream, ())
-            if not conflicts:
-                if stream not in self.geometry.in_lane:
-                    return None
-                dist, zone_length = math.inf, 0.0  # only ever in the ego's lanes
-            else:
-                dist = conflicts[0].dist_to_zone(lane, pos)
-                zone_length = conflicts[0].zone_length_m
-                for place in conflicts[1:]:
-                    d = place.dist_to_zone(lane, pos)
-                    if d is None:
-                        dist = None
-                        break
-                    places.append((d, place.zone_length_m))
-            if dist is None:
-                raise SimulationError(
-                    f"Vehicle {uid} of flow {stream!r} is on lane {lane}, which is on none "
-                    "of its route's lane chains."
-                )
-        if dist is None:
-            return None
-        x, y = values[c.VAR_POSITION]
-        return RoadUser(
-            id=uid,
-            kind=RoadUserKind.VEHICLE,
-            stream_id=stream,
-            x_m=float(x),
-            y_m=float(y),
-            angle_deg=float(values[c.VAR_ANGLE]),
-            speed_mps=float(values[c.VAR_SPEED]),
-            length_m=length,
-            dist_to_zone_m=dist,
-            zone_length_m=zone_length,
-            path_m=path_m,
-            diverging=diverging,
-            places=tuple(places),
-        )
-
-    def _person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:
-        crossing = self.geometry.crossings[0]
-        x, y = (float(v) for v in values[c.VAR_POSITION])
-        angle = float(values[c.VAR_ANGLE])
-        user = person_road_user(uid, flow, x, y, angle, float(values[c.VAR_SPEED]), crossing)
-        edge = str(values[c.VAR_ROAD_ID])
-        return dataclasses.replace(user, edge_id=edge, edge_pos_m=float(values[c.VAR_LANEPOSITION]))
-
-
-def person_road_user(
-    uid: str,
-    flow: FlowSpec,
-    x_m: float,
-    y_m: float,
-    angle_deg: float,
-    speed_mps: float,
-    crossing: Any,
-) -> RoadUser:
-    """Build a pedestrian's :class:`RoadUser` on a crossing's axis."""
-    size = max(flow.length_m, flow.width_m)
-    coord = crossing.crossing_coordinate(x_m, y_m)
-    direction = crossing.axial_direction(angle_deg)
-    zone = crossing.pedestrian_zone
-    front = coord + direction * size / 2
-    dist = zone.entry_m - front if direction > 0 else front - zone.exit_m
-    return RoadUser(
-        id=uid,
-        kind=RoadUserKind.PERSON,
-        stream_id=flow.id,
-        x_m=x_m,
-        y_m=y_m,
-        angle_deg=angle_deg,
-        speed_mps=speed_mps,
-        length_m=size,
-        dist_to_zone_m=dist,
-        zone_length_m=zone.length_m,
-        crossing_coord_m=coord,
-        direction=direction,
-    )
+        snapshot = self._map.snapshot(self._time, self._tracked, vehicles, persons, c)
+        if snapshot is not None:
+            self._ego = snapshot.ego
+        return snapshot
 
 
 __all__ = [
@@ -596,4 +400,5 @@ __all__ = [
     "Watched",
     "import_libsumo",
     "person_road_user",
+    "sumo_options",
 ]

@@ -1,0 +1,207 @@
+"""From SUMO's subscription results to snapshots: which road users are tracked, where they are.
+
+:class:`ObservationMap` holds what the mapping needs of a scenario (its flows and
+the conflict geometry) and turns one step's subscription results into a
+:class:`~sumoshield.sim.snapshot.Snapshot`: each vehicle's distance to its conflict
+zones and its coordinate on the ego's path, each pedestrian's position on its
+crossing, and only the road users within the sensing range.
+:class:`~sumoshield.sim.session.SumoSession` owns the connection and the
+subscriptions; this module never calls SUMO.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from sumoshield.errors import SimulationError
+from sumoshield.sim.geometry import ConflictGeometry, nearest_crossing_distance
+from sumoshield.sim.ids import EGO_ID
+from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
+from sumoshield.sim.snapshot import RoadUser, Snapshot
+
+
+class ObservationMap:
+    """Maps one scenario's SUMO state onto road users and snapshots.
+
+    Args:
+        scenario: The scenario run.
+        geometry: Its conflict geometry.
+    """
+
+    def __init__(self, scenario: Scenario, geometry: ConflictGeometry) -> None:
+        self.scenario = scenario
+        self.geometry = geometry
+        self.places = geometry.by_stream()
+        self._flows = {f.id: f for f in scenario.flows}
+
+    def flow_of(self, sumo_id: str) -> FlowSpec | None:
+        """The flow (or demand stream) a SUMO id belongs to: TOML flows name their road
+        users ``<flow id>.<n>``; the demand keeps its files' ids
+        (:meth:`~sumoshield.sim.demand.Demand.stream_of`)."""
+        demand = self.scenario.demand
+        stream = None if demand is None else demand.stream_of(sumo_id)
+        if stream is not None:
+            return self._flows[stream]
+        return self._flows.get(sumo_id.rpartition(".")[0])
+
+    def crosses(self, flow: FlowSpec) -> bool:
+        """The flow's path meets the ego's at a conflict zone."""
+        return flow.id in self.places
+
+    def tracks_vehicles_of(self, flow: FlowSpec) -> bool:
+        """The flow's vehicles matter to the ego: they cross its path or drive in its lanes."""
+        return self.crosses(flow) or flow.id in self.geometry.in_lane
+
+    def snapshot(
+        self,
+        time_s: float,
+        tracked: Mapping[str, FlowSpec],
+        vehicles: Mapping[str, dict[int, Any]],
+        persons: Mapping[str, dict[int, Any]],
+        c: Any,
+    ) -> Snapshot | None:
+        """The snapshot of one step's subscription results (``c``: SUMO's constants).
+
+        Args:
+            time_s: The step's simulation time.
+            tracked: The tracked road users' ids and flows.
+            vehicles: The vehicles' subscription results (the ego's among them).
+            persons: The persons'.
+            c: The backend's constants (the variable ids).
+
+        Returns:
+            None when the ego's results are missing.
+        """
+        ego_vars = vehicles.get(EGO_ID)
+        if ego_vars is None:
+            return None
+        ego = self.vehicle_user(EGO_ID, EGO_ID, self.scenario.ego.length_m, ego_vars, c)
+        if ego is None or ego.path_m is None:
+            raise SimulationError(f"The ego left its route (lane {ego_vars[c.VAR_LANE_ID]}).")
+        others: list[RoadUser] = []
+        for uid in sorted(tracked):
+            flow = tracked[uid]
+            if flow.kind is RoadUserKind.VEHICLE:
+                values = vehicles.get(uid)
+                user = (
+                    None
+                    if values is None
+                    else self.vehicle_user(uid, flow.id, flow.length_m, values, c)
+                )
+            else:
+                values = persons.get(uid)
+                user = None if values is None else self.person_user(uid, flow, values, c)
+            if user is not None and self.sensed(user, flow, ego.path_m):
+                others.append(user)
+        return Snapshot(time_s, ego, tuple(others))
+
+    def sensed(self, user: RoadUser, flow: FlowSpec, ego_path_m: float) -> bool:
+        """Within the scenario's sensing range of its conflict zone."""
+        limit = self.scenario.sensing_range_m
+        if user.kind is RoadUserKind.VEHICLE:
+            if user.path_m is not None and abs(user.path_m - ego_path_m) <= limit:
+                return True  # in the ego's lane, within the range of the ego
+            # Within range of any place's zone: then seen at each (more than the
+            # range promises at the farther places, never less).
+            return min([user.dist_to_zone_m, *(d for d, _ in user.places)]) <= limit
+        size = max(flow.length_m, flow.width_m)
+        return nearest_crossing_distance(self.geometry.crossings, size, user.x_m, user.y_m) <= limit
+
+    def vehicle_user(
+        self, uid: str, stream: str, length: float, values: dict[int, Any], c: Any
+    ) -> RoadUser | None:
+        """A vehicle's road user (None: its flow never meets the ego, or it is past its zone)."""
+        lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
+        path_m = self.geometry.ego_path.coordinate(lane, pos)
+        diverging = False
+        places: list[tuple[float, float]] = []
+        if path_m is None and stream != EGO_ID:
+            split = self.geometry.diverging_at(lane)
+            path_m = None if split is None else split + pos  # leaving the ego's lanes
+            diverging = split is not None
+        if stream == EGO_ID:
+            zone = self.geometry.ego_zone
+            dist = None if path_m is None else zone.entry_m - path_m
+            zone_length = zone.length_m
+        else:
+            conflicts = self.places.get(stream, ())
+            if not conflicts:
+                if stream not in self.geometry.in_lane:
+                    return None
+                dist, zone_length = math.inf, 0.0  # only ever in the ego's lanes
+            else:
+                dist = conflicts[0].dist_to_zone(lane, pos)
+                zone_length = conflicts[0].zone_length_m
+                for place in conflicts[1:]:
+                    d = place.dist_to_zone(lane, pos)
+                    if d is None:
+                        dist = None
+                        break
+                    places.append((d, place.zone_length_m))
+            if dist is None:
+                raise SimulationError(
+                    f"Vehicle {uid} of flow {stream!r} is on lane {lane}, which is on none "
+                    "of its route's lane chains."
+                )
+        if dist is None:
+            return None
+        x, y = values[c.VAR_POSITION]
+        return RoadUser(
+            id=uid,
+            kind=RoadUserKind.VEHICLE,
+            stream_id=stream,
+            x_m=float(x),
+            y_m=float(y),
+            angle_deg=float(values[c.VAR_ANGLE]),
+            speed_mps=float(values[c.VAR_SPEED]),
+            length_m=length,
+            dist_to_zone_m=dist,
+            zone_length_m=zone_length,
+            path_m=path_m,
+            diverging=diverging,
+            places=tuple(places),
+        )
+
+    def person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:
+        """A pedestrian's road user, on the scenario's crossing."""
+        crossing = self.geometry.crossings[0]
+        x, y = (float(v) for v in values[c.VAR_POSITION])
+        angle = float(values[c.VAR_ANGLE])
+        user = person_road_user(uid, flow, x, y, angle, float(values[c.VAR_SPEED]), crossing)
+        edge = str(values[c.VAR_ROAD_ID])
+        return dataclasses.replace(user, edge_id=edge, edge_pos_m=float(values[c.VAR_LANEPOSITION]))
+
+
+def person_road_user(
+    uid: str,
+    flow: FlowSpec,
+    x_m: float,
+    y_m: float,
+    angle_deg: float,
+    speed_mps: float,
+    crossing: Any,
+) -> RoadUser:
+    """Build a pedestrian's :class:`RoadUser` on a crossing's axis."""
+    size = max(flow.length_m, flow.width_m)
+    coord = crossing.crossing_coordinate(x_m, y_m)
+    direction = crossing.axial_direction(angle_deg)
+    zone = crossing.pedestrian_zone
+    front = coord + direction * size / 2
+    dist = zone.entry_m - front if direction > 0 else front - zone.exit_m
+    return RoadUser(
+        id=uid,
+        kind=RoadUserKind.PERSON,
+        stream_id=flow.id,
+        x_m=x_m,
+        y_m=y_m,
+        angle_deg=angle_deg,
+        speed_mps=speed_mps,
+        length_m=size,
+        dist_to_zone_m=dist,
+        zone_length_m=zone.length_m,
+        crossing_coord_m=coord,
+        direction=direction,
+    )
