@@ -59,6 +59,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 
@@ -95,6 +96,14 @@ class _Frame:
     step: int
     users: tuple[RoadUser, ...]
     delivered: bool
+
+
+SEED_OFFSET: Final = 7919
+"""A run's injector is seeded with the scenario's seed plus this (a prime): the
+random delays and losses then draw from a stream of their own, apart from the
+other streams seeded from the same seed (the flows' departures,
+:func:`~sumoshield.sim.routes.flow_rng`; the stress driver's choices), and the
+same seed gives the same delays and losses."""
 
 
 class DelayInjector:

@@ -27,7 +27,7 @@ from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.agent import Agent, RecklessAgent, agent_name, propose
 from sumoshield.runtime.commitment import CommitmentShield
-from sumoshield.runtime.delay import DelayedObservation, DelayedView, DelayInjector
+from sumoshield.runtime.delay import SEED_OFFSET, DelayedObservation, DelayedView, DelayInjector
 from sumoshield.runtime.traffic import Assessment, TrafficShield, Verdict
 from sumoshield.sim.backend import DEFAULT_LAUNCH, EgoVerdict, SumoLaunch, backend_binary
 from sumoshield.sim.budget import DelayBudget
@@ -352,7 +352,7 @@ class EgoControl:
             sc.delay_steps,
             sc.delay_mode,
             sc.drop_probability,
-            seed=sc.seed + 7919,
+            seed=sc.seed + SEED_OFFSET,
             max_consecutive_losses=sc.max_consecutive_losses,
         )
         self.accel = sc.ego.action_accelerations_mps2
@@ -412,6 +412,20 @@ class EgoControl:
         proposed = applied if verdict is None else verdict.proposed
         return Decision(verdict, proposed, applied, a)
 
+    def counts(self) -> dict[str, Any]:
+        """What the run reports about the shield, by :class:`RunResult` field."""
+        decide_ns = self.decide_ns
+        return {
+            "steps": self.steps,
+            "interventions": self.interventions,
+            "empty_allowed_steps": self.empty,
+            "beyond_bound_steps": self.beyond,
+            "stale_observation_steps": self.stale,
+            "shield_decide_us_mean": (
+                round(float(np.mean(decide_ns)) / 1000, 2) if decide_ns else None
+            ),
+        }
+
     def advance(self) -> tuple[tuple[CollisionRecord, ...], float | None]:
         """The SUMO steps of one decision period: their collisions, and the time the
         ego arrived at if it did (the period ends there)."""
@@ -464,112 +478,138 @@ def drive(
     ``world`` is handed to the sink (the recorder draws its geometry)."""
     start_wall = time.perf_counter() if start_wall is None else start_wall
     sc = config.scenario
-    by_sumo = config.ego_driver is EgoDriver.SUMO
-    if by_sumo and config.agent is not None:
+    if config.ego_driver is EgoDriver.SUMO and config.agent is not None:
         raise ConfigError(
             "A run of SUMO's own driver takes no controller (--agent); SUMO drives the ego."
         )
-    k = sc.delay_steps
-    shielded = shield is not None
-    budget = None if shield is None else shield.budget
-    shield_delay = None if budget is None else budget.bound
-    unsound = budget is not None and budget.unsound
     control = EgoControl(config, shield, sim)
     agent = config.agent if config.agent is not None else RecklessAgent(sc.ego.target_speed_mps)
-    meta = {
-        "scenario": sc.name,
-        "seed": sc.seed,
-        "delay": k,
-        "info_model": config.info_model.value,
-        "shielded": shielded,
-        "shield_delay": shield_delay,
-        "unsound": unsound,
-        "others": config.others.value,
-        "ego_driver": config.ego_driver.value,
-        "shield_artifact_hash": None if shield is None else shield.spec_hash,
-        "assumptions": None if shield is None else shield.assumptions_text,
-        "sumoshield_version": __version__,
-    }
-    waited = 0
-    users_seen: list[int] = []
-    min_dist = math.inf
-    pairs: set[frozenset[str]] = set()
-    records: list[tuple[float, str, str, str]] = []
-    depart_t: float | None = None
-    arrive_t: float | None = None
-    sink.start(config, meta, shield, world)
+    identity = run_identity(config, shield)
+    tally = Tally()
+    sink.start(config, run_meta(identity, shield), shield, world)
     while sim.time_s < sc.end_s and not sim.ego_arrived:
-        if not sim.ego_departed:
-            sim.step()
-            continue
-        snap = sim.observe()
+        snap = sim.observe() if sim.ego_departed else None
         if snap is None:
             sim.step()
             continue
-        if depart_t is None:
-            depart_t = snap.time_s
         seen = control.perceive(snap)  # observe -> delay
         proposed = propose(agent, snap.ego, seen.view, sc.ego, snap.time_s)
         decision = control.act(seen, proposed)  # shield -> actuate
-        step_collisions, arrived_at = control.advance()
-        arrive_t = arrived_at if arrived_at is not None else arrive_t
-        for c in ego_collisions(step_collisions):
-            if c.pair not in pairs:
-                pairs.add(c.pair)
-                records.append((c.time_s, c.collider, c.victim, c.kind))
-        if snap.others:
-            ex, ey = snap.ego.x_m, snap.ego.y_m
-            d = min(math.hypot(u.x_m - ex, u.y_m - ey) for u in snap.others)
-            min_dist = min(min_dist, d)
-        users_seen.append(len(snap.others))
-        waited += snap.ego.speed_mps < STOPPED_MPS
-        # record
-        sink.record(
-            StepRecord(
-                seen.step,
-                snap.time_s,
-                snap,
-                None if seen.view is None else seen.view.observations,
-                decision.verdict,
-                proposed,
-                decision.applied,
-                decision.acceleration_mps2,
-                step_collisions,
-            )
-        )
-    arrived = arrive_t is not None and depart_t is not None and not pairs
-    decide_ns = control.decide_ns
+        collisions, arrived_at = control.advance()
+        tally.add(snap, collisions, arrived_at)
+        sink.record(step_record(seen, proposed, decision, collisions))  # record
     result = RunResult(
-        scenario=sc.name,
-        delay=k,
-        seed=sc.seed,
-        shielded=shielded,
-        info_model=config.info_model.value,
-        others=config.others.value,
-        ego_driver=config.ego_driver.value,
-        shield_delay=shield_delay,
-        unsound=unsound,
+        **identity,
         assumptions=None if shield is None else shield.assumptions_text,
-        steps=control.steps,
-        collisions=len(pairs),
-        interventions=control.interventions,
-        empty_allowed_steps=control.empty,
-        beyond_bound_steps=control.beyond,
-        stale_observation_steps=control.stale,
-        arrived=arrived,
-        ego_travel_time_s=round(arrive_t - depart_t, 1)
-        if arrived and arrive_t is not None and depart_t is not None
-        else None,
-        waited_s=round(waited * sc.decision_period_s, 1),
-        min_distance_m=None if math.isinf(min_dist) else round(min_dist, 3),
+        **control.counts(),
+        **tally.fields(sc.decision_period_s),
         wall_s=round(time.perf_counter() - start_wall, 2),
-        shield_decide_us_mean=round(float(np.mean(decide_ns)) / 1000, 2) if decide_ns else None,
-        road_users_mean=round(float(np.mean(users_seen)), 2) if users_seen else 0.0,
-        collision_records=tuple(records),
         agent=None if config.agent is None else agent_name(config.agent),
     )
     sink.close(result)
     return result
+
+
+def run_identity(config: RunConfig, shield: BoundShield | None) -> dict[str, Any]:
+    """What a run is, by :class:`RunResult` field: the fields its recording's
+    metadata and its result share."""
+    sc = config.scenario
+    budget = None if shield is None else shield.budget
+    return {
+        "scenario": sc.name,
+        "seed": sc.seed,
+        "delay": sc.delay_steps,
+        "info_model": config.info_model.value,
+        "shielded": shield is not None,
+        "shield_delay": None if budget is None else budget.bound,
+        "unsound": budget is not None and budget.unsound,
+        "others": config.others.value,
+        "ego_driver": config.ego_driver.value,
+    }
+
+
+def run_meta(identity: dict[str, Any], shield: BoundShield | None) -> dict[str, Any]:
+    """The metadata a sink starts with: the run's identity, its shield's artifact
+    hash and assumptions, and this package's version."""
+    return {
+        **identity,
+        "shield_artifact_hash": None if shield is None else shield.spec_hash,
+        "assumptions": None if shield is None else shield.assumptions_text,
+        "sumoshield_version": __version__,
+    }
+
+
+def step_record(
+    seen: Perception,
+    proposed: int,
+    decision: Decision,
+    collisions: tuple[CollisionRecord, ...],
+) -> StepRecord:
+    """What a sink records of one decision step."""
+    return StepRecord(
+        seen.step,
+        seen.snapshot.time_s,
+        seen.snapshot,
+        None if seen.view is None else seen.view.observations,
+        decision.verdict,
+        proposed,
+        decision.applied,
+        decision.acceleration_mps2,
+        collisions,
+    )
+
+
+@dataclass(slots=True)
+class Tally:
+    """What a run measures of the ego and the traffic, one decision step at a time."""
+
+    waited: int = 0
+    users_seen: list[int] = dataclasses.field(default_factory=list)
+    min_dist: float = math.inf
+    pairs: set[frozenset[str]] = dataclasses.field(default_factory=set)
+    records: list[tuple[float, str, str, str]] = dataclasses.field(default_factory=list)
+    depart_t: float | None = None
+    arrive_t: float | None = None
+
+    def add(
+        self,
+        snap: Snapshot,
+        collisions: tuple[CollisionRecord, ...],
+        arrived_at: float | None,
+    ) -> None:
+        """One decision step: its snapshot, the collisions of its period, and the
+        time the ego arrived at if it did."""
+        if self.depart_t is None:
+            self.depart_t = snap.time_s
+        self.arrive_t = arrived_at if arrived_at is not None else self.arrive_t
+        for c in ego_collisions(collisions):
+            if c.pair not in self.pairs:
+                self.pairs.add(c.pair)
+                self.records.append((c.time_s, c.collider, c.victim, c.kind))
+        if snap.others:
+            ex, ey = snap.ego.x_m, snap.ego.y_m
+            d = min(math.hypot(u.x_m - ex, u.y_m - ey) for u in snap.others)
+            self.min_dist = min(self.min_dist, d)
+        self.users_seen.append(len(snap.others))
+        self.waited += snap.ego.speed_mps < STOPPED_MPS
+
+    def fields(self, decision_period_s: float) -> dict[str, Any]:
+        """What was measured, by :class:`RunResult` field."""
+        depart_t, arrive_t = self.depart_t, self.arrive_t
+        arrived = arrive_t is not None and depart_t is not None and not self.pairs
+        travel = None
+        if arrived and arrive_t is not None and depart_t is not None:
+            travel = round(arrive_t - depart_t, 1)
+        users = self.users_seen
+        return {
+            "collisions": len(self.pairs),
+            "arrived": arrived,
+            "ego_travel_time_s": travel,
+            "waited_s": round(self.waited * decision_period_s, 1),
+            "min_distance_m": None if math.isinf(self.min_dist) else round(self.min_dist, 3),
+            "road_users_mean": round(float(np.mean(users)), 2) if users else 0.0,
+            "collision_records": tuple(self.records),
+        }
 
 
 def ego_collisions(collisions: tuple[CollisionRecord, ...]) -> list[CollisionRecord]:
