@@ -13,6 +13,7 @@ from sumoshield import inputs
 from sumoshield.errors import ConfigError
 from sumoshield.games.solve import InfoModel
 from sumoshield.sim.files import SCENARIO_NAMES
+from sumoshield.sim.ids import EGO_ID
 
 if TYPE_CHECKING:
     from sumoshield.abstraction.binding import ShieldCache
@@ -375,7 +376,7 @@ def _row(row: RunResult | ComparisonRun) -> str:
         outcome = f"arrived in {row.ego_travel_time_s:.1f} s"
     elif row.collision_records:
         t, collider, victim, _ = row.collision_records[0]
-        other = victim if collider == "ego" else collider
+        other = victim if collider == EGO_ID else collider
         outcome = f"collided with {other} at t = {t:.1f} s"
     elif row.collisions:
         outcome = "collided"

@@ -15,12 +15,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun as rr
 
+from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.record import paths as P
 from sumoshield.record.columns import Batch
 from sumoshield.record.layout import Focus
 from sumoshield.record.scene import lane_point
 from sumoshield.record.style import RED
-from sumoshield.runtime.agent import LABELS
 from sumoshield.sim.ids import EGO_ID
 
 if TYPE_CHECKING:
@@ -41,13 +41,13 @@ def span_text(steps: int, seconds: float) -> str:
 
 def allowed_text(mask: int) -> str:
     """An allowed-action bit mask as a set of labels (∅: empty)."""
-    names = [label for i, label in enumerate(LABELS) if mask >> i & 1]
+    names = [label for i, label in enumerate(TRAFFIC_LABELS) if mask >> i & 1]
     return "{" + ", ".join(names) + "}" if names else "∅"
 
 
 def action_text(a: int) -> str:
     """An action's label (negative: the emergency brake)."""
-    return LABELS[a] if a >= 0 else "emergency brake"
+    return TRAFFIC_LABELS[a] if a >= 0 else "emergency brake"
 
 
 def collision_text(c: CollisionRecord) -> str:
@@ -85,7 +85,7 @@ def decision_text(s: StepRecord, gap: float) -> str:
     )
     if v.scores is not None:
         text += "\n\nscores (min forward-set mean): " + ", ".join(
-            f"{label} {score:.3f}" for label, score in zip(LABELS, v.scores, strict=False)
+            f"{label} {score:.3f}" for label, score in zip(TRAFFIC_LABELS, v.scores, strict=False)
         )
     if v.stale:
         text += f"\n\n{v.stale} stale observations"

@@ -13,10 +13,10 @@ from typing import Final
 import numpy as np
 import rerun as rr
 
+from sumoshield.games.longitudinal import TRAFFIC_LABELS
 from sumoshield.record import paths as P
 from sumoshield.record.columns import Batch, nearest
 from sumoshield.record.style import BLUE, GREEN, ORANGE, RED
-from sumoshield.runtime.agent import LABELS
 
 SERIES: Final = {
     P.SPEED_EGO: ("ego speed", GREEN),
@@ -36,9 +36,9 @@ MULTI_SERIES: Final = {
         [6.0, 2.0],
     ),
     P.PLOT_SCORES: (
-        [f"score {label}" for label in LABELS],
-        [RED, BLUE, GREEN][: len(LABELS)],
-        [2.0] * len(LABELS),
+        [f"score {label}" for label in TRAFFIC_LABELS],
+        [RED, BLUE, GREEN][: len(TRAFFIC_LABELS)],
+        [2.0] * len(TRAFFIC_LABELS),
     ),
 }
 """Names, colours and widths of the series of each multi-series plot, in column order."""
@@ -71,7 +71,7 @@ def send_series(rec: rr.RecordingStream, batch: Batch) -> None:
         batch,
         np.array([np.nan if s.verdict is None else s.verdict.decide_ns / 1e3 for s in buf]),
     )
-    nan_scores = [math.nan] * len(LABELS)
+    nan_scores = [math.nan] * len(TRAFFIC_LABELS)
     scores = np.array(
         [
             s.verdict.scores

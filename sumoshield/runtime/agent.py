@@ -46,11 +46,6 @@ from sumoshield.runtime.delay import DelayedView
 from sumoshield.sim.scenario import EgoSpec, Scenario
 from sumoshield.sim.snapshot import RoadUser
 
-LABELS = TRAFFIC_LABELS
-"""The name the recorder (``record/series.py``, ``record/events.py``) imports
-:data:`~sumoshield.games.longitudinal.TRAFFIC_LABELS` under (the one definition
-of the ego's actions)."""
-
 BRAKE, KEEP, ACCELERATE = 0, 1, 2
 
 
