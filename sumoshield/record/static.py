@@ -6,6 +6,8 @@ Logged once, at the start of a recording; the camera
 
 from __future__ import annotations
 
+from typing import Any
+
 import rerun as rr
 
 from sumoshield.record import paths as P
@@ -15,33 +17,22 @@ from sumoshield.record.style import CROSSING, EGO_PATH, ROAD, WALK, ZONE, ZONE_L
 
 def send_scene(rec: rr.RecordingStream, m: StaticMap) -> None:
     """The network as strips, the ego's path, the zones and their labels."""
-    rec.log(
-        P.MAP_ROADS,
-        rr.LineStrips2D(m.roads, radii=m.road_radii_m, colors=ROAD, draw_order=1.0),
-        static=True,
-    )
-    if m.walkways:
-        rec.log(
-            P.MAP_WALKWAYS,
-            rr.LineStrips2D(m.walkways, radii=m.walkway_radii_m, colors=WALK, draw_order=2.0),
-            static=True,
-        )
-    if m.crossings:
-        rec.log(
-            P.MAP_CROSSINGS,
-            rr.LineStrips2D(m.crossings, radii=m.crossing_radii_m, colors=CROSSING, draw_order=3.0),
-            static=True,
-        )
-    rec.log(
-        P.MAP_EGO_PATH,
-        rr.LineStrips2D([m.ego_path], radii=0.15, colors=EGO_PATH, draw_order=4.0),
-        static=True,
-    )
-    rec.log(
-        P.MAP_ZONES,
-        rr.LineStrips2D(m.zones, radii=m.zone_radii_m, colors=ZONE, draw_order=5.0),
-        static=True,
-    )
+    layers: list[tuple[str, list[Any], Any, tuple[int, int, int, int], bool]] = [
+        # entity, strips, radii, colour, drawn even when empty
+        (P.MAP_ROADS, m.roads, m.road_radii_m, ROAD, True),
+        (P.MAP_WALKWAYS, m.walkways, m.walkway_radii_m, WALK, False),
+        (P.MAP_CROSSINGS, m.crossings, m.crossing_radii_m, CROSSING, False),
+        (P.MAP_EGO_PATH, [m.ego_path], 0.15, EGO_PATH, True),
+        (P.MAP_ZONES, m.zones, m.zone_radii_m, ZONE, True),
+    ]
+    # Drawn in this order, one above the other (draw_order 1, 2, 3, ...).
+    for order, (path, strips, radii, colour, always) in enumerate(layers, start=1):
+        if always or strips:
+            rec.log(
+                path,
+                rr.LineStrips2D(strips, radii=radii, colors=colour, draw_order=float(order)),
+                static=True,
+            )
     rec.log(
         P.MAP_ZONE_LABELS,
         rr.Points2D(
