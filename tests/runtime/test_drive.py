@@ -74,3 +74,54 @@ def test_each_decision_step_shows_its_verdict() -> None:
     by_sumo = FakeSession(scripted_snapshots(snaps), arrive_at_s=3.0)
     drive(RunConfig(scenario, ego_driver=EgoDriver.SUMO), None, by_sumo, NullSink())
     assert by_sumo.verdicts == []  # SUMO's driver has no verdict to show
+
+
+def test_tally_measures_waiting_the_closest_approach_and_the_traffic() -> None:
+    from sumoshield.runtime.loop import STOPPED_MPS, Tally
+
+    def ego(t: float, speed: float) -> RoadUser:
+        return dataclasses.replace(_user(EGO_ID, t), speed_mps=speed)
+
+    near = dataclasses.replace(_user("west_east.0", 0.0), x_m=3.0, y_m=-46.0)  # 5 m off
+    tally = Tally()
+    tally.add(Snapshot(0.5, ego(0.0, 0.0), (near,)), (), None)  # waiting
+    tally.add(Snapshot(1.0, ego(0.0, STOPPED_MPS), ()), (), None)  # not slower: moving
+    tally.add(Snapshot(1.5, ego(0.0, 5.0), ()), (), 1.7)  # arrives within the period
+    got = tally.fields(decision_period_s=0.5)
+    assert got == {
+        "collisions": 0,
+        "arrived": True,
+        "ego_travel_time_s": 1.2,  # from the first decision step to the arrival
+        "waited_s": 0.5,
+        "min_distance_m": 5.0,
+        "road_users_mean": 0.33,
+        "collision_records": (),
+    }
+    assert Tally().fields(0.5)["min_distance_m"] is None  # nobody seen
+
+
+def test_the_recording_metadata_and_the_result_say_the_same_run() -> None:
+    from typing import Any
+
+    from sumoshield.runtime.loop import RunResult
+
+    class Started(NullSink):
+        def start(self, config: Any, meta: dict[str, Any], *args: Any) -> None:
+            self.meta = meta
+
+    scenario = load_scenario("intersection").with_overrides(seed=5, delay=1)
+    snaps = [Snapshot(round(0.5 * i, 6), _user(EGO_ID, 0.5 * i), ()) for i in range(8)]
+    sink = Started()
+    result = drive(
+        RunConfig(scenario, shielded=False),
+        None,
+        FakeSession(scripted_snapshots(snaps), arrive_at_s=3.0),
+        sink,
+    )
+    shared = sink.meta.keys() & {f.name for f in dataclasses.fields(RunResult)}
+    assert shared == {
+        "scenario", "seed", "delay", "info_model", "shielded", "shield_delay", "unsound",
+        "others", "ego_driver", "assumptions",
+    }  # fmt: skip
+    assert {k: sink.meta[k] for k in shared} == {k: getattr(result, k) for k in shared}
+    assert (result.seed, result.delay, result.shielded) == (5, 1, False)
