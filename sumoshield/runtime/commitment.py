@@ -61,10 +61,6 @@ WAIT_SLACK_M = 0.25
 the waiting position to within a step's travel at a crawl); half the zone's margin
 (``DEFAULT_MARGIN_M``)."""
 
-SHORT_PERIODS = 24
-"""The horizon (periods) the plans are driven over first: one that does not bring
-every plan to rest is driven again over the whole :data:`HORIZON`."""
-
 LEADER_GAP_M = 0.25
 """The least gap kept to the leader's worst-case back (SUMO reports a collision
 at a negative gap; ``--collision.mingap-factor 0``)."""
@@ -575,13 +571,29 @@ class CommitmentShield:
     def _drive(
         self, front_m: float, speed_mps: float, acc0: np.ndarray, then: np.ndarray, rel: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_drive_for` over a short horizon first (most plans come to rest
-        within it, and then the result is the same), else over :data:`HORIZON`."""
-        fronts, settled, done = self._drive_for(SHORT_PERIODS, front_m, speed_mps, acc0, then, rel)
-        if done:
+        """:meth:`_drive_for` over the periods by which every plan should be at rest
+        (:meth:`_rest_by`; the result is then the same as over the whole horizon),
+        else over :data:`HORIZON`."""
+        periods = self._rest_by(front_m, speed_mps, acc0, then, rel)
+        fronts, settled, done = self._drive_for(periods, front_m, speed_mps, acc0, then, rel)
+        if done or periods == HORIZON:
             return fronts, settled
         fronts, settled, _ = self._drive_for(HORIZON, front_m, speed_mps, acc0, then, rel)
         return fronts, settled
+
+    def _rest_by(
+        self, front_m: float, speed_mps: float, acc0: np.ndarray, then: np.ndarray, rel: np.ndarray
+    ) -> int:
+        """An estimate (from above, as a rule) of the periods by which every plan is
+        at rest: the first period, the way to the release at the speed it ends
+        with (or accelerating from rest), a stop from the top speed."""
+        period = self.period_s
+        v1 = np.clip(speed_mps + acc0 * period, 0.0, self.max_speed_mps)
+        way = np.maximum(np.where(np.isfinite(rel), rel - front_m, 0.0), 0.0)
+        from_rest = np.sqrt(2.0 * way / np.maximum(then, 1e-9)) * (then > 0)
+        cruise = np.where(v1 > 0, way / np.maximum(v1, 1e-9), from_rest)
+        t = period + cruise + self.max_speed_mps / self.brake_mps2
+        return int(min(HORIZON, math.ceil(float(t.max()) / period) + 1))
 
     def _drive_for(
         self,
@@ -613,7 +625,8 @@ class CommitmentShield:
         # that starts at or past the release.
         starts = s[:, n - 1 :: n][:, : horizon - 1]  # the fronts at periods 1 .. H-1
         past = starts >= rel[:, None]
-        brake_at = np.where(past.any(axis=1), past.argmax(axis=1) + 1, horizon)
+        first_past = past.argmax(axis=1) if horizon > 1 else np.zeros(len(acc0), dtype=int)
+        brake_at = np.where(past.any(axis=1), first_past + 1, horizon)
         b = n * brake_at  # its first braking SUMO step (index from 0: step b + 1)
         rows = np.arange(len(acc0))
         vb = np.where(brake_at < horizon, v[rows, np.minimum(b, n * horizon) - 1], 0.0)

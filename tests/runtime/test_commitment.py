@@ -115,6 +115,13 @@ def test_the_plans_in_closed_form_are_the_plans_stepped() -> None:
         assert fronts.shape == want.shape
         np.testing.assert_allclose(fronts, want, rtol=0, atol=1e-9)
         assert (settled == want_settled).all()
+        # Over a shorter horizon: where every plan comes to rest within it, the same.
+        short = int(rng.integers(1, 60))
+        fronts, settled, done = shield._drive_for(short, front, speed, acc0, then, rel)
+        assert done == (want.shape[1] <= shield.n_sub * short + 1), short
+        if done:
+            np.testing.assert_allclose(fronts, want, rtol=0, atol=1e-9)
+            assert (settled == want_settled).all()
 
 
 def test_the_car_ahead_holds_the_ego_back() -> None:
