@@ -25,15 +25,19 @@ from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
 
 
-def bare(scenario_name: str, seed: int, sumo_steps: int) -> tuple[float, float]:
-    """Wall and CPU seconds of ``sumo_steps`` bare SUMO steps."""
+def bare(scenario_name: str, seed: int, sumo_steps: int, waiting: int) -> tuple[float, ...]:
+    """Wall and CPU seconds of ``sumo_steps`` bare SUMO steps, and the CPU seconds of
+    the first ``waiting`` of them (before the ego departs)."""
     sc = load_scenario(scenario_name).with_overrides(seed=seed)
     geometry = conflict_geometry(sc)  # a shielded run takes it from its cache: not timed
     start, cpu = time.perf_counter(), time.process_time()
+    waited = 0.0
     with SumoSession(sc, geometry=geometry) as sim:
-        for _ in range(sumo_steps):
+        for i in range(sumo_steps):
+            if i == waiting:
+                waited = time.process_time() - cpu
             sim.step()
-    return time.perf_counter() - start, time.process_time() - cpu
+    return time.perf_counter() - start, time.process_time() - cpu, waited
 
 
 def main() -> None:
@@ -49,7 +53,7 @@ def main() -> None:
     cache = ShieldCache()
     run(RunConfig(base, info_model=model), quiet=True, cache=cache)
     shielded, bare_s, per_step, per_user = [], [], [], []
-    shielded_cpu, bare_cpu = [], []
+    shielded_cpu, bare_cpu, wait_cpu = [], [], []
     for seed in range(args.seeds):
         sc = base.with_overrides(seed=seed)
         start, cpu = time.perf_counter(), time.process_time()
@@ -58,10 +62,12 @@ def main() -> None:
         shielded_cpu.append(time.process_time() - cpu)
         # SUMO steps the run made: waiting for the ego, then its decision steps.
         waited = sc.ego.depart_s - sc.begin_s  # a configuration's begin is not 0
-        sumo_steps = round((waited + r.steps * sc.decision_period_s) / sc.step_length_s)
-        wall, used = bare(args.scenario, seed, sumo_steps)
+        waiting = round(waited / sc.step_length_s)
+        sumo_steps = waiting + round(r.steps * sc.decision_period_s / sc.step_length_s)
+        wall, used, before = bare(args.scenario, seed, sumo_steps, waiting)
         bare_s.append(wall)
         bare_cpu.append(used)
+        wait_cpu.append(before)
         assert r.shield_decide_us_mean is not None
         per_step.append(r.shield_decide_us_mean)
         per_user.append(r.shield_decide_us_mean / max(r.road_users_mean, 1.0))
@@ -73,6 +79,14 @@ def main() -> None:
         f"CPU {np.sum(shielded_cpu):.2f} s against {np.sum(bare_cpu):.2f} s, {cpu_ratio:.2f}x "
         "(target <= 1.3x)"
     )
+    # While the ego drives: the SUMO steps before it departs are the same bare and
+    # shielded (the loop only steps SUMO then), so their CPU time is taken off both.
+    if np.sum(wait_cpu) > 0:
+        driving = (np.sum(shielded_cpu) - np.sum(wait_cpu)) / (np.sum(bare_cpu) - np.sum(wait_cpu))
+        print(
+            f"  while the ego drives (CPU, the {np.sum(wait_cpu):.2f} s before its "
+            f"departure taken off both): {driving:.2f}x"
+        )
     print(
         f"  shield decision: {np.mean(per_step):.0f} us per step, "
         f"{np.mean(per_user):.1f} us per road user (target < 50 us)"
