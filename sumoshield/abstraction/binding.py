@@ -61,6 +61,7 @@ from sumoshield.sim.scenario import (
     RoadUserKind,
     Scenario,
     load_scenario,
+    read_scenario,
     right_of_way_refusal,
 )
 
@@ -153,11 +154,20 @@ class ShieldCache:
     def scenario(self, name_or_path: str | Path) -> Scenario:
         """A scenario, loaded once per file (:func:`~sumoshield.sim.scenario.load_scenario`:
         a bundled name or a TOML path). A run's scenario and the one its shield's
-        spec names are often one file: it is read once for both."""
+        spec names are often one file: it is read once for both (:meth:`scenario_file`)."""
         key = locate(name_or_path, "scenarios").resolve()
         found = self._scenarios.get(key)
         if found is None:
             found = self._scenarios[key] = load_scenario(name_or_path)
+        return found
+
+    def scenario_file(self, path: Path) -> Scenario:
+        """The scenario of the file a shield spec names, loaded once per file (keyed
+        on the path it is handed, which :meth:`scenario` shares)."""
+        key = path.resolve()
+        found = self._scenarios.get(key)
+        if found is None:
+            found = self._scenarios[key] = read_scenario(key)
         return found
 
     def world(self, scenario: Scenario) -> World:
@@ -165,8 +175,10 @@ class ShieldCache:
         and its conflict geometry once per network and routes (:meth:`geometry`)."""
         found = self._worlds.get(scenario)
         if found is None:
-            network = read_network(scenario.network)
-            found = self._worlds[scenario] = World(scenario, network, self.geometry(scenario))
+            geometry = self.geometry(scenario)
+            found = self._worlds[scenario] = World(
+                scenario, read_network(scenario.network), geometry
+            )
             while len(self._worlds) > WORLDS_KEPT:
                 del self._worlds[next(iter(self._worlds))]
         return found
@@ -179,7 +191,8 @@ class ShieldCache:
     def spec_game(self, game: str, params: SumoShieldParams, spec_dir: Path) -> SumoGame:
         """The game a SUMO spec was derived for, from the world of the scenario it
         names (loaded once): what its hash, its size and its build read."""
-        return self.world(self.scenario(spec_scenario_path(params, spec_dir))).game(game, params)
+        path = spec_scenario_path(params, spec_dir)
+        return self.world(self.scenario_file(path)).game(game, params)
 
     def spec(self, path: Path, pedestrians: str | None = None) -> ShieldSpec:
         """A shield spec, parsed once (an auto spec's path: derived from its scenario,
@@ -189,7 +202,7 @@ class ShieldCache:
         if key not in self._specs:
             if path.name.endswith(AUTO_SUFFIX) and not path.is_file():
                 source = path.with_name(path.name.removesuffix(AUTO_SUFFIX) + ".toml")
-                scenario = self.scenario(source)
+                scenario = self.scenario_file(source)
                 geometry = self.world(scenario).geometry
                 tops = [
                     f.top_speed_mps
@@ -317,7 +330,7 @@ def shield_spec_for(scenario: Scenario, info_model: InfoModel, override: Path | 
 
 
 def bind_shield(
-    scenario: Scenario,
+    world: World,
     info_model: InfoModel,
     spec_override: Path | None,
     budget: DelayBudget,
@@ -325,7 +338,8 @@ def bind_shield(
     quiet: bool = False,
     composed: bool = True,
 ) -> BoundShield:
-    """The shield for a run of ``scenario`` with the delays of ``budget`` (made by
+    """The shield for a run in ``world`` (its scenario, network and conflict geometry,
+    made once by the run) with the delays of ``budget`` (made by
     :meth:`DelayBudget.of`, which refused an unsound run without ``--allow-unsound``):
     sound for its bound, solved to its horizon.
 
@@ -338,8 +352,7 @@ def bind_shield(
         ConfigError: If the spec does not match the scenario, or does not cover
             its kinds of road users.
     """
-    world = cache.world(scenario)
-    geometry = world.geometry
+    scenario, geometry = world.scenario, world.geometry
     kinds = crossing_kinds(geometry)
     assumed = scenario.pedestrians.value if scenario.shield_auto and not spec_override else None
     spec = cache.spec(shield_spec_for(scenario, info_model, spec_override), assumed)
@@ -394,19 +407,21 @@ def _bind_composed(
     (:class:`~sumoshield.abstraction.occupancy.KindOccupancy`), computed here.
     """
     scenario, geometry = world.scenario, world.geometry
+    params = spec.parameters
+    assert isinstance(params, SumoShieldParams)
+    built = cache.built_for(spec).params  # derived already, for the spec's hash
     refusal = right_of_way_refusal(scenario)
     if refusal is not None:
         raise refusal
-    params = spec.parameters
-    assert isinstance(params, SumoShieldParams)
     own = spec_kind(spec.game)
     games = []
     for kind in sorted(kinds, key=lambda k: k.value):
         name = spec.game if kind is own else AUTO_GAMES[kind]
         game = world.game(name, params)
         if kind is own:  # the ego's axis is not used here (its plans are simulated)
-            built = dataclasses.replace(cache.built_for(spec).params, ego=game.params.ego)
-            check_matches(spec.path.name, built, game.params)
+            check_matches(
+                spec.path.name, dataclasses.replace(built, ego=game.params.ego), game.params
+            )
         games.append(cache.occupancy(game))
     named = _kinds_named(kinds) | ({"vehicles"} if geometry.in_lane else set())
     return BoundShield(
@@ -467,8 +482,9 @@ def _kind_shield(
             f"Shield spec {spec.path.name} is a {spec.game} game, not a SUMO shield; "
             "use a sumo-vehicles or sumo-pedestrians spec (e.g. shields/sumo-intersection.toml)."
         )
+    built = cache.built_for(spec).params
     game = world.game(spec.game, spec.parameters)
-    check_matches(spec.path.name, cache.built_for(spec).params, game.params)
+    check_matches(spec.path.name, built, game.params)
     shield = cache.shield(spec, info_model, horizon, quiet)
     return KindShield(game.kind, shield, game, cache.phantoms(game))
 

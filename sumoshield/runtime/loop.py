@@ -274,14 +274,22 @@ def ego_verdict(verdict: Verdict | None) -> EgoVerdict:
 
 
 def bind(
-    config: RunConfig, cache: ShieldCache, quiet: bool = False, composed: bool = True
+    config: RunConfig,
+    cache: ShieldCache,
+    quiet: bool = False,
+    composed: bool = True,
+    world: World | None = None,
 ) -> BoundShield | None:
-    """The shield of a run (None for an unshielded one, or SUMO's driver); ``composed``
-    False binds an ego-exact run's solved tables instead (:func:`bind_shield`)."""
+    """The shield of a run (None for an unshielded one, or SUMO's driver), bound to
+    ``world`` (the run's, as :func:`run` made it; default: the cache's world of the
+    run's scenario); ``composed`` False binds an ego-exact run's solved tables
+    instead (:func:`bind_shield`)."""
     if not config.shielded or config.ego_driver is EgoDriver.SUMO:
         return None
-    sc, budget = config.scenario, config.budget
-    return bind_shield(sc, config.info_model, config.shield_spec, budget, cache, quiet, composed)
+    world = cache.world(config.scenario) if world is None else world
+    return bind_shield(
+        world, config.info_model, config.shield_spec, config.budget, cache, quiet, composed
+    )
 
 
 def run(
@@ -306,10 +314,10 @@ def run(
             "A run of SUMO's own driver cannot be recorded (its actions are not the "
             "game's); run it without --record."
         )
-    backend_binary(config.sumo.backend)  # a missing SUMO binary fails before synthesis
     cache = cache if cache is not None else ShieldCache()
-    world = cache.world(config.scenario)  # read once; the binding finds it in the cache
-    shield = bind(config, cache, quiet)
+    world = cache.world(config.scenario)  # read once, handed to the binding and the session
+    backend_binary(config.sumo.backend)  # a missing SUMO binary fails before synthesis
+    shield = bind(config, cache, quiet, world=world)
     # Stress mode drives pedestrians at the edge of the shield's assumption (on a
     # crossing no slower than keep-walking's least speed), or past it if asked to.
     walk_min = 0.0

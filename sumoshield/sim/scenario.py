@@ -398,10 +398,20 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     Raises:
         ConfigError: On any invalid content, or if the file does not exist.
     """
-    path = locate(name_or_path, "scenarios")
+    return read_scenario(locate(name_or_path, "scenarios"), name_or_path)
+
+
+def read_scenario(path: Path, name_or_path: str | Path | None = None) -> Scenario:
+    """Read and validate the scenario file ``path`` (the file :func:`load_scenario`
+    found for ``name_or_path``, what the user named).
+
+    Raises:
+        ConfigError: On any invalid content, or if the file does not exist.
+    """
     if not path.exists() and not path.is_symlink():
+        asked = path if name_or_path is None else name_or_path
         raise ConfigError(
-            f"Scenario file {path} does not exist, and {str(name_or_path)!r} is not a "
+            f"Scenario file {path} does not exist, and {str(asked)!r} is not a "
             f"bundled scenario ({', '.join(files.SCENARIO_NAMES)})."
         )
     scenario = parse_scenario(read_toml(path, "Scenario file"), path)
