@@ -202,16 +202,10 @@ class ShieldCache:
         if key not in self._specs:
             if path.name.endswith(AUTO_SUFFIX) and not path.is_file():
                 source = path.with_name(path.name.removesuffix(AUTO_SUFFIX) + ".toml")
-                scenario = self.scenario_file(source)
-                geometry = self.world(scenario).geometry
-                tops = [
-                    f.top_speed_mps
-                    for f in scenario.flows
-                    if geometry.vehicle_conflict(f.id) is not None
-                ]
+                world = self.world(self.scenario_file(source))
                 self._specs[key] = auto_spec(
-                    scenario, crossing_kinds(geometry), max(tops, default=0.0), pedestrians,
-                    self.kinds,
+                    world.scenario, world.crossing_kinds, world.crossing_top_speed_mps,
+                    pedestrians, self.kinds,
                 )  # fmt: skip
             else:
                 self._specs[key] = load_any_spec(path, self.kinds)
@@ -353,7 +347,7 @@ def bind_shield(
             its kinds of road users.
     """
     scenario, geometry = world.scenario, world.geometry
-    kinds = crossing_kinds(geometry)
+    kinds = world.crossing_kinds
     assumed = scenario.pedestrians.value if scenario.shield_auto and not spec_override else None
     spec = cache.spec(shield_spec_for(scenario, info_model, spec_override), assumed)
     sumo = isinstance(spec.parameters, SumoShieldParams)
@@ -442,16 +436,6 @@ def _composed_assumptions(params: SumoShieldParams, scenario: Scenario) -> list[
     if scenario.right_of_way is not RightOfWay.NONE:
         out["vehicles"] += f"+right-of-way:{scenario.right_of_way.value}"
     return list(out.items())
-
-
-def crossing_kinds(geometry: ConflictGeometry) -> set[RoadUserKind]:
-    """The kinds of road user whose paths cross the ego's (the ones a shield must cover)."""
-    kinds = set()
-    if geometry.vehicles:
-        kinds.add(RoadUserKind.VEHICLE)
-    if geometry.crossings:
-        kinds.add(RoadUserKind.PERSON)
-    return kinds
 
 
 def _kinds_named(kinds: set[RoadUserKind]) -> set[str]:

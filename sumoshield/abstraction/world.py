@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from sumoshield.abstraction.derive import SumoGame, SumoShieldParams, bind
 from sumoshield.sim.geometry import ConflictGeometry
 from sumoshield.sim.network import NetworkFacts
-from sumoshield.sim.scenario import Scenario
+from sumoshield.sim.scenario import RoadUserKind, Scenario
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,6 +32,29 @@ class World:
     network: NetworkFacts
     geometry: ConflictGeometry
     _games: dict[tuple[str, str], SumoGame] = field(default_factory=dict, repr=False)
+
+    @property
+    def crossing_kinds(self) -> set[RoadUserKind]:
+        """The kinds of road user whose paths cross the ego's (the ones a shield must cover)."""
+        kinds = set()
+        if self.geometry.vehicles:
+            kinds.add(RoadUserKind.VEHICLE)
+        if self.geometry.crossings:
+            kinds.add(RoadUserKind.PERSON)
+        return kinds
+
+    @property
+    def crossing_top_speed_mps(self) -> float:
+        """The top speed of the fastest vehicle flow meeting the ego's route (0: none)."""
+        geometry = self.geometry
+        return max(
+            (
+                f.top_speed_mps
+                for f in self.scenario.flows
+                if geometry.vehicle_conflict(f.id) is not None
+            ),
+            default=0.0,
+        )
 
     def game(self, name: str, params: SumoShieldParams) -> SumoGame:
         """The SUMO game ``name`` with the grid of ``params`` derived for this world,
