@@ -1,6 +1,7 @@
-"""From a scenario and a shield spec to one immutable :class:`BoundShield`.
+"""From a run's world and a shield spec to one immutable :class:`BoundShield`.
 
-:func:`bind_shield` finds the spec (``--shield`` or the scenario's), checks that
+:func:`bind_shield` is handed the run's :class:`~sumoshield.abstraction.world.World`
+(made once by the run), finds the spec (``--shield`` or the scenario's), checks that
 it was derived for this scenario's physical parameters, loads the shield from
 the cache or synthesises it once, and places the phantoms for road users not
 seen yet. Everything a run, a recording or a sweep needs to know about the

@@ -17,7 +17,7 @@ from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import NullSink, RunConfig, run
 from sumoshield.sim import geometry, network
 from sumoshield.sim.geometry import conflict_geometry
-from sumoshield.sim.scenario import load_scenario
+from sumoshield.sim.scenario import RoadUserKind, load_scenario
 
 
 @pytest.fixture
@@ -87,6 +87,39 @@ def test_the_spec_hash_reads_no_scenario_of_its_own(reads: Counter[str]) -> None
     from sumoshield.abstraction.kinds import load_any_spec
 
     assert load_any_spec(spec.path).spec_hash == spec.spec_hash  # the same hash from disk
+
+
+def test_a_specs_scenario_file_is_the_one_loaded_by_name() -> None:
+    """The file a spec names is keyed by its resolved path, which the scenario
+    loaded by name shares: one file, one scenario."""
+    cache = ShieldCache()
+    sc = cache.scenario("crosswalk")
+    assert cache.scenario_file(sc.source) is sc
+    assert cache.scenario_file(sc.source.parent / ".." / "scenarios" / sc.source.name) is sc
+    assert cache.scenario_file(load_scenario("junction").source) is cache.scenario("junction")
+
+
+def test_the_kinds_crossing_the_ego_and_the_fastest_crossing_vehicle() -> None:
+    """What a shield must cover and an auto spec's speed grid are the world's:
+    the kinds whose paths cross the ego's, and the top speed of the vehicle flows
+    meeting its route (a flow ahead of the ego on its lane is not one)."""
+    cache = ShieldCache()
+    crosswalk = cache.world(load_scenario("crosswalk"))
+    assert crosswalk.crossing_kinds == {RoadUserKind.PERSON}
+    assert crosswalk.crossing_top_speed_mps == 0.0
+    sc = load_scenario("junction")
+    junction = cache.world(sc)
+    assert junction.crossing_kinds == {RoadUserKind.PERSON, RoadUserKind.VEHICLE}
+    assert junction.crossing_top_speed_mps == pytest.approx(16.668)
+
+    def faster(flow_id: str) -> float:
+        flows = tuple(
+            dataclasses.replace(f, speed_factor_max=1.5) if f.id == flow_id else f for f in sc.flows
+        )
+        return cache.world(dataclasses.replace(sc, flows=flows)).crossing_top_speed_mps
+
+    assert faster("ahead") == pytest.approx(16.668)  # on the ego's lane: it never crosses
+    assert faster("west_east") > 16.668 + 1.0
 
 
 def test_geometry_is_shared_across_densities_and_seeds_not_speeds_or_sensing() -> None:
