@@ -307,3 +307,41 @@ def test_stress_drivers_that_do_not_yield_are_a_danger(left_turns: Path) -> None
         stress_breaks_assumptions=True,
     )  # fmt: skip  (a seed whose left turners meet the ego: the flows' own streams)
     assert any("left." in c[1] + c[2] for c in r.collision_records), r.collision_records
+
+
+class Masks(NullSink):
+    """The allowed set of every decision step."""
+
+    def __init__(self) -> None:
+        self.masks: list[int] = []
+
+    def record(self, step: Any) -> None:
+        assert step.verdict is not None
+        self.masks.append(step.verdict.allowed)
+
+
+def test_zones_the_ego_has_passed_change_no_verdict(
+    tls_grid: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The composed shield leaves the zones the ego's front is past out of its
+    phantoms and holds (it never goes back): every allowed set is the one it
+    computes with them all, at a light with held streams, at delays 0 and 2."""
+    original = commitment.CommitmentShield._phantoms
+    for seed, delay in ((0, 0), (1, 2), (2, 2)):
+        sc = dataclasses.replace(
+            load_scenario(tls_grid).with_overrides(seed=seed, delay=delay), duration_s=120.0
+        )
+        masks = []
+        for every_zone in (False, True):
+            if every_zone:
+                monkeypatch.setattr(
+                    commitment.CommitmentShield,
+                    "_phantoms",
+                    lambda self, age, front_m=-math.inf: original(self, age),
+                )
+            sink = Masks()
+            r = run(RunConfig(sc), sink=sink, quiet=True)
+            masks.append(sink.masks)
+        monkeypatch.setattr(commitment.CommitmentShield, "_phantoms", original)
+        assert r.arrived and len(masks[0]) > 20
+        assert masks[0] == masks[1], (seed, delay)
