@@ -366,7 +366,7 @@ class CommitmentShield:
         follows the ego through (SUMO's drivers keep their gap to a foe inside the
         junction as to a leader): it still yields.
 
-        ``phantoms``: per zone, its phantoms' times (:meth:`_phantom`), which
+        ``phantoms``: per zone, its phantoms' times (:meth:`_phantoms`), which
         ``occupied`` started from.
 
         Returns:
