@@ -98,6 +98,17 @@ def gather_rows(rel: Csr, rows: IntArray) -> IntArray:
     return np.asarray(rel.indices[starts + offsets], dtype=np.int64)
 
 
+def any_rows(x: NDArray[np.generic]) -> BoolArray:
+    """``x.any(axis=1)`` of a 2-D array, column by column where rows are short (numpy's
+    reduction over a short inner axis is several times slower)."""
+    if x.shape[1] > 16 or x.shape[1] == 0:
+        return np.asarray(x.any(axis=1))
+    acc: BoolArray = np.asarray(x[:, 0] != 0)
+    for j in range(1, x.shape[1]):
+        np.logical_or(acc, x[:, j], out=acc)
+    return acc
+
+
 def sorted_unique(x: IntArray) -> IntArray:
     if len(x) == 0:
         return x
@@ -118,7 +129,11 @@ class FullStateSolver:
         self.bits = (np.ones(1, dtype=self.dtype) << np.arange(self.A, dtype=self.dtype)).astype(
             self.dtype
         )
-        self.succ_all = np.hstack(self.rounds.succ)
+        # Per label, the round's successor columns as contiguous rows, ``(width, n)``:
+        # gathers with ``np.take`` over contiguous indices are several times faster
+        # than fancy indexing of short rows (numpy's take copies whole rows at once).
+        self.cols = [np.ascontiguousarray(s.T) for s in self.rounds.succ]
+        self.safe_masks = [m.astype(self.dtype) for m in self.rounds.safe_move]
         self._pred: Csr | None = None
         self._dirty_calls = 0
         self.strategies: list[DelayedStrategy] = []
@@ -139,10 +154,13 @@ class FullStateSolver:
         win = np.ones(self.n + 1, dtype=bool)
         win[: self.n] = ~self.game.unsafe_ctrl
 
-        def allowed_masks(rows: IntArray) -> MaskArray:
-            out = np.zeros(len(rows), dtype=self.dtype)
+        def allowed_masks(rows: IntArray | None) -> MaskArray:
+            out = np.zeros(self.n if rows is None else len(rows), dtype=self.dtype)
             for a in range(self.A):
-                ok = r.safe_move[a][rows] & win[r.succ[a][rows]].all(axis=1)
+                cols = self.cols[a] if rows is None else np.take(self.cols[a], rows, axis=1)
+                ok = r.safe_move[a] if rows is None else np.take(r.safe_move[a], rows)
+                for col in cols:
+                    ok = ok & np.take(win, col)
                 out |= ok.astype(self.dtype) << self.dtype.type(a)
             return out
 
@@ -152,8 +170,7 @@ class FullStateSolver:
             changed = dirty[~new]
             win[changed] = False
             dirty = self._dirty(changed, lambda rows: win[rows])
-        rows = np.arange(self.n, dtype=np.int64)
-        return (allowed_masks(rows) * win[: self.n].astype(self.dtype))[:, None]
+        return (allowed_masks(None) * win[: self.n].astype(self.dtype))[:, None]
 
     # -- delay k >= 1 ----------------------------------------------------------
 
@@ -165,10 +182,10 @@ class FullStateSolver:
         # Upper bound from delay k-1, as booleans over (b, g): (n, A, H1).
         cand = np.empty((n, A, H1), dtype=bool)
         for b in range(A):
-            succ = r.succ[b]
-            acc = prev_ext[succ[:, 0]]
-            for j in range(1, succ.shape[1]):
-                acc &= prev_ext[succ[:, j]]
+            cols = self.cols[b]
+            acc = np.take(prev_ext, cols[0], axis=0)
+            for col in cols[1:]:
+                acc &= np.take(prev_ext, col, axis=0)
             cand[:, b, :] = acc & r.safe_move[b][:, None]
         masks = np.zeros((n + 1, H1), dtype=self.dtype)
         masks[n] = self.bits.sum(dtype=self.dtype)  # the dummy row allows everything
@@ -181,7 +198,7 @@ class FullStateSolver:
         # A row's allowed masks are exact from its last evaluation on: had a
         # successor changed after it, the row would have been dirty again.
         allowed = np.zeros((n, A * H1), dtype=self.dtype)
-        dirty = np.flatnonzero(masks[:n].any(axis=1))
+        dirty = np.flatnonzero(any_rows(masks[:n]))
         while len(dirty):
             changed = []
             for lo in range(0, len(dirty), chunk):
@@ -189,26 +206,26 @@ class FullStateSolver:
                 alive, acts = self._evaluate(k, masks, rows)
                 allowed[rows] = np.where(alive, acts, 0).reshape(len(rows), A * H1)
                 new = self._pack(alive.reshape(len(rows), A * H1))
-                changed.append(rows[(new != masks[rows]).any(axis=1)])
+                changed.append(rows[any_rows(new != np.take(masks, rows, axis=0))])
                 masks[rows] = new
             dirty = self._dirty(
-                np.concatenate(changed), lambda rows: np.asarray(masks[rows].any(axis=1))
+                np.concatenate(changed), lambda rows: any_rows(np.take(masks, rows, axis=0))
             )
         return allowed
 
     def _evaluate(self, k: int, masks: MaskArray, rows: IntArray) -> tuple[BoolArray, MaskArray]:
         """Per ``(row, b, g)``: still winning, and the mask of actions allowed there."""
-        r, A = self.rounds, self.A
+        A = self.A
         H1 = A ** (k - 1)
         m = len(rows)
-        current = self._unpack(masks[rows]).reshape(m, A, H1)  # X[s, (b, g)]
+        current = self._unpack(np.take(masks, rows, axis=0)).reshape(m, A, H1)  # X[s, (b, g)]
         acts = np.empty((m, A, H1), dtype=self.dtype)
         for b in range(A):
-            succ = r.succ[b][rows]
-            acc = masks[succ[:, 0]]
-            for j in range(1, succ.shape[1]):
-                acc &= masks[succ[:, j]]
-            acc *= r.safe_move[b][rows, None].astype(self.dtype)
+            cols = np.take(self.cols[b], rows, axis=1)
+            acc = np.take(masks, cols[0], axis=0)
+            for col in cols[1:]:
+                acc &= np.take(masks, col, axis=0)
+            acc *= np.take(self.safe_masks[b], rows)[:, None]
             acts[:, b, :] = acc
         alive = current & (acts != 0)
         return alive, acts
@@ -238,11 +255,16 @@ class FullStateSolver:
             # one scan of the successor matrix is cheaper than building predecessors.
             flag = np.zeros(self.n + 1, dtype=bool)
             flag[changed] = True
-            rows = np.flatnonzero(flag[self.succ_all].any(axis=1))
+            hit = np.zeros(self.n, dtype=bool)
+            for cols in self.cols:
+                for col in cols:
+                    hit |= np.take(flag, col)
+            rows = np.flatnonzero(hit)
         else:
             if self._pred is None:
-                src = np.repeat(np.arange(self.n, dtype=np.int64), self.succ_all.shape[1])
-                dst = self.succ_all.reshape(-1)
+                succ_all = np.vstack(self.cols)  # (sum of widths, n)
+                src = np.tile(np.arange(self.n, dtype=np.int64), succ_all.shape[0])
+                dst = succ_all.reshape(-1)
                 keep = dst < self.n
                 self._pred = Csr.grouped(self.n, dst[keep], src[keep])
             rows = sorted_unique(gather_rows(self._pred, changed))
