@@ -83,9 +83,10 @@ class Csr:
         deg = self.degree
         width = max(int(deg.max()) if self.n else 0, 1)
         out = np.full((self.n, width), fill, dtype=np.int64)
-        rows = np.repeat(np.arange(self.n, dtype=np.int64), deg)
-        cols = np.arange(len(self.indices), dtype=np.int64) - np.repeat(self.indptr[:-1], deg)
-        out[rows, cols] = self.indices
+        # Entry j of row i goes to flat position i * width + (j - indptr[i]).
+        shift = np.arange(self.n, dtype=np.int64) * width - self.indptr[:-1]
+        flat = np.arange(len(self.indices), dtype=np.int64) + np.repeat(shift, deg)
+        out.reshape(-1)[flat] = self.indices
         return out
 
     def transpose(self, n_targets: int) -> Csr:
@@ -210,15 +211,15 @@ class Rounds:
             deg = rel.degree
             src = np.repeat(np.arange(n, dtype=np.int64), deg)
             outcome = rel.indices
-            bad = np.zeros(n, dtype=np.int64)
-            np.add.at(bad, src, game.unsafe_env[outcome])
-            safe.append((deg > 0) & (bad == 0) & ~game.unsafe_ctrl)
+            bad = np.zeros(n, dtype=bool)
+            bad[src[game.unsafe_env[outcome]]] = True  # some outcome is unsafe
+            safe.append((deg > 0) & ~bad & ~game.unsafe_ctrl)
             if deg.max(initial=0) <= 1:
                 # Deterministic ego move: the round's successors are one environment row.
                 if env_pad is None:
                     env_pad = game.env.padded(fill=n)
                 rows = np.full((n, env_pad.shape[1]), n, dtype=np.int64)
-                rows[src] = env_pad[outcome]
+                rows[src] = np.take(env_pad, outcome, axis=0)
                 succ.append(rows)
                 continue
             env_deg = game.env.degree[outcome]

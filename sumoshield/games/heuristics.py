@@ -36,9 +36,9 @@ def losing_region(game: Game, winning0: BoolArray) -> tuple[BoolArray, BoolArray
     """
     lose_ctrl = ~winning0
     env_rows = np.repeat(np.arange(game.n_env, dtype=np.int64), game.env.degree)
-    bad = np.zeros(game.n_env, dtype=np.int64)
-    np.add.at(bad, env_rows, lose_ctrl[game.env.indices])
-    return lose_ctrl, game.unsafe_env | (bad > 0)
+    bad = np.zeros(game.n_env, dtype=bool)
+    bad[env_rows[lose_ctrl[game.env.indices]]] = True  # some successor loses
+    return lose_ctrl, game.unsafe_env | bad
 
 
 def robustness(game: Game, winning0: BoolArray) -> tuple[Int32Array, Int32Array]:

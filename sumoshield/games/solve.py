@@ -89,7 +89,7 @@ class DelayedStrategy:
 
 def gather_rows(rel: Csr, rows: IntArray) -> IntArray:
     """All targets of the given rows of a relation, concatenated."""
-    deg = rel.degree[rows]
+    deg = rel.indptr[rows + 1] - rel.indptr[rows]  # not rel.degree: O(rows), not O(n)
     total = int(deg.sum())
     if total == 0:
         return np.zeros(0, dtype=np.int64)
