@@ -20,7 +20,7 @@ from sumoshield import inputs
 from sumoshield.data import SHIELDS_DIR, locate
 from sumoshield.errors import ConfigError, SumoShieldError
 from sumoshield.games.solve import DelayedStrategy, InfoModel
-from sumoshield.games.spec import ShieldSpec
+from sumoshield.games.spec import KINDS, ShieldSpec, parse_spec
 from sumoshield.shield.artifact import (
     MAX_HORIZON,
     ShieldArtifact,
@@ -30,7 +30,6 @@ from sumoshield.shield.artifact import (
     save_artifact,
 )
 from sumoshield.shield.synth import stderr_log, synthesize
-from sumoshield.shield.verify import verify_against_spec
 
 
 def peak_rss_mb() -> float:
@@ -49,10 +48,22 @@ class OneLineParser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def cmd_synth(args: argparse.Namespace) -> int:
-    from sumoshield.abstraction.kinds import load_any_spec  # reads networks for SUMO specs
+def load_synth_spec(value: Path) -> ShieldSpec:
+    """``synth``'s spec: what :func:`~sumoshield.abstraction.kinds.load_any_spec` reads,
+    but a spec of the paper's games without importing the SUMO abstraction (its scenario,
+    network and geometry modules are a tenth of a second of a synthesis' start-up)."""
+    path = locate(value, "shields")
+    raw = inputs.read_toml(path, "Shield spec")
+    game = raw.get("game")
+    if isinstance(game, str) and game in KINDS:
+        return parse_spec(raw, path, KINDS)
+    from sumoshield.abstraction.kinds import ALL_KINDS  # reads networks for SUMO specs
 
-    spec = load_any_spec(Path(args.spec))
+    return parse_spec(raw, path, ALL_KINDS)
+
+
+def cmd_synth(args: argparse.Namespace) -> int:
+    spec = load_synth_spec(Path(args.spec))
     model = InfoModel(args.info_model) if args.info_model else None
     # Refuse an unwritable destination before solving, not after.
     if args.out:
@@ -128,6 +139,8 @@ def verify_spec(value: str, artifact: ShieldArtifact) -> ShieldSpec:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
+    from sumoshield.shield.verify import verify_against_spec
+
     path = Path(args.shield)
     artifact = load_artifact(path)
     spec = verify_spec(args.spec, artifact) if args.spec else None

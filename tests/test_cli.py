@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -25,6 +27,25 @@ def test_synth_json_is_the_only_stdout(tmp_path: Path) -> None:
     assert [d["winning"] for d in result["delays"]] == [5100, 58300]
     assert result["artifact"] == str(out) and out.is_file()
     assert result["peak_rss_mb"] > 0
+
+
+def test_synth_of_a_paper_game_imports_nothing_of_sumo(tmp_path: Path) -> None:
+    """A synthesis' start-up is part of its budget (issue 20): the paper's games are read
+    without the SUMO abstraction, the scenario and geometry modules, libsumo or rerun."""
+    out = tmp_path / "g.npz"
+    code = (
+        "import sys; from sumoshield.cli import main; "
+        f"main(['synth', 'paper-gridworld', '--delay', '0', '--json', '--out', {str(out)!r}]); "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+        "('libsumo', 'traci', 'rerun', 'pandas', 'matplotlib') or m.startswith("
+        "('sumoshield.abstraction', 'sumoshield.sim.', 'sumoshield.runtime', "
+        "'sumoshield.shield.verify')) and m != 'sumoshield.sim.files'))"
+    )  # sim.files: the bundled files' names, for the other commands' --help
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True
+    )
+    assert proc.stdout.splitlines()[-1] == "[]", proc.stdout
+    assert out.is_file()
 
 
 def test_bad_spec_is_one_line_and_exit_2(tmp_path: Path) -> None:
