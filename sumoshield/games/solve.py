@@ -134,6 +134,11 @@ class FullStateSolver:
         # than fancy indexing of short rows (numpy's take copies whole rows at once).
         self.cols = [np.ascontiguousarray(s.T) for s in self.rounds.succ]
         self.safe_masks = [m.astype(self.dtype) for m in self.rounds.safe_move]
+        # Mask value -> its A bits as booleans, for few labels (2^A rows).
+        self.unpacked: BoolArray | None = None
+        if self.A <= 12:
+            values = np.arange(1 << self.A, dtype=np.int64)[:, None]
+            self.unpacked = np.asarray((values >> np.arange(self.A)) & 1, dtype=bool)
         self._pred: Csr | None = None
         self._dirty_calls = 0
         self.strategies: list[DelayedStrategy] = []
@@ -243,6 +248,8 @@ class FullStateSolver:
 
     def _unpack(self, masks: MaskArray) -> BoolArray:
         m = masks.shape[0]
+        if self.unpacked is not None:  # a row of the table per mask value: one gather
+            return np.take(self.unpacked, masks, axis=0).reshape(m, -1)
         return np.asarray((masks[:, :, None] & self.bits) != 0).reshape(m, -1)
 
     def _dirty(self, changed: IntArray, alive: Callable[[IntArray], BoolArray]) -> IntArray:
