@@ -180,22 +180,17 @@ class FullStateSolver:
     # -- delay k >= 1 ----------------------------------------------------------
 
     def _delay(self, k: int) -> MaskArray:
-        r, A, n = self.rounds, self.A, self.n
+        A, n = self.A, self.n
         H1 = A ** (k - 1)
-        prev_win = self.strategies[k - 1].allowed != 0  # (n, A^(k-1))
-        prev_ext = np.vstack([prev_win, np.ones((1, H1), dtype=bool)])
-        # Upper bound from delay k-1, as booleans over (b, g): (n, A, H1).
-        cand = np.empty((n, A, H1), dtype=bool)
-        for b in range(A):
-            cols = self.cols[b]
-            acc = np.take(prev_ext, cols[0], axis=0)
-            for col in cols[1:]:
-                acc &= np.take(prev_ext, col, axis=0)
-            cand[:, b, :] = acc & r.safe_move[b][:, None]
-        masks = np.zeros((n + 1, H1), dtype=self.dtype)
+        # The upper bound from delay k-1 is its allowed table itself. The bound holds
+        # (s, (h, a)) iff h1 is safe at s and every outcome s' of the round h1 has
+        # (s', (h2 … h(k-1), a)) in W(k-1); bit a of allowed_(k-1)[s, h] says exactly
+        # that, and is zero only where no action does (W(k-1) is a fixpoint, so an
+        # (s, h) with such an action is in it). So the masks start as a copy of it,
+        # with no gather over the successors.
+        masks = np.empty((n + 1, H1), dtype=self.dtype)
         masks[n] = self.bits.sum(dtype=self.dtype)  # the dummy row allows everything
-        masks[:n] = self._pack(cand.reshape(n, A * H1))
-        del cand
+        masks[:n] = self.strategies[k - 1].allowed
 
         # Evaluate in chunks of rows; updating in place (Gauss-Seidel) is sound since
         # every row only ever shrinks and changed rows re-mark their predecessors.
@@ -289,35 +284,55 @@ def solve_full_state(game: Game, max_delay: int) -> list[DelayedStrategy]:
 def inflate_unsafe(game: FactoredGame, delay: int) -> BoolArray:
     """``U_k(e, o) = ∃ o' ∈ R^k(o): U(e, o')`` over the parts with their passed states."""
     unsafe = game.unsafe_with_sinks()
-    succ = game.other_with_sink().padded(fill=-1)
-    valid = succ >= 0
-    safe_col = np.zeros((unsafe.shape[0], 1), dtype=bool)
+    cols = _other_columns(game, unsafe.shape[1])
     for _ in range(delay):
-        ext = np.hstack([unsafe, safe_col])  # column -1 -> padding, never unsafe
-        unsafe = np.asarray(ext[:, np.where(valid, succ, -1)].any(axis=2))
+        unsafe = _inflate_once(unsafe, cols)
     return unsafe
+
+
+def _other_columns(game: FactoredGame, n_o: int) -> IntArray:
+    """The other's successors as rows ``(width, n_o)``, padding pointing at column ``n_o``."""
+    other = game.other_with_sink().padded(fill=-1)
+    return np.ascontiguousarray(np.where(other >= 0, other, n_o).T)
+
+
+def _inflate_once(unsafe: BoolArray, cols: IntArray) -> BoolArray:
+    """``U'(e, o) = ∃ o' ∈ R(o): U(e, o')``; column ``n_o`` (padding) is never unsafe."""
+    ext = np.hstack([unsafe, np.zeros((unsafe.shape[0], 1), dtype=bool)])
+    out: BoolArray = np.take(ext, cols[0], axis=1)
+    for col in cols[1:]:
+        out |= np.take(ext, col, axis=1)
+    return out
 
 
 def _factored_delay0(game: FactoredGame, unsafe: BoolArray) -> MaskArray:
     """Delay-0 allowed masks on ``(e, o)`` of a factored game with the given unsafe set."""
-    ego = [rel.padded(fill=-1) for rel in game.ego_with_sink()]
-    other = game.other_with_sink().padded(fill=-1)
     n_e, n_o = unsafe.shape
     dtype = mask_dtype(len(game.labels))
-    win = ~unsafe
-    o_valid = other >= 0
-    o_idx = np.where(o_valid, other, n_o)  # column n_o: padding, always winning
+    o_cols = _other_columns(game, n_o)  # column n_o: padding, always winning
+    # Per label, the ego's successors as rows (width, n_e), padding pointing at row n_e
+    # (always winning), and the states where the move is legal.
+    e_rows, legal = [], []
+    for rel in game.ego_with_sink():
+        succ = rel.padded(fill=-1)
+        e_rows.append(np.ascontiguousarray(np.where(succ >= 0, succ, n_e).T))
+        legal.append(np.asarray((succ >= 0).any(axis=1)))
+    safe = ~unsafe
+    win = safe
 
     def allowed_masks() -> MaskArray:
         ext = np.hstack([win, np.ones((n_e, 1), dtype=bool)])
         # Environment state (e', o): safe, and every move of the other stays winning.
-        env_win = np.asarray(~unsafe & ext[:, o_idx].all(axis=2))
+        env_win = safe.copy()
+        for col in o_cols:
+            env_win &= np.take(ext, col, axis=1)
         env_ext = np.vstack([env_win, np.ones((1, n_o), dtype=bool)])
         out = np.zeros((n_e, n_o), dtype=dtype)
-        for a, succ in enumerate(ego):
-            legal = np.asarray((succ >= 0).any(axis=1))
-            e_idx = np.where(succ >= 0, succ, n_e)  # row n_e: padding, always winning
-            ok = env_ext[e_idx].all(axis=1) & legal[:, None]
+        for a, rows in enumerate(e_rows):
+            ok = np.take(env_ext, rows[0], axis=0)
+            for row in rows[1:]:
+                ok &= np.take(env_ext, row, axis=0)
+            ok &= legal[a][:, None]
             out |= ok.astype(dtype) << dtype.type(a)
         return out * win.astype(dtype)
 
@@ -336,8 +351,12 @@ def solve_ego_exact(game: FactoredGame, max_delay: int) -> list[DelayedStrategy]
     (``(n_ego + 1, n_other + 1)``), ``o`` being the other's delayed state.
     """
     out = []
+    unsafe = game.unsafe_with_sinks()
+    cols = _other_columns(game, unsafe.shape[1])
     for k in range(max_delay + 1):
         start = time.perf_counter()
-        allowed = _factored_delay0(game, inflate_unsafe(game, k))
+        if k:
+            unsafe = _inflate_once(unsafe, cols)  # U_k from U_(k-1): one pass a delay
+        allowed = _factored_delay0(game, unsafe)
         out.append(DelayedStrategy(k, allowed, time.perf_counter() - start))
     return out
