@@ -108,6 +108,34 @@ def robustness_factored(game: FactoredGame, winning0: BoolArray) -> tuple[Int32A
     return dist_c, dist_e
 
 
+def robustness_joint(game: FactoredGame, winning0: BoolArray) -> tuple[Int32Array, Int32Array]:
+    """``phi_r`` of ``game.product(joint_sink=True)`` through :func:`robustness_factored`,
+    without the product's predecessor lists (a sort of all its edges).
+
+    The two products agree on the pairs where neither road user has passed. A state
+    with a passed part, like the joint sink, is safe for ever: it is winning and no
+    path to ``L0`` goes through it. So the distances agree on those pairs, and the
+    passed states get the value of "cannot reach ``L0``" in both.
+
+    Args:
+        game: The factored game.
+        winning0: Over the joint product's controller states (index ``e * n_other +
+            o``, the sink last), as the delay-0 winning set: the sink winning.
+    """
+    n_e, n_o = game.n_ego, game.n_other
+    if not winning0[-1]:
+        raise ValueError("the joint sink is in every delay-0 winning set")
+    win = np.ones((n_e + 1, n_o + 1), dtype=bool)
+    win[:n_e, :n_o] = winning0[:-1].reshape(n_e, n_o)
+
+    def joint(dist: Int32Array) -> Int32Array:
+        pairs = dist.reshape(n_e + 1, n_o + 1)
+        return np.concatenate([pairs[:n_e, :n_o].reshape(-1), pairs[n_e, n_o:]])
+
+    dist_c, dist_e = robustness_factored(game, win.reshape(-1))
+    return joint(dist_c), joint(dist_e)
+
+
 def controllability(strategies: Sequence[DelayedStrategy], d_max: int = 3) -> Int32Array:
     """``phi_c`` per controller state from the strategies of delays ``0 … d_max``."""
     n = strategies[0].allowed.shape[0]

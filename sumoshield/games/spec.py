@@ -176,10 +176,15 @@ class ShieldSpec:
         """
         return self.flatten(self.build())
 
+    @property
+    def joint_sink(self) -> bool:
+        """Whether :meth:`build_flat` gives the factored game one joint sink."""
+        return self.game == "paper-intersection"
+
     def flatten(self, game: Game | FactoredGame) -> Game:
         """:meth:`build_flat` for an already built game."""
         if isinstance(game, FactoredGame):
-            return game.product(joint_sink=self.game == "paper-intersection")
+            return game.product(joint_sink=self.joint_sink)
         return game
 
 

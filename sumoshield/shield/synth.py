@@ -24,7 +24,12 @@ from sumoshield._version import __version__
 from sumoshield.errors import ConfigError, MemoryBudgetError
 from sumoshield.games.factored import FactoredGame
 from sumoshield.games.game import GameSize
-from sumoshield.games.heuristics import controllability, robustness, robustness_factored
+from sumoshield.games.heuristics import (
+    controllability,
+    robustness,
+    robustness_factored,
+    robustness_joint,
+)
 from sumoshield.games.solve import (
     SOLVER_VERSION,
     DelayedStrategy,
@@ -245,7 +250,11 @@ def _full_state(
             progress(strat)
     say("heuristics (robustness, controllability)")
     win0 = strategies[0].allowed[:, 0] != 0
-    phi_r, _ = robustness(game, win0)
+    if isinstance(built, FactoredGame):  # the same values, from the parts' small relations
+        by_parts = robustness_joint if spec.joint_sink else robustness_factored
+        phi_r, _ = by_parts(built, win0)
+    else:
+        phi_r, _ = robustness(game, win0)
     arrays: dict[str, np.ndarray] = {
         f"allowed_{s.delay}": s.allowed for s in strategies[: max_delay + 1]
     }

@@ -146,3 +146,15 @@ def test_factored_robustness_equals_flat(game: FactoredGame) -> None:
     flat_c, flat_e = robustness(game.product(), win0)
     fac_c, fac_e = robustness_factored(game, win0)
     assert np.array_equal(flat_c, fac_c) and np.array_equal(flat_e, fac_e)
+
+
+@settings(max_examples=60, deadline=None)
+@given(factored_games())
+def test_joint_robustness_equals_flat(game: FactoredGame) -> None:
+    from sumoshield.games.heuristics import robustness, robustness_joint
+
+    flat = game.product(joint_sink=True)
+    win0 = solve_full_state(flat, 0)[0].allowed[:, 0] != 0
+    flat_c, flat_e = robustness(flat, win0)
+    joint_c, joint_e = robustness_joint(game, win0)
+    assert np.array_equal(flat_c, joint_c) and np.array_equal(flat_e, joint_e)
