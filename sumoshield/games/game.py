@@ -186,6 +186,18 @@ class Game:
     def rounds(self) -> Rounds:
         return Rounds.of(self)
 
+    @cached_property
+    def predecessors(self) -> Csr:
+        """The predecessors of every state over single moves, on one index: controller
+        state ``i`` is ``i``, environment state ``t`` is ``n_ctrl + t`` (built once, for
+        the solver's change propagation and the robustness search)."""
+        n_c = self.n_ctrl
+        src = [np.repeat(np.arange(n_c, dtype=np.int64), rel.degree) for rel in self.ego]
+        dst = [rel.indices + n_c for rel in self.ego]
+        src.append(np.repeat(np.arange(self.n_env, dtype=np.int64), self.env.degree) + n_c)
+        dst.append(self.env.indices)
+        return Csr.grouped(n_c + self.n_env, np.concatenate(dst), np.concatenate(src))
+
 
 @dataclass(frozen=True, slots=True)
 class Rounds:

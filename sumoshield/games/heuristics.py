@@ -46,12 +46,8 @@ def robustness(game: Game, winning0: BoolArray) -> tuple[Int32Array, Int32Array]
     lose_c, lose_e = losing_region(game, winning0)
     n_c = game.n_ctrl
     # One graph over both kinds: controller i is node i, environment t is n_c + t.
-    src = [np.repeat(np.arange(n_c, dtype=np.int64), rel.degree) for rel in game.ego]
-    dst = [rel.indices + n_c for rel in game.ego]
-    src.append(np.repeat(np.arange(game.n_env, dtype=np.int64), game.env.degree) + n_c)
-    dst.append(game.env.indices)
     n = n_c + game.n_env
-    pred = Csr.grouped(n, np.concatenate(dst), np.concatenate(src))
+    pred = game.predecessors
     dist = np.full(n, -1, dtype=np.int32)
     frontier = np.flatnonzero(np.concatenate([lose_c, lose_e]))
     dist[frontier] = 0

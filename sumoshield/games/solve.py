@@ -116,6 +116,11 @@ def sorted_unique(x: IntArray) -> IntArray:
     return x[np.concatenate(([True], x[1:] != x[:-1]))]
 
 
+SCANS_BEFORE_PREDECESSORS = 4
+"""Propagation steps that scan the successor matrices before the solver switches to the
+game's predecessor lists (a scan costs about a fifth of building them)."""
+
+
 class FullStateSolver:
     """Solves delays ``0, 1, 2, …`` of a game in the full-state model, in order."""
 
@@ -139,7 +144,6 @@ class FullStateSolver:
         if self.A <= 12:
             values = np.arange(1 << self.A, dtype=np.int64)[:, None]
             self.unpacked = np.asarray((values >> np.arange(self.A)) & 1, dtype=bool)
-        self._pred: Csr | None = None
         self._dirty_calls = 0
         self.strategies: list[DelayedStrategy] = []
 
@@ -252,7 +256,7 @@ class FullStateSolver:
         if len(changed) == 0:
             return changed
         self._dirty_calls += 1
-        if self._pred is None and self._dirty_calls <= 32:
+        if self._dirty_calls <= SCANS_BEFORE_PREDECESSORS:
             # Few iterations are the rule (the bound from delay k-1 is tight), and
             # one scan of the successor matrix is cheaper than building predecessors.
             flag = np.zeros(self.n + 1, dtype=bool)
@@ -263,13 +267,12 @@ class FullStateSolver:
                     hit |= np.take(flag, col)
             rows = np.flatnonzero(hit)
         else:
-            if self._pred is None:
-                succ_all = np.vstack(self.cols)  # (sum of widths, n)
-                src = np.tile(np.arange(self.n, dtype=np.int64), succ_all.shape[0])
-                dst = succ_all.reshape(-1)
-                keep = dst < self.n
-                self._pred = Csr.grouped(self.n, dst[keep], src[keep])
-            rows = sorted_unique(gather_rows(self._pred, changed))
+            # Two half-moves back: the environment states leading to a changed row,
+            # then the controller states with a move to one of them (the game's
+            # predecessor lists, which robustness reuses).
+            pred = self.game.predecessors
+            env = sorted_unique(gather_rows(pred, changed))
+            rows = sorted_unique(gather_rows(pred, env))
         return rows[alive(rows)]
 
 
