@@ -41,6 +41,7 @@ import enum
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,6 +52,7 @@ from sumoshield.games.game import BoolArray, Csr, Game, IntArray
 SOLVER_VERSION = "1"
 
 MaskArray = NDArray[np.unsignedinteger]
+G = TypeVar("G", bound=np.generic)
 
 
 class InfoModel(enum.StrEnum):
@@ -202,7 +204,20 @@ class FullStateSolver:
         # A row's allowed masks are exact from its last evaluation on: had a
         # successor changed after it, the row would have been dirty again.
         allowed = np.zeros((n, A * H1), dtype=self.dtype)
-        dirty = np.flatnonzero(any_rows(masks[:n]))
+        # The first pass takes every row, in slices (no gathers of rows): a row with no
+        # candidate left evaluates to nothing allowed and no change, as if skipped.
+        changed = []
+        for lo in range(0, n, chunk):
+            part = slice(lo, min(lo + chunk, n))
+            alive, acts = self._evaluate(k, masks, part)
+            m = part.stop - lo
+            allowed[part] = np.where(alive, acts, 0).reshape(m, A * H1)
+            new = self._pack(alive.reshape(m, A * H1))
+            changed.append(lo + np.flatnonzero(any_rows(new != masks[part])))
+            masks[part] = new
+        dirty = self._dirty(
+            np.concatenate(changed), lambda rows: any_rows(np.take(masks, rows, axis=0))
+        )
         while len(dirty):
             changed = []
             for lo in range(0, len(dirty), chunk):
@@ -217,20 +232,28 @@ class FullStateSolver:
             )
         return allowed
 
-    def _evaluate(self, k: int, masks: MaskArray, rows: IntArray) -> tuple[BoolArray, MaskArray]:
+    def _evaluate(
+        self, k: int, masks: MaskArray, rows: IntArray | slice
+    ) -> tuple[BoolArray, MaskArray]:
         """Per ``(row, b, g)``: still winning, and the mask of actions allowed there."""
         A = self.A
         H1 = A ** (k - 1)
-        m = len(rows)
-        current = self._unpack(np.take(masks, rows, axis=0)).reshape(m, A, H1)  # X[s, (b, g)]
+
+        def pick(a: NDArray[G], axis: int = 0) -> NDArray[G]:
+            if isinstance(rows, slice):
+                return a[rows] if axis == 0 else a[:, rows]
+            return np.take(a, rows, axis=axis)
+
+        mine = pick(masks)
+        m = mine.shape[0]
+        current = self._unpack(mine).reshape(m, A, H1)  # X[s, (b, g)]
         acts = np.empty((m, A, H1), dtype=self.dtype)
         for b in range(A):
-            cols = np.take(self.cols[b], rows, axis=1)
+            cols = pick(self.cols[b], axis=1)
             acc = np.take(masks, cols[0], axis=0)
             for col in cols[1:]:
                 acc &= np.take(masks, col, axis=0)
-            acc *= np.take(self.safe_masks[b], rows)[:, None]
-            acts[:, b, :] = acc
+            np.multiply(acc, pick(self.safe_masks[b])[:, None], out=acts[:, b, :])
         alive = current & (acts != 0)
         return alive, acts
 
