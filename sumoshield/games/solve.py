@@ -332,42 +332,83 @@ def _inflate_once(unsafe: BoolArray, cols: IntArray) -> BoolArray:
 
 
 def _factored_delay0(game: FactoredGame, unsafe: BoolArray) -> MaskArray:
-    """Delay-0 allowed masks on ``(e, o)`` of a factored game with the given unsafe set."""
+    """Delay-0 allowed masks on ``(e, o)`` of a factored game with the given unsafe set.
+
+    One full pass from ``win = ~unsafe``, then a worklist: a controller state that
+    leaves the winning set re-checks only the environment states with a move of the
+    other into it, and an environment state that loses re-checks only the controller
+    states with an ego move into it. A state leaves only when it fails against a
+    superset of the final winning set, and every state whose successors changed is
+    checked again, so this ends at the same greatest fixpoint as full sweeps.
+    """
     n_e, n_o = unsafe.shape
     dtype = mask_dtype(len(game.labels))
     o_cols = _other_columns(game, n_o)  # column n_o: padding, always winning
     # Per label, the ego's successors as rows (width, n_e), padding pointing at row n_e
     # (always winning), and the states where the move is legal.
+    ego = game.ego_with_sink()
     e_rows, legal = [], []
-    for rel in game.ego_with_sink():
+    for rel in ego:
         succ = rel.padded(fill=-1)
         e_rows.append(np.ascontiguousarray(np.where(succ >= 0, succ, n_e).T))
         legal.append(np.asarray((succ >= 0).any(axis=1)))
+    pre_other = game.other_with_sink().transpose(n_o)
+    ego_src = np.concatenate([np.repeat(np.arange(r.n, dtype=np.int64), r.degree) for r in ego])
+    pre_ego = Csr.grouped(n_e, np.concatenate([r.indices for r in ego]), ego_src)
     safe = ~unsafe
-    win = safe
 
-    def allowed_masks() -> MaskArray:
-        ext = np.hstack([win, np.ones((n_e, 1), dtype=bool)])
-        # Environment state (e', o): safe, and every move of the other stays winning.
-        env_win = safe.copy()
+    win = np.ones((n_e, n_o + 1), dtype=bool)  # controller states; column n_o: padding
+    win[:, :n_o] = safe
+    env = np.ones((n_e + 1, n_o), dtype=bool)  # environment states; row n_e: padding
+    # Environment state (e', o): safe, and every move of the other stays winning.
+    env[:n_e] = safe
+    for col in o_cols:
+        env[:n_e] &= np.take(win, col, axis=1)
+    masks = np.zeros((n_e, n_o), dtype=dtype)
+    for a, rows in enumerate(e_rows):
+        ok = np.take(env, rows[0], axis=0)
+        for row in rows[1:]:
+            ok &= np.take(env, row, axis=0)
+        ok &= legal[a][:, None]
+        masks |= ok.astype(dtype) << dtype.type(a)
+    masks *= safe.astype(dtype)
+    lost = np.flatnonzero((safe & (masks == 0)).reshape(-1))
+
+    win_flat, env_flat, masks_flat, safe_flat = (
+        win.reshape(-1),
+        env.reshape(-1),
+        masks.reshape(-1),
+        safe.reshape(-1),
+    )
+    while len(lost):
+        e, o = np.divmod(lost, n_o)
+        win_flat[e * (n_o + 1) + o] = False
+        # Environment states with a move of the other into a lost state.
+        deg = pre_other.indptr[o + 1] - pre_other.indptr[o]
+        cand = sorted_unique(np.repeat(e, deg) * n_o + gather_rows(pre_other, o))
+        cand = cand[env_flat[cand]]
+        ce, co = np.divmod(cand, n_o)
+        ok = safe_flat[cand]
         for col in o_cols:
-            env_win &= np.take(ext, col, axis=1)
-        env_ext = np.vstack([env_win, np.ones((1, n_o), dtype=bool)])
-        out = np.zeros((n_e, n_o), dtype=dtype)
+            ok &= win_flat[ce * (n_o + 1) + col[co]]
+        lost_env = cand[~ok]
+        env_flat[lost_env] = False
+        # Controller states with an ego move into a lost environment state.
+        e2, o2 = np.divmod(lost_env, n_o)
+        deg = pre_ego.indptr[e2 + 1] - pre_ego.indptr[e2]
+        cand = sorted_unique(gather_rows(pre_ego, e2) * n_o + np.repeat(o2, deg))
+        ce, co = np.divmod(cand, n_o)
+        still = win_flat[ce * (n_o + 1) + co]
+        cand, ce, co = cand[still], ce[still], co[still]
+        new = np.zeros(len(cand), dtype=dtype)
         for a, rows in enumerate(e_rows):
-            ok = np.take(env_ext, rows[0], axis=0)
-            for row in rows[1:]:
-                ok &= np.take(env_ext, row, axis=0)
-            ok &= legal[a][:, None]
-            out |= ok.astype(dtype) << dtype.type(a)
-        return out * win.astype(dtype)
-
-    while True:
-        masks = allowed_masks()
-        new = masks != 0
-        if np.array_equal(new, win):
-            return masks
-        win = new
+            ok = legal[a][ce]
+            for row in rows:
+                ok &= env_flat[row[ce] * n_o + co]
+            new |= ok.astype(dtype) << dtype.type(a)
+        masks_flat[cand] = new
+        lost = cand[new == 0]
+    return masks
 
 
 def solve_ego_exact(game: FactoredGame, max_delay: int) -> list[DelayedStrategy]:
