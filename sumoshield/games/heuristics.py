@@ -27,6 +27,10 @@ from sumoshield.games.solve import DelayedStrategy, gather_rows, sorted_unique
 
 Int32Array = NDArray[np.int32]
 
+DENSE_FRONTIER = 16
+"""The factored robustness search steps over all pairs at once when its frontier holds
+more than one pair in this many (cheaper than sorting the frontier's predecessors)."""
+
 
 def losing_region(game: Game, winning0: BoolArray) -> tuple[BoolArray, BoolArray]:
     """``L0`` on controller and environment states, given the delay-0 winning set.
@@ -62,22 +66,35 @@ def robustness(game: Game, winning0: BoolArray) -> tuple[Int32Array, Int32Array]
     return dist[:n_c], dist[n_c:]
 
 
-def robustness_factored(game: FactoredGame, winning0: BoolArray) -> tuple[Int32Array, Int32Array]:
+def robustness_factored(
+    game: FactoredGame, winning0: BoolArray, dense_frontier: int = DENSE_FRONTIER
+) -> tuple[Int32Array, Int32Array]:
     """``phi_r`` of the per-part-sink product of a factored game, without building it.
 
     Same result as :func:`robustness` on ``game.product()`` (``winning0`` over
     its controller states), but the backward search steps through the parts'
-    own predecessor lists, so the product's edges are never stored.
+    own predecessor lists, so the product's edges are never stored. A level whose
+    frontier holds more than one pair in ``dense_frontier`` is stepped over all pairs
+    at once instead (0: never).
     """
     n_o = game.n_other + 1
     ego = game.ego_with_sink()
     other = game.other_with_sink()
     unsafe = game.unsafe_with_sinks().reshape(-1)
     lose_c = ~winning0
-    # Environment (e', o) loses if unsafe or some move of the other reaches a loss.
+    n_e = len(lose_c) // n_o
+    # The parts' successors as rows, padding pointing at an extra column/row (no state).
     o_pad = other.padded(fill=-1)
-    lose_mat = np.hstack([lose_c.reshape(-1, n_o), np.zeros((len(lose_c) // n_o, 1), dtype=bool)])
-    lose_e = unsafe | lose_mat[:, o_pad].any(axis=2).reshape(-1)
+    o_cols = np.ascontiguousarray(np.where(o_pad >= 0, o_pad, n_o).T)
+    e_rows: list[IntArray] = []
+    for rel in ego:
+        e_pad = rel.padded(fill=-1)
+        e_rows.extend(np.ascontiguousarray(np.where(e_pad >= 0, e_pad, n_e).T))
+    # Environment (e', o) loses if unsafe or some move of the other reaches a loss.
+    lose_mat = np.hstack([lose_c.reshape(n_e, n_o), np.zeros((n_e, 1), dtype=bool)])
+    lose_e = unsafe.copy()
+    for col in o_cols:
+        lose_e |= np.take(lose_mat, col, axis=1).reshape(-1)
     ego_src = np.concatenate([np.repeat(np.arange(r.n, dtype=np.int64), r.degree) for r in ego])
     ego_dst = np.concatenate([r.indices for r in ego])
     pre_ego = Csr.grouped(ego[0].n, ego_dst, ego_src)
@@ -91,12 +108,28 @@ def robustness_factored(game: FactoredGame, winning0: BoolArray) -> tuple[Int32A
     level = 0
     while len(front_c) or len(front_e):
         level += 1
-        e, o2 = np.divmod(front_c, n_o)
-        cand_e = np.repeat(e, pre_other.degree[o2]) * n_o + gather_rows(pre_other, o2)
-        e2, o = np.divmod(front_e, n_o)
-        cand_c = gather_rows(pre_ego, e2) * n_o + np.repeat(o, pre_ego.degree[e2])
-        front_e = sorted_unique(cand_e[dist_e[cand_e] < 0])
-        front_c = sorted_unique(cand_c[dist_c[cand_c] < 0])
+        if (len(front_c) + len(front_e)) * dense_frontier > n:
+            # A large frontier: one pass over all pairs beats sorting its predecessors.
+            flag_c = np.zeros((n_e, n_o + 1), dtype=bool)
+            flag_c.reshape(-1)[(front_c // n_o) * (n_o + 1) + front_c % n_o] = True
+            hit_e = np.zeros((n_e, n_o), dtype=bool)
+            for col in o_cols:
+                hit_e |= np.take(flag_c, col, axis=1)
+            flag_e = np.zeros(n + n_o, dtype=bool)  # one more row: padding
+            flag_e[front_e] = True
+            flag_e_mat = flag_e.reshape(n_e + 1, n_o)
+            hit_c = np.zeros((n_e, n_o), dtype=bool)
+            for row in e_rows:
+                hit_c |= np.take(flag_e_mat, row, axis=0)
+            front_e = np.flatnonzero(hit_e.reshape(-1) & (dist_e < 0))
+            front_c = np.flatnonzero(hit_c.reshape(-1) & (dist_c < 0))
+        else:
+            e, o2 = np.divmod(front_c, n_o)
+            cand_e = np.repeat(e, pre_other.degree[o2]) * n_o + gather_rows(pre_other, o2)
+            e2, o = np.divmod(front_e, n_o)
+            cand_c = gather_rows(pre_ego, e2) * n_o + np.repeat(o, pre_ego.degree[e2])
+            front_e = sorted_unique(cand_e[dist_e[cand_e] < 0])
+            front_c = sorted_unique(cand_c[dist_c[cand_c] < 0])
         dist_e[front_e] = level
         dist_c[front_c] = level
     dist_c[dist_c < 0] = level
