@@ -27,9 +27,10 @@ from sumoshield.games.solve import DelayedStrategy, gather_rows, sorted_unique
 
 Int32Array = NDArray[np.int32]
 
-DENSE_FRONTIER = 16
+DENSE_FRONTIER = 4
 """The factored robustness search steps over all pairs at once when its frontier holds
-more than one pair in this many (cheaper than sorting the frontier's predecessors)."""
+more than one pair in this many (a dense step costs a pass over all pairs per successor
+column of the parts, a sparse one about that per predecessor of the frontier)."""
 
 
 def losing_region(game: Game, winning0: BoolArray) -> tuple[BoolArray, BoolArray]:
@@ -128,13 +129,24 @@ def robustness_factored(
             cand_e = np.repeat(e, pre_other.degree[o2]) * n_o + gather_rows(pre_other, o2)
             e2, o = np.divmod(front_e, n_o)
             cand_c = gather_rows(pre_ego, e2) * n_o + np.repeat(o, pre_ego.degree[e2])
-            front_e = sorted_unique(cand_e[dist_e[cand_e] < 0])
-            front_c = sorted_unique(cand_c[dist_c[cand_c] < 0])
+            front_e = _unreached(cand_e, dist_e)
+            front_c = _unreached(cand_c, dist_c)
         dist_e[front_e] = level
         dist_c[front_c] = level
     dist_c[dist_c < 0] = level
     dist_e[dist_e < 0] = level
     return dist_c, dist_e
+
+
+def _unreached(cand: IntArray, dist: Int32Array) -> IntArray:
+    """The distinct states of ``cand`` not reached yet, ascending: by sorting the
+    candidates, or by marking them in a bitmap of all states when they are many."""
+    if len(cand) * 8 < len(dist):
+        return sorted_unique(cand[dist[cand] < 0])
+    mark = np.zeros(len(dist), dtype=bool)
+    mark[cand] = True
+    mark &= dist < 0
+    return np.flatnonzero(mark)
 
 
 def robustness_joint(game: FactoredGame, winning0: BoolArray) -> tuple[Int32Array, Int32Array]:

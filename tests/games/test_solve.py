@@ -144,7 +144,7 @@ def test_factored_robustness_equals_flat(game: FactoredGame) -> None:
 
     win0 = solve_ego_exact(game, 0)[0].allowed.reshape(-1) != 0
     flat_c, flat_e = robustness(game.product(), win0)
-    for dense in (0, 16, 1 << 30):  # sparse steps only, the default, dense steps only
+    for dense in (0, 4, 1 << 30):  # sparse steps only, the default, dense steps only
         fac_c, fac_e = robustness_factored(game, win0, dense_frontier=dense)
         assert np.array_equal(flat_c, fac_c) and np.array_equal(flat_e, fac_e)
 
