@@ -95,9 +95,11 @@ def gather_rows(rel: Csr, rows: IntArray) -> IntArray:
     total = int(deg.sum())
     if total == 0:
         return np.zeros(0, dtype=np.int64)
-    starts = np.repeat(rel.indptr[rows], deg)
-    offsets = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(deg) - deg, deg)
-    return np.asarray(rel.indices[starts + offsets], dtype=np.int64)
+    # Output position j of row r reads indices[indptr[r] + j - first position of r].
+    shift = rel.indptr[rows] - (np.cumsum(deg) - deg)
+    where = np.arange(total, dtype=np.int64)
+    where += np.repeat(shift, deg)
+    return np.asarray(np.take(rel.indices, where), dtype=np.int64)
 
 
 def any_rows(x: NDArray[np.generic]) -> BoolArray:
