@@ -94,28 +94,28 @@ class FactoredGame:
         n_e, n_o = self.n_ego, self.n_other
         sink = n_e * n_o
         o_all = np.arange(n_o, dtype=np.int64)
+        e_all = np.arange(n_e, dtype=np.int64)
 
-        def compose(e_src: IntArray, e_dst: IntArray, o_src: IntArray, o_dst: IntArray) -> Csr:
-            passed = (e_dst >= n_e) | (o_dst >= n_o)
-            dst = np.where(passed, sink, e_dst * n_o + o_dst)
-            src = e_src * n_o + o_src
-            src = np.concatenate([src, [sink]])
-            dst = np.concatenate([dst, [sink]])
+        def compose(src: IntArray, dst: IntArray) -> Csr:
+            """Edges from ``(rows, cols)`` index grids, the sink's loop appended."""
+            src = np.concatenate([src.reshape(-1), [sink]])
+            dst = np.concatenate([dst.reshape(-1), [sink]])
             return Csr.from_pairs(sink + 1, src, dst)
 
+        # Each part's move is decided by its own edge, so passing (to the sink) is
+        # decided per edge and the pairs' indices are one broadcast over the other part.
         ego_rels = []
         for rel in self.ego:
-            e_src = np.repeat(np.arange(n_e, dtype=np.int64), rel.degree)
-            es = np.repeat(e_src, n_o)
-            ed = np.repeat(rel.indices, n_o)
-            os_ = np.tile(o_all, len(e_src))
-            ego_rels.append(compose(es, ed, os_, os_))
+            e_src = np.repeat(e_all, rel.degree)
+            e_dst = rel.indices
+            src = e_src[:, None] * n_o + o_all[None, :]
+            dst = np.where((e_dst >= n_e)[:, None], sink, e_dst[:, None] * n_o + o_all[None, :])
+            ego_rels.append(compose(src, dst))
         o_src = np.repeat(o_all, self.other.degree)
-        e_all = np.arange(n_e, dtype=np.int64)
-        es = np.repeat(e_all, len(o_src))
-        os_ = np.tile(o_src, n_e)
-        od = np.tile(self.other.indices, n_e)
-        env = compose(es, es, os_, od)
+        o_dst = self.other.indices
+        src = e_all[:, None] * n_o + o_src[None, :]
+        dst = np.where((o_dst >= n_o)[None, :], sink, e_all[:, None] * n_o + o_dst[None, :])
+        env = compose(src, dst)
         unsafe = np.concatenate([self.unsafe.reshape(-1), [False]])
         init = self.initial[0] * n_o + self.initial[1]
         return Game(self.name, self.labels, tuple(ego_rels), env, unsafe, unsafe.copy(), init)
