@@ -143,11 +143,6 @@ class FullStateSolver:
         # than fancy indexing of short rows (numpy's take copies whole rows at once).
         self.cols = [np.ascontiguousarray(s.T) for s in self.rounds.succ]
         self.safe_masks = [m.astype(self.dtype) for m in self.rounds.safe_move]
-        # Mask value -> its A bits as booleans, for few labels (2^A rows).
-        self.unpacked: BoolArray | None = None
-        if self.A <= 12:
-            values = np.arange(1 << self.A, dtype=np.int64)[:, None]
-            self.unpacked = np.asarray((values >> np.arange(self.A)) & 1, dtype=bool)
         self._dirty_calls = 0
         self.strategies: list[DelayedStrategy] = []
 
@@ -213,7 +208,7 @@ class FullStateSolver:
             part = slice(lo, min(lo + chunk, n))
             alive, acts = self._evaluate(k, masks, part)
             m = part.stop - lo
-            allowed[part] = np.where(alive, acts, 0).reshape(m, A * H1)
+            allowed[part] = acts.reshape(m, A * H1)  # zero where not alive
             new = self._pack(alive.reshape(m, A * H1))
             changed.append(lo + np.flatnonzero(any_rows(new != masks[part])))
             masks[part] = new
@@ -225,7 +220,7 @@ class FullStateSolver:
             for lo in range(0, len(dirty), chunk):
                 rows = dirty[lo : lo + chunk]
                 alive, acts = self._evaluate(k, masks, rows)
-                allowed[rows] = np.where(alive, acts, 0).reshape(len(rows), A * H1)
+                allowed[rows] = acts.reshape(len(rows), A * H1)  # zero where not alive
                 new = self._pack(alive.reshape(len(rows), A * H1))
                 changed.append(rows[any_rows(new != np.take(masks, rows, axis=0))])
                 masks[rows] = new
@@ -246,9 +241,7 @@ class FullStateSolver:
                 return a[rows] if axis == 0 else a[:, rows]
             return np.take(a, rows, axis=axis)
 
-        mine = pick(masks)
-        m = mine.shape[0]
-        current = self._unpack(mine).reshape(m, A, H1)  # X[s, (b, g)]
+        m = rows.stop - rows.start if isinstance(rows, slice) else len(rows)
         acts = np.empty((m, A, H1), dtype=self.dtype)
         for b in range(A):
             cols = pick(self.cols[b], axis=1)
@@ -256,8 +249,12 @@ class FullStateSolver:
             for col in cols[1:]:
                 acc &= np.take(masks, col, axis=0)
             np.multiply(acc, pick(self.safe_masks[b])[:, None], out=acts[:, b, :])
-        alive = current & (acts != 0)
-        return alive, acts
+        # Still winning: some action is allowed. The candidate bit X[s, (b, g)] is
+        # implied, so it is not read: on a row's first evaluation acts != 0 needs every
+        # successor's (s', g) in W(k-1) (their masks started non-zero exactly there and
+        # only shrink), which is the bound's condition on (s, (b, g)); on a later one
+        # acts only shrink, and the row's masks are its last non-zero acts.
+        return acts != 0, acts
 
     # -- helpers ---------------------------------------------------------------
 
@@ -269,12 +266,6 @@ class FullStateSolver:
         for a in range(1, self.A):
             out |= y[:, :, a].astype(self.dtype) << self.dtype.type(a)
         return out
-
-    def _unpack(self, masks: MaskArray) -> BoolArray:
-        m = masks.shape[0]
-        if self.unpacked is not None:  # a row of the table per mask value: one gather
-            return np.take(self.unpacked, masks, axis=0).reshape(m, -1)
-        return np.asarray((masks[:, :, None] & self.bits) != 0).reshape(m, -1)
 
     def _dirty(self, changed: IntArray, alive: Callable[[IntArray], BoolArray]) -> IntArray:
         """Rows with a round into a changed row that can still change."""
