@@ -124,7 +124,8 @@ SCANS_BEFORE_PREDECESSORS = 4
 """Propagation steps that scan the successor matrices before the solver switches to the
 game's predecessor lists. On the paper's games a scan takes a few milliseconds and the
 lists 50-150 ms, but the robustness search of a game that is not factored builds them
-anyway, so a game that keeps changing switches early (the pedestrian game: 28 steps)."""
+anyway, so a game that keeps changing switches early (to delay 3: the pedestrian game 24
+steps, the car 4)."""
 
 
 class FullStateSolver:
