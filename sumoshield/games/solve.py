@@ -41,6 +41,7 @@ import enum
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,6 +52,7 @@ from sumoshield.games.game import BoolArray, Csr, Game, IntArray
 SOLVER_VERSION = "1"
 
 MaskArray = NDArray[np.unsignedinteger]
+G = TypeVar("G", bound=np.generic)
 
 
 class InfoModel(enum.StrEnum):
@@ -89,13 +91,26 @@ class DelayedStrategy:
 
 def gather_rows(rel: Csr, rows: IntArray) -> IntArray:
     """All targets of the given rows of a relation, concatenated."""
-    deg = rel.degree[rows]
+    deg = rel.indptr[rows + 1] - rel.indptr[rows]  # not rel.degree: O(rows), not O(n)
     total = int(deg.sum())
     if total == 0:
         return np.zeros(0, dtype=np.int64)
-    starts = np.repeat(rel.indptr[rows], deg)
-    offsets = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(deg) - deg, deg)
-    return np.asarray(rel.indices[starts + offsets], dtype=np.int64)
+    # Output position j of row r reads indices[indptr[r] + j - first position of r].
+    shift = rel.indptr[rows] - (np.cumsum(deg) - deg)
+    where = np.arange(total, dtype=np.int64)
+    where += np.repeat(shift, deg)
+    return np.asarray(np.take(rel.indices, where), dtype=np.int64)
+
+
+def any_rows(x: NDArray[np.generic]) -> BoolArray:
+    """``x.any(axis=1)`` of a 2-D array, column by column where rows are short (numpy's
+    reduction over a short inner axis is several times slower)."""
+    if x.shape[1] > 16 or x.shape[1] == 0:
+        return np.asarray(x.any(axis=1))
+    acc: BoolArray = np.asarray(x[:, 0] != 0)
+    for j in range(1, x.shape[1]):
+        np.logical_or(acc, x[:, j], out=acc)
+    return acc
 
 
 def sorted_unique(x: IntArray) -> IntArray:
@@ -103,6 +118,14 @@ def sorted_unique(x: IntArray) -> IntArray:
         return x
     x = np.sort(x)
     return x[np.concatenate(([True], x[1:] != x[:-1]))]
+
+
+SCANS_BEFORE_PREDECESSORS = 4
+"""Propagation steps that scan the successor matrices before the solver switches to the
+game's predecessor lists. On the paper's games a scan takes a few milliseconds and the
+lists 50-150 ms, but the robustness search of a game that is not factored builds them
+anyway, so a game that keeps changing switches early (to delay 3: the pedestrian game 24
+steps, the car 4)."""
 
 
 class FullStateSolver:
@@ -118,8 +141,11 @@ class FullStateSolver:
         self.bits = (np.ones(1, dtype=self.dtype) << np.arange(self.A, dtype=self.dtype)).astype(
             self.dtype
         )
-        self.succ_all = np.hstack(self.rounds.succ)
-        self._pred: Csr | None = None
+        # Per label, the round's successor columns as contiguous rows, ``(width, n)``:
+        # gathers with ``np.take`` over contiguous indices are several times faster
+        # than fancy indexing of short rows (numpy's take copies whole rows at once).
+        self.cols = [np.ascontiguousarray(s.T) for s in self.rounds.succ]
+        self.safe_masks = [m.astype(self.dtype) for m in self.rounds.safe_move]
         self._dirty_calls = 0
         self.strategies: list[DelayedStrategy] = []
 
@@ -139,10 +165,13 @@ class FullStateSolver:
         win = np.ones(self.n + 1, dtype=bool)
         win[: self.n] = ~self.game.unsafe_ctrl
 
-        def allowed_masks(rows: IntArray) -> MaskArray:
-            out = np.zeros(len(rows), dtype=self.dtype)
+        def allowed_masks(rows: IntArray | None) -> MaskArray:
+            out = np.zeros(self.n if rows is None else len(rows), dtype=self.dtype)
             for a in range(self.A):
-                ok = r.safe_move[a][rows] & win[r.succ[a][rows]].all(axis=1)
+                cols = self.cols[a] if rows is None else np.take(self.cols[a], rows, axis=1)
+                ok = r.safe_move[a] if rows is None else np.take(r.safe_move[a], rows)
+                for col in cols:
+                    ok = ok & np.take(win, col)
                 out |= ok.astype(self.dtype) << self.dtype.type(a)
             return out
 
@@ -152,28 +181,22 @@ class FullStateSolver:
             changed = dirty[~new]
             win[changed] = False
             dirty = self._dirty(changed, lambda rows: win[rows])
-        rows = np.arange(self.n, dtype=np.int64)
-        return (allowed_masks(rows) * win[: self.n].astype(self.dtype))[:, None]
+        return (allowed_masks(None) * win[: self.n].astype(self.dtype))[:, None]
 
     # -- delay k >= 1 ----------------------------------------------------------
 
     def _delay(self, k: int) -> MaskArray:
-        r, A, n = self.rounds, self.A, self.n
+        A, n = self.A, self.n
         H1 = A ** (k - 1)
-        prev_win = self.strategies[k - 1].allowed != 0  # (n, A^(k-1))
-        prev_ext = np.vstack([prev_win, np.ones((1, H1), dtype=bool)])
-        # Upper bound from delay k-1, as booleans over (b, g): (n, A, H1).
-        cand = np.empty((n, A, H1), dtype=bool)
-        for b in range(A):
-            succ = r.succ[b]
-            acc = prev_ext[succ[:, 0]]
-            for j in range(1, succ.shape[1]):
-                acc &= prev_ext[succ[:, j]]
-            cand[:, b, :] = acc & r.safe_move[b][:, None]
-        masks = np.zeros((n + 1, H1), dtype=self.dtype)
+        # The upper bound from delay k-1 is its allowed table itself. The bound holds
+        # (s, (h, a)) iff h1 is safe at s and every outcome s' of the round h1 has
+        # (s', (h2 … h(k-1), a)) in W(k-1); bit a of allowed_(k-1)[s, h] says exactly
+        # that, and is zero only where no action does (W(k-1) is a fixpoint, so an
+        # (s, h) with such an action is in it). So the masks start as a copy of it,
+        # with no gather over the successors.
+        masks = np.empty((n + 1, H1), dtype=self.dtype)
         masks[n] = self.bits.sum(dtype=self.dtype)  # the dummy row allows everything
-        masks[:n] = self._pack(cand.reshape(n, A * H1))
-        del cand
+        masks[:n] = self.strategies[k - 1].allowed
 
         # Evaluate in chunks of rows; updating in place (Gauss-Seidel) is sound since
         # every row only ever shrinks and changed rows re-mark their predecessors.
@@ -181,37 +204,60 @@ class FullStateSolver:
         # A row's allowed masks are exact from its last evaluation on: had a
         # successor changed after it, the row would have been dirty again.
         allowed = np.zeros((n, A * H1), dtype=self.dtype)
-        dirty = np.flatnonzero(masks[:n].any(axis=1))
+        # The first pass takes every row, in slices (no gathers of rows): a row with no
+        # candidate left evaluates to nothing allowed and no change, as if skipped.
+        changed = []
+        for lo in range(0, n, chunk):
+            part = slice(lo, min(lo + chunk, n))
+            alive, acts = self._evaluate(k, masks, part)
+            m = part.stop - lo
+            allowed[part] = acts.reshape(m, A * H1)  # zero where not alive
+            new = self._pack(alive.reshape(m, A * H1))
+            changed.append(lo + np.flatnonzero(any_rows(new != masks[part])))
+            masks[part] = new
+        dirty = self._dirty(
+            np.concatenate(changed), lambda rows: any_rows(np.take(masks, rows, axis=0))
+        )
         while len(dirty):
             changed = []
             for lo in range(0, len(dirty), chunk):
                 rows = dirty[lo : lo + chunk]
                 alive, acts = self._evaluate(k, masks, rows)
-                allowed[rows] = np.where(alive, acts, 0).reshape(len(rows), A * H1)
+                allowed[rows] = acts.reshape(len(rows), A * H1)  # zero where not alive
                 new = self._pack(alive.reshape(len(rows), A * H1))
-                changed.append(rows[(new != masks[rows]).any(axis=1)])
+                changed.append(rows[any_rows(new != np.take(masks, rows, axis=0))])
                 masks[rows] = new
             dirty = self._dirty(
-                np.concatenate(changed), lambda rows: np.asarray(masks[rows].any(axis=1))
+                np.concatenate(changed), lambda rows: any_rows(np.take(masks, rows, axis=0))
             )
         return allowed
 
-    def _evaluate(self, k: int, masks: MaskArray, rows: IntArray) -> tuple[BoolArray, MaskArray]:
+    def _evaluate(
+        self, k: int, masks: MaskArray, rows: IntArray | slice
+    ) -> tuple[BoolArray, MaskArray]:
         """Per ``(row, b, g)``: still winning, and the mask of actions allowed there."""
-        r, A = self.rounds, self.A
+        A = self.A
         H1 = A ** (k - 1)
-        m = len(rows)
-        current = self._unpack(masks[rows]).reshape(m, A, H1)  # X[s, (b, g)]
+
+        def pick(a: NDArray[G], axis: int = 0) -> NDArray[G]:
+            if isinstance(rows, slice):
+                return a[rows] if axis == 0 else a[:, rows]
+            return np.take(a, rows, axis=axis)
+
+        m = rows.stop - rows.start if isinstance(rows, slice) else len(rows)
         acts = np.empty((m, A, H1), dtype=self.dtype)
         for b in range(A):
-            succ = r.succ[b][rows]
-            acc = masks[succ[:, 0]]
-            for j in range(1, succ.shape[1]):
-                acc &= masks[succ[:, j]]
-            acc *= r.safe_move[b][rows, None].astype(self.dtype)
-            acts[:, b, :] = acc
-        alive = current & (acts != 0)
-        return alive, acts
+            cols = pick(self.cols[b], axis=1)
+            acc = np.take(masks, cols[0], axis=0)
+            for col in cols[1:]:
+                acc &= np.take(masks, col, axis=0)
+            np.multiply(acc, pick(self.safe_masks[b])[:, None], out=acts[:, b, :])
+        # Still winning: some action is allowed. The candidate bit X[s, (b, g)] is
+        # implied, so it is not read: on a row's first evaluation acts != 0 needs every
+        # successor's (s', g) in W(k-1) (their masks started non-zero exactly there and
+        # only shrink), which is the bound's condition on (s, (b, g)); on a later one
+        # acts only shrink, and the row's masks are its last non-zero acts.
+        return acts != 0, acts
 
     # -- helpers ---------------------------------------------------------------
 
@@ -224,28 +270,28 @@ class FullStateSolver:
             out |= y[:, :, a].astype(self.dtype) << self.dtype.type(a)
         return out
 
-    def _unpack(self, masks: MaskArray) -> BoolArray:
-        m = masks.shape[0]
-        return np.asarray((masks[:, :, None] & self.bits) != 0).reshape(m, -1)
-
     def _dirty(self, changed: IntArray, alive: Callable[[IntArray], BoolArray]) -> IntArray:
         """Rows with a round into a changed row that can still change."""
         if len(changed) == 0:
             return changed
         self._dirty_calls += 1
-        if self._pred is None and self._dirty_calls <= 32:
+        if self._dirty_calls <= SCANS_BEFORE_PREDECESSORS:
             # Few iterations are the rule (the bound from delay k-1 is tight), and
             # one scan of the successor matrix is cheaper than building predecessors.
             flag = np.zeros(self.n + 1, dtype=bool)
             flag[changed] = True
-            rows = np.flatnonzero(flag[self.succ_all].any(axis=1))
+            hit = np.zeros(self.n, dtype=bool)
+            for cols in self.cols:
+                for col in cols:
+                    hit |= np.take(flag, col)
+            rows = np.flatnonzero(hit)
         else:
-            if self._pred is None:
-                src = np.repeat(np.arange(self.n, dtype=np.int64), self.succ_all.shape[1])
-                dst = self.succ_all.reshape(-1)
-                keep = dst < self.n
-                self._pred = Csr.grouped(self.n, dst[keep], src[keep])
-            rows = sorted_unique(gather_rows(self._pred, changed))
+            # Two half-moves back: the environment states leading to a changed row,
+            # then the controller states with a move to one of them (the game's
+            # predecessor lists, which robustness reuses).
+            pred = self.game.predecessors
+            env = sorted_unique(gather_rows(pred, changed))
+            rows = sorted_unique(gather_rows(pred, env))
         return rows[alive(rows)]
 
 
@@ -260,44 +306,105 @@ def solve_full_state(game: Game, max_delay: int) -> list[DelayedStrategy]:
 def inflate_unsafe(game: FactoredGame, delay: int) -> BoolArray:
     """``U_k(e, o) = ∃ o' ∈ R^k(o): U(e, o')`` over the parts with their passed states."""
     unsafe = game.unsafe_with_sinks()
-    succ = game.other_with_sink().padded(fill=-1)
-    valid = succ >= 0
-    safe_col = np.zeros((unsafe.shape[0], 1), dtype=bool)
+    cols = _other_columns(game, unsafe.shape[1])
     for _ in range(delay):
-        ext = np.hstack([unsafe, safe_col])  # column -1 -> padding, never unsafe
-        unsafe = np.asarray(ext[:, np.where(valid, succ, -1)].any(axis=2))
+        unsafe = _inflate_once(unsafe, cols)
     return unsafe
 
 
-def _factored_delay0(game: FactoredGame, unsafe: BoolArray) -> MaskArray:
-    """Delay-0 allowed masks on ``(e, o)`` of a factored game with the given unsafe set."""
-    ego = [rel.padded(fill=-1) for rel in game.ego_with_sink()]
+def _other_columns(game: FactoredGame, n_o: int) -> IntArray:
+    """The other's successors as rows ``(width, n_o)``, padding pointing at column ``n_o``."""
     other = game.other_with_sink().padded(fill=-1)
+    return np.ascontiguousarray(np.where(other >= 0, other, n_o).T)
+
+
+def _inflate_once(unsafe: BoolArray, cols: IntArray) -> BoolArray:
+    """``U'(e, o) = ∃ o' ∈ R(o): U(e, o')``; column ``n_o`` (padding) is never unsafe."""
+    ext = np.hstack([unsafe, np.zeros((unsafe.shape[0], 1), dtype=bool)])
+    out: BoolArray = np.take(ext, cols[0], axis=1)
+    for col in cols[1:]:
+        out |= np.take(ext, col, axis=1)
+    return out
+
+
+def _factored_delay0(game: FactoredGame, unsafe: BoolArray) -> MaskArray:
+    """Delay-0 allowed masks on ``(e, o)`` of a factored game with the given unsafe set.
+
+    One full pass from ``win = ~unsafe``, then a worklist: a controller state that
+    leaves the winning set re-checks only the environment states with a move of the
+    other into it, and an environment state that loses re-checks only the controller
+    states with an ego move into it. A state leaves only when it fails against a
+    superset of the final winning set, and every state whose successors changed is
+    checked again, so this ends at the same greatest fixpoint as full sweeps.
+    """
     n_e, n_o = unsafe.shape
     dtype = mask_dtype(len(game.labels))
-    win = ~unsafe
-    o_valid = other >= 0
-    o_idx = np.where(o_valid, other, n_o)  # column n_o: padding, always winning
+    o_cols = _other_columns(game, n_o)  # column n_o: padding, always winning
+    # Per label, the ego's successors as rows (width, n_e), padding pointing at row n_e
+    # (always winning), and the states where the move is legal.
+    ego = game.ego_with_sink()
+    e_rows, legal = [], []
+    for rel in ego:
+        succ = rel.padded(fill=-1)
+        e_rows.append(np.ascontiguousarray(np.where(succ >= 0, succ, n_e).T))
+        legal.append(np.asarray((succ >= 0).any(axis=1)))
+    pre_other = game.other_with_sink().transpose(n_o)
+    ego_src = np.concatenate([np.repeat(np.arange(r.n, dtype=np.int64), r.degree) for r in ego])
+    pre_ego = Csr.grouped(n_e, np.concatenate([r.indices for r in ego]), ego_src)
+    safe = ~unsafe
 
-    def allowed_masks() -> MaskArray:
-        ext = np.hstack([win, np.ones((n_e, 1), dtype=bool)])
-        # Environment state (e', o): safe, and every move of the other stays winning.
-        env_win = np.asarray(~unsafe & ext[:, o_idx].all(axis=2))
-        env_ext = np.vstack([env_win, np.ones((1, n_o), dtype=bool)])
-        out = np.zeros((n_e, n_o), dtype=dtype)
-        for a, succ in enumerate(ego):
-            legal = np.asarray((succ >= 0).any(axis=1))
-            e_idx = np.where(succ >= 0, succ, n_e)  # row n_e: padding, always winning
-            ok = env_ext[e_idx].all(axis=1) & legal[:, None]
-            out |= ok.astype(dtype) << dtype.type(a)
-        return out * win.astype(dtype)
+    win = np.ones((n_e, n_o + 1), dtype=bool)  # controller states; column n_o: padding
+    win[:, :n_o] = safe
+    env = np.ones((n_e + 1, n_o), dtype=bool)  # environment states; row n_e: padding
+    # Environment state (e', o): safe, and every move of the other stays winning.
+    env[:n_e] = safe
+    for col in o_cols:
+        env[:n_e] &= np.take(win, col, axis=1)
+    masks = np.zeros((n_e, n_o), dtype=dtype)
+    for a, rows in enumerate(e_rows):
+        ok = np.take(env, rows[0], axis=0)
+        for row in rows[1:]:
+            ok &= np.take(env, row, axis=0)
+        ok &= legal[a][:, None]
+        masks |= ok.astype(dtype) << dtype.type(a)
+    masks *= safe.astype(dtype)
+    lost = np.flatnonzero((safe & (masks == 0)).reshape(-1))
 
-    while True:
-        masks = allowed_masks()
-        new = masks != 0
-        if np.array_equal(new, win):
-            return masks
-        win = new
+    win_flat, env_flat, masks_flat, safe_flat = (
+        win.reshape(-1),
+        env.reshape(-1),
+        masks.reshape(-1),
+        safe.reshape(-1),
+    )
+    while len(lost):
+        e, o = np.divmod(lost, n_o)
+        win_flat[e * (n_o + 1) + o] = False
+        # Environment states with a move of the other into a lost state.
+        deg = pre_other.indptr[o + 1] - pre_other.indptr[o]
+        cand = sorted_unique(np.repeat(e, deg) * n_o + gather_rows(pre_other, o))
+        cand = cand[env_flat[cand]]
+        ce, co = np.divmod(cand, n_o)
+        ok = safe_flat[cand]
+        for col in o_cols:
+            ok &= win_flat[ce * (n_o + 1) + col[co]]
+        lost_env = cand[~ok]
+        env_flat[lost_env] = False
+        # Controller states with an ego move into a lost environment state.
+        e2, o2 = np.divmod(lost_env, n_o)
+        deg = pre_ego.indptr[e2 + 1] - pre_ego.indptr[e2]
+        cand = sorted_unique(gather_rows(pre_ego, e2) * n_o + np.repeat(o2, deg))
+        ce, co = np.divmod(cand, n_o)
+        still = win_flat[ce * (n_o + 1) + co]
+        cand, ce, co = cand[still], ce[still], co[still]
+        new = np.zeros(len(cand), dtype=dtype)
+        for a, rows in enumerate(e_rows):
+            ok = legal[a][ce]
+            for row in rows:
+                ok &= env_flat[row[ce] * n_o + co]
+            new |= ok.astype(dtype) << dtype.type(a)
+        masks_flat[cand] = new
+        lost = cand[new == 0]
+    return masks
 
 
 def solve_ego_exact(game: FactoredGame, max_delay: int) -> list[DelayedStrategy]:
@@ -307,8 +414,12 @@ def solve_ego_exact(game: FactoredGame, max_delay: int) -> list[DelayedStrategy]
     (``(n_ego + 1, n_other + 1)``), ``o`` being the other's delayed state.
     """
     out = []
+    unsafe = game.unsafe_with_sinks()
+    cols = _other_columns(game, unsafe.shape[1])
     for k in range(max_delay + 1):
         start = time.perf_counter()
-        allowed = _factored_delay0(game, inflate_unsafe(game, k))
+        if k:
+            unsafe = _inflate_once(unsafe, cols)  # U_k from U_(k-1): one pass a delay
+        allowed = _factored_delay0(game, unsafe)
         out.append(DelayedStrategy(k, allowed, time.perf_counter() - start))
     return out
