@@ -39,8 +39,8 @@ def test_synth_of_a_paper_game_imports_nothing_of_sumo(tmp_path: Path) -> None:
         "print(sorted(m for m in sys.modules if m.split('.')[0] in "
         "('libsumo', 'traci', 'rerun', 'pandas', 'matplotlib') or m.startswith("
         "('sumoshield.abstraction', 'sumoshield.sim.', 'sumoshield.runtime', "
-        "'sumoshield.shield.verify')) and m != 'sumoshield.sim.files'))"
-    )  # sim.files: the bundled files' names, for the other commands' --help
+        "'sumoshield.shield.verify')) and m not in ('sumoshield.sim.files', 'sumoshield.sim.ids')))"
+    )  # sim.files: the bundled files' names, for the other commands' --help; sim.ids: EGO_ID
     proc = subprocess.run(
         [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True
     )
