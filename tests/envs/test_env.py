@@ -12,19 +12,9 @@ from sumoshield.envs import ENV_IDS, SumoShieldEnv
 from sumoshield.envs.env import EGO_FEATURES, ROAD_USER_FEATURES
 from sumoshield.errors import ConfigError
 from sumoshield.runtime.agent import ACCELERATE, RecklessAgent
-from sumoshield.runtime.loop import NullSink, RunConfig, StepRecord, run
+from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.scenario import load_scenario
-
-
-class Masks(NullSink):
-    """The shield's allowed set at each decision step of a run."""
-
-    def __init__(self) -> None:
-        self.allowed: list[int] = []
-
-    def record(self, step: StepRecord) -> None:
-        assert step.verdict is not None
-        self.allowed.append(step.verdict.allowed)
+from tests.sinks import Masks
 
 
 def _bits(mask: np.ndarray) -> int:

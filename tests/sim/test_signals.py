@@ -28,6 +28,7 @@ from sumoshield.sim.signals import (
     yields_until,
 )
 from tests.sim.generated import grid_scenario, netgenerate, vehicle_flow
+from tests.sinks import Masks
 
 PLAN = SignalPlan("J", (10.0, 3.0, 12.0), ("Gr", "yr", "rG"), anchor_phase=0, anchor_end_s=10.0)
 """Link 0: green 0-10 s, yellow 10-13 s, red 13-25 s; link 1 red 0-13 s, green 13-25 s."""
@@ -309,17 +310,6 @@ def test_stress_drivers_that_do_not_yield_are_a_danger(left_turns: Path) -> None
     assert any("left." in c[1] + c[2] for c in r.collision_records), r.collision_records
 
 
-class Masks(NullSink):
-    """The allowed set of every decision step."""
-
-    def __init__(self) -> None:
-        self.masks: list[int] = []
-
-    def record(self, step: Any) -> None:
-        assert step.verdict is not None
-        self.masks.append(step.verdict.allowed)
-
-
 def test_zones_the_ego_has_passed_change_no_verdict(
     tls_grid: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -341,7 +331,7 @@ def test_zones_the_ego_has_passed_change_no_verdict(
                 )
             sink = Masks()
             r = run(RunConfig(sc), sink=sink, quiet=True)
-            masks.append(sink.masks)
+            masks.append(sink.allowed)
         monkeypatch.setattr(commitment.CommitmentShield, "_phantoms", original)
         assert r.arrived and len(masks[0]) > 20
         assert masks[0] == masks[1], (seed, delay)
