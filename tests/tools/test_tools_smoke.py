@@ -60,6 +60,24 @@ def _artifact(tmp: Path) -> None:
     save_artifact(synthesize(spec, 1)[0], tmp / "gridworld-k1.npz")
 
 
+def _signalised(tmp: Path) -> None:
+    """A 3x3 grid of traffic lights with crossings, and ten walkers across its centre."""
+    from tests.sim.generated import netgenerate
+
+    netgenerate(
+        tmp / "net.net.xml", "--grid", "--grid.number", "3", "--grid.length", "80",
+        "--sidewalks.guess", "--crossings.guess", "--tls.guess", "true",
+    )  # fmt: skip
+    walks = "".join(
+        f'<person id="p{i}" depart="{2 * i}"><walk edges="A1B1 B1C1"/></person>' for i in range(10)
+    )
+    (tmp / "walk.rou.xml").write_text(f"<routes>{walks}</routes>")
+    (tmp / "walk.sumocfg").write_text(
+        '<configuration><input><net-file value="net.net.xml"/>'
+        '<route-files value="walk.rou.xml"/></input></configuration>'
+    )
+
+
 def _sweep(tmp: Path) -> None:
     (tmp / "tiny.toml").write_text(SWEEP)
     done = subprocess.run(
@@ -143,6 +161,12 @@ CASES = [
     ),
     Case("measure_pedestrian_displacement", ("--seeds", "1"), "displacement J needed"),
     Case("measure_pedestrian_jumps", ("--seeds", "1"), "largest approach"),
+    Case(
+        "measure_pedestrian_red",
+        ("walk.sumocfg", "--end", "120"),
+        "entries onto signalised",
+        _signalised,
+    ),
     Case("measure_pedestrian_progress", ("--scenario", "crosswalk", "--seeds", "0:1"), "v_min"),
     Case(
         "measure_permissiveness",
