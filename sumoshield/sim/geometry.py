@@ -441,7 +441,15 @@ def route_chains(
                     seen.add(ids)
                     grown.append(lanes)
         if not grown:
-            how = "" if lane_changes else " without a lane change (the ego keeps its lane)"
+            how = (
+                ""
+                if lane_changes
+                else (
+                    " without a lane change; the shielded ego keeps its lane, so its route "
+                    "must lead on from lane to lane: pick another ego or route (in a checkout, "
+                    "tools/pick_egos.py lists a demand's vehicles whose routes qualify)"
+                )
+            )
             raise ConfigError(
                 f"Route {list(edges)}: no lane of edge {chains[0][-1].getEdge().getID()} "
                 f"leads to edge {nxt.getID()} for {vclass!r}{how}."

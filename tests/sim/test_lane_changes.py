@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from sumoshield.abstraction.binding import ShieldCache
+from sumoshield.errors import ConfigError
 from sumoshield.games.occupancy import shift, upward
 from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.loop import RunConfig, bind
@@ -83,6 +84,20 @@ def test_every_connection_of_a_route_is_on_a_chain(grid3: Path) -> None:
                     assert via in lanes, (route, via)
                     outs = net.getLane(via).getOutgoing()
                     via = outs[0].getViaLaneID() if outs else ""
+
+
+def test_an_ego_route_that_needs_a_lane_change_is_refused_with_what_to_do(grid3: Path) -> None:
+    """SUMO's drivers may change lanes on the way; the ego keeps its lane, so a route
+    it can drive only by changing lanes is refused, in one line that says so and
+    what to do instead."""
+    net = _read_net(grid3.parent / "grid3.net.xml")
+    route = tuple(FLOWS["right_left"])
+    assert route_chains(net, route)  # SUMO's drivers: fine
+    with pytest.raises(ConfigError) as err:
+        route_chains(net, route, lane_changes=False)
+    text = str(err.value)
+    assert "\n" not in text and "no lane of edge C1B1 leads to edge B1B0" in text
+    assert "keeps its lane" in text and "tools/pick_egos.py" in text
 
 
 def test_d_never_drops_from_one_lane_to_the_next(grid3: Path) -> None:
