@@ -328,12 +328,38 @@ def _click(tools: DevTools, x: float, y: float) -> None:
     evaluate(tools, FRAMES_JS % 3)
 
 
+PLAY_BUTTON_X_PX = 26
+"""x of the time panel's play/pause button, the strip's first control (rerun 0.41)."""
+
+
+def _playing(tools: DevTools) -> bool:
+    """Whether the viewer is playing: its time cursor moves while frames pass."""
+    before = _cursor_s(tools)
+    time.sleep(1.0)  # playback follows the wall clock
+    evaluate(tools, FRAMES_JS % 2)
+    return _cursor_s(tools) != before
+
+
+def pause(tools: DevTools, size: tuple[int, int]) -> None:
+    """Stop playback (a recording with an intervention opens playing it in a loop,
+    which would pull a clicked cursor back into the loop): its play/pause button.
+
+    Raises:
+        RuntimeError: If it still plays after the click.
+    """
+    if _playing(tools):
+        _click(tools, PLAY_BUTTON_X_PX, size[1] - TIME_STRIP_FROM_BOTTOM_PX)
+        if _playing(tools):
+            raise RuntimeError("the viewer keeps playing after a click on its pause button")
+
+
 def seek(tools: DevTools, at_s: float, size: tuple[int, int], tolerance_s: float = 0.3) -> float:
     """Put the viewer's time cursor at ``at_s`` on ``sim_time``; returns where it is.
 
     rerun's blueprint has no field for the time cursor, and its web viewer takes
     no time from the page URL for a recording it streams, so this clicks in the
-    time panel's strip (the bottom row of the page) like a user: two clicks
+    time panel's strip (the bottom row of the page) like a user, after pausing
+    playback (:func:`pause`): two clicks
     find how x maps onto time, a third (and a fourth to correct) lands on
     ``at_s``, each read back from the viewer's state.
 
@@ -341,6 +367,7 @@ def seek(tools: DevTools, at_s: float, size: tuple[int, int], tolerance_s: float
         RuntimeError: If the cursor cannot be read or does not land near ``at_s``.
     """
     width, height = size
+    pause(tools, size)
     y = height - TIME_STRIP_FROM_BOTTOM_PX
     xs = [width * 0.35, width * 0.65]
     ts: list[float] = []
