@@ -62,9 +62,10 @@ def ego_zones(geometry: ConflictGeometry, ego_length_m: float) -> tuple[EgoZone,
                 c.ego_zone.exit_m + ego_length_m)
         for c in geometry.vehicles
     ] + [
-        EgoZone(c.crossing_lane_id, RoadUserKind.PERSON, c.ego_zone.entry_m,
-                c.ego_zone.exit_m + ego_length_m)
+        EgoZone(c.crossing_lane_id, RoadUserKind.PERSON, zone.entry_m,
+                zone.exit_m + ego_length_m)
         for c in geometry.crossings
+        for zone in c.ego_zones  # one per pass: the same crossing, the same walkers
     ]  # fmt: skip
     return tuple(sorted(zones, key=lambda z: (z.entry_m, z.key)))
 

@@ -112,6 +112,7 @@ class CommitmentShield:
         self.hull_entry_m = geometry.ego_zone.entry_m
         self.accel = np.array(ego.action_accelerations_mps2)
         self.brake_mps2 = ego.decel_mps2
+        self.fail_safe_accel_mps2 = ego.accel_mps2  # the fail-safe's, inside a zone
         self.max_speed_mps = ego.max_speed_mps
         self.dt = sc.step_length_s
         self.n_sub = sc.steps_per_decision
@@ -711,13 +712,26 @@ class CommitmentShield:
 
     def inside(self, ego: RoadUser) -> bool:
         """For the fail-safe: the ego is in one of its conflict zones (per conflict,
-        not their hull) and no leader was seen within its stopping distance; then
-        it drives on out of the zone, else it brakes."""
+        not their hull) and no leader was seen within its reach; then it drives on
+        out of the zone (accelerating for a decision period), else it brakes.
+
+        Its reach: what it covers accelerating for a period (SUMO sets the speed,
+        then moves: ``v T + a T (T + dt) / 2``), then braking to a stop at its
+        ``decel`` from the speed reached, and at least its stopping distance plus two
+        periods at its speed. A leader's back never comes nearer than it was seen
+        (it does not reverse), so a leader beyond that reach is still beyond it at
+        the next decision, where the same check can brake in time. At a standstill
+        the reach is no longer 0: a car stopped 0.2 m ahead keeps the ego braking
+        (measured: accelerating there rear-ended it).
+        """
         front = self.hull_entry_m - ego.dist_to_zone_m
         if not any(z.entry_m <= front <= z.exit_m for z in self.zones):
             return False
-        stop = ego.speed_mps**2 / (2 * self.brake_mps2) + 2 * ego.speed_mps * self.dt * self.n_sub
-        return not any(0 <= back - front <= stop for back in self._leader_backs)
+        v, a, b, period = ego.speed_mps, self.fail_safe_accel_mps2, self.brake_mps2, self.period_s
+        reached = min(v + a * period, self.max_speed_mps)
+        driven = v * period + a * period * (period + self.dt) / 2 + reached**2 / (2 * b)
+        reach = max(driven, v**2 / (2 * b) + 2 * v * period)
+        return not any(0 <= back - front <= reach for back in self._leader_backs)
 
     # -- the verdict -------------------------------------------------------------
     def allowed(self, ego: RoadUser, view: DelayedView | None) -> tuple[int, int]:

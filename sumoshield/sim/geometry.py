@@ -250,10 +250,15 @@ class CrossingConflict:
         axis: Unit vector from the start towards the end of the crossing.
         crossing_length_m: Length of the crossing's centre line.
         ego_zone: Interval on the ego's path coordinate where the ego's body can
-            overlap the crossing (crossing width plus a pedestrian's size).
+            overlap the crossing (crossing width plus a pedestrian's size): the
+            hull of :attr:`passes`.
         pedestrian_zone: Interval on the crossing coordinate where a pedestrian's
             body can overlap the ego's lane (lane width plus margin).
         width_m: Width of the crossing lane.
+        passes: The stretches of the ego's path in ``ego_zone`` that are near the
+            crossing, in order: one, unless the route passes the crossing more than
+            once (a U-turn or a loop), where the road between two passes is not in
+            the zone (empty: ``ego_zone`` alone).
     """
 
     crossing_lane_id: str
@@ -263,6 +268,12 @@ class CrossingConflict:
     ego_zone: Interval
     pedestrian_zone: Interval
     width_m: float = 0.0
+    passes: tuple[Interval, ...] = ()
+
+    @property
+    def ego_zones(self) -> tuple[Interval, ...]:
+        """The ego's zones at this crossing: one per pass."""
+        return self.passes or (self.ego_zone,)
 
     @property
     def crossing_edge_id(self) -> str:
@@ -1269,15 +1280,20 @@ def crossing_conflicts(
         length = float(np.linalg.norm(end - origin))
         axis = (end - origin) / length
         radius = ego_width_m / 2 + float(lane.getWidth()) / 2 + pedestrian_size_m / 2 + margin_m
-        ego_zone = _near_interval(ego_path, shape, radius)
-        if ego_zone is None:
+        # A route may pass a crossing twice (a U-turn, a loop): a zone per pass, so
+        # that the road between them is in neither.
+        passes = _near_stretches(ego_path, shape, radius)
+        if not passes:
             continue
+        ego_zone = Interval(passes[0].entry_m, passes[-1].exit_m)
         # The ego's lane band on the crossing axis: the crossing coordinates of the
-        # ego's centre-line points inside its crossing zone, widened by half the lane
+        # ego's centre-line points inside its crossing zones, widened by half the lane
         # (>= half the vehicle) and the margin. The pedestrian's own size enters via
         # the RoadUser length convention.
         coords, points = ego_path.samples()
-        inside = (coords >= ego_zone.entry_m) & (coords <= ego_zone.exit_m)
+        inside = np.zeros(len(coords), dtype=bool)
+        for part in passes:
+            inside |= (coords >= part.entry_m) & (coords <= part.exit_m)
         proj = (points[inside] - origin) @ axis
         half = ego_width_m / 2 + margin_m
         ped_zone = Interval(float(proj.min()) - half, float(proj.max()) + half)
@@ -1290,6 +1306,7 @@ def crossing_conflicts(
                 ego_zone=ego_zone,
                 pedestrian_zone=ped_zone,
                 width_m=float(lane.getWidth()),
+                passes=tuple(passes),
             )
         )
     return tuple(result)

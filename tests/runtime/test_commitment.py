@@ -144,6 +144,23 @@ def test_the_car_ahead_holds_the_ego_back() -> None:
     assert shield.allowed(ego, beside)[0] == shield.allowed(ego, DelayedView(2, ()))[0]
 
 
+def test_the_fail_safe_inside_a_zone_does_not_drive_into_the_car_ahead() -> None:
+    """Inside a zone with no safe action, the fail-safe drives the ego out, unless a
+    car seen ahead is within its reach; at a standstill that reach is what one
+    period of accelerating and braking again covers, not 0 (with 0, a car stopped
+    0.2 m ahead was rear-ended, measured on a generated grid)."""
+    shield = shield_for("intersection-following", delay=0)
+    zone = shield.zones[0]
+    front = (zone.entry_m + zone.exit_m) / 2
+    for speed, gap, drives in [(0.0, 0.2, False), (0.0, 0.6, False), (0.0, 5.0, True),
+                               (10.0, 20.0, False), (10.0, 40.0, True)]:  # fmt: skip
+        shield._leader_backs = [front + gap]
+        assert shield.inside(ego_at(shield, front, speed)) is drives, (speed, gap)
+    shield._leader_backs = []
+    assert shield.inside(ego_at(shield, front, 0.0))
+    assert not shield.inside(ego_at(shield, zone.entry_m - 1.0, 0.0))  # not in a zone
+
+
 def test_a_car_that_passed_the_ego_on_a_lane_leaving_its_lanes_is_no_leader() -> None:
     """Seen beside the ego (back not ahead of its front) on a lane by which it leaves
     the ego's lanes, a car that then moves ahead there is still beside it, not a car
