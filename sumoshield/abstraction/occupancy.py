@@ -90,7 +90,10 @@ class KindOccupancy:
     game: SumoGame
     phantoms: Phantoms
     times: tuple[int, ...]
-    _phantom: dict[tuple[int, str | None] | tuple[int, str, str], int] = field(default_factory=dict)
+    _phantom: dict[tuple[int, str | None] | tuple[int, str | None, str], int] = field(
+        default_factory=dict
+    )
+    _walkers: dict[tuple[int, str, str], tuple[tuple[str, int], ...]] = field(default_factory=dict)
 
     @staticmethod
     def build(game: SumoGame, phantoms: Phantoms) -> KindOccupancy:
@@ -169,6 +172,32 @@ class KindOccupancy:
                     o |= self.times[c]
             self._phantom[key] = appearing(o, age)
         return self._phantom[key]
+
+    def phantom_edge(self, age: int) -> int:
+        """Of the kind's phantoms, those walking or driving in from beyond the
+        tracked distance only (appearing then or later)."""
+        key = (age, None, "edge")
+        if key not in self._phantom:
+            o = 0
+            for c in self.phantoms.edge:
+                o |= self.times[c]
+            self._phantom[key] = appearing(o, age)
+        return self._phantom[key]
+
+    def walker_phantoms(self, age: int, crossing: str) -> tuple[tuple[str, int], ...]:
+        """Per pedestrian stream that may walk over ``crossing``, its walkers not
+        seen yet, inserted by then (:attr:`~sumoshield.abstraction.phantoms.Phantoms.walkers`;
+        appearing then or later)."""
+        key = (age, crossing, "walkers")
+        if key not in self._walkers:
+            out = []
+            for sid, cells in self.phantoms.walkers.get(crossing, {}).items():
+                o = 0
+                for c in cells:
+                    o |= self.times[c]
+                out.append((sid, appearing(o, age)))
+            self._walkers[key] = tuple(out)
+        return self._walkers[key]
 
     def crossings_walked(self, user: RoadUser, directions: dict[str, int]) -> list[str]:
         """Crossings a pedestrian has walked over, given the direction it was seen

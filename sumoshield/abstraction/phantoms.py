@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -55,11 +56,17 @@ class Phantoms:
             seen yet may be in (the edge cells only if its route reaches beyond
             the sensing range; its own insertion cells). Their union is within
             ``edge + inserted``.
+        walkers: Per crossing (lane id), per pedestrian stream whose walk may
+            take it over that crossing, the cells of its insertion positions by
+            their distance to that crossing's region (not the nearest crossing's):
+            for the composed shield, which reads the demand's schedule. Each is
+            within ``inserted`` (a cell of a distance at least as large).
     """
 
     edge: tuple[int, ...]
     inserted: tuple[int, ...]
     streams: Mapping[str, tuple[int, ...]] = field(default_factory=dict, hash=False)
+    walkers: Mapping[str, Mapping[str, tuple[int, ...]]] = field(default_factory=dict, hash=False)
 
 
 def phantom_cells(game: SumoGame, scheduled: bool = False) -> Phantoms:
@@ -76,10 +83,12 @@ def phantom_cells(game: SumoGame, scheduled: bool = False) -> Phantoms:
         edge, inserted = _vehicle_phantoms(game, streams, timed)
     else:
         edge, inserted = _pedestrian_phantoms(game)
+    walkers = _walker_phantoms(game) if scheduled and game.params.pedestrian else {}
     return Phantoms(
         tuple(sorted(edge)),
         tuple(sorted(inserted - edge)),
         {sid: tuple(sorted(cells)) for sid, cells in streams.items()},
+        walkers,
     )
 
 
@@ -171,6 +180,55 @@ def _stream_phantoms(
     for row in range(near_row, far_row + 1):
         own.update(range(row * axis.n_v, row * axis.n_v + speeds))
     return own
+
+
+def _insertion_points(net: Any, flow: FlowSpec) -> tuple[list[tuple[float, float]], float, float]:
+    """Where on its first edge's sidewalk a pedestrian flow's walkers are inserted
+    (samples), the sidewalk's half width and half the gap between two samples."""
+    from sumolib.geomhelper import positionAtShapeOffset
+
+    first = net.getEdge(flow.route[0])
+    lane = next(la for la in first.getLanes() if la.allows("pedestrian"))
+    lo = flow.depart_pos_m if flow.depart_pos_m is not None else 0.0
+    hi = flow.depart_pos_max_m if flow.depart_pos_max_m is not None else lo
+    n = max(2, int((hi - lo) / 0.25) + 2)
+    half_gap = (max(lo, hi) - lo) / (n - 1) / 2  # between two samples
+    points = [
+        positionAtShapeOffset(lane.getShape(), min(float(pos), lane.getLength()))
+        for pos in np.linspace(lo, max(lo, hi), n)
+    ]
+    return points, lane.getWidth() / 2, half_gap
+
+
+def _walker_phantoms(game: SumoGame) -> dict[str, dict[str, tuple[int, ...]]]:
+    """:attr:`Phantoms.walkers`: per crossing, per pedestrian stream that may walk
+    over it (its walk comes within ``2 J`` of the region:
+    :attr:`~sumoshield.sim.geometry.ConflictGeometry.walk_reach`, as
+    :meth:`KindOccupancy.user_times` skips the others), its insertion cells."""
+    axis = game.params.pedestrian
+    assert axis is not None
+    net = read_net(game.scenario.network)
+    reach = {(f, k): near for f, k, near in game.geometry.walk_reach}
+    out: dict[str, dict[str, tuple[int, ...]]] = {}
+    for flow in game.scenario.flows:
+        if flow.kind is not RoadUserKind.PERSON:
+            continue
+        points, half_width, half_gap = _insertion_points(net, flow)
+        size = max(flow.length_m, flow.width_m)
+        for c in game.geometry.crossings:
+            key = c.crossing_lane_id
+            if axis.route_following and reach.get((flow.id, key), 0.0) > 2 * axis.displacement_m:
+                continue  # its walk keeps clear of this crossing
+            cells = set()
+            for x, y in points:
+                centre = nearest_crossing_distance((c,), size, x, y)
+                if centre > game.scenario.sensing_range_m:
+                    continue
+                nearest = max(0.0, centre - half_width - half_gap)
+                cells.add(axis.cells_of(nearest)[0])
+            if cells:
+                out.setdefault(key, {})[flow.id] = tuple(sorted(cells))
+    return out
 
 
 def _pedestrian_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:

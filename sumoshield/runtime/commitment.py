@@ -164,8 +164,11 @@ class CommitmentShield:
         self._seen: set[str] = set()
         self._next: dict[str, int] = {}  # per stream
         # Per frame age, per zone: (exit, key, phantoms, those entering the range,
-        # the stream if its schedule applies): :meth:`_phantoms`.
-        self._static_phantoms: dict[int, list[tuple[float, str, int, int | None, str | None]]] = {}
+        # the stream if its schedule applies, a crossing's walker streams with a
+        # schedule and their own phantoms): :meth:`_phantoms`.
+        self._static_phantoms: dict[
+            int, list[tuple[float, str, int, int | None, str | None, tuple[tuple[str, int], ...]]]
+        ] = {}
         # Streams whose drivers may pass a red light: never held at red (nor given way).
         streams = sc.demand.streams if sc.demand is not None else ()
         self._run_red = frozenset(s.id for s in streams if s.type.may_run_red)
@@ -272,18 +275,36 @@ class CommitmentShield:
             static = []
             for z in self.zones:
                 occupancy = self.kinds[z.kind]
+                walkers: tuple[tuple[str, int], ...] = ()
+                if z.kind is RoadUserKind.PERSON:
+                    # Walkers in from beyond the tracked distance, and per pedestrian
+                    # stream that may walk over this crossing its own insertions; a
+                    # stream with a schedule (explicit <person>s) from its next
+                    # departure on (below), the others always.
+                    bits = occupancy.phantom_edge(age)
+                    for sid, own in occupancy.walker_phantoms(age, z.key):
+                        if sid in self._schedule:
+                            walkers += ((sid, own),)
+                        else:
+                            bits |= own
+                    static.append((z.exit_m, z.key, bits, None, None, walkers))
+                    continue
                 sid = self.stream_of.get(z.key, z.key)
                 timed = sid in self._schedule
                 entering = occupancy.phantom_entering(age, z.key) if timed else None
                 scheduled = sid if entering is not None else None
                 bits = occupancy.phantom(age, z.key)
-                static.append((z.exit_m, z.key, bits, entering, scheduled))
+                static.append((z.exit_m, z.key, bits, entering, scheduled, walkers))
             self._static_phantoms[age] = static
         ahead: dict[str, int | None] = {}
         out: dict[str, int] = {}
-        for exit_m, key, bits, entering, stream in static:
+        for exit_m, key, bits, entering, stream, walkers in static:
             if exit_m <= front_m:
                 continue
+            for sid, own in walkers:
+                if sid not in ahead:
+                    ahead[sid] = self._next_departure(sid)
+                bits |= self._from_departure(own, ahead[sid])
             if stream is None or entering is None:
                 out[key] = bits
                 continue
@@ -293,14 +314,22 @@ class CommitmentShield:
             if periods is None:  # all of them seen: only those entering the range
                 out[key] = entering
                 continue
-            inserted = bits & ~entering if periods > 0 else bits
-            if periods <= 0 or not inserted:
-                out[key] = bits
-                continue
-            first = (inserted & -inserted).bit_length() - 1  # upward closed from there
-            start = min(first + periods, HORIZON - 1)
-            out[key] = entering | (FULL ^ ((1 << start) - 1))
+            out[key] = entering | self._from_departure(bits & ~entering, periods, bits)
         return out
+
+    @staticmethod
+    def _from_departure(inserted: int, periods: int | None, now: int | None = None) -> int:
+        """Occupancy times of insertion phantoms whose first road user not seen yet
+        departs ``periods`` periods from now (None: none is left): none; as they
+        are (``now``, default ``inserted``) if it may already have; else upward
+        closed from their first period that late."""
+        if periods is None:
+            return 0
+        if periods <= 0 or not inserted:
+            return inserted if now is None else now
+        first = (inserted & -inserted).bit_length() - 1  # upward closed from there
+        start = min(first + periods, HORIZON - 1)
+        return FULL ^ ((1 << start) - 1)
 
     def _next_departure(self, stream: str) -> int | None:
         """Periods from now until the earliest ``depart`` of a vehicle of ``stream``

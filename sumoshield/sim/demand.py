@@ -240,18 +240,18 @@ class Demand:
     _lookup: dict[str, str] = field(default_factory=dict, compare=False, repr=False)
 
     def schedule(self, begin_s: float = 0.0) -> dict[str, tuple[tuple[float, str], ...]]:
-        """Per vehicle stream of explicit vehicles only (no ``<flow>`` among them):
-        ``(depart, SUMO id)`` of each, earliest first, leaving out those departing
-        before ``begin_s`` (SUMO does not insert them). SUMO inserts a vehicle no
-        earlier than its ``depart``: what the shield knows of when one may appear."""
+        """Per stream of explicit vehicles or persons only (no ``<flow>`` or
+        ``<personFlow>`` among them): ``(depart, SUMO id)`` of each, earliest first,
+        leaving out those departing before ``begin_s`` (SUMO does not insert them).
+        SUMO inserts a vehicle or person no earlier than its ``depart``: what the
+        shield knows of when one may appear."""
         flows = {sid for _, sid in self.flow_members}
-        people = {s.id for s in self.streams if s.person}
         of = dict(self.members)
         out: dict[str, list[tuple[float, str]]] = {}
         for depart, xml in self.timed:
             found = _ID.search(xml)
             sid = of.get(found.group(1)) if found else None
-            if found is None or sid is None or sid in flows or sid in people:
+            if found is None or sid is None or sid in flows:
                 continue
             if depart >= begin_s:
                 out.setdefault(sid, []).append((depart, found.group(1)))
