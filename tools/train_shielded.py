@@ -44,9 +44,8 @@ import io
 import json
 import math
 import platform
-import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -213,6 +212,51 @@ def baselines(delays: Sequence[int], seeds: Sequence[int]) -> list[dict[str, Any
     return rows
 
 
+Run = tuple[str, int, int]
+"""(variant, delay, training seed)."""
+Outcome = tuple[list[dict[str, Any]], list[dict[str, Any]], float]
+"""(training episodes, evaluation episodes, training wall seconds)."""
+
+
+def train_and_evaluate(run: Run, timesteps: int, eval_seeds: Sequence[int]) -> Outcome:
+    """One training run, checked against the evaluation seeds, then evaluated."""
+    import torch
+
+    torch.set_num_threads(1)
+    variant, d, seed = run
+    model, norm, episodes, wall = train(variant, d, seed, timesteps)
+    used = {e["episode_seed"] for e in episodes} | {
+        TRAIN_SEED_STRIDE * (seed + 1) + len(episodes)
+    }  # and the one cut off at the budget's end
+    if used & set(eval_seeds):
+        raise SystemExit(f"evaluation seeds overlap training seeds of {variant} seed {seed}")
+    return episodes, evaluate(variant, d, model, norm, eval_seeds), wall
+
+
+def _run_all(runs: list[Run], args: argparse.Namespace) -> Iterator[tuple[Run, Outcome]]:
+    """Every run, in this process (``--jobs 1``) or in that many spawned processes.
+
+    Each run is independent (its own environment, libsumo and torch thread), so
+    with ``--jobs N`` the runs go to N processes (libsumo: one simulation per
+    process) and are reported as they finish; the results do not depend on N.
+    """
+    if args.jobs == 1:
+        for run in runs:
+            yield run, train_and_evaluate(run, args.timesteps, args.eval_seeds)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=args.jobs, mp_context=ctx) as pool:
+        futures = {
+            pool.submit(train_and_evaluate, run, args.timesteps, args.eval_seeds): run
+            for run in runs
+        }
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+
+
 # -- summaries ---------------------------------------------------------------------
 def band(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Mean and the half-width of a 95 % Student-t interval over axis 0."""
@@ -366,9 +410,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--delays", type=int, nargs="+", default=[0, 2])
     parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     parser.add_argument("--out", type=Path, default=Path("rl_out"))
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="training runs in parallel processes (default 1)"
+    )
     args = parser.parse_args(argv)
     if args.timesteps < 1 or not args.seeds or not args.eval_seeds:
         parser.error("--timesteps, --seeds and --eval-seeds need at least one")
+    if args.jobs < 1:
+        parser.error("--jobs needs at least one")
 
     import torch
 
@@ -377,38 +426,34 @@ def main(argv: Sequence[str] | None = None) -> None:
     started = time.perf_counter()
     train_rows: list[dict[str, Any]] = []
     eval_rows: list[dict[str, Any]] = []
-    training: dict[tuple[str, int], list[list[dict[str, Any]]]] = {}
+    by_seed: dict[tuple[str, int], dict[int, list[dict[str, Any]]]] = {}
     walls: dict[str, float] = {}
-    for d in args.delays:
-        for variant in args.variants:
-            for seed in args.seeds:
-                model, norm, episodes, wall = train(variant, d, seed, args.timesteps)
-                used = {e["episode_seed"] for e in episodes} | {
-                    TRAIN_SEED_STRIDE * (seed + 1) + len(episodes)
-                }  # and the one cut off at the budget's end
-                if used & set(args.eval_seeds):
-                    sys.exit(f"evaluation seeds overlap training seeds of {variant} seed {seed}")
-                evals = evaluate(variant, d, model, norm, args.eval_seeds)
-                training.setdefault((variant, d), []).append(episodes)
-                walls[f"{variant}@{d}#{seed}"] = round(wall, 1)
-                hits = sum(e["collision"] for e in episodes)
-                print(
-                    f"{variant:10s} delay {d} seed {seed}: {args.timesteps} steps in {wall:.0f} s "
-                    f"({args.timesteps / wall:.0f} steps/s), {len(episodes)} episodes, "
-                    f"{hits} collisions, eval arrivals "
-                    f"{sum(e['arrived'] for e in evals)}/{len(evals)}",
-                    flush=True,
-                )
-                common = {"agent": variant, "delay": d, "train_seed": seed}
-                for i, e in enumerate(episodes):
-                    train_rows.append({**common, "episode": i, **e})
-                for e in evals:
-                    eval_rows.append(
-                        {**common, **{k: e[k] for k in e if k not in ("end_timestep", "return")}}
-                    )
-                # What is done so far, in case a later run fails or is stopped.
-                write_csv(args.out / "training.csv", train_rows)
-                write_csv(args.out / "evaluation.csv", eval_rows)
+    runs = [(v, d, seed) for d in args.delays for v in args.variants for seed in args.seeds]
+    for (variant, d, seed), (episodes, evals, wall) in _run_all(runs, args):
+        by_seed.setdefault((variant, d), {})[seed] = episodes
+        walls[f"{variant}@{d}#{seed}"] = round(wall, 1)
+        hits = sum(e["collision"] for e in episodes)
+        print(
+            f"{variant:10s} delay {d} seed {seed}: {args.timesteps} steps in {wall:.0f} s "
+            f"({args.timesteps / wall:.0f} steps/s), {len(episodes)} episodes, "
+            f"{hits} collisions, eval arrivals "
+            f"{sum(e['arrived'] for e in evals)}/{len(evals)}",
+            flush=True,
+        )
+        common = {"agent": variant, "delay": d, "train_seed": seed}
+        for i, e in enumerate(episodes):
+            train_rows.append({**common, "episode": i, **e})
+        for e in evals:
+            kept = {k: e[k] for k in e if k not in ("end_timestep", "return")}
+            eval_rows.append({**common, **kept})
+        # What is done so far, in case a later run fails or is stopped.
+        write_csv(args.out / "training.csv", train_rows)
+        write_csv(args.out / "evaluation.csv", eval_rows)
+    # In the order of the arguments, whatever order the runs finished in.
+    training = {key: [got[s] for s in sorted(got)] for key, got in by_seed.items()}
+    order = {run: i for i, run in enumerate(runs)}
+    train_rows.sort(key=lambda r: (order[(r["agent"], r["delay"], r["train_seed"])], r["episode"]))
+    eval_rows.sort(key=lambda r: order[(r["agent"], r["delay"], r["train_seed"])])
     eval_rows += baselines(args.delays, args.eval_seeds)
     lines = table(eval_rows)
     train_collisions = {
