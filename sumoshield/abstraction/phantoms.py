@@ -60,7 +60,7 @@ class Phantoms:
             take it over that crossing, the cells of its insertion positions by
             their distance to that crossing's region (not the nearest crossing's):
             for the composed shield, which reads the demand's schedule. Each is
-            within ``inserted`` (a cell of a distance at least as large).
+            within ``edge + inserted`` (a cell of a distance at least as large).
     """
 
     edge: tuple[int, ...]

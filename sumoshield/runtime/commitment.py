@@ -269,6 +269,11 @@ class CommitmentShield:
         insertion phantoms stand for the vehicles not seen yet, from the earliest
         ``depart`` among them on (none left: none); those entering through the
         sensing range's edge are kept as they are.
+
+        A crossing's (a person zone's): those walking in from beyond the tracked
+        distance, and per pedestrian stream that may walk over it its insertions
+        there (:meth:`KindOccupancy.walker_phantoms`), a stream of explicit
+        ``<person>``s from the earliest ``depart`` of its walkers not seen yet on.
         """
         static = self._static_phantoms.get(age)
         if static is None:  # what does not change with the time: once per frame age
@@ -332,8 +337,8 @@ class CommitmentShield:
         return FULL ^ ((1 << start) - 1)
 
     def _next_departure(self, stream: str) -> int | None:
-        """Periods from now until the earliest ``depart`` of a vehicle of ``stream``
-        not seen yet (None: every one was seen)."""
+        """Periods from now until the earliest ``depart`` of a vehicle or person of
+        ``stream`` not seen yet (None: every one was seen)."""
         times = self._schedule[stream]
         i = self._next.get(stream, 0)
         while i < len(times) and times[i][1] in self._seen:
