@@ -59,8 +59,9 @@ class Phantoms:
         walkers: Per crossing (lane id), per pedestrian stream whose walk may
             take it over that crossing, the cells of its insertion positions by
             their distance to that crossing's region (not the nearest crossing's):
-            for the composed shield, which reads the demand's schedule. Each is
-            within ``edge + inserted`` (a cell of a distance at least as large).
+            for the composed shield, which reads the demand's schedule. Each may
+            occupy no more than ``edge + inserted`` do (its cells are of distances
+            at least as large, and occupancy times are monotone in the distance).
     """
 
     edge: tuple[int, ...]
