@@ -33,7 +33,8 @@ row per evaluation episode), ``summary.json`` and ``learning_curve.png``
 (cumulative collisions during training and the arrival share of training episodes,
 mean over training seeds with a 95 % Student-t band).
 
-Configurations run one after another in this process, on one torch thread.
+Training runs go one after another in this process, on one torch thread, or with
+``--jobs N`` in N spawned processes (one libsumo and one torch thread each).
 """
 
 from __future__ import annotations
@@ -349,6 +350,7 @@ def plot(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     grid = np.linspace(0, timesteps, 201)
     edges = np.linspace(0, timesteps, 11)
@@ -378,6 +380,10 @@ def plot(
         bottom.set_ylabel("arrival share of training episodes")
         bottom.set_ylim(-0.05, 1.05)
         bottom.set_xlabel("environment steps")
+        for ax in (top, bottom):  # 140k, not 140000 (long labels ran together)
+            ax.xaxis.set_major_formatter(
+                matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x else "0")
+            )
         top.legend(loc="upper left")
         bottom.legend(loc="lower right")
     fig.suptitle("mean over training seeds, band: 95 % Student-t interval", fontsize=9)
