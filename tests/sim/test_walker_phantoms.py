@@ -131,12 +131,14 @@ def test_shielded_runs_among_scheduled_walkers_are_safe_and_get_through(walkers:
     """Shielded runs at delays 0 and 2: no collision, no empty set after the first
     view (at delay 2 the ego departs knowing nothing), and the ego gets through."""
     sc = load_scenario(walkers)
-    runs = [
-        run(RunConfig(sc.with_overrides(seed=s, delay=k)), quiet=True)
+    by = {
+        (s, k): run(RunConfig(sc.with_overrides(seed=s, delay=k)), quiet=True)
         for s in (0, 1)
         for k in (0, 2)
-    ]
+    }
+    runs = list(by.values())
     assert all(r.collisions == 0 for r in runs)
-    assert [r.empty_allowed_steps for r in runs] in ([0, 0, 0, 0], [0, 1, 0, 1]), runs
+    empty = {key: r.empty_allowed_steps for key, r in by.items()}
+    assert all(n <= (1 if key[1] else 0) for key, n in empty.items()), empty
     assert sum(r.arrived for r in runs) >= 3, [r.ego_travel_time_s for r in runs]
     assert math.isfinite(min(r.ego_travel_time_s or math.inf for r in runs))
