@@ -20,14 +20,13 @@ from __future__ import annotations
 
 import argparse
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 
 import numpy as np
 
 from sumoshield.runtime.agent import ACCELERATE, BRAKE, KEEP
 from sumoshield.sim.scenario import Scenario, load_scenario
 from sumoshield.sim.session import SumoSession
+from sumoshield.sweep.lifeline import spawn_pool
 
 
 def reckless(speed_mps: float, target_mps: float) -> int:
@@ -121,7 +120,7 @@ def vector(scenario: str, delay: int, steps: int, workers: int) -> tuple[float, 
 def bare_vector(scenario: str, delay: int, steps: int, workers: int) -> float:
     """``workers`` bare processes of ``steps`` decision periods each, at once: the
     longest one's seconds of stepping and of SUMO starts (process starts left out)."""
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+    with spawn_pool(workers) as pool:
         outs = list(
             pool.map(bare, [scenario] * workers, [delay] * workers, [steps] * workers,
                      [100 * i for i in range(workers)])

@@ -13,9 +13,7 @@ adds the reckless ego alone (one row per density: it ignores observations);
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -26,6 +24,7 @@ from sumoshield.runtime.loop import EgoDriver, RunConfig, run
 from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import PedestrianAssumption, load_scenario
 from sumoshield.sim.session import OthersMode
+from sumoshield.sweep.lifeline import spawn_pool
 
 _CACHE: ShieldCache | None = None
 """This worker's shield cache (loaded and checked shields are reused between its runs)."""
@@ -152,8 +151,7 @@ def main() -> None:
                     )
     start = time.perf_counter()
     rows: dict[Any, list[dict[str, Any]]] = {}
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(args.workers, mp_context=ctx) as pool:
+    with spawn_pool(args.workers) as pool:
         for row in pool.map(one, jobs, chunksize=4):
             rows.setdefault(row["key"], []).append(row)
     print(

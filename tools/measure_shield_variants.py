@@ -14,10 +14,8 @@ Prints collisions, empty allowed sets and interventions per configuration.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import time
 from collections import defaultdict
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +24,7 @@ from sumoshield.data import DATA_DIR
 from sumoshield.games.solve import InfoModel
 from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.scenario import load_scenario
+from sumoshield.sweep.lifeline import spawn_pool
 
 REPO = Path(__file__).resolve().parents[1]
 DENSITIES = {"intersection": (450.0, 900.0), "crosswalk": (150.0, 450.0)}
@@ -75,8 +74,7 @@ def main() -> None:
             cache.shield(cache.spec(sc.shield), InfoModel.EGO_EXACT, bound)
     start = time.perf_counter()
     rows: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(args.workers, mp_context=ctx) as pool:
+    with spawn_pool(args.workers) as pool:
         for key, row in pool.map(one, jobs, chunksize=8):
             rows[key].append(row)
     print(f"{len(jobs)} runs in {time.perf_counter() - start:.0f} s on {args.workers} workers")

@@ -30,7 +30,6 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from sumoshield.runtime.loop import NullSink
+from sumoshield.sweep.lifeline import spawn_pool
 
 PAPER_M: dict[str, dict[int, float]] = {
     # The paper's CARLA pedestrian scenario (first takeover, distance to the pedestrian).
@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [
         (n, d, s, args.info_model) for n in scenarios for d in delays for s in range(args.seeds)
     ]
-    with ProcessPoolExecutor(args.workers) as pool:
+    with spawn_pool(args.workers) as pool:
         rows = list(pool.map(one_run, jobs, chunksize=8))
     wall = time.perf_counter() - start
 

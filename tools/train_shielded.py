@@ -245,11 +245,11 @@ def _run_all(runs: list[Run], args: argparse.Namespace) -> Iterator[tuple[Run, O
         for run in runs:
             yield run, train_and_evaluate(run, args.timesteps, args.eval_seeds)
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=args.jobs, mp_context=ctx) as pool:
+    from sumoshield.sweep.lifeline import spawn_pool
+
+    with spawn_pool(args.jobs) as pool:
         futures = {
             pool.submit(train_and_evaluate, run, args.timesteps, args.eval_seeds): run
             for run in runs

@@ -9,8 +9,6 @@ running one task at a time.
 from __future__ import annotations
 
 import importlib
-import multiprocessing
-import os
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -18,7 +16,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from sumoshield.errors import SumoShieldError
-from sumoshield.sweep.lifeline import init_worker
+from sumoshield.sweep.lifeline import spawn_pool
 from sumoshield.sweep.task import RunTask, failed_row, run_task
 
 TaskFn = Callable[[RunTask], dict[str, Any]]
@@ -57,13 +55,8 @@ class LocalBackend:
 
     def _pool(self) -> ProcessPoolExecutor:
         self.pools_created += 1
-        return ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=multiprocessing.get_context("spawn"),
-            # Workers end with this process, even when it is SIGKILLed (lifeline).
-            initializer=init_worker,
-            initargs=(os.getpid(),),
-        )
+        # Workers end with this process, even when it is SIGKILLed (lifeline).
+        return spawn_pool(self.workers)
 
     def run(self, tasks: Sequence[RunTask]) -> Iterator[tuple[RunTask, dict[str, Any]]]:
         pending = deque(tasks)

@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import multiprocessing
 import os
 import signal
 import sys
 import threading
 import time
+from concurrent.futures import ProcessPoolExecutor
 from typing import Final
 
 from sumoshield.sweep.task import ignore_sigint
@@ -71,3 +73,15 @@ def init_worker(parent_pid: int) -> None:
     if os.getppid() != parent_pid:  # the parent died before the request took hold
         os._exit(ORPHAN_EXIT_STATUS)
     watch_parent(parent_pid)
+
+
+def spawn_pool(workers: int) -> ProcessPoolExecutor:
+    """A process pool with the spawn start method (one libsumo per process) whose
+    workers end with this process, even when it is killed (:func:`init_worker`):
+    for the sweeps and for every tool that runs simulations in parallel."""
+    return ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=init_worker,
+        initargs=(os.getpid(),),
+    )
