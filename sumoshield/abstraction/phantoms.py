@@ -235,27 +235,19 @@ def _walker_phantoms(game: SumoGame) -> dict[str, dict[str, tuple[int, ...]]]:
 def _pedestrian_phantoms(game: SumoGame) -> tuple[set[int], set[int]]:
     axis = game.params.pedestrian
     assert axis is not None
-    from sumolib.geomhelper import positionAtShapeOffset
-
     net = read_net(game.scenario.network)  # the geometry's (its normal edges' lanes are alike)
     edge = {axis.n_states - 1}  # walking in from beyond the tracked distance
     cells: set[int] = set()
     for flow in game.scenario.flows:
         if flow.kind is not RoadUserKind.PERSON:
             continue
-        first = net.getEdge(flow.route[0])
-        lane = next(la for la in first.getLanes() if la.allows("pedestrian"))
-        lo = flow.depart_pos_m if flow.depart_pos_m is not None else 0.0
-        hi = flow.depart_pos_max_m if flow.depart_pos_max_m is not None else lo
+        points, half_width, half_gap = _insertion_points(net, flow)
         size = max(flow.length_m, flow.width_m)
-        n = max(2, int((hi - lo) / 0.25) + 2)
-        half_gap = (max(lo, hi) - lo) / (n - 1) / 2  # between two samples
-        for pos in np.linspace(lo, max(lo, hi), n):
-            x, y = positionAtShapeOffset(lane.getShape(), min(float(pos), lane.getLength()))
+        for x, y in points:
             centre = nearest_crossing_distance(game.geometry.crossings, size, x, y)
             if centre > game.scenario.sensing_range_m:
                 continue
             # Anywhere across the sidewalk's width: take the nearest point to the region.
-            nearest = max(0.0, centre - lane.getWidth() / 2 - half_gap)
+            nearest = max(0.0, centre - half_width - half_gap)
             cells.add(axis.cells_of(nearest)[0])  # the nearest cell its smooth coordinate may be in
     return edge, cells

@@ -69,12 +69,19 @@ def vehicle_flow(fid: str, route: list[str], per_h: float, ignore_foe_prob: floa
     return block.replace("ignore_foe_prob = 1.0\n", f"ignore_foe_prob = {ignore_foe_prob}\n")
 
 
-def grid_scenario(network: str, duration_s: float, depart_s: float, extra: str = "") -> str:
+def grid_scenario(
+    network: str,
+    duration_s: float,
+    depart_s: float,
+    extra: str = "",
+    route: tuple[str, ...] = ("B0B1", "B1B2"),
+) -> str:
     """A scenario on a generated grid up to its flows: the ego crosses B1 from south
-    to north (``extra``: more top-level keys, one per line)."""
+    to north, or drives ``route`` (``extra``: more top-level keys, one per line)."""
+    edges = ", ".join(f'"{e}"' for e in route)
     return (
         f'network = "{network}"\nduration_s = {duration_s}\n{extra}shield = "auto"\n'
-        f'[ego]\nroute = ["B0B1", "B1B2"]\ndepart_s = {depart_s}\ndepart_speed_mps = 10.0\n'
+        f"[ego]\nroute = [{edges}]\ndepart_s = {depart_s}\ndepart_speed_mps = 10.0\n"
         "max_speed_mps = 20.0\naccel_mps2 = 3.0\ndecel_mps2 = 4.5\n"
         "emergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
     )
@@ -91,6 +98,9 @@ PRIORITY_GRID = [
     "--default.speed", "13.89",
 ]  # fmt: skip
 """A 3x3 grid of 150 m blocks, one lane per direction, priority junctions."""
+
+WALKING_GRID = [*PRIORITY_GRID, "--sidewalks.guess", "--crossings.guess"]
+"""The same with sidewalks and a crossing over every arm of every junction."""
 
 
 CENTRE_PATCH = {"spider": '<nodes><node id="A1" type="priority"/></nodes>'}

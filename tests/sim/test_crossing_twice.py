@@ -18,9 +18,9 @@ from sumoshield.abstraction.binding import ShieldCache
 from sumoshield.abstraction.occupancy import ego_zones
 from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
-from tests.sim.generated import netgenerate
+from tests.sim.generated import WALKING_GRID, grid_scenario, netgenerate
 
-ROUTE = ["C1B1", "B1A1", "A1B1", "B1C1"]
+ROUTE = ("C1B1", "B1A1", "A1B1", "B1C1")
 """West over B1, a U-turn at A1, and back east over B1: B1's crossings twice each."""
 
 WALKERS = """
@@ -42,16 +42,8 @@ speed_dev = 0.1
 @pytest.fixture(scope="module")
 def u_turn(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("u_turn")
-    netgenerate(
-        root / "g.net.xml", "--grid", "--grid.number", "3", "--grid.length", "150",
-        "-j", "priority", "--default.speed", "13.89", "--sidewalks.guess", "--crossings.guess",
-    )  # fmt: skip
-    text = (
-        'network = "g.net.xml"\nduration_s = 150.0\nshield = "auto"\n[ego]\n'
-        f"route = {ROUTE!r}\n".replace("'", '"')
-        + "depart_s = 20.0\ndepart_speed_mps = 10.0\nmax_speed_mps = 20.0\naccel_mps2 = 3.0\n"
-        "decel_mps2 = 4.5\nemergency_decel_mps2 = 9.0\ntarget_speed_mps = 13.9\n"
-    )
+    netgenerate(root / "g.net.xml", *WALKING_GRID)
+    text = grid_scenario("g.net.xml", 150.0, 20.0, route=ROUTE)
     # Walkers along both sides of B1's north-south road: over B1's west and east arms.
     for fid, route in [("southwards", ["B2B1", "B1B0"]), ("northwards", ["B0B1", "B1B2"])]:
         text += WALKERS.format(id=fid, route=repr(route).replace("'", '"'))

@@ -24,24 +24,13 @@ from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.runtime.loop import bind as bind_run
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from tests.sim.generated import netgenerate
+from tests.sim.generated import WALKING_GRID, grid_scenario, netgenerate
 
 WALKS = [
     ["A1B1", "B1C1"], ["C1B1", "B1A1"], ["B2B1", "B1B0"], ["B0B1", "B1B2"],
     ["B1C1", "C1C2"], ["A1B1", "B1B2"], ["C1B1", "B1B0"], ["A0B0", "B0B1"],
 ]  # fmt: skip
 """Walks over B1 (where the ego crosses), from it, and next to it."""
-
-EGO = """[ego]
-route = ["B0B1", "B1B2"]
-depart_s = 5.0
-depart_speed_mps = 10.0
-max_speed_mps = 20.0
-accel_mps2 = 3.0
-decel_mps2 = 4.5
-emergency_decel_mps2 = 9.0
-target_speed_mps = 13.9
-"""
 
 
 @pytest.fixture(scope="module")
@@ -50,10 +39,7 @@ def walkers(tmp_path_factory: pytest.TempPathFactory) -> Path:
     at irregular departures (gaps up to 14 s), inserted at the start, the middle or
     near the end of their first edge."""
     root = tmp_path_factory.mktemp("walkers")
-    netgenerate(
-        root / "g.net.xml", "--grid", "--grid.number", "3", "--grid.length", "150",
-        "-j", "priority", "--default.speed", "13.89", "--sidewalks.guess", "--crossings.guess",
-    )  # fmt: skip
+    netgenerate(root / "g.net.xml", *WALKING_GRID)
     rows = []
     for k in range(40):
         depart = 1.0 + 3.0 * k + (11.0 if k % 4 == 0 else 0.0) + 0.5 * (k % 3)
@@ -67,9 +53,7 @@ def walkers(tmp_path_factory: pytest.TempPathFactory) -> Path:
         'speedFactor="normc(1,0.1,0.7,1.3)"/>\n'
         + "\n".join(xml for _, xml in rows) + "\n</routes>\n"
     )  # fmt: skip
-    (root / "s.toml").write_text(
-        'network = "g.net.xml"\nduration_s = 140.0\ndemand = ["w.rou.xml"]\nshield = "auto"\n' + EGO
-    )
+    (root / "s.toml").write_text(grid_scenario("g.net.xml", 140.0, 5.0, 'demand = ["w.rou.xml"]\n'))
     return root / "s.toml"
 
 
