@@ -70,6 +70,14 @@ FAR_SAMPLE_M: Final[float] = 2.0
 DEFAULT_MARGIN_M: Final[float] = 0.5
 """Extra clearance added to every zone on each side."""
 
+POSITION_EPS_M: Final[float] = 0.1
+"""SUMO's ``POSITION_EPS``: ``departPos="base"`` puts a vehicle's front this far
+past its length on the lane."""
+
+DEPART_CLEAR_M: Final[float] = 0.05
+"""How far past a crossing's zone :meth:`ConflictGeometry.clear_departure_m` puts
+the ego's back (rounding: SUMO positions are written with two decimals)."""
+
 STOP_MARGIN_M: Final[float] = 5.0
 """Added to a stream's stopping distance (and a period's travel) for ``stoppable_m``."""
 
@@ -376,6 +384,31 @@ class ConflictGeometry:
     def places(self, stream_id: str) -> tuple[VehicleConflict, ...]:
         """The conflicts of a stream, one per place it meets the ego at."""
         return tuple(c for c in self.vehicles if c.stream_id == stream_id)
+
+    def clear_departure_m(self, ego_length_m: float) -> float | None:
+        """Where on its first lane to insert the ego so that its body is in no
+        crossing's zone: its front position, or None to keep SUMO's default.
+
+        SUMO inserts a vehicle with its back at the lane's start (``departPos``
+        ``base``: the front at the length plus :data:`POSITION_EPS_M`). A lane that
+        starts at a junction with a pedestrian crossing has that crossing's zone
+        reaching past its start (the zone's margins), so the ego would depart in it,
+        and its first decisions would have no safe commitment (counted as empty
+        sets). Then its front goes just past every such zone (each pass's end plus
+        the ego's length), if that is still on the first lane; None if the default
+        is clear already, or the lane is too short.
+        """
+        front = ego_length_m + POSITION_EPS_M
+        ends = sorted((z.entry_m, z.exit_m) for c in self.crossings for z in c.ego_zones)
+        moved = False
+        for entry, exit_m in ends:
+            # The body [front - length, front] overlaps the stretch [entry, exit]?
+            if entry <= front and exit_m >= front - ego_length_m:
+                front = exit_m + ego_length_m + DEPART_CLEAR_M
+                moved = True
+        if not moved or front > self.ego_path.lengths_m[0]:
+            return None
+        return round(front, 2)
 
     def by_stream(self) -> dict[str, tuple[VehicleConflict, ...]]:
         """:meth:`places` of every stream that meets the ego (a lookup for the loop)."""

@@ -57,7 +57,10 @@ def start_sumo(
         opening it (then it is closed here).
     """
     ego_lane = int(geometry.ego_path.lane_ids[0].rsplit("_", 1)[1])
-    routes = write_routes(scenario, folder / "routes.rou.xml", ego_lane)
+    # Clear of the crossing its first lane may start at (SUMO's default would
+    # insert it with its back in that crossing's zone).
+    ego_pos = geometry.clear_departure_m(scenario.ego.length_m)
+    routes = write_routes(scenario, folder / "routes.rou.xml", ego_lane, ego_pos)
     options = sumo_options(scenario, routes)
     if launch.keep_files is not None:
         keep_sumo_files(launch.keep_files, options, routes)

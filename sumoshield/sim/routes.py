@@ -63,8 +63,9 @@ def _speed_factor(dev: float, low: float, top: float) -> str:
     return f"normc(1,{dev},{low},{top})"
 
 
-def routes_xml(scenario: Scenario, ego_lane: int = 0) -> str:
-    """The route file's text; the ego departs on lane ``ego_lane`` of its first edge."""
+def routes_xml(scenario: Scenario, ego_lane: int = 0, ego_pos_m: float | None = None) -> str:
+    """The route file's text; the ego departs on lane ``ego_lane`` of its first edge,
+    with its front at ``ego_pos_m`` (None: SUMO's default, its back at the lane's start)."""
     ego = scenario.ego
     lines = ["<routes>"]
     lines.append(
@@ -95,11 +96,12 @@ def routes_xml(scenario: Scenario, ego_lane: int = 0) -> str:
                 f'width="{f.width_m}" maxSpeed="{f.top_speed_mps}" '
                 f'desiredMaxSpeed="{f.max_speed_mps}" speedFactor="{sf}"/>'
             )
+    pos = "" if ego_pos_m is None else f' departPos="{ego_pos_m}"'
     events: list[tuple[float, str]] = [
         (
             ego.depart_s,
             f'  <vehicle id="{EGO_ID}" type="{EGO_TYPE}" depart="{ego.depart_s}" '
-            f'departSpeed="{ego.depart_speed_mps}" departLane="{ego_lane}">'
+            f'departSpeed="{ego.depart_speed_mps}" departLane="{ego_lane}"{pos}>'
             f"<route edges={quoteattr(' '.join(ego.route))}/></vehicle>",
         )
     ]
@@ -134,7 +136,9 @@ def routes_xml(scenario: Scenario, ego_lane: int = 0) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_routes(scenario: Scenario, path: Path, ego_lane: int = 0) -> Path:
+def write_routes(
+    scenario: Scenario, path: Path, ego_lane: int = 0, ego_pos_m: float | None = None
+) -> Path:
     """Write the route file to ``path`` and return it."""
-    path.write_text(routes_xml(scenario, ego_lane), encoding="utf-8")
+    path.write_text(routes_xml(scenario, ego_lane, ego_pos_m), encoding="utf-8")
     return path
