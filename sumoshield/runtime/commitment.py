@@ -303,12 +303,13 @@ class CommitmentShield:
             self._static_phantoms[age] = static
         ahead: dict[str, int | None] = {}
         out: dict[str, int] = {}
+        seen_s = self.now_s - age * self.period_s  # when the view was taken
         for exit_m, key, bits, entering, stream, walkers in static:
             if exit_m <= front_m:
                 continue
             for sid, own in walkers:
                 if sid not in ahead:
-                    ahead[sid] = self._next_departure(sid)
+                    ahead[sid] = self._next_departure(sid, inserted_by_s=seen_s)
                 bits |= self._from_departure(own, ahead[sid])
             if stream is None or entering is None:
                 out[key] = bits
@@ -336,12 +337,26 @@ class CommitmentShield:
         start = min(first + periods, HORIZON - 1)
         return FULL ^ ((1 << start) - 1)
 
-    def _next_departure(self, stream: str) -> int | None:
+    def _next_departure(self, stream: str, inserted_by_s: float = -math.inf) -> int | None:
         """Periods from now until the earliest ``depart`` of a vehicle or person of
-        ``stream`` not seen yet (None: every one was seen)."""
+        ``stream`` not seen yet (None: every one was seen).
+
+        ``inserted_by_s`` (walkers only): the time of the view. A walker that SUMO
+        had inserted a period before it and that the view does not hold is not
+        where it was inserted: that is within the sensing range of the crossing
+        (its phantoms' distance is within the tracked one), and the view holds
+        every walker in range. SUMO inserts a person in the step of its
+        ``depart`` (late by none of 1,851: ``tools/measure_person_insertion.py``).
+        Where it is, the phantoms walking in from beyond the tracked distance stand
+        for it; so it is skipped, for good (a walker out of
+        range comes back only through the range's edge). Before, a walker that had
+        departed before the ego (never seen) kept its stream's insertion phantoms
+        at its crossing for the whole run.
+        """
         times = self._schedule[stream]
         i = self._next.get(stream, 0)
-        while i < len(times) and times[i][1] in self._seen:
+        inserted = inserted_by_s - self.period_s + 1e-9
+        while i < len(times) and (times[i][1] in self._seen or times[i][0] <= inserted):
             i += 1
         self._next[stream] = i
         if i == len(times):

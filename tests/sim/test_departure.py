@@ -10,8 +10,6 @@ just past every such zone (:meth:`ConflictGeometry.clear_departure_m`).
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from sumoshield.abstraction.binding import ShieldCache

@@ -54,6 +54,11 @@ def walkers(tmp_path_factory: pytest.TempPathFactory) -> Path:
         + "\n".join(xml for _, xml in rows) + "\n</routes>\n"
     )  # fmt: skip
     (root / "s.toml").write_text(grid_scenario("g.net.xml", 140.0, 5.0, 'demand = ["w.rou.xml"]\n'))
+    # The ego departing after 20 walkers did: some of them it never sees.
+    late = grid_scenario(
+        "g.net.xml", 140.0, 60.0, 'demand = ["w.rou.xml"]\nsensing_range_m = 40.0\n'
+    )
+    (root / "late.toml").write_text(late)
     return root / "s.toml"
 
 
@@ -80,7 +85,11 @@ def _first_sightings(path: Path, others: OthersMode) -> tuple[int, int, int]:
         while sim.time_s < sc.duration_s:
             sim.set_ego_speed_profile(-4.5)  # it waits before the junction
             snap = sim.observe()
-            seen = () if snap is None else snap.others
+            if snap is None:  # the ego has not departed: no decision, no view
+                for _ in range(sc.steps_per_decision):
+                    sim.step()
+                continue
+            seen = snap.others
             for u in seen:
                 if u.id in shield._seen or u.kind is not RoadUserKind.PERSON:
                     continue
@@ -109,6 +118,21 @@ def test_walkers_appear_inside_their_crossings_phantoms_of_the_decisions_before(
     stream's at all (its next walker departs later, or all were seen)."""
     streams, checked, bare = _first_sightings(walkers, others)
     assert streams >= 3 and checked >= 400 and bare > 20, (streams, checked, bare)
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_walkers_that_left_before_the_ego_looked_keep_no_phantoms(
+    walkers: Path, others: OthersMode
+) -> None:
+    """The ego departs at 60 s and senses 40 m: walkers that departed before it
+    and walked out of range before its first view are never seen. Their streams'
+    insertion phantoms are not kept for them (SUMO inserted them long before the
+    view, which would hold them had they still been there), so the crossings
+    often have none of a stream's (with them kept: 159 such decisions, not 336);
+    and every first sighting is still inside the phantoms of the decisions before
+    (skipping walkers 6 s before their departure fails it)."""
+    streams, checked, bare = _first_sightings(walkers.parent / "late.toml", others)
+    assert streams >= 3 and checked >= 400 and bare >= 250, (streams, checked, bare)
 
 
 def test_shielded_runs_among_scheduled_walkers_are_safe_and_get_through(walkers: Path) -> None:

@@ -167,6 +167,12 @@ CASES = [
         "entries onto signalised",
         _signalised,
     ),
+    Case(
+        "measure_person_insertion",
+        ("walk.sumocfg", "--end", "60"),
+        "persons inserted",
+        _signalised,
+    ),
     Case("measure_pedestrian_progress", ("--scenario", "crosswalk", "--seeds", "0:1"), "v_min"),
     Case(
         "measure_permissiveness",
