@@ -294,18 +294,17 @@ class SumoGame:
         """Route-following: the rest of its route keeps it out of every conflict region.
 
         It is on an edge of its route after the first, and from ``2 J`` behind
-        where it is (SUMO may report it that far back) the rest of the route
-        stays more than ``J`` away from every region: its progress never
-        decreases, so it never comes back.
+        where it is (SUMO may report it that far back), in the direction it walks
+        that edge in, the rest of the route stays more than ``J`` away from every
+        region: its progress never decreases, so it never comes back.
         """
         axis = self.params.pedestrian
         assert axis is not None
         if user.edge_id is None or user.edge_pos_m is None:
             return False
-        back = user.edge_pos_m - 2 * axis.displacement_m
-        if back < 0:
-            return False
-        clear = self.geometry.clearance(user.stream_id, user.edge_id, back)
+        clear = self.geometry.clearance(
+            user.stream_id, user.edge_id, user.edge_pos_m, 2 * axis.displacement_m
+        )
         return clear is not None and clear > axis.displacement_m
 
     def other_cells(self, users: Sequence[RoadUser]) -> IntArray:

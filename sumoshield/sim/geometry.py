@@ -314,8 +314,10 @@ class ConflictGeometry:
             crossing's conflict region in (+1 along the crossing axis, -1 against
             it), from the side its route starts on; absent if it starts in the region.
         walk_clearance: Per pedestrian flow and each edge of its route after the
-            first: sample positions along the edge's sidewalk and, from each, the
-            least planar distance of the rest of the route to a conflict region
+            first: the direction it walks the edge in (+1 along it, -1 against it,
+            0 not known), sample positions along the edge's sidewalk and, from
+            each, the least planar distance of the rest of the route (onwards in
+            that direction; the whole edge if not known) to a conflict region
             (:meth:`clearance`).
         in_lane: Vehicle flows that drive on a lane of the ego's path somewhere
             (ahead of or behind it: the car-following rule's road users).
@@ -337,7 +339,7 @@ class ConflictGeometry:
     vehicles: tuple[VehicleConflict, ...]
     crossings: tuple[CrossingConflict, ...]
     walking_directions: tuple[tuple[str, int], ...] = ()
-    walk_clearance: tuple[tuple[str, str, tuple[float, ...], tuple[float, ...]], ...] = ()
+    walk_clearance: tuple[tuple[str, str, int, tuple[float, ...], tuple[float, ...]], ...] = ()
     in_lane: tuple[str, ...] = ()
     diverging: tuple[tuple[str, float], ...] = ()
     walk_reach: tuple[tuple[str, str, float], ...] = ()
@@ -351,16 +353,26 @@ class ConflictGeometry:
                 return at
         return None
 
-    def clearance(self, flow_id: str, edge_id: str, pos_m: float) -> float | None:
-        """How close the rest of a pedestrian's route comes to a conflict region.
+    def clearance(
+        self, flow_id: str, edge_id: str, pos_m: float, behind_m: float = 0.0
+    ) -> float | None:
+        """How close the rest of a pedestrian's route comes to a conflict region,
+        from ``behind_m`` behind ``pos_m`` in the direction it walks that edge in.
 
-        None unless it is on an edge of its route after the first. Computed on
-        the sidewalk's centre line every :data:`WALK_SAMPLE_M` (less half a sample).
+        None unless it is on an edge of its route after the first, or if that
+        point is off the edge. Computed on the sidewalk's centre line every
+        :data:`WALK_SAMPLE_M` (less half a sample).
         """
-        for fid, eid, positions, rest in self.walk_clearance:
+        for fid, eid, direction, positions, rest in self.walk_clearance:
             if fid == flow_id and eid == edge_id:
-                i = min(int(np.searchsorted(positions, pos_m, side="right")) - 1, len(rest) - 1)
-                return rest[max(i, 0)] - WALK_SAMPLE_M / 2
+                at = pos_m - direction * behind_m
+                if at < 0.0 or at > positions[-1] + WALK_SAMPLE_M:
+                    return None
+                if direction >= 0:  # the sample at or before it: its rest covers it
+                    i = int(np.searchsorted(positions, at, side="right")) - 1
+                else:  # walking against the edge: the sample at or after it
+                    i = int(np.searchsorted(positions, at, side="left"))
+                return rest[min(max(i, 0), len(rest) - 1)] - WALK_SAMPLE_M / 2
         return None
 
     def walking_direction(self, flow_id: str) -> int | None:
@@ -1539,17 +1551,48 @@ def _walk_reach(
     return tuple(out)
 
 
+def _walk_direction(net: Any, before: str, edge: str) -> int:
+    """The direction a walk takes ``edge`` in after ``before``: +1 along it if it
+    enters at its start (the node the two share), -1 if at its end, 0 if that is
+    not known (they share both nodes, or none)."""
+    e, b = net.getEdge(edge), net.getEdge(before)
+    shared = {e.getFromNode().getID(), e.getToNode().getID()} & {
+        b.getFromNode().getID(),
+        b.getToNode().getID(),
+    }
+    if shared == {e.getFromNode().getID()}:
+        return 1
+    if shared == {e.getToNode().getID()}:
+        return -1
+    return 0
+
+
 def _walk_clearance(
     net: Any, persons: list[FlowSpec], crossings: tuple[CrossingConflict, ...]
-) -> tuple[tuple[str, str, tuple[float, ...], tuple[float, ...]], ...]:
-    out = []
+) -> tuple[tuple[str, str, int, tuple[float, ...], tuple[float, ...]], ...]:
+    """:attr:`ConflictGeometry.walk_clearance`.
+
+    The rest of a walk from a point of an edge is what lies ahead of it on that
+    edge in the direction the walk takes it in (SUMO's walks go along or against
+    an edge, whichever leads on), then every walking area and crossing of the
+    junction it walks on through (:func:`_walk_parts`: the walk may take any of
+    them), then the next edges likewise. A junction or edge not known (no
+    pedestrian lane, no junction in common) counts as touching a region.
+    """
+    out: list[tuple[str, str, int, tuple[float, ...], tuple[float, ...]]] = []
     for flow in persons:
         size = max(flow.length_m, flow.width_m)
-        per_edge = []
-        for eid in flow.route[1:]:
-            lane = next((la for la in net.getEdge(eid).getLanes() if la.allows("pedestrian")), None)
+        route = flow.route
+        rows = []
+        tail = np.inf  # the rest of the walk from where it enters the edge after
+        for k in range(len(route) - 1, 0, -1):
+            if k < len(route) - 1:
+                tail = min(tail, _junction_clearance(net, route[k], route[k + 1], crossings, size))
+            lane = next((la for la in net.getEdge(route[k]).getLanes() if la.allows("pedestrian")),
+                        None)  # fmt: skip
             if lane is None:
-                break
+                tail = 0.0
+                continue
             path = LanePath((lane.getID(),), (0.0,), (lane.getLength(),), (lane.getWidth(),),
                             (tuple(tuple(p) for p in lane.getShape()),))  # fmt: skip
             coords, points = path.samples(WALK_SAMPLE_M)
@@ -1558,16 +1601,45 @@ def _walk_clearance(
                  for c in crossings],
                 axis=0,
             )  # fmt: skip
-            # The centre may be anywhere across the sidewalk (striping).
-            per_edge.append((eid, coords, np.maximum(dist - lane.getWidth() / 2, 0.0)))
-        tail = np.inf
-        for eid, coords, dist in reversed(per_edge):
-            rest = np.minimum(np.minimum.accumulate(dist[::-1])[::-1], tail)
-            tail = float(rest[0])
-            out.append(
-                (flow.id, eid, tuple(float(c) for c in coords), tuple(float(r) for r in rest))
-            )
+            dist = np.maximum(dist - lane.getWidth() / 2, 0.0)  # anywhere across the sidewalk
+            direction = _walk_direction(net, route[k - 1], route[k])
+            if direction > 0:  # ahead: from each sample to the edge's end
+                ahead = np.minimum.accumulate(dist[::-1])[::-1]
+            elif direction < 0:  # ahead: from each sample back to the edge's start
+                ahead = np.minimum.accumulate(dist)
+            else:
+                ahead = np.full_like(dist, dist.min())
+            rest = np.minimum(ahead, tail)
+            tail = float(rest[0] if direction > 0 else rest[-1] if direction < 0 else rest.min())
+            rows.append(
+                (flow.id, route[k], direction, tuple(float(c) for c in coords),
+                 tuple(float(r) for r in rest))
+            )  # fmt: skip
+        out.extend(reversed(rows))
     return tuple(out)
+
+
+def _junction_clearance(
+    net: Any, edge: str, after: str, crossings: tuple[CrossingConflict, ...], size_m: float
+) -> float:
+    """How near a walker's centre may come to a conflict region on the junction
+    between two consecutive edges of its walk (its walking areas and crossings,
+    less half a sample); 0 if that junction is not known."""
+    parts = _walk_parts(net, (edge, after))
+    if parts is None:
+        return 0.0
+    near = np.inf
+    for lane, area in parts:
+        if lane.getEdge().getFunction() not in ("walkingarea", "crossing"):
+            continue
+        if any(lane.getID() == c.crossing_lane_id for c in crossings):
+            return 0.0
+        pts = _points(lane.getShape(), closed=area)
+        for c in crossings:
+            d = pedestrian_distance(c, c.width_m, size_m, pts[:, 0], pts[:, 1])
+            d = d if area else d - lane.getWidth() / 2
+            near = min(near, float(np.min(d)) - WALK_SAMPLE_M / 2)
+    return max(near, 0.0)
 
 
 def _walking_directions(
