@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Final
 
 from sumoshield.errors import ConfigError
-from sumoshield.inputs import parse_file
+from sumoshield.inputs import parse_file, write_atomically
 
 STEP_LENGTH_S: Final = 0.1
 """The step length a configuration may ask for (the scenarios' default)."""
@@ -222,7 +222,11 @@ def scenario_file(cfg_path: Path, ego_id: str) -> Path:
     out = cache_dir() / "scenarios" / key / f"{cfg_path.name.split('.')[0]}.toml"
     if not out.is_file() or out.read_text(encoding="utf-8") != text:
         out.parent.mkdir(parents=True, exist_ok=True)
-        part = out.with_suffix(".part")
-        part.write_text(text, encoding="utf-8")
-        os.replace(part, out)
+        # A temporary name of this process's own: two processes writing it at once
+        # (parallel runs of one configuration) must not share one.
+        write_atomically(out, lambda part: _write_text(part, text))
     return out
+
+
+def _write_text(path: Path, text: str) -> None:
+    path.write_text(text, encoding="utf-8")

@@ -13,6 +13,7 @@ from sumoshield.errors import ArtifactError
 from sumoshield.games.spec import load_spec
 from sumoshield.shield.artifact import find_cached, load_artifact, save_artifact
 from sumoshield.shield.synth import synthesize
+from tests.conftest import another_writer_meanwhile
 
 SPEC = DATA_DIR / "shields" / "paper-gridworld.toml"
 
@@ -69,6 +70,24 @@ def test_pickled_payload_is_refused(tmp_path: Path) -> None:
     np.savez(path, meta=np.array([{"format": "x"}], dtype=object))
     with pytest.raises(ArtifactError):
         load_artifact(path)
+
+
+def test_two_processes_save_one_artifact_at_once(
+    artifact_file: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Two workers that synthesised the same shield save it into the cache at once:
+    both succeed, and the file is one whole artifact."""
+    target = tmp_path / "cache" / "grid-k1.npz"
+    other = another_writer_meanwhile(
+        monkeypatch,
+        "from pathlib import Path; "
+        "from sumoshield.shield.artifact import load_artifact, save_artifact; "
+        f"save_artifact(load_artifact(Path({str(artifact_file)!r})), Path({str(target)!r}))",
+    )
+    save_artifact(load_artifact(artifact_file), target)
+    assert other == [0]
+    assert load_artifact(target).meta["winning"] == [5100, 58300]
+    assert [p.name for p in target.parent.iterdir()] == [target.name]  # no temporary file left
 
 
 def test_cache_lookup_picks_smallest_cover(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -12,7 +12,7 @@ import pytest
 from sumoshield.errors import ConfigError
 from sumoshield.sim.scenario import load_scenario
 from sumoshield.sim.sumocfg import read_sumocfg, scenario_file
-from tests.conftest import run_cli
+from tests.conftest import another_writer_meanwhile, run_cli
 from tests.sim.generated import PRIORITY_GRID, netgenerate
 
 TRIPS = """<routes>
@@ -67,6 +67,24 @@ def test_what_a_configuration_says(city: Path) -> None:
     sc = load_scenario(scenario_file(write_config(city), "mine"))
     assert (sc.name, sc.begin_s, sc.end_s, sc.seed, sc.shield_auto) == ("city", 100, 300, 7, True)
     assert sc.ego.route == ("B0B1", "B1B2") and sc.ego.depart_s == 110.0
+
+
+def test_two_processes_write_a_configurations_scenario_at_once(
+    city: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Another process writes the same cached scenario while this one is writing it:
+    both succeed and the file is whole (each writer has a temporary file of its own)."""
+    monkeypatch.setenv("SUMOSHIELD_CACHE", str(city / "cache"))
+    cfg = write_config(city)
+    other = another_writer_meanwhile(
+        monkeypatch,
+        "import sys; from pathlib import Path; from sumoshield.sim.sumocfg import scenario_file; "
+        f"scenario_file(Path({str(cfg)!r}), 'mine')",
+    )
+    path = scenario_file(cfg, "mine")
+    assert other == [0]
+    assert load_scenario(path).ego.route == ("B0B1", "B1B2")
+    assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary file left
 
 
 def test_run_a_configuration_and_write_its_scenario(city: Path, tmp_path: Path) -> None:
