@@ -502,9 +502,14 @@ def _cli_property(sandbox: Path, argv: list[str], cache: str = "cache") -> None:
 
 
 @pytest.fixture
-def cli_sandbox(sandbox: Path, small_artifact: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+def cli_sandbox(
+    sandbox: Path, small_artifact: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> Path:
     monkeypatch.chdir(sandbox)
     monkeypatch.setenv("SUMOSHIELD_CACHE", str(sandbox / "cache"))
+    # An empty SUMOSHIELD_CACHE (one of the cases) means $XDG_CACHE_HOME/sumoshield:
+    # the test's, not the user's.
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg-cache"))
     grid_spec = load_spec(DATA_DIR / "shields" / "paper-gridworld.toml")
     stand_in = synthesize(grid_spec, 0)
 
