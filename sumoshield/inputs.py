@@ -21,6 +21,7 @@ import contextlib
 import math
 import os
 import re
+import threading
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
@@ -207,12 +208,14 @@ def write_atomically(path: Path, write: Callable[[Path], None]) -> Path:
     """Write ``path`` through ``write(tmp)`` on a temporary file beside it, then a rename.
 
     A reader never sees half a file, and a failed or interrupted write leaves
-    nothing behind. The temporary file is ``.<name>.<pid>.tmp`` (hidden, and
-    recognisable by folders that clean up after a killed process).
+    nothing behind. The temporary file is ``.<name>.<pid>-<thread>.tmp`` (hidden, and
+    recognisable by folders that clean up after a killed process): each writer has its
+    own, so two processes or threads writing one path at once (two sweep workers
+    saving the shield both synthesised) each publish a whole file, the last one staying.
     """
     if path.exists() and not path.is_file():  # the rename would replace a device
         raise ConfigError(f"{path} is not a regular file; it is not written over.")
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}-{threading.get_ident()}.tmp")
     try:
         write(tmp)
         os.replace(tmp, path)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import threading
 from pathlib import Path
 
 import pytest
@@ -133,6 +134,34 @@ def test_output_path_that_is_not_a_regular_file_is_refused(tmp_path: Path) -> No
     regular = tmp_path / "x.npz"
     regular.write_text("old")
     assert inputs.check_output_path(regular, "--out path") == regular
+
+
+def test_two_threads_writing_one_path_at_once_each_publish_a_whole_file(tmp_path: Path) -> None:
+    """A second writer (a thread of the same process: a Dask worker with two threads)
+    writes the whole path while the first is halfway through its temporary file: both
+    succeed, and the file is the first writer's, whole (it renamed last)."""
+    path = tmp_path / "shield.npz"
+    other: list[Path | BaseException] = []
+
+    def second() -> None:
+        try:
+            other.append(inputs.write_atomically(path, lambda p: p.write_text("b" * 2000)))
+        except BaseException as exc:
+            other.append(exc)
+
+    def first(tmp: Path) -> None:
+        with tmp.open("w") as fh:
+            fh.write("a" * 1000)
+            fh.flush()
+            thread = threading.Thread(target=second)
+            thread.start()
+            thread.join()
+            fh.write("a" * 1000)
+
+    assert inputs.write_atomically(path, first) == path
+    assert other == [path]
+    assert path.read_text() == "a" * 2000
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]
 
 
 def test_make_dir_names_the_folder_and_the_file_it_is_for(tmp_path: Path) -> None:
