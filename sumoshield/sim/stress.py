@@ -146,10 +146,12 @@ class StressDriver:
             # approaching and to foes already in the junction
             self._mode = STRESS_YIELD_SPEED_MODE
         self._crossings = {c.crossing_lane_id for c in geometry.crossings}
-        # Merging streams: once in the ego's lanes they keep SUMO's safe gap to the
-        # car ahead (assumption 6: followers are SUMO's drivers), braking as hard as
-        # they like (a leader may brake at its emergencyDecel, assumption 5).
-        self._merging = {c.stream_id for c in geometry.vehicles if c.merges}
+        # Once in the ego's lanes a vehicle keeps SUMO's safe gap to the car ahead
+        # (assumption 6: followers are SUMO's drivers), braking as hard as it likes
+        # (a leader may brake at its emergencyDecel, assumption 5): a merging one,
+        # and one of a crossing stream that joins the ego's lanes behind it
+        # elsewhere (before, such a follower drove on at the stress driver's speed
+        # into the waiting ego: on a random 3-lane grid, ego c289, both delays).
         # Right of way (assumption 14): the signal programs, set by the session.
         self.right_of_way = RightOfWay.NONE if run_red else scenario.right_of_way
         self.yielding = self.right_of_way is not RightOfWay.NONE
@@ -215,8 +217,7 @@ class StressDriver:
             flow = tracked[uid]
             bounds = self._bounds[flow.id]
             if flow.kind is RoadUserKind.VEHICLE:
-                if (flow.id in self._merging and uid not in self._in_lane
-                        and ls.vehicle.getLaneID(uid) in self._ego_lanes):  # fmt: skip
+                if uid not in self._in_lane and ls.vehicle.getLaneID(uid) in self._ego_lanes:
                     self._in_lane.add(uid)
                     ls.vehicle.setSpeedMode(uid, int(IN_LANE_SPEED_MODE))
                 if new_period or uid not in self._choice:
