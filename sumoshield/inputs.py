@@ -153,6 +153,8 @@ def check_output_path(path: Path, what: str) -> Path:
     device (``/dev/full``, ``/dev/null``), pipe or socket would be replaced.
     """
     path = Path(path)
+    if "\0" in str(path):
+        raise ConfigError(f"The {what} {str(path)!r} holds a NUL character (no file can).")
     if path.is_dir():
         raise ConfigError(f"The {what} {path} is a directory; a file path is required.")
     if path.exists() and not path.is_file():
@@ -213,6 +215,8 @@ def write_atomically(path: Path, write: Callable[[Path], None]) -> Path:
     own, so two processes or threads writing one path at once (two sweep workers
     saving the shield both synthesised) each publish a whole file, the last one staying.
     """
+    if "\0" in str(path):  # the OS takes no such name (Python raises ValueError)
+        raise ConfigError(f"{str(path)!r} cannot be written (its name holds a NUL character).")
     if path.exists() and not path.is_file():  # the rename would replace a device
         raise ConfigError(f"{path} is not a regular file; it is not written over.")
     tmp = path.with_name(f".{path.name}.{os.getpid()}-{threading.get_ident()}.tmp")

@@ -544,7 +544,12 @@ def test_cli_survives_arbitrary_options_long(
     _cli_property(cli_sandbox, argv, cache)
 
 
-@pytest.mark.parametrize("target", ODD_PLACES)
+NUL_NAMES = ["\0", "nul\0/x.npz"]
+"""Names no file can have (Python raises ValueError for them, not OSError): the
+long fuzzer found ``synth ... --out '\\x00'`` escaping as a traceback."""
+
+
+@pytest.mark.parametrize("target", [*ODD_PLACES, *NUL_NAMES])
 @pytest.mark.parametrize(
     "argv",
     [

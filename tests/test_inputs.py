@@ -117,6 +117,15 @@ def test_scheduler_address_refuses(text: str) -> None:
         inputs.scheduler_address(text)
 
 
+def test_a_name_with_a_nul_character_is_refused_in_one_line() -> None:
+    """Python raises ValueError, not OSError, for such a name (the fuzzer found
+    ``synth ... --out '\\x00'`` escaping as a traceback)."""
+    with pytest.raises(ConfigError, match="NUL character"):
+        inputs.check_output_path(Path("\0"), "--out path")
+    with pytest.raises(ConfigError, match="NUL character"):
+        inputs.write_atomically(Path("a\0b"), lambda p: p.write_text("x"))
+
+
 def test_output_path_that_is_not_a_regular_file_is_refused(tmp_path: Path) -> None:
     """The atomic write renames over the path: a device must never be replaced."""
     for device in (Path("/dev/null"), Path("/dev/full")):

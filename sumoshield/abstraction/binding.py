@@ -156,7 +156,9 @@ class ShieldCache:
         """A scenario, loaded once per file (:func:`~sumoshield.sim.scenario.load_scenario`:
         a bundled name or a TOML path). A run's scenario and the one its shield's
         spec names are often one file: it is read once for both (:meth:`scenario_file`)."""
-        key = locate(name_or_path, "scenarios").resolve()
+        key = locate(name_or_path, "scenarios")
+        if "\0" not in str(key):  # resolve() raises on one; the reader says it is missing
+            key = key.resolve()
         found = self._scenarios.get(key)
         if found is None:
             found = self._scenarios[key] = load_scenario(name_or_path)
