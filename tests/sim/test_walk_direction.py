@@ -30,6 +30,8 @@ WALKS = {
 
 @pytest.fixture(scope="module")
 def scenario(tmp_path_factory: pytest.TempPathFactory) -> Scenario:
+    """Six walkers of each walk, one pair every 4 s (in departure order), on a
+    priority grid with sidewalks and crossings; the ego crosses B1 northwards."""
     root = tmp_path_factory.mktemp("walk_direction")
     netgenerate(root / "g.net.xml", *WALKING_GRID)
     rows = [
@@ -38,7 +40,6 @@ def scenario(tmp_path_factory: pytest.TempPathFactory) -> Scenario:
         for k in range(6)
         for name, walk in WALKS.items()
     ]
-    rows.sort(key=lambda r: float(r.split('depart="')[1].split('"')[0]))
     (root / "w.rou.xml").write_text("<routes>\n" + "\n".join(rows) + "\n</routes>\n")
     text = grid_scenario("g.net.xml", 300.0, 1.0, 'demand = ["w.rou.xml"]\n')
     (root / "s.toml").write_text(text)
