@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from sumoshield.sim.geometry import conflict_geometry
@@ -101,6 +102,24 @@ PRIORITY_GRID = [
 
 WALKING_GRID = [*PRIORITY_GRID, "--sidewalks.guess", "--crossings.guess"]
 """The same with sidewalks and a crossing over every arm of every junction."""
+
+WALKER_TYPE = '<vType id="DEFAULT_PEDTYPE" vClass="pedestrian" speedFactor="normc(1,0.1,0.7,1.3)"/>'
+"""SUMO's default walker type with the bundled walkers' speed factors."""
+
+
+def write_walkers(
+    path: Path, walkers: Iterable[tuple[str, float, float, Sequence[str]]], walker_type: bool = True
+) -> Path:
+    """A route file of explicit walkers ``(id, depart, departPos, edges)``, in
+    departure order, with :data:`WALKER_TYPE` unless ``walker_type`` is False."""
+    rows = sorted(
+        (depart, f'<person id="{pid}" depart="{depart:.1f}" departPos="{pos}">'
+                 f'<walk edges="{" ".join(edges)}"/></person>')
+        for pid, depart, pos, edges in walkers
+    )  # fmt: skip
+    head = [WALKER_TYPE] if walker_type else []
+    path.write_text("<routes>\n" + "\n".join([*head, *(xml for _, xml in rows)]) + "\n</routes>\n")
+    return path
 
 
 CENTRE_PATCH = {"spider": '<nodes><node id="A1" type="priority"/></nodes>'}

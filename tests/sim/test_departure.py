@@ -17,7 +17,7 @@ from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.sim.geometry import POSITION_EPS_M, ConflictGeometry, conflict_geometry
 from sumoshield.sim.scenario import Scenario, load_scenario
 from sumoshield.sim.session import SumoSession
-from tests.sim.generated import WALKING_GRID, grid_scenario, netgenerate
+from tests.sim.generated import WALKING_GRID, grid_scenario, netgenerate, write_walkers
 
 WALKS = [["B0B1", "B1B2"], ["B2B1", "B1B0"], ["C1B1", "B1B0"], ["B0B1", "B1C1"]]
 """Walks through B1, over its crossings."""
@@ -29,15 +29,9 @@ def scenario(tmp_path_factory: pytest.TempPathFactory) -> Scenario:
     among 40 walkers through B1."""
     root = tmp_path_factory.mktemp("departure")
     netgenerate(root / "g.net.xml", *WALKING_GRID)
-    rows = [
-        f'<person id="w{k}" depart="{1.0 + 2.0 * k:.1f}" departPos="{(70.0, 125.0)[k % 2]}">'
-        f'<walk edges="{" ".join(WALKS[k % len(WALKS)])}"/></person>'
-        for k in range(40)
-    ]
-    (root / "w.rou.xml").write_text(
-        '<routes>\n<vType id="DEFAULT_PEDTYPE" vClass="pedestrian" '
-        'speedFactor="normc(1,0.1,0.7,1.3)"/>\n' + "\n".join(rows) + "\n</routes>\n"
-    )
+    walkers = [(f"w{k}", 1.0 + 2.0 * k, (70.0, 125.0)[k % 2], WALKS[k % len(WALKS)])
+               for k in range(40)]  # fmt: skip
+    write_walkers(root / "w.rou.xml", walkers)
     text = grid_scenario("g.net.xml", 60.0, 20.0, 'demand = ["w.rou.xml"]\n', ("B1C1", "C1C2"))
     (root / "s.toml").write_text(text.replace("depart_speed_mps = 10.0", "depart_speed_mps = 0.0"))
     return load_scenario(root / "s.toml")

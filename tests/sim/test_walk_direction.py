@@ -19,7 +19,7 @@ from sumoshield.runtime.loop import bind as bind_run
 from sumoshield.sim.geometry import conflict_geometry, nearest_crossing_distance
 from sumoshield.sim.scenario import RoadUserKind, Scenario, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from tests.sim.generated import WALKING_GRID, grid_scenario, netgenerate
+from tests.sim.generated import WALKING_GRID, grid_scenario, netgenerate, write_walkers
 
 WALKS = {
     "against": ["C1C2", "B1C1", "A1B1"],  # B1C1 walked from C1 towards B1: against it
@@ -34,13 +34,9 @@ def scenario(tmp_path_factory: pytest.TempPathFactory) -> Scenario:
     priority grid with sidewalks and crossings; the ego crosses B1 northwards."""
     root = tmp_path_factory.mktemp("walk_direction")
     netgenerate(root / "g.net.xml", *WALKING_GRID)
-    rows = [
-        f'<person id="{name}{k}" depart="{1.0 + 4.0 * k:.1f}" departPos="100">'
-        f'<walk edges="{" ".join(walk)}"/></person>'
-        for k in range(6)
-        for name, walk in WALKS.items()
-    ]
-    (root / "w.rou.xml").write_text("<routes>\n" + "\n".join(rows) + "\n</routes>\n")
+    walkers = [(f"{name}{k}", 1.0 + 4.0 * k, 100, walk)
+               for k in range(6) for name, walk in WALKS.items()]  # fmt: skip
+    write_walkers(root / "w.rou.xml", walkers, walker_type=False)
     text = grid_scenario("g.net.xml", 300.0, 1.0, 'demand = ["w.rou.xml"]\n')
     (root / "s.toml").write_text(text)
     return load_scenario(root / "s.toml")

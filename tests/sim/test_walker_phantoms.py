@@ -24,7 +24,7 @@ from sumoshield.runtime.loop import RunConfig, run
 from sumoshield.runtime.loop import bind as bind_run
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from tests.sim.generated import WALKING_GRID, grid_scenario, netgenerate
+from tests.sim.generated import WALKING_GRID, grid_scenario, netgenerate, write_walkers
 
 WALKS = [
     ["A1B1", "B1C1"], ["C1B1", "B1A1"], ["B2B1", "B1B0"], ["B0B1", "B1B2"],
@@ -40,19 +40,12 @@ def walkers(tmp_path_factory: pytest.TempPathFactory) -> Path:
     near the end of their first edge."""
     root = tmp_path_factory.mktemp("walkers")
     netgenerate(root / "g.net.xml", *WALKING_GRID)
-    rows = []
-    for k in range(40):
-        depart = 1.0 + 3.0 * k + (11.0 if k % 4 == 0 else 0.0) + 0.5 * (k % 3)
-        walk = " ".join(WALKS[k % len(WALKS)])
-        pos = (0.0, 70.0, 125.0)[k % 3]
-        rows.append((depart, f'<person id="w{k}" depart="{depart:.1f}" departPos="{pos}">'
-                             f'<walk edges="{walk}"/></person>'))  # fmt: skip
-    rows.sort()
-    (root / "w.rou.xml").write_text(
-        '<routes>\n<vType id="DEFAULT_PEDTYPE" vClass="pedestrian" '
-        'speedFactor="normc(1,0.1,0.7,1.3)"/>\n'
-        + "\n".join(xml for _, xml in rows) + "\n</routes>\n"
-    )  # fmt: skip
+    walkers = [
+        (f"w{k}", 1.0 + 3.0 * k + (11.0 if k % 4 == 0 else 0.0) + 0.5 * (k % 3),
+         (0.0, 70.0, 125.0)[k % 3], WALKS[k % len(WALKS)])
+        for k in range(40)
+    ]  # fmt: skip
+    write_walkers(root / "w.rou.xml", walkers)
     (root / "s.toml").write_text(grid_scenario("g.net.xml", 140.0, 5.0, 'demand = ["w.rou.xml"]\n'))
     # The ego departing after 20 walkers did: some of them it never sees.
     late = grid_scenario(
