@@ -1540,15 +1540,20 @@ def _walk_reach(
             if parts is None or any(la.getID() == c.crossing_lane_id for la, _ in parts):
                 out.append((flow.id, c.crossing_lane_id, 0.0))
                 continue
-            near = np.inf
-            for lane, area in parts:
-                pts = _points(lane.getShape(), closed=area)
-                d = pedestrian_distance(c, c.width_m, size, pts[:, 0], pts[:, 1])
-                # A centre line: the walker's centre may be anywhere across the lane.
-                d = d if area else d - lane.getWidth() / 2
-                near = min(near, float(np.min(d)) - WALK_SAMPLE_M / 2)
+            near = min((_part_distance(lane, area, c, size) for lane, area in parts),
+                       default=np.inf)  # fmt: skip
             out.append((flow.id, c.crossing_lane_id, max(near, 0.0)))
     return tuple(out)
+
+
+def _part_distance(lane: Any, area: bool, c: CrossingConflict, size_m: float) -> float:
+    """How near a walker's centre on a pedestrian lane (a walking area's polygon if
+    ``area``, else a centre line, the centre anywhere across the lane) comes to a
+    crossing's region, less half a sample."""
+    pts = _points(lane.getShape(), closed=area)
+    d = pedestrian_distance(c, c.width_m, size_m, pts[:, 0], pts[:, 1])
+    d = d if area else d - lane.getWidth() / 2
+    return float(np.min(d)) - WALK_SAMPLE_M / 2
 
 
 def _walk_direction(net: Any, before: str, edge: str) -> int:
@@ -1634,11 +1639,7 @@ def _junction_clearance(
             continue
         if any(lane.getID() == c.crossing_lane_id for c in crossings):
             return 0.0
-        pts = _points(lane.getShape(), closed=area)
-        for c in crossings:
-            d = pedestrian_distance(c, c.width_m, size_m, pts[:, 0], pts[:, 1])
-            d = d if area else d - lane.getWidth() / 2
-            near = min(near, float(np.min(d)) - WALK_SAMPLE_M / 2)
+        near = min([near, *(_part_distance(lane, area, c, size_m) for c in crossings)])
     return max(near, 0.0)
 
 
