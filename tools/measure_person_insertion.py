@@ -15,17 +15,18 @@ explicit ``<person>``s of its route files, the largest and least delay from
 from __future__ import annotations
 
 import argparse
-import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from sumoshield.sim.sumocfg import read_sumocfg
+
 
 def departures(cfg: Path) -> dict[str, float]:
-    """Per explicit ``<person>`` of the configuration's route files, its ``depart``."""
-    found = re.search(r'route-files\s+value="([^"]*)"', cfg.read_text(encoding="utf-8"))
+    """Per explicit ``<person>`` of the configuration's route files (as SUMO finds
+    them: :func:`~sumoshield.sim.sumocfg.read_sumocfg`), its ``depart``."""
     out: dict[str, float] = {}
-    for name in found.group(1).split(",") if found else []:
-        for el in ET.parse(cfg.parent / name.strip()).getroot().iter("person"):
+    for path in read_sumocfg(cfg).demand:
+        for el in ET.parse(path).getroot().iter("person"):
             out[str(el.get("id"))] = float(el.get("depart", "0"))
     return out
 
