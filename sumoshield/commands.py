@@ -28,7 +28,7 @@ def build_config(args: argparse.Namespace, cache: ShieldCache | None = None) -> 
     """A :class:`~sumoshield.runtime.loop.RunConfig` from ``run``'s arguments (its
     scenario loaded through ``cache`` if given, where the run's shield finds it)."""
     from sumoshield.runtime.loop import EgoDriver, RunConfig
-    from sumoshield.sim.scenario import RightOfWay, load_scenario
+    from sumoshield.sim.scenario import PedestrianSignals, RightOfWay, load_scenario
     from sumoshield.sim.session import OthersMode
 
     launch = build_launch(args)
@@ -39,6 +39,9 @@ def build_config(args: argparse.Namespace, cache: ShieldCache | None = None) -> 
         delay=args.delay,
         seed=args.seed,
         right_of_way=None if args.right_of_way is None else RightOfWay(args.right_of_way),
+        pedestrian_signals=None
+        if args.pedestrian_signals is None
+        else PedestrianSignals(args.pedestrian_signals),
     )
     if args.duration is not None:
         if scenario.ego.depart_s >= scenario.begin_s + args.duration:
@@ -460,6 +463,14 @@ def register(sub: Any) -> None:
         "link yield to the ego on a major-green one while they can stop; priority = that, "
         "and at junctions without a light, vehicles whose link must yield to the ego's "
         "(minor road, stop sign, left turn) do so while they can stop (docs/soundness.md)",
+    )
+    run.add_argument(
+        "--pedestrian-signals",
+        choices=["not-assumed", "obeyed"],  # PedestrianSignals' (not imported here)
+        help="what the shield assumes of walkers at traffic lights (default: the "
+        "scenario's pedestrian_signals, not-assumed): obeyed = a walker does not step onto "
+        "a crossing its fixed-time light shows red (SUMO's walkers do so unless jammed in a "
+        "crowd; docs/soundness.md)",
     )
     run.add_argument(
         "--ego",

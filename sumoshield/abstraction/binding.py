@@ -58,10 +58,12 @@ from sumoshield.sim.geometry import (
 )
 from sumoshield.sim.network import read_network
 from sumoshield.sim.scenario import (
+    PedestrianSignals,
     RightOfWay,
     RoadUserKind,
     Scenario,
     load_scenario,
+    pedestrian_signals_refusal,
     read_scenario,
     right_of_way_refusal,
 )
@@ -407,7 +409,7 @@ def _bind_composed(
     params = spec.parameters
     assert isinstance(params, SumoShieldParams)
     built = cache.built_for(spec).params  # derived already, for the spec's hash
-    refusal = right_of_way_refusal(scenario)
+    refusal = right_of_way_refusal(scenario) or pedestrian_signals_refusal(scenario)
     if refusal is not None:
         raise refusal
     own = spec_kind(spec.game)
@@ -434,10 +436,13 @@ def _bind_composed(
 
 def _composed_assumptions(params: SumoShieldParams, scenario: Scenario) -> list[tuple[str, str]]:
     """The spec's assumptions, the vehicles' with right of way where the scenario
-    assumes it (``vehicles=route-following+right-of-way:minor-green``)."""
+    assumes it (``vehicles=route-following+right-of-way:minor-green``), the
+    pedestrians' with their signals (``pedestrians=route-following+signals:obeyed``)."""
     out = dict(params.assumptions)
     if scenario.right_of_way is not RightOfWay.NONE:
         out["vehicles"] += f"+right-of-way:{scenario.right_of_way.value}"
+    if scenario.pedestrian_signals is not PedestrianSignals.NOT_ASSUMED and "pedestrians" in out:
+        out["pedestrians"] += f"+signals:{scenario.pedestrian_signals.value}"
     return list(out.items())
 
 

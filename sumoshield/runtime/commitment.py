@@ -45,7 +45,7 @@ from sumoshield.abstraction.occupancy import EgoZone, KindOccupancy, ego_zones
 from sumoshield.games.occupancy import FULL, HORIZON, shift
 from sumoshield.runtime.delay import DelayedView
 from sumoshield.runtime.traffic import Assessment, Verdict
-from sumoshield.sim.scenario import RightOfWay, RoadUserKind
+from sumoshield.sim.scenario import PedestrianSignals, RightOfWay, RoadUserKind
 from sumoshield.sim.signals import SignalPlan, held_until, yield_until
 from sumoshield.sim.snapshot import RoadUser
 
@@ -176,6 +176,20 @@ class CommitmentShield:
         self._phantoms_can_stop = {
             sid: cars is not None and self._phantoms_stop(cars, sid) for sid in self.conflicts
         }
+        # pedestrian_signals = "obeyed" (assumption 20): per crossing zone under a
+        # light, its links and its edge (where SUMO reports a walker on it); the
+        # lights at which a walker was seen stepping onto a crossing at red (the
+        # assumption no longer held there: never again assumed in this run); per
+        # walker, when and on which edge it was last seen.
+        obeyed = sc.pedestrian_signals is PedestrianSignals.OBEYED
+        self._walk_links = {
+            c.crossing_lane_id: c.signal_links
+            for c in geometry.crossings
+            if obeyed and c.signal_links and RoadUserKind.PERSON in self.kinds
+        }
+        self._crossing_edge = {c.crossing_lane_id: c.crossing_edge_id for c in geometry.crossings}
+        self._red_broken: set[str] = set()
+        self._walker_last: dict[str, tuple[float, str | None]] = {}
 
     # -- the environment: zones' occupancy and leaders -------------------------
     def environment(
@@ -199,13 +213,17 @@ class CommitmentShield:
         front = self._fronts[-1] if self._fronts else -math.inf
         phantoms = self._phantoms(age, front)
         occupied = dict(phantoms)
+        closed = self._red_crossings(view, age) if self._walk_links and self.signals else {}
+        for key, (_, mask) in closed.items():
+            if key in occupied:
+                occupied[key] &= ~mask  # the phantoms: none is on a crossing
         leaders: list[Leader] = []
         cars: list[tuple[RoadUser, int]] = []  # crossing vehicles and their zone's times
         stale = 0
         for obs in view.observations:
             stale += obs.stale
             for user in obs.user.at_places():
-                self._observed(user, age, then, occupied, leaders, cars)
+                self._observed(user, age, then, occupied, leaders, cars, closed)
         if self.keep_walking_mps > 0:
             self._forget({o.user.id for o in view.observations})
         if self.signals or self.right_of_way is RightOfWay.PRIORITY:
@@ -220,9 +238,12 @@ class CommitmentShield:
         occupied: dict[str, int],
         leaders: list[Leader],
         cars: list[tuple[RoadUser, int]],
+        closed: Mapping[str, tuple[float, int]],
     ) -> None:
         """Add what one road user, at one place (:meth:`RoadUser.at_places`), may
-        occupy, and whether it leads the ego."""
+        occupy, and whether it leads the ego (``closed``: per crossing zone at red,
+        until when and in which periods a walker not seen on it cannot be on it:
+        :meth:`_red_crossings`)."""
         if user.kind is RoadUserKind.VEHICLE:
             if user.path_m is not None and user.path_m > then:
                 back = user.path_m - self.lengths.get(user.stream_id, user.length_m)
@@ -254,6 +275,8 @@ class CommitmentShield:
                 times = self._narrowed(user.id, key, times)
             if user.kind is RoadUserKind.VEHICLE:
                 cars.append((user, times))
+            elif key in closed and user.edge_id != self._crossing_edge[key]:
+                times &= ~closed[key][1]
             if key in occupied:
                 occupied[key] |= times
 
@@ -382,6 +405,45 @@ class CommitmentShield:
         edge = set(kind.phantoms.edge)
         cells = [c for c in kind.phantoms.streams.get(stream, kind.phantoms.edge) if c in edge]
         return all(d_lo[c] - stop_d >= v_hi[c] ** 2 / (2 * decel) for c in cells)
+
+    def _red_crossings(self, view: DelayedView, age: int) -> dict[str, tuple[float, int]]:
+        """Per crossing zone at red, until when and in which periods from now no
+        walker that the view does not show on the crossing can be on it
+        (``pedestrian_signals = "obeyed"``, assumption 20).
+
+        SUMO's walkers do not step onto a crossing whose light shows it red (``r``,
+        ``R``), unless SUMO's striping model has them *jammed*. So while every link
+        onto a crossing has been red since the view's observations were made (and
+        a SUMO step before: a walker and the light may move in one step), a walker
+        the view shows off the crossing, and a phantom (one not seen yet is not on
+        a crossing: a walker on one is always within the sensing range), stays off
+        it until the red ends. The view's walkers are checked first (a monitor):
+        one seen on a crossing that was red through since it was last seen off it
+        broke the assumption, and at that light it is not assumed again in this
+        run (jammed walkers squeeze on in crowds; seen late, by the delay).
+        """
+        seen_s = self.now_s - age * self.period_s
+        for obs in view.observations:
+            user = obs.user
+            if user.kind is not RoadUserKind.PERSON:
+                continue
+            last = self._walker_last.get(user.id)
+            self._walker_last[user.id] = (seen_s, user.edge_id)
+            if last is None or last[1] == user.edge_id or seen_s <= last[0]:
+                continue
+            for key, links in self._walk_links.items():
+                on_it = user.edge_id == self._crossing_edge[key]
+                if on_it and held_until(self.signals, links, last[0] - self.dt, seen_s) >= seen_s:
+                    self._red_broken.update(t for t, _ in links)
+        out: dict[str, tuple[float, int]] = {}
+        for key, links in self._walk_links.items():
+            if any(t in self._red_broken for t, _ in links):
+                continue
+            until = held_until(self.signals, links, seen_s - self.dt, self.now_s)
+            mask = self._mask(until)
+            if mask:
+                out[key] = (until, mask)
+        return out
 
     def _hold(
         self,

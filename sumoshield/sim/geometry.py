@@ -267,6 +267,9 @@ class CrossingConflict:
             crossing, in order: one, unless the route passes the crossing more than
             once (a U-turn or a loop), where the road between two passes is not in
             the zone (empty: ``ego_zone`` alone).
+        signal_links: The traffic-light links (light id, link index) onto the
+            crossing: SUMO's walkers check its entry link in both directions (empty:
+            no light controls it).
     """
 
     crossing_lane_id: str
@@ -277,6 +280,7 @@ class CrossingConflict:
     pedestrian_zone: Interval
     width_m: float = 0.0
     passes: tuple[Interval, ...] = ()
+    signal_links: tuple[tuple[str, int], ...] = ()
 
     @property
     def ego_zones(self) -> tuple[Interval, ...]:
@@ -1352,6 +1356,14 @@ def crossing_conflicts(
                 pedestrian_zone=ped_zone,
                 width_m=float(lane.getWidth()),
                 passes=tuple(passes),
+                signal_links=tuple(
+                    sorted(
+                        (str(conn.getTLSID()), int(conn.getTLLinkIndex()))
+                        for conns in edge.getIncoming().values()
+                        for conn in conns
+                        if conn.getTLSID()
+                    )
+                ),
             )
         )
     return tuple(result)

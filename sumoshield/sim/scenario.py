@@ -100,6 +100,18 @@ class PedestrianAssumption(enum.Enum):
     less than a least speed (opt-in; measured from SUMO)."""
 
 
+class PedestrianSignals(enum.Enum):
+    """What the composed shield assumes of pedestrians at traffic lights
+    (``docs/soundness.md``, assumption 20)."""
+
+    NOT_ASSUMED = "not-assumed"
+    """Nothing: a walker at a red crossing may step onto it at any moment."""
+    OBEYED = "obeyed"
+    """A walker does not step onto a crossing while its fixed-time light shows it
+    red (opt-in: SUMO's walkers do so unless SUMO's striping model has them
+    *jammed*, measured by ``tools/measure_pedestrian_red.py``)."""
+
+
 @dataclass(frozen=True, slots=True)
 class EgoSpec:
     """The ego vehicle: route, departure, vehicle type and reckless target speed.
@@ -258,6 +270,8 @@ class Scenario:
         pedestrians: What a derived (``auto``) shield assumes of pedestrians; a
             named spec declares it in its ``[assumptions]``.
         right_of_way: What the composed shield assumes of right of way.
+        pedestrian_signals: What the composed shield assumes of pedestrians at
+            traffic lights.
         begin_s: SUMO's begin time (``--begin``): a city demand starting at 7 am
             (25,200 s) need not simulate seven empty hours. Departures are in
             SUMO's time; a demand's road users departing before it are not inserted.
@@ -284,6 +298,7 @@ class Scenario:
     pedestrians: PedestrianAssumption = PedestrianAssumption.ROUTE_FOLLOWING
     begin_s: float = 0.0
     right_of_way: RightOfWay = RightOfWay.NONE
+    pedestrian_signals: PedestrianSignals = PedestrianSignals.NOT_ASSUMED
 
     @property
     def end_s(self) -> float:
@@ -312,6 +327,7 @@ class Scenario:
         shield: Path | None = None,
         pedestrians: PedestrianAssumption | None = None,
         right_of_way: RightOfWay | None = None,
+        pedestrian_signals: PedestrianSignals | None = None,
     ) -> Scenario:
         """Return a copy with some parameters replaced.
 
@@ -326,6 +342,8 @@ class Scenario:
             shield: New shield spec path.
             pedestrians: New pedestrian assumption (of a derived shield).
             right_of_way: New right-of-way assumption (of the composed shield).
+            pedestrian_signals: New assumption of pedestrians at traffic lights (of
+                the composed shield).
 
         Raises:
             ConfigError: If an override is out of range.
@@ -372,6 +390,8 @@ class Scenario:
             changes["pedestrians"] = pedestrians
         if right_of_way is not None:
             changes["right_of_way"] = right_of_way
+        if pedestrian_signals is not None:
+            changes["pedestrian_signals"] = pedestrian_signals
         return replace(self, **changes)
 
 
@@ -457,6 +477,9 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
             raw["pedestrians"],
         )
     right_of_way = top.get_enum("right_of_way", RightOfWay, default=RightOfWay.NONE)
+    pedestrian_signals = top.get_enum(
+        "pedestrian_signals", PedestrianSignals, default=PedestrianSignals.NOT_ASSUMED
+    )
     demand_paths = tuple(source.parent / d for d in top.get_path_list("demand"))
     own_edges = top.get_enum("own_edge_traffic", OwnEdgeTraffic, default=OwnEdgeTraffic.KEEP)
     ego_table = top.get_table("ego")
@@ -508,6 +531,7 @@ def parse_scenario(raw: Mapping[str, Any], source: Path) -> Scenario:
         pedestrians=pedestrians,
         begin_s=begin,
         right_of_way=right_of_way,
+        pedestrian_signals=pedestrian_signals,
     )
 
 
@@ -555,6 +579,23 @@ def right_of_way_refusal(scenario: Scenario) -> ConfigError | None:
                 f"way as SUMO's right of way says, but the drivers of {who} may ignore foes "
                 f"(ignore_foe_prob, jmIgnoreFoeProb, jmIgnoreJunctionFoeProb or impatience "
                 f'above 0; scenario {scenario.source.name}). Use right_of_way = "none".'
+            )
+    return None
+
+
+def pedestrian_signals_refusal(scenario: Scenario) -> ConfigError | None:
+    """Why ``pedestrian_signals = "obeyed"`` cannot hold, or None: some of the
+    demand's walkers may step onto a crossing at red (their vType's
+    ``jmDriveAfterRedTime`` is 0 or more; SUMO's striping model reads it)."""
+    if scenario.pedestrian_signals is PedestrianSignals.NOT_ASSUMED or scenario.demand is None:
+        return None
+    for stream in scenario.demand.streams:
+        if stream.person and stream.type.may_run_red:
+            return ConfigError(
+                f'pedestrian_signals = "obeyed" assumes that walkers do not step onto a '
+                f"crossing at red, but the vType {stream.type.id!r} of the {stream.first} "
+                f"sets jmDriveAfterRedTime (scenario {scenario.source.name}). Use "
+                'pedestrian_signals = "not-assumed".'
             )
     return None
 
