@@ -55,6 +55,14 @@ def _routes(tmp: Path) -> None:
     (tmp / "routes.rou.xml").write_text(ROUTES)
 
 
+def _routes_cfg(tmp: Path) -> None:
+    _routes(tmp)
+    (tmp / "routes.sumocfg").write_text(
+        f'<configuration><input><net-file value="{NETWORK}"/>'
+        '<route-files value="routes.rou.xml"/></input></configuration>'
+    )
+
+
 def _artifact(tmp: Path) -> None:
     spec = load_spec(DATA_DIR / "shields" / "paper-gridworld.toml")
     save_artifact(synthesize(spec, 1)[0], tmp / "gridworld-k1.npz")
@@ -144,6 +152,12 @@ CASES = [
         (str(NETWORK), "{tmp}/routes.rou.xml", "--end", "30"),
         "insertions",
         _routes,
+    ),
+    Case(
+        "measure_insertion_ahead",
+        ("{tmp}/routes.sumocfg", "--end", "60"),
+        "insertions",
+        _routes_cfg,
     ),
     # Builds the wheel and installs it into four new environments.
     Case("measure_install", HELP, "usage"),
