@@ -156,7 +156,8 @@ class SumoSession:
             ``.sumocfg`` and routes in.
         stress_walk_min_mps: Stress mode: the least speed of a pedestrian on a
             crossing (a ``keep-walking`` shield's; 0: it may stop there).
-        stress_runs_red: Stress mode: vehicles run red lights too.
+        stress_runs_red: Stress mode: vehicles run red lights too, walkers step onto red
+            crossings.
     """
 
     def __init__(

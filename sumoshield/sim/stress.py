@@ -47,6 +47,11 @@ from sumoshield.sim.modes import (
 from sumoshield.sim.scenario import FlowSpec, RightOfWay, RoadUserKind, Scenario
 from sumoshield.sim.signals import SignalPlan, yield_until
 
+WALK_RED_PARAM: Final = "junctionModel.jmDriveAfterRedTime"
+WALK_RED_S: Final = 3600.0
+"""Past the assumptions (``run_red``): walkers may step onto a crossing up to this
+long into its red, i.e. at any time (SUMO's ``jmDriveAfterRedTime``)."""
+
 YIELD_MARGIN_M: Final = 0.5
 """How far before where SUMO's drivers wait (its zone, or an internal waiting position
 inside it) a yielding stress vehicle stops."""
@@ -115,7 +120,8 @@ class StressDriver:
         scenario: The scenario (its seed seeds the choices).
         geometry: The conflict geometry (its crossings).
         walk_min_mps: The least speed of a pedestrian on a crossing (0: it may stop).
-        run_red: Vehicles ignore red lights too (past the shield's assumptions).
+        run_red: Vehicles ignore red lights too, and walkers step onto red crossings
+            (past the shield's assumptions).
     """
 
     def __init__(
@@ -164,12 +170,21 @@ class StressDriver:
                 self._yield_links.setdefault(c.stream_id, []).append((c, geometry.ego_link(c)))
         self._ego_lanes = frozenset(geometry.ego_path.lane_ids)
         self._in_lane: set[str] = set()
+        # Past the assumptions, walkers step onto crossings at red too (SUMO's
+        # striping model reads their vType's jmDriveAfterRedTime; set once per type).
+        self._walk_red = run_red
+        self._red_types: set[str] = set()
 
     def on_depart(self, ls: Any, uid: str, flow: FlowSpec) -> None:
         """Take over a road user that just entered the network."""
         if flow.kind is RoadUserKind.VEHICLE:
             ls.vehicle.setSpeedMode(uid, int(self._mode))
             self._speed[uid] = float(ls.vehicle.getSpeed(uid))
+        elif self._walk_red:
+            vtype = str(ls.person.getTypeID(uid))
+            if vtype not in self._red_types:
+                ls.vehicletype.setParameter(vtype, WALK_RED_PARAM, str(WALK_RED_S))
+                self._red_types.add(vtype)
 
     def _yield_cap(
         self, ls: Any, uid: str, flow: FlowSpec, bounds: StressBounds, time_s: float

@@ -142,6 +142,39 @@ def test_walkers_stay_off_the_crossings_the_shield_closes(
     assert len(cover) > 25  # walkers were on crossings the shield closed
 
 
+def test_the_monitor_sees_walkers_that_step_on_at_red(grid: Path) -> None:
+    """Stress mode past the assumptions (walkers step onto red crossings): they do,
+    in SUMO, and the monitor drops the assumption at that light."""
+    sc = load_scenario(grid)
+    bound = bind(RunConfig(sc, others=OthersMode.STRESS), ShieldCache(), quiet=True)
+    assert bound is not None and bound.geometry is not None
+    shield = commitment.CommitmentShield(bound)
+    injector = DelayInjector(sc.delay_steps, DelayMode.FIXED, 0.0, seed=0)
+    at_red = step = 0
+    lane_of: dict[str, str] = {}
+    with SumoSession(sc, OthersMode.STRESS, geometry=bound.geometry, stress_runs_red=True) as sim:
+        plans = shield.signals = sim.signal_plans()
+        links = {c.crossing_lane_id: c.signal_links for c in bound.geometry.crossings}
+        while sim.time_s < 200.0 and not shield._red_broken:
+            sim.set_ego_speed_profile(-4.5)
+            snap = sim.observe()
+            if snap is not None:
+                injector.send(step, snap.others)
+                shield.now_s = snap.time_s
+                shield.allowed(snap.ego, injector.view(step))
+                step += 1
+            for _ in range(sc.steps_per_decision):
+                sim.step()
+                for p in sim.api.person.getIDList():
+                    lane = sim.api.person.getLaneID(p)
+                    if lane != lane_of.get(p) and links.get(lane):
+                        tls, link = links[lane][0]
+                        at_red += plans[tls].state(link, sim.time_s) in "rR"
+                    lane_of[p] = lane
+    assert at_red > 0
+    assert shield._red_broken and shield._red_broken <= {"B0", "B1", "B2"}
+
+
 @pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
 def test_the_ego_crosses_sooner_and_collides_with_no_walker(grid: Path, others: OthersMode) -> None:
     """Shielded runs at a 1 s delay: no collision and no empty set, with and without
