@@ -131,11 +131,16 @@ class LanePath:
 
     def coordinate(self, lane_id: str, lane_pos_m: float) -> float | None:
         """Path coordinate of a lane position, or None if the lane is not on the path."""
+        offset = self.offset_of(lane_id)
+        return None if offset is None else offset + lane_pos_m
+
+    def offset_of(self, lane_id: str) -> float | None:
+        """Path coordinate of a lane's start, or None if the lane is not on the path."""
         try:
             i = self.lane_ids.index(lane_id)
         except ValueError:
             return None
-        return self.offsets_m[i] + lane_pos_m
+        return self.offsets_m[i]
 
     def centre_line(self, within: Interval) -> FloatArray | None:
         """The path's centre line between two of its coordinates (None: none of it
@@ -241,10 +246,15 @@ class VehicleConflict:
 
     def dist_to_zone(self, lane_id: str, lane_pos_m: float) -> float | None:
         """``d`` of a vehicle's front on a lane, or None if the lane is on no chain."""
+        rem = self.lane_rem_of(lane_id)
+        return None if rem is None else rem - lane_pos_m
+
+    def lane_rem_of(self, lane_id: str) -> float | None:
+        """``d`` at the start of a lane (:attr:`lane_rem`), or None if it is on no chain."""
         key = lane_id if lane_id.startswith(":") else _edge_of(lane_id)
         for where, rem in self.lane_rem:
             if where == key:
-                return rem - lane_pos_m
+                return rem
         return None
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from sumoshield.errors import SimulationError
@@ -21,6 +22,26 @@ from sumoshield.sim.geometry import ConflictGeometry, nearest_crossing_distance
 from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 from sumoshield.sim.snapshot import RoadUser, Snapshot
+
+
+@dataclass(frozen=True, slots=True)
+class _OnLane:
+    """What any position ``pos`` on one lane maps to for a vehicle of one stream
+    (worked out once per stream and lane: a snapshot maps every vehicle).
+
+    Attributes:
+        tracked: The stream meets the ego (else: no road user).
+        start_m: The ego path coordinate of the lane's start, ``path_m = start_m + pos``
+            (on a lane leaving the ego's lanes, where it leaves them); None: off them.
+        diverging: The lane leaves the ego's lanes.
+        rems: Per place, the lane's remaining distance to the zone and the zone's
+            length (``d = rem - pos``); None: on none of the stream's lane chains.
+    """
+
+    tracked: bool
+    start_m: float | None
+    diverging: bool
+    rems: tuple[tuple[float, float], ...] | None
 
 
 class ObservationMap:
@@ -36,6 +57,7 @@ class ObservationMap:
         self.geometry = geometry
         self.places = geometry.by_stream()
         self._flows = {f.id: f for f in scenario.flows}
+        self._lanes: dict[tuple[str, str], _OnLane] = {}  # per (stream, lane)
 
     def flow_of(self, sumo_id: str) -> FlowSpec | None:
         """The flow (or demand stream) a SUMO id belongs to: TOML flows name their road
@@ -115,39 +137,26 @@ class ObservationMap:
     ) -> RoadUser | None:
         """A vehicle's road user (None: its flow never meets the ego, or it is past its zone)."""
         lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
-        path_m = self.geometry.ego_path.coordinate(lane, pos)
-        diverging = False
-        places: list[tuple[float, float]] = []
-        if path_m is None and stream != EGO_ID:
-            split = self.geometry.diverging_at(lane)
-            path_m = None if split is None else split + pos  # leaving the ego's lanes
-            diverging = split is not None
-        if stream == EGO_ID:
-            zone = self.geometry.ego_zone
-            dist = None if path_m is None else zone.entry_m - path_m
-            zone_length = zone.length_m
-        else:
-            conflicts = self.places.get(stream, ())
-            if not conflicts:
-                if stream not in self.geometry.in_lane:
-                    return None
-                dist, zone_length = math.inf, 0.0  # only ever in the ego's lanes
-            else:
-                dist = conflicts[0].dist_to_zone(lane, pos)
-                zone_length = conflicts[0].zone_length_m
-                for place in conflicts[1:]:
-                    d = place.dist_to_zone(lane, pos)
-                    if d is None:
-                        dist = None
-                        break
-                    places.append((d, place.zone_length_m))
-            if dist is None:
-                raise SimulationError(
-                    f"Vehicle {uid} of flow {stream!r} is on lane {lane}, which is on none "
-                    "of its route's lane chains."
-                )
-        if dist is None:
+        on = self._lanes.get((stream, lane))
+        if on is None:
+            on = self._lanes[stream, lane] = self._on_lane(stream, lane)
+        if not on.tracked:
             return None
+        path_m = None if on.start_m is None else on.start_m + pos
+        places: tuple[tuple[float, float], ...] = ()
+        if stream == EGO_ID:
+            if path_m is None:
+                return None
+            zone = self.geometry.ego_zone
+            dist, zone_length = zone.entry_m - path_m, zone.length_m
+        elif on.rems is None:
+            raise SimulationError(
+                f"Vehicle {uid} of flow {stream!r} is on lane {lane}, which is on none "
+                "of its route's lane chains."
+            )
+        else:
+            dist, zone_length = on.rems[0][0] - pos, on.rems[0][1]
+            places = tuple((rem - pos, z) for rem, z in on.rems[1:])
         x, y = values[c.VAR_POSITION]
         return RoadUser(
             id=uid,
@@ -161,9 +170,30 @@ class ObservationMap:
             dist_to_zone_m=dist,
             zone_length_m=zone_length,
             path_m=path_m,
-            diverging=diverging,
-            places=tuple(places),
+            diverging=on.diverging,
+            places=places,
         )
+
+    def _on_lane(self, stream: str, lane: str) -> _OnLane:
+        """What a position on ``lane`` maps to for a vehicle of ``stream``."""
+        start = self.geometry.ego_path.offset_of(lane)
+        diverging = False
+        if start is None and stream != EGO_ID:
+            start = self.geometry.diverging_at(lane)  # leaving the ego's lanes
+            diverging = start is not None
+        if stream == EGO_ID:
+            return _OnLane(True, start, False, None)
+        conflicts = self.places.get(stream, ())
+        if not conflicts:
+            # Tracked only if it drives in the ego's lanes; it never reaches a zone.
+            return _OnLane(stream in self.geometry.in_lane, start, diverging, ((math.inf, 0.0),))
+        rems: list[tuple[float, float]] = []
+        for place in conflicts:
+            rem = place.lane_rem_of(lane)
+            if rem is None:
+                return _OnLane(True, start, diverging, None)
+            rems.append((rem, place.zone_length_m))
+        return _OnLane(True, start, diverging, tuple(rems))
 
     def person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:
         """A pedestrian's road user, on the scenario's crossing."""
