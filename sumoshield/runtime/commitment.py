@@ -116,6 +116,9 @@ class CommitmentShield:
         self.max_speed_mps = ego.max_speed_mps
         self.dt = sc.step_length_s
         self.n_sub = sc.steps_per_decision
+        # Per SUMO step of the horizon: its index, and its time since a phase's start.
+        self._step_counts = np.arange(self.n_sub * HORIZON + 1)
+        self._step_times = self._step_counts[1:] * self.dt
         vehicles = [f for f in sc.flows if f.kind is RoadUserKind.VEHICLE]
         self.leader_decel_mps2 = max(
             (max(f.decel_mps2, f.emergency_decel_mps2) for f in vehicles), default=0.0
@@ -127,6 +130,9 @@ class CommitmentShield:
         self.full_mask = (1 << len(self.labels)) - 1
         self._fronts: deque[float] = deque(maxlen=64)
         self._last_plans: tuple[tuple[float, float], Plans] | None = None
+        self._plan_kinds: dict[
+            tuple[float, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+        ] = {}  # per set of release points: _candidates
         # Per pedestrian, the crossings it was seen past (it never comes back).
         self._crossed: dict[str, set[str]] = {}
         self._walking: dict[str, dict[str, int]] = {}  # and its direction on each
@@ -601,7 +607,19 @@ class CommitmentShield:
         return plans
 
     def _simulate(self, front_m: float, speed_mps: float) -> Plans:
-        releases = self.releases(front_m)
+        first, acc0, then, release = self._candidates(tuple(self.releases(front_m)))
+        fronts, settled = self._drive(front_m, speed_mps, acc0, then, release)
+        return Plans(first, fronts, settled)
+
+    def _candidates(
+        self, releases: tuple[float, ...]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The candidate commitments with these release points: per plan its first
+        action, that action's acceleration, what follows it until the release, and
+        the release (made once per set of release points; read-only)."""
+        cached = self._plan_kinds.get(releases)
+        if cached is not None:
+            return cached
         first, then, release = [], [], []
         for a in range(len(self.labels)):
             first.append(a)
@@ -613,10 +631,11 @@ class CommitmentShield:
                     then.append(self.accel[x])
                     release.append(r)
         first_a = np.array(first)
-        fronts, settled = self._drive(
-            front_m, speed_mps, self.accel[first_a], np.array(then), np.array(release)
-        )
-        return Plans(first_a, fronts, settled)
+        arrays = (first_a, self.accel[first_a], np.array(then), np.array(release))
+        for array in arrays:
+            array.setflags(write=False)
+        self._plan_kinds[releases] = arrays
+        return arrays
 
     def _drive(
         self, front_m: float, speed_mps: float, acc0: np.ndarray, then: np.ndarray, rel: np.ndarray
@@ -636,14 +655,21 @@ class CommitmentShield:
     ) -> int:
         """An estimate (from above, as a rule) of the periods by which every plan is
         at rest: the first period, the way to the release at the speed it ends
-        with (or accelerating from rest), a stop from the top speed."""
-        period = self.period_s
-        v1 = np.clip(speed_mps + acc0 * period, 0.0, self.max_speed_mps)
-        way = np.maximum(np.where(np.isfinite(rel), rel - front_m, 0.0), 0.0)
-        from_rest = np.sqrt(2.0 * way / np.maximum(then, 1e-9)) * (then > 0)
-        cruise = np.where(v1 > 0, way / np.maximum(v1, 1e-9), from_rest)
-        t = period + cruise + self.max_speed_mps / self.brake_mps2
-        return int(min(HORIZON, math.ceil(float(t.max()) / period) + 1))
+        with (or accelerating from rest), a stop from the top speed.
+
+        Per plan in plain floats (a handful of plans: numpy's per-call cost is
+        most of the time on arrays this small)."""
+        period, top = self.period_s, self.max_speed_mps
+        latest = -math.inf
+        for a, after, release in zip(acc0.tolist(), then.tolist(), rel.tolist(), strict=True):
+            v1 = min(max(speed_mps + a * period, 0.0), top)
+            way = max(release - front_m if math.isfinite(release) else 0.0, 0.0)
+            if v1 > 0:
+                cruise = way / max(v1, 1e-9)
+            else:  # from rest
+                cruise = math.sqrt(2.0 * way / max(after, 1e-9)) * (after > 0)
+            latest = max(latest, period + cruise + top / self.brake_mps2)
+        return int(min(HORIZON, math.ceil(latest / period) + 1))
 
     def _drive_for(
         self,
@@ -662,33 +688,47 @@ class CommitmentShield:
         to rounding: ``tests/runtime/test_commitment.py``). Returns the fronts at
         every SUMO step, ``(plans, n_sub * periods + 1)``, up to the first period
         that ends with every plan at a standstill for good (at most ``horizon``),
-        per plan whether it does, and whether all do.
+        per plan whether it does, and whether all do. The arrays are small (a few
+        plans, a few hundred steps): written in place where numpy can, as its
+        per-call cost outweighs the arithmetic.
         """
         n, dt, top, brake = self.n_sub, self.dt, self.max_speed_mps, self.brake_mps2
-        k = np.arange(1, n * horizon + 1) * dt  # time since a phase's start, per step
+        steps, plans = n * horizon, len(acc0)
+        k = self._step_times[:steps]  # time since a phase's start, per step
         # The first period, then ``then`` from its end on (it holds until the release).
-        v1 = np.clip(speed_mps + acc0[:, None] * k[None, :n], 0.0, top)
-        v2 = np.clip(v1[:, -1:] + then[:, None] * k[None, :-n], 0.0, top)
-        v = np.hstack([v1, v2])
-        s = front_m + dt * np.cumsum(v, axis=1)
+        v = np.empty((plans, steps))
+        v1, v2 = v[:, :n], v[:, n:]
+        np.multiply(acc0[:, None], k[None, :n], out=v1)
+        v1 += speed_mps
+        np.clip(v1, 0.0, top, out=v1)
+        np.multiply(then[:, None], k[None, : steps - n], out=v2)
+        v2 += v1[:, -1:]
+        np.clip(v2, 0.0, top, out=v2)
         # The period from whose start on it brakes: the first (from the second on)
-        # that starts at or past the release.
-        starts = s[:, n - 1 :: n][:, : horizon - 1]  # the fronts at periods 1 .. H-1
-        past = starts >= rel[:, None]
-        first_past = past.argmax(axis=1) if horizon > 1 else np.zeros(len(acc0), dtype=int)
-        brake_at = np.where(past.any(axis=1), first_past + 1, horizon)
+        # that starts at or past the release (none: the horizon, a last column).
+        past = np.ones((plans, horizon), dtype=bool)
+        starts = np.cumsum(v, axis=1)[:, n - 1 : n * (horizon - 1) : n]  # periods 1 .. H-1
+        starts *= dt
+        starts += front_m
+        np.greater_equal(starts, rel[:, None], out=past[:, :-1])
+        brake_at = past.argmax(axis=1) + 1
         b = n * brake_at  # its first braking SUMO step (index from 0: step b + 1)
-        rows = np.arange(len(acc0))
-        vb = np.where(brake_at < horizon, v[rows, np.minimum(b, n * horizon) - 1], 0.0)
-        since = np.arange(n * horizon)[None, :] - (b[:, None] - 1)  # steps since then
-        braking = np.clip(vb[:, None] - brake * dt * since, 0.0, top)
-        v = np.where(since > 0, braking, v)
-        fronts = np.hstack([np.full((len(acc0), 1), front_m), front_m + dt * np.cumsum(v, axis=1)])
+        vb = v[np.arange(plans), b - 1]  # (a plan braking at the horizon never does)
+        since = self._step_counts[None, :steps] - (b[:, None] - 1)  # steps since then
+        braking = vb[:, None] - brake * dt * since
+        np.clip(braking, 0.0, top, out=braking)
+        np.copyto(v, braking, where=since > 0)
+        fronts = np.empty((plans, steps + 1))
+        fronts[:, 0] = front_m
+        driven = fronts[:, 1:]
+        np.cumsum(v, axis=1, out=driven)
+        driven *= dt
+        driven += front_m
         # At rest for good at a period's end: stopped, and what follows does not
         # accelerate (the brake, or ``then`` <= 0 before the release).
-        periods = np.arange(1, horizon + 1)
         stopped = v[:, n - 1 :: n] <= 0.0
-        holds = (periods[None, :] >= brake_at[:, None]) | (then[:, None] <= 0.0)
+        holds = self._step_counts[None, 1 : horizon + 1] >= brake_at[:, None]
+        holds |= then[:, None] <= 0.0
         at_rest = stopped & holds
         done = at_rest.all(axis=0)
         last = int(done.argmax()) + 1 if done.any() else horizon
