@@ -11,7 +11,6 @@ subscriptions; this module never calls SUMO.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -106,36 +105,61 @@ class ObservationMap:
         others: list[RoadUser] = []
         for uid in sorted(tracked):
             flow = tracked[uid]
+            # Out of range is found before a road user is built (most are, at a city
+            # junction): the same as building them all and keeping those sensed.
             if flow.kind is RoadUserKind.VEHICLE:
                 values = vehicles.get(uid)
                 user = (
                     None
                     if values is None
-                    else self.vehicle_user(uid, flow.id, flow.length_m, values, c)
+                    else self.vehicle_user(uid, flow.id, flow.length_m, values, c, ego.path_m)
                 )
             else:
                 values = persons.get(uid)
-                user = None if values is None else self.person_user(uid, flow, values, c)
-            if user is not None and self.sensed(user, flow, ego.path_m):
+                user = (
+                    None if values is None else self.person_user(uid, flow, values, c, sensed=True)
+                )
+            if user is not None:
                 others.append(user)
         return Snapshot(time_s, ego, tuple(others))
 
     def sensed(self, user: RoadUser, flow: FlowSpec, ego_path_m: float) -> bool:
         """Within the scenario's sensing range of its conflict zone."""
-        limit = self.scenario.sensing_range_m
         if user.kind is RoadUserKind.VEHICLE:
-            if user.path_m is not None and abs(user.path_m - ego_path_m) <= limit:
-                return True  # in the ego's lane, within the range of the ego
-            # Within range of any place's zone: then seen at each (more than the
-            # range promises at the farther places, never less).
-            return min([user.dist_to_zone_m, *(d for d, _ in user.places)]) <= limit
+            return self._vehicle_sensed(user.path_m, user.dist_to_zone_m, user.places, ego_path_m)
+        return self._person_sensed(flow, user.x_m, user.y_m)
+
+    def _vehicle_sensed(
+        self,
+        path_m: float | None,
+        dist_m: float,
+        places: tuple[tuple[float, float], ...],
+        ego_path_m: float,
+    ) -> bool:
+        limit = self.scenario.sensing_range_m
+        if path_m is not None and abs(path_m - ego_path_m) <= limit:
+            return True  # in the ego's lane, within the range of the ego
+        # Within range of any place's zone: then seen at each (more than the
+        # range promises at the farther places, never less).
+        return dist_m <= limit or any(d <= limit for d, _ in places)
+
+    def _person_sensed(self, flow: FlowSpec, x_m: float, y_m: float) -> bool:
         size = max(flow.length_m, flow.width_m)
-        return nearest_crossing_distance(self.geometry.crossings, size, user.x_m, user.y_m) <= limit
+        q = nearest_crossing_distance(self.geometry.crossings, size, x_m, y_m)
+        return q <= self.scenario.sensing_range_m
 
     def vehicle_user(
-        self, uid: str, stream: str, length: float, values: dict[int, Any], c: Any
+        self,
+        uid: str,
+        stream: str,
+        length: float,
+        values: dict[int, Any],
+        c: Any,
+        sensed_from_m: float | None = None,
     ) -> RoadUser | None:
-        """A vehicle's road user (None: its flow never meets the ego, or it is past its zone)."""
+        """A vehicle's road user (None: its flow never meets the ego, or it is past its
+        zone; given the ego's path coordinate ``sensed_from_m``, also when it is out of
+        the sensing range, :meth:`sensed`)."""
         lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
         on = self._lanes.get((stream, lane))
         if on is None:
@@ -157,6 +181,10 @@ class ObservationMap:
         else:
             dist, zone_length = on.rems[0][0] - pos, on.rems[0][1]
             places = tuple((rem - pos, z) for rem, z in on.rems[1:])
+        if sensed_from_m is not None and not self._vehicle_sensed(
+            path_m, dist, places, sensed_from_m
+        ):
+            return None
         x, y = values[c.VAR_POSITION]
         return RoadUser(
             id=uid,
@@ -195,14 +223,25 @@ class ObservationMap:
             rems.append((rem, place.zone_length_m))
         return _OnLane(True, start, diverging, tuple(rems))
 
-    def person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:
-        """A pedestrian's road user, on the scenario's crossing."""
-        crossing = self.geometry.crossings[0]
+    def person_user(
+        self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any, sensed: bool = False
+    ) -> RoadUser | None:
+        """A pedestrian's road user, on the scenario's crossing (``sensed``: None when
+        it is out of the sensing range, :meth:`sensed`)."""
         x, y = (float(v) for v in values[c.VAR_POSITION])
-        angle = float(values[c.VAR_ANGLE])
-        user = person_road_user(uid, flow, x, y, angle, float(values[c.VAR_SPEED]), crossing)
-        edge = str(values[c.VAR_ROAD_ID])
-        return dataclasses.replace(user, edge_id=edge, edge_pos_m=float(values[c.VAR_LANEPOSITION]))
+        if sensed and not self._person_sensed(flow, x, y):
+            return None
+        return person_road_user(
+            uid,
+            flow,
+            x,
+            y,
+            float(values[c.VAR_ANGLE]),
+            float(values[c.VAR_SPEED]),
+            self.geometry.crossings[0],
+            edge_id=str(values[c.VAR_ROAD_ID]),
+            edge_pos_m=float(values[c.VAR_LANEPOSITION]),
+        )
 
 
 def person_road_user(
@@ -213,8 +252,11 @@ def person_road_user(
     angle_deg: float,
     speed_mps: float,
     crossing: Any,
+    edge_id: str | None = None,
+    edge_pos_m: float | None = None,
 ) -> RoadUser:
-    """Build a pedestrian's :class:`RoadUser` on a crossing's axis."""
+    """Build a pedestrian's :class:`RoadUser` on a crossing's axis (on SUMO's edge
+    ``edge_id`` at ``edge_pos_m``, when known)."""
     size = max(flow.length_m, flow.width_m)
     coord = crossing.crossing_coordinate(x_m, y_m)
     direction = crossing.axial_direction(angle_deg)
@@ -234,4 +276,6 @@ def person_road_user(
         zone_length_m=zone.length_m,
         crossing_coord_m=coord,
         direction=direction,
+        edge_id=edge_id,
+        edge_pos_m=edge_pos_m,
     )
