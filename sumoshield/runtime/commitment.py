@@ -61,6 +61,9 @@ WAIT_SLACK_M = 0.25
 the waiting position to within a step's travel at a crawl); half the zone's margin
 (``DEFAULT_MARGIN_M``)."""
 
+CRUISE_CACHE = 64
+"""How many speeds' plans :meth:`CommitmentShield._cruise` keeps (a few MB)."""
+
 LEADER_GAP_M = 0.25
 """The least gap kept to the leader's worst-case back (SUMO reports a collision
 at a negative gap; ``--collision.mingap-factor 0``)."""
@@ -130,6 +133,7 @@ class CommitmentShield:
         self.full_mask = (1 << len(self.labels)) - 1
         self._fronts: deque[float] = deque(maxlen=64)
         self._last_plans: tuple[tuple[float, float], Plans] | None = None
+        self._cruises: dict[tuple[float, bytes, bytes], tuple[np.ndarray, np.ndarray]] = {}
         self._plan_kinds: dict[
             tuple[float, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
         ] = {}  # per set of release points: _candidates
@@ -694,21 +698,11 @@ class CommitmentShield:
         """
         n, dt, top, brake = self.n_sub, self.dt, self.max_speed_mps, self.brake_mps2
         steps, plans = n * horizon, len(acc0)
-        k = self._step_times[:steps]  # time since a phase's start, per step
-        # The first period, then ``then`` from its end on (it holds until the release).
-        v = np.empty((plans, steps))
-        v1, v2 = v[:, :n], v[:, n:]
-        np.multiply(acc0[:, None], k[None, :n], out=v1)
-        v1 += speed_mps
-        np.clip(v1, 0.0, top, out=v1)
-        np.multiply(then[:, None], k[None, : steps - n], out=v2)
-        v2 += v1[:, -1:]
-        np.clip(v2, 0.0, top, out=v2)
+        v, driven = self._cruise(speed_mps, acc0, then, steps)
         # The period from whose start on it brakes: the first (from the second on)
         # that starts at or past the release (none: the horizon, a last column).
         past = np.ones((plans, horizon), dtype=bool)
-        starts = np.cumsum(v, axis=1)[:, n - 1 : n * (horizon - 1) : n]  # periods 1 .. H-1
-        starts *= dt
+        starts = driven[:, n - 1 : n * (horizon - 1) : n] * dt  # periods 1 .. H-1
         starts += front_m
         np.greater_equal(starts, rel[:, None], out=past[:, :-1])
         brake_at = past.argmax(axis=1) + 1
@@ -716,8 +710,9 @@ class CommitmentShield:
         vb = v[np.arange(plans), b - 1]  # (a plan braking at the horizon never does)
         since = self._step_counts[None, :steps] - (b[:, None] - 1)  # steps since then
         braking = vb[:, None] - brake * dt * since
-        np.clip(braking, 0.0, top, out=braking)
-        np.copyto(v, braking, where=since > 0)
+        np.maximum(braking, 0.0, out=braking)
+        np.minimum(braking, top, out=braking)
+        v = np.where(since > 0, braking, v)
         fronts = np.empty((plans, steps + 1))
         fronts[:, 0] = front_m
         driven = fronts[:, 1:]
@@ -733,6 +728,40 @@ class CommitmentShield:
         done = at_rest.all(axis=0)
         last = int(done.argmax()) + 1 if done.any() else horizon
         return fronts[:, : n * last + 1], at_rest[:, last - 1], bool(done.any())
+
+    def _cruise(
+        self, speed_mps: float, acc0: np.ndarray, then: np.ndarray, steps: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Each plan's speeds at its first ``steps`` SUMO steps before any braking
+        (``acc0`` for a period, then ``then``, clipped to ``[0, max]``) and their
+        running sums (read-only).
+
+        They depend on the ego's speed, not on where it is: an ego at its top speed,
+        or at a standstill, asks for the same ones decision after decision. Kept per
+        speed and plans (at most :data:`CRUISE_CACHE` of them).
+        """
+        key = (speed_mps, acc0.tobytes(), then.tobytes())
+        cached = self._cruises.get(key)
+        if cached is None or cached[0].shape[1] < steps:
+            n, top = self.n_sub, self.max_speed_mps
+            k = self._step_times[:steps]  # time since a phase's start, per step
+            v = np.empty((len(acc0), steps))
+            v1, v2 = v[:, :n], v[:, n:]
+            np.multiply(acc0[:, None], k[None, :n], out=v1)
+            v1 += speed_mps
+            np.maximum(v1, 0.0, out=v1)
+            np.minimum(v1, top, out=v1)
+            np.multiply(then[:, None], k[None, : steps - n], out=v2)
+            v2 += v1[:, -1:]
+            np.maximum(v2, 0.0, out=v2)
+            np.minimum(v2, top, out=v2)
+            cached = (v, np.cumsum(v, axis=1))
+            for array in cached:
+                array.setflags(write=False)
+            if len(self._cruises) >= CRUISE_CACHE:
+                self._cruises.clear()
+            self._cruises[key] = cached
+        return cached[0][:, :steps], cached[1][:, :steps]
 
     def zone_times(self, plans: Plans, zone: EgoZone) -> list[int]:
         """Per plan, the periods in which the ego may occupy ``zone`` (bit sets)."""
