@@ -32,6 +32,7 @@ can still empty it; such a step is counted, and the ego's fail-safe brakes.
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from collections import deque
@@ -771,18 +772,23 @@ class CommitmentShield:
         return plans.zone_bits[span]
 
     def _zone_times(self, plans: Plans, zone: EgoZone) -> list[int]:
-        b = plans.fronts[:, :: self.n_sub]  # (plans, periods + 1)
-        n = b.shape[1] - 1
-        touch = (b[:, 1:] >= zone.entry_m - EPS_M) & (b[:, :-1] <= zone.exit_m + EPS_M)
-        last = b[:, -1]
-        inside_last = (last >= zone.entry_m - EPS_M) & (last <= zone.exit_m + EPS_M)
-        # Settled: it stays where it is; unsettled at the horizon: it may still come.
-        forever = np.where(plans.settled, inside_last, last <= zone.exit_m + EPS_M)
-        packed = np.packbits(touch, axis=1, bitorder="little")  # one row of bytes a plan
+        # A plan's fronts never decrease (its speeds are at least 0), so the periods
+        # in which it touches the zone are a run: from the first that ends at or
+        # past its entry to the last that starts at or before its exit (bisected,
+        # per plan: a few plans of a few dozen periods).
+        entry, exit_ = zone.entry_m - EPS_M, zone.exit_m + EPS_M
         out = []
-        for row, tail in zip(packed, forever, strict=True):
-            bits = int.from_bytes(row.tobytes(), "little")
-            if tail:  # every period from the last simulated one on (the bucket at least)
+        for b, settled in zip(
+            plans.fronts[:, :: self.n_sub].tolist(), plans.settled.tolist(), strict=True
+        ):
+            n = len(b) - 1  # periods
+            first = bisect.bisect_left(b, entry, 1, n + 1) - 1  # periods ending before it
+            end = bisect.bisect_right(b, exit_, 0, n)  # periods starting by its exit
+            bits = (1 << end) - (1 << first) if end > first else 0
+            # Settled: it stays where it is; unsettled at the horizon: it may still come.
+            last = b[-1]
+            if (entry <= last <= exit_) if settled else last <= exit_:
+                # Every period from the last simulated one on (the bucket at least).
                 bits |= FULL ^ ((1 << min(n, HORIZON - 1)) - 1)
             out.append(bits & FULL)
         return out
