@@ -63,7 +63,8 @@ the waiting position to within a step's travel at a crawl); half the zone's marg
 (``DEFAULT_MARGIN_M``)."""
 
 CRUISE_CACHE = 64
-"""How many speeds' plans :meth:`CommitmentShield._cruise` keeps (a few MB)."""
+"""How many speeds' plans :meth:`CommitmentShield._cruise` keeps (a few MB), and
+leaders' braking :meth:`CommitmentShield._braked`."""
 
 LEADER_GAP_M = 0.25
 """The least gap kept to the leader's worst-case back (SUMO reports a collision
@@ -135,6 +136,7 @@ class CommitmentShield:
         self._fronts: deque[float] = deque(maxlen=64)
         self._last_plans: tuple[tuple[float, float], Plans] | None = None
         self._cruises: dict[tuple[float, bytes, bytes], tuple[np.ndarray, np.ndarray]] = {}
+        self._braking: dict[float, np.ndarray] = {}  # per leader speed: _braked
         self._plan_kinds: dict[
             tuple[float, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
         ] = {}  # per set of release points: _candidates
@@ -697,7 +699,7 @@ class CommitmentShield:
         plans, a few hundred steps): written in place where numpy can, as its
         per-call cost outweighs the arithmetic.
         """
-        n, dt, top, brake = self.n_sub, self.dt, self.max_speed_mps, self.brake_mps2
+        n, dt, brake = self.n_sub, self.dt, self.brake_mps2
         steps, plans = n * horizon, len(acc0)
         v, driven = self._cruise(speed_mps, acc0, then, steps)
         # The period from whose start on it brakes: the first (from the second on)
@@ -710,9 +712,8 @@ class CommitmentShield:
         b = n * brake_at  # its first braking SUMO step (index from 0: step b + 1)
         vb = v[np.arange(plans), b - 1]  # (a plan braking at the horizon never does)
         since = self._step_counts[None, :steps] - (b[:, None] - 1)  # steps since then
-        braking = vb[:, None] - brake * dt * since
+        braking = vb[:, None] - brake * dt * since  # below vb <= top where it is taken
         np.maximum(braking, 0.0, out=braking)
-        np.minimum(braking, top, out=braking)
         v = np.where(since > 0, braking, v)
         fronts = np.empty((plans, steps + 1))
         fronts[:, 0] = front_m
@@ -726,9 +727,9 @@ class CommitmentShield:
         holds = self._step_counts[None, 1 : horizon + 1] >= brake_at[:, None]
         holds |= then[:, None] <= 0.0
         at_rest = stopped & holds
-        done = at_rest.all(axis=0)
-        last = int(done.argmax()) + 1 if done.any() else horizon
-        return fronts[:, : n * last + 1], at_rest[:, last - 1], bool(done.any())
+        done = at_rest.all(axis=0).tolist()
+        last = done.index(True) + 1 if True in done else horizon
+        return fronts[:, : n * last + 1], at_rest[:, last - 1], True in done
 
     def _cruise(
         self, speed_mps: float, acc0: np.ndarray, then: np.ndarray, steps: int
@@ -801,18 +802,32 @@ class CommitmentShield:
         steps = plans.fronts.shape[1] - 1
         for lead in leaders:
             skip = lead.age * self.n_sub
-            j = np.arange(1, skip + steps + 1)
-            v = np.maximum(lead.speed_mps - self.leader_decel_mps2 * self.dt * j, 0.0)
-            back = lead.back_m + self.dt * np.concatenate([[0.0], np.cumsum(v)])
+            back = lead.back_m + self._braked(lead.speed_mps, skip + steps)
             worst = back[skip : skip + steps + 1]
             # It is ahead of the ego now (no collision so far): at least at the ego's
             # front, at least as fast as its hardest braking since it was seen.
             v_now = max(lead.speed_mps - self.leader_decel_mps2 * self.dt * skip, 0.0)
-            v2 = np.maximum(v_now - self.leader_decel_mps2 * self.dt * j[:steps], 0.0)
-            floor = plans.fronts[0, 0] + self.dt * np.concatenate([[0.0], np.cumsum(v2)])
+            floor = plans.fronts[0, 0] + self._braked(v_now, steps)
             worst = np.maximum(worst, floor)
             ok &= (plans.fronts <= worst[None, :] - LEADER_GAP_M).all(axis=1)
         return ok
+
+    def _braked(self, speed_mps: float, steps: int) -> np.ndarray:
+        """How far a leader moving at ``speed_mps`` goes by each of the next
+        ``steps`` SUMO steps (0 now) braking as hard as it can: ``steps + 1`` values
+        (read-only). Kept per speed, over the most steps asked for (a leader waiting
+        or cruising is asked about at the same speed decision after decision; the
+        first values of a running sum do not depend on how far it runs)."""
+        cached = self._braking.get(speed_mps)
+        if cached is None or len(cached) < steps + 1:
+            j = np.arange(1, steps + 1)
+            v = np.maximum(speed_mps - self.leader_decel_mps2 * self.dt * j, 0.0)
+            cached = self.dt * np.concatenate([[0.0], np.cumsum(v)])
+            cached.setflags(write=False)
+            if len(self._braking) >= CRUISE_CACHE:
+                self._braking.clear()
+            self._braking[speed_mps] = cached
+        return cached[: steps + 1]
 
     def obeys_signals(self, plans: Plans, front_m: float) -> np.ndarray:
         """Per plan: the ego crosses each of its stop lines ahead only in a state that
