@@ -94,6 +94,7 @@ class KindOccupancy:
         default_factory=dict
     )
     _walkers: dict[tuple[int, str, str], tuple[tuple[str, int], ...]] = field(default_factory=dict)
+    _walks: dict[str, tuple[CrossingConflict, ...]] = field(default_factory=dict)
 
     @staticmethod
     def build(game: SumoGame, phantoms: Phantoms) -> KindOccupancy:
@@ -124,6 +125,22 @@ class KindOccupancy:
     def _reach(self) -> dict[tuple[str, str], float]:
         """:attr:`~sumoshield.sim.geometry.ConflictGeometry.walk_reach` as a lookup."""
         return {(f, k): near for f, k, near in self.game.geometry.walk_reach}
+
+    def _walked_by(self, stream: str) -> tuple[CrossingConflict, ...]:
+        """The crossings a pedestrian of ``stream`` may occupy: every one, but under
+        ``route-following`` not those its walk keeps more than ``2 J`` clear of
+        (:attr:`_reach`; it never walks over them). Worked out once per stream."""
+        crossings = self._walks.get(stream)
+        if crossings is None:
+            axis = self.game.params.pedestrian
+            assert axis is not None
+            crossings = self._walks[stream] = tuple(
+                c
+                for c in self.game.geometry.crossings
+                if not axis.route_following
+                or self._reach.get((stream, c.crossing_lane_id), 0.0) <= 2 * axis.displacement_m
+            )
+        return crossings
 
     @cached_property
     def _merging(self) -> frozenset[str]:
@@ -299,14 +316,9 @@ class KindOccupancy:
         if axis_p.route_following and game.walked_past(user):
             return []
         out = []
-        for c in game.geometry.crossings:
+        for c in self._walked_by(user.stream_id):
             if c.crossing_lane_id in skip:
                 continue
-            if axis_p.route_following and (
-                self._reach.get((user.stream_id, c.crossing_lane_id), 0.0)
-                > 2 * axis_p.displacement_m
-            ):
-                continue  # its walk keeps clear of this crossing (it never uses it)
             if (axis_p.keep_walking_mps > 0 and user.edge_id == c.crossing_edge_id
                     and c.crossing_lane_id not in stopped):  # fmt: skip
                 out.append((c.crossing_lane_id, shift(self.keeping_on(c, user), age)))

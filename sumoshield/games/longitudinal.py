@@ -135,12 +135,10 @@ class VehicleAxis:
         """:meth:`cell` of one road user, without numpy's per-call overhead."""
         if d < -self.extent_m:
             return self.n_states
+        n_v, dv = self.n_v, self.speed_step_mps
         k = min(math.floor((d + self.extent_m) / self.distance_step_m), self.n_d - 1)
-        if v <= STOP_MPS:
-            j = 0
-        else:
-            j = min(max(math.ceil(v / self.speed_step_mps - 1e-12), 1), self.n_v - 1)
-        return k * self.n_v + j
+        j = 0 if v <= STOP_MPS else min(max(math.ceil(v / dv - 1e-12), 1), n_v - 1)
+        return k * n_v + j
 
     def cell(self, d: np.ndarray, v: np.ndarray) -> IntArray:
         """Part states of continuous ``(d, v)``; ``n_states`` means passed."""

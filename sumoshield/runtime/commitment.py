@@ -248,8 +248,8 @@ class CommitmentShield:
                     self._beside.add(user.id)
                 if back > then and user.id not in self._beside:
                     leaders.append(Leader(back, user.speed_mps, age))
-            if user.stream_id not in self.vehicle_zones:
-                return
+            if user.stream_id not in occupied:
+                return  # no zone of its ahead of the ego (passed, or none at all)
         kind = self.kinds.get(user.kind)
         if kind is None:
             return
