@@ -901,15 +901,17 @@ class CommitmentShield:
             span = (zone.entry_m, zone.exit_m)
             first, union = spans.get(span, (zone, 0))
             spans[span] = (first, union | times)
+        ok = safe.tolist()  # per plan, in plain Python from here (a handful of plans)
         for zone, times in spans.values():
-            if not safe.any():
+            if not any(ok):
                 break
             for i, bits in enumerate(self.zone_times(plans, zone)):
                 if bits & times:
-                    safe[i] = False
+                    ok[i] = False
         mask = 0
-        for a in plans.first[safe]:
-            mask |= 1 << int(a)
+        for a, kept in zip(plans.first.tolist(), ok, strict=True):
+            if kept:
+                mask |= 1 << a
         return mask, stale
 
     def decide(self, ego: RoadUser, view: DelayedView | None, proposed: int) -> Verdict:
