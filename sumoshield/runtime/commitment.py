@@ -137,6 +137,9 @@ class CommitmentShield:
         self._last_plans: tuple[tuple[float, float], Plans] | None = None
         self._cruises: dict[tuple[float, bytes, bytes], tuple[np.ndarray, np.ndarray]] = {}
         self._braking: dict[float, np.ndarray] = {}  # per leader speed: _braked
+        self._braked_cache: dict[
+            tuple[float, bytes, bytes, int, bytes], tuple[np.ndarray, np.ndarray, int, bool]
+        ] = {}
         self._plan_kinds: dict[
             tuple[float, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
         ] = {}  # per set of release points: _candidates
@@ -699,9 +702,9 @@ class CommitmentShield:
         plans, a few hundred steps): written in place where numpy can, as its
         per-call cost outweighs the arithmetic.
         """
-        n, dt, brake = self.n_sub, self.dt, self.brake_mps2
+        n, dt = self.n_sub, self.dt
         steps, plans = n * horizon, len(acc0)
-        v, driven = self._cruise(speed_mps, acc0, then, steps)
+        _, driven = self._cruise(speed_mps, acc0, then, steps)
         # The period from whose start on it brakes: the first (from the second on)
         # that starts at or past the release (none: the horizon, a last column).
         past = np.ones((plans, horizon), dtype=bool)
@@ -709,27 +712,59 @@ class CommitmentShield:
         starts += front_m
         np.greater_equal(starts, rel[:, None], out=past[:, :-1])
         brake_at = past.argmax(axis=1) + 1
+        driven, settled, last, done = self._braked_plans(speed_mps, acc0, then, horizon, brake_at)
+        fronts = np.empty((plans, n * last + 1))
+        fronts[:, 0] = front_m
+        np.multiply(driven[:, : n * last], dt, out=fronts[:, 1:])
+        fronts[:, 1:] += front_m
+        return fronts, settled, done
+
+    def _braked_plans(
+        self,
+        speed_mps: float,
+        acc0: np.ndarray,
+        then: np.ndarray,
+        horizon: int,
+        brake_at: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, int, bool]:
+        """:meth:`_drive_for` from the period each plan brakes from on (``brake_at``;
+        the horizon: it does not), which is all that depends on where the ego is: per
+        plan its running sums of speeds, whether it is at rest for good at the end,
+        the periods simulated, and whether all are at rest (read-only).
+
+        Kept per speed, plans and braking periods (at most :data:`CRUISE_CACHE`):
+        an ego past its last release point, whose plans all brake at once, asks for
+        the same ones decision after decision.
+        """
+        key = (speed_mps, acc0.tobytes(), then.tobytes(), horizon, brake_at.tobytes())
+        cached = self._braked_cache.get(key)
+        if cached is not None:
+            return cached
+        n, dt, brake = self.n_sub, self.dt, self.brake_mps2
+        steps, plans = n * horizon, len(acc0)
+        v, _ = self._cruise(speed_mps, acc0, then, steps)
         b = n * brake_at  # its first braking SUMO step (index from 0: step b + 1)
         vb = v[np.arange(plans), b - 1]  # (a plan braking at the horizon never does)
         since = self._step_counts[None, :steps] - (b[:, None] - 1)  # steps since then
         braking = vb[:, None] - brake * dt * since  # below vb <= top where it is taken
         np.maximum(braking, 0.0, out=braking)
         v = np.where(since > 0, braking, v)
-        fronts = np.empty((plans, steps + 1))
-        fronts[:, 0] = front_m
-        driven = fronts[:, 1:]
-        np.cumsum(v, axis=1, out=driven)
-        driven *= dt
-        driven += front_m
+        driven = np.cumsum(v, axis=1)
         # At rest for good at a period's end: stopped, and what follows does not
         # accelerate (the brake, or ``then`` <= 0 before the release).
         stopped = v[:, n - 1 :: n] <= 0.0
         holds = self._step_counts[None, 1 : horizon + 1] >= brake_at[:, None]
         holds |= then[:, None] <= 0.0
         at_rest = stopped & holds
-        done = at_rest.all(axis=0).tolist()
+        done: list[bool] = np.asarray(at_rest.all(axis=0)).tolist()
         last = done.index(True) + 1 if True in done else horizon
-        return fronts[:, : n * last + 1], at_rest[:, last - 1], True in done
+        settled = at_rest[:, last - 1]
+        for array in (driven, settled):
+            array.setflags(write=False)
+        if len(self._braked_cache) >= CRUISE_CACHE:
+            self._braked_cache.clear()
+        self._braked_cache[key] = out = (driven, settled, last, True in done)
+        return out
 
     def _cruise(
         self, speed_mps: float, acc0: np.ndarray, then: np.ndarray, steps: int
