@@ -378,10 +378,11 @@ class ConflictGeometry:
                 at = pos_m - direction * behind_m
                 if at < 0.0 or at > positions[-1] + WALK_SAMPLE_M:
                     return None
+                # (bisected on the tuple: np.searchsorted would copy it into an array)
                 if direction >= 0:  # the sample at or before it: its rest covers it
-                    i = int(np.searchsorted(positions, at, side="right")) - 1
+                    i = bisect.bisect_right(positions, at) - 1
                 else:  # walking against the edge: the sample at or after it
-                    i = int(np.searchsorted(positions, at, side="left"))
+                    i = bisect.bisect_left(positions, at)
                 return rest[min(max(i, 0), len(rest) - 1)] - WALK_SAMPLE_M / 2
         return None
 
