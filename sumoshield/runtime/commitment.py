@@ -252,7 +252,7 @@ class CommitmentShield:
                 if back > then and user.id not in self._beside:
                     leaders.append(Leader(back, user.speed_mps, age))
             if user.stream_id not in occupied:
-                return  # no zone of its ahead of the ego (passed, or none at all)
+                return  # no zone of it ahead of the ego (passed, or none at all)
         kind = self.kinds.get(user.kind)
         if kind is None:
             return
@@ -712,12 +712,8 @@ class CommitmentShield:
         starts += front_m
         np.greater_equal(starts, rel[:, None], out=past[:, :-1])
         brake_at = past.argmax(axis=1) + 1
-        driven, settled, last, done = self._braked_plans(speed_mps, acc0, then, horizon, brake_at)
-        fronts = np.empty((plans, n * last + 1))
-        fronts[:, 0] = front_m
-        np.multiply(driven[:, : n * last], dt, out=fronts[:, 1:])
-        fronts[:, 1:] += front_m
-        return fronts, settled, done
+        moved, settled, last, done = self._braked_plans(speed_mps, acc0, then, horizon, brake_at)
+        return front_m + moved[:, : n * last + 1], settled, done
 
     def _braked_plans(
         self,
@@ -729,8 +725,9 @@ class CommitmentShield:
     ) -> tuple[np.ndarray, np.ndarray, int, bool]:
         """:meth:`_drive_for` from the period each plan brakes from on (``brake_at``;
         the horizon: it does not), which is all that depends on where the ego is: per
-        plan its running sums of speeds, whether it is at rest for good at the end,
-        the periods simulated, and whether all are at rest (read-only).
+        plan how far it has moved by each SUMO step (0 now; ``dt`` times the running
+        sum of its speeds), whether it is at rest for good at the end, the periods
+        simulated, and whether all are at rest (read-only).
 
         Kept per speed, plans and braking periods (at most :data:`CRUISE_CACHE`):
         an ego past its last release point, whose plans all brake at once, asks for
@@ -749,7 +746,9 @@ class CommitmentShield:
         braking = vb[:, None] - brake * dt * since  # below vb <= top where it is taken
         np.maximum(braking, 0.0, out=braking)
         v = np.where(since > 0, braking, v)
-        driven = np.cumsum(v, axis=1)
+        moved = np.zeros((plans, steps + 1))
+        np.cumsum(v, axis=1, out=moved[:, 1:])
+        moved[:, 1:] *= dt
         # At rest for good at a period's end: stopped, and what follows does not
         # accelerate (the brake, or ``then`` <= 0 before the release).
         stopped = v[:, n - 1 :: n] <= 0.0
@@ -759,11 +758,11 @@ class CommitmentShield:
         done: list[bool] = np.asarray(at_rest.all(axis=0)).tolist()
         last = done.index(True) + 1 if True in done else horizon
         settled = at_rest[:, last - 1]
-        for array in (driven, settled):
+        for array in (moved, settled):
             array.setflags(write=False)
         if len(self._braked_cache) >= CRUISE_CACHE:
             self._braked_cache.clear()
-        self._braked_cache[key] = out = (driven, settled, last, True in done)
+        self._braked_cache[key] = out = (moved, settled, last, True in done)
         return out
 
     def _cruise(
