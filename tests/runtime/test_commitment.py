@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sumoshield.abstraction.binding import ShieldCache
-from sumoshield.runtime.commitment import CommitmentShield, least_change
+from sumoshield.runtime.commitment import EPS_M, CommitmentShield, Leader, least_change
 from sumoshield.runtime.delay import DelayedObservation, DelayedView
 from sumoshield.runtime.loop import NullSink, RunConfig, StepRecord, bind, run
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
@@ -122,6 +122,58 @@ def test_the_plans_in_closed_form_are_the_plans_stepped() -> None:
         if done:
             np.testing.assert_allclose(fronts, want, rtol=0, atol=1e-9)
             assert (settled == want_settled).all()
+
+
+def test_kept_plans_are_the_plans_made_afresh() -> None:
+    """The speeds, braking and leader distances kept between decisions
+    (``_cruise``, ``_braked_plans``, ``_braked``) give the very floats a shield
+    that keeps nothing computes: states revisited in a random order, at speeds that
+    repeat (top speed, standstill) and at others."""
+    warm = shield_for("intersection-following", delay=2)
+    cold = shield_for("intersection-following", delay=2)
+    rng = np.random.default_rng(11)
+    speeds = [0.0, warm.max_speed_mps, 7.25, *rng.uniform(0.0, warm.max_speed_mps, 5)]
+    states = [(float(rng.uniform(-80.0, 120.0)), float(rng.choice(speeds))) for _ in range(60)]
+    leaders = [Leader(130.0, 0.0, 2), Leader(160.0, 9.5, 2), Leader(75.0, 4.0, 0)]
+    for front, speed in [*states, *states[::-1]]:
+        for kept in (cold._cruises, cold._braked_cache, cold._braking):
+            kept.clear()
+        got, want = warm._simulate(front, speed), cold._simulate(front, speed)
+        assert np.array_equal(got.first, want.first)
+        assert np.array_equal(got.fronts, want.fronts)
+        assert np.array_equal(got.settled, want.settled)
+        for lead in leaders:
+            cold._braking.clear()
+            assert np.array_equal(
+                warm.behind_leaders(got, [lead]), cold.behind_leaders(want, [lead])
+            )
+
+
+def test_zone_times_are_the_periods_each_plan_touches_the_zone() -> None:
+    """Per plan, the periods in which it may occupy a zone, against a check of
+    every period (bisected on the non-decreasing fronts in the shield)."""
+    from sumoshield.games.occupancy import FULL, HORIZON
+
+    shield = shield_for("junction")
+    rng = np.random.default_rng(5)
+    n = shield.n_sub
+    for _ in range(100):
+        front = float(rng.uniform(-60.0, 60.0))
+        plans = shield._simulate(front, float(rng.uniform(0.0, shield.max_speed_mps)))
+        for zone in shield.zones:
+            b = plans.fronts[:, ::n]
+            periods = b.shape[1] - 1
+            for row, bits in enumerate(shield._zone_times(plans, zone)):
+                want = 0
+                for p in range(periods):
+                    lo, hi = b[row, p], b[row, p + 1]
+                    if hi >= zone.entry_m - EPS_M and lo <= zone.exit_m + EPS_M:
+                        want |= 1 << p
+                last = b[row, -1]
+                inside = zone.entry_m - EPS_M <= last <= zone.exit_m + EPS_M
+                if inside if plans.settled[row] else last <= zone.exit_m + EPS_M:
+                    want |= FULL ^ ((1 << min(periods, HORIZON - 1)) - 1)
+                assert bits == want & FULL, (front, zone.key, row)
 
 
 def test_the_car_ahead_holds_the_ego_back() -> None:
