@@ -74,3 +74,35 @@ def test_only_road_users_within_the_sensing_range_are_seen(mapping: ObservationM
             0.0, {"west_east.0": flow}, vehicles, {}, C
         )
         assert snap is not None and [u.id for u in snap.others] == seen
+
+
+@pytest.mark.parametrize("name", ["intersection", "junction"])
+def test_a_lane_maps_once_as_the_geometry_maps_each_position(name: str) -> None:
+    """What a lane maps to is worked out once per stream (``_OnLane``): a vehicle
+    anywhere on it gets the path coordinate, ``d`` and places of the geometry's own
+    per-position mapping, at the first sighting and at later ones."""
+    sc = load_scenario(name)
+    mapping = ObservationMap(sc, conflict_geometry(sc))
+    geometry, checked = mapping.geometry, 0
+    for stream, places in mapping.places.items():
+        flow = mapping._flows[stream]
+        for lane in {lane for place in places for lane in place.path.lane_ids}:
+            for pos in (0.0, 3.25, 0.0):
+                values = _values(lane, pos)
+                user = mapping.vehicle_user(f"{stream}.0", stream, flow.length_m, values, C)
+                assert user is not None
+                assert user.dist_to_zone_m == places[0].dist_to_zone(lane, pos)
+                assert list(user.places) == [
+                    (p.dist_to_zone(lane, pos), p.zone_length_m) for p in places[1:]
+                ]
+                on_path = geometry.ego_path.coordinate(lane, pos)
+                split = geometry.diverging_at(lane)
+                if on_path is None and split is not None:  # leaving the ego's lanes
+                    assert (user.path_m, user.diverging) == (split + pos, True)
+                else:
+                    assert (user.path_m, user.diverging) == (on_path, False)
+                checked += 1
+    for lane in geometry.ego_path.lane_ids:
+        ego = mapping.vehicle_user(EGO_ID, EGO_ID, sc.ego.length_m, _values(lane, 1.5), C)
+        assert ego is not None and ego.path_m == geometry.ego_path.coordinate(lane, 1.5)
+    assert checked > 10
