@@ -288,7 +288,7 @@ class SumoGame:
         # The nearest cell the smooth coordinate may be in: the tables are monotone
         # in it (a farther pedestrian allows at least as much; tested), so it
         # stands for every cell of [q - J, q + J].
-        return axis.cells_of(q)[0]
+        return axis.nearest_cell_of(q)
 
     def walked_past(self, user: RoadUser) -> bool:
         """Route-following: the rest of its route keeps it out of every conflict region.

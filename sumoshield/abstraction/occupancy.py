@@ -326,6 +326,6 @@ class KindOccupancy:
             q = nearest_crossing_distance((c,), user.length_m, user.x_m, user.y_m)
             # The nearest cell its smooth coordinate may be in: occupancy times are
             # monotone in the distance (a nearer pedestrian may do all a farther one may).
-            cell = axis_p.cells_of(q)[0]
+            cell = axis_p.nearest_cell_of(q)
             out.append((c.crossing_lane_id, shift(self.times[cell], age)))
         return out

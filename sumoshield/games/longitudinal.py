@@ -234,9 +234,13 @@ class PedestrianAxis:
     def cells_of(self, q: float) -> range:
         """Every cell the smooth coordinate may be in for an observed distance ``q``."""
         step, top = self.distance_step_m, self.n_states - 1
-        lo = min(int(max(q - self.displacement_m, 0.0) // step), top)
         hi = min(int(max(q + self.displacement_m, 0.0) // step), top)
-        return range(lo, hi + 1)
+        return range(self.nearest_cell_of(q), hi + 1)
+
+    def nearest_cell_of(self, q: float) -> int:
+        """The nearest of :meth:`cells_of` (the first)."""
+        step, top = self.distance_step_m, self.n_states - 1
+        return min(int(max(q - self.displacement_m, 0.0) // step), top)
 
     @property
     def n_states(self) -> int:
