@@ -62,9 +62,10 @@ WAIT_SLACK_M = 0.25
 the waiting position to within a step's travel at a crawl); half the zone's margin
 (``DEFAULT_MARGIN_M``)."""
 
-CRUISE_CACHE = 64
-"""How many speeds' plans :meth:`CommitmentShield._cruise` keeps (a few MB), and
-leaders' braking :meth:`CommitmentShield._braked`."""
+KEEP_AT_MOST = 64
+"""How many entries each computation the shield keeps between decisions holds
+(:meth:`CommitmentShield._cruise`, :meth:`~CommitmentShield._braked_plans`,
+:meth:`~CommitmentShield._braked`: ~10 MB in all at most); full, it starts again."""
 
 LEADER_GAP_M = 0.25
 """The least gap kept to the leader's worst-case back (SUMO reports a collision
@@ -113,7 +114,6 @@ class CommitmentShield:
         self.zones: tuple[EgoZone, ...] = tuple(
             z for z in ego_zones(geometry, ego.length_m) if z.kind in self.kinds
         )
-        self.vehicle_zones = {z.key for z in self.zones if z.kind is RoadUserKind.VEHICLE}
         self.hull_entry_m = geometry.ego_zone.entry_m
         self.accel = np.array(ego.action_accelerations_mps2)
         self.brake_mps2 = ego.decel_mps2
@@ -698,9 +698,12 @@ class CommitmentShield:
         to rounding: ``tests/runtime/test_commitment.py``). Returns the fronts at
         every SUMO step, ``(plans, n_sub * periods + 1)``, up to the first period
         that ends with every plan at a standstill for good (at most ``horizon``),
-        per plan whether it does, and whether all do. The arrays are small (a few
-        plans, a few hundred steps): written in place where numpy can, as its
-        per-call cost outweighs the arithmetic.
+        per plan whether it does, and whether all do.
+
+        Only where each plan starts braking and the final addition of the ego's
+        front depend on where the ego is; the rest is kept per speed
+        (:meth:`_cruise`, :meth:`_braked_plans`). On arrays this small (a few plans,
+        a few hundred steps) numpy's per-call cost outweighs the arithmetic.
         """
         n, dt = self.n_sub, self.dt
         steps, plans = n * horizon, len(acc0)
@@ -729,7 +732,7 @@ class CommitmentShield:
         sum of its speeds), whether it is at rest for good at the end, the periods
         simulated, and whether all are at rest (read-only).
 
-        Kept per speed, plans and braking periods (at most :data:`CRUISE_CACHE`):
+        Kept per speed, plans, horizon and braking periods (:data:`KEEP_AT_MOST`):
         an ego past its last release point, whose plans all brake at once, asks for
         the same ones decision after decision.
         """
@@ -741,7 +744,7 @@ class CommitmentShield:
         steps, plans = n * horizon, len(acc0)
         v, _ = self._cruise(speed_mps, acc0, then, steps)
         b = n * brake_at  # its first braking SUMO step (index from 0: step b + 1)
-        vb = v[np.arange(plans), b - 1]  # (a plan braking at the horizon never does)
+        vb = v[np.arange(plans), b - 1]  # (unused for a plan not braking by the horizon)
         since = self._step_counts[None, :steps] - (b[:, None] - 1)  # steps since then
         braking = vb[:, None] - brake * dt * since  # below vb <= top where it is taken
         np.maximum(braking, 0.0, out=braking)
@@ -760,7 +763,7 @@ class CommitmentShield:
         settled = at_rest[:, last - 1]
         for array in (moved, settled):
             array.setflags(write=False)
-        if len(self._braked_cache) >= CRUISE_CACHE:
+        if len(self._braked_cache) >= KEEP_AT_MOST:
             self._braked_cache.clear()
         self._braked_cache[key] = out = (moved, settled, last, True in done)
         return out
@@ -774,7 +777,8 @@ class CommitmentShield:
 
         They depend on the ego's speed, not on where it is: an ego at its top speed,
         or at a standstill, asks for the same ones decision after decision. Kept per
-        speed and plans (at most :data:`CRUISE_CACHE` of them).
+        speed and plans (:data:`KEEP_AT_MOST`), over the most steps asked for (the
+        first values of a running sum do not depend on how far it runs).
         """
         key = (speed_mps, acc0.tobytes(), then.tobytes())
         cached = self._cruises.get(key)
@@ -794,7 +798,7 @@ class CommitmentShield:
             cached = (v, np.cumsum(v, axis=1))
             for array in cached:
                 array.setflags(write=False)
-            if len(self._cruises) >= CRUISE_CACHE:
+            if len(self._cruises) >= KEEP_AT_MOST:
                 self._cruises.clear()
             self._cruises[key] = cached
         return cached[0][:, :steps], cached[1][:, :steps]
@@ -858,7 +862,7 @@ class CommitmentShield:
             v = np.maximum(speed_mps - self.leader_decel_mps2 * self.dt * j, 0.0)
             cached = self.dt * np.concatenate([[0.0], np.cumsum(v)])
             cached.setflags(write=False)
-            if len(self._braking) >= CRUISE_CACHE:
+            if len(self._braking) >= KEEP_AT_MOST:
                 self._braking.clear()
             self._braking[speed_mps] = cached
         return cached[: steps + 1]

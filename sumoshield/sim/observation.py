@@ -105,8 +105,8 @@ class ObservationMap:
         others: list[RoadUser] = []
         for uid in sorted(tracked):
             flow = tracked[uid]
-            # Out of range is found before a road user is built (most are, at a city
-            # junction): the same as building them all and keeping those sensed.
+            # Out of range is found before a road user is built: the same as
+            # building them all and keeping those sensed.
             if flow.kind is RoadUserKind.VEHICLE:
                 values = vehicles.get(uid)
                 user = (
