@@ -135,12 +135,10 @@ class VehicleAxis:
         """:meth:`cell` of one road user, without numpy's per-call overhead."""
         if d < -self.extent_m:
             return self.n_states
+        n_v, dv = self.n_v, self.speed_step_mps
         k = min(math.floor((d + self.extent_m) / self.distance_step_m), self.n_d - 1)
-        if v <= STOP_MPS:
-            j = 0
-        else:
-            j = min(max(math.ceil(v / self.speed_step_mps - 1e-12), 1), self.n_v - 1)
-        return k * self.n_v + j
+        j = 0 if v <= STOP_MPS else min(max(math.ceil(v / dv - 1e-12), 1), n_v - 1)
+        return k * n_v + j
 
     def cell(self, d: np.ndarray, v: np.ndarray) -> IntArray:
         """Part states of continuous ``(d, v)``; ``n_states`` means passed."""
@@ -236,9 +234,13 @@ class PedestrianAxis:
     def cells_of(self, q: float) -> range:
         """Every cell the smooth coordinate may be in for an observed distance ``q``."""
         step, top = self.distance_step_m, self.n_states - 1
-        lo = min(int(max(q - self.displacement_m, 0.0) // step), top)
         hi = min(int(max(q + self.displacement_m, 0.0) // step), top)
-        return range(lo, hi + 1)
+        return range(self.nearest_cell_of(q), hi + 1)
+
+    def nearest_cell_of(self, q: float) -> int:
+        """The nearest of :meth:`cells_of` (the first)."""
+        step, top = self.distance_step_m, self.n_states - 1
+        return min(int(max(q - self.displacement_m, 0.0) // step), top)
 
     @property
     def n_states(self) -> int:

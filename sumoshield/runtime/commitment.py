@@ -32,6 +32,7 @@ can still empty it; such a step is counted, and the ego's fail-safe brakes.
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from collections import deque
@@ -60,6 +61,11 @@ WAIT_SLACK_M = 0.25
 """How far past where it waits a yielding vehicle may be seen (SUMO stops it at
 the waiting position to within a step's travel at a crawl); half the zone's margin
 (``DEFAULT_MARGIN_M``)."""
+
+KEEP_AT_MOST = 64
+"""How many entries each computation the shield keeps between decisions holds
+(:meth:`CommitmentShield._cruise`, :meth:`~CommitmentShield._braked_plans`,
+:meth:`~CommitmentShield._braked`: ~10 MB in all at most); full, it starts again."""
 
 LEADER_GAP_M = 0.25
 """The least gap kept to the leader's worst-case back (SUMO reports a collision
@@ -108,7 +114,6 @@ class CommitmentShield:
         self.zones: tuple[EgoZone, ...] = tuple(
             z for z in ego_zones(geometry, ego.length_m) if z.kind in self.kinds
         )
-        self.vehicle_zones = {z.key for z in self.zones if z.kind is RoadUserKind.VEHICLE}
         self.hull_entry_m = geometry.ego_zone.entry_m
         self.accel = np.array(ego.action_accelerations_mps2)
         self.brake_mps2 = ego.decel_mps2
@@ -116,6 +121,9 @@ class CommitmentShield:
         self.max_speed_mps = ego.max_speed_mps
         self.dt = sc.step_length_s
         self.n_sub = sc.steps_per_decision
+        # Per SUMO step of the horizon: its index, and its time since a phase's start.
+        self._step_counts = np.arange(self.n_sub * HORIZON + 1)
+        self._step_times = self._step_counts[1:] * self.dt
         vehicles = [f for f in sc.flows if f.kind is RoadUserKind.VEHICLE]
         self.leader_decel_mps2 = max(
             (max(f.decel_mps2, f.emergency_decel_mps2) for f in vehicles), default=0.0
@@ -127,6 +135,14 @@ class CommitmentShield:
         self.full_mask = (1 << len(self.labels)) - 1
         self._fronts: deque[float] = deque(maxlen=64)
         self._last_plans: tuple[tuple[float, float], Plans] | None = None
+        self._cruises: dict[tuple[float, bytes, bytes], tuple[np.ndarray, np.ndarray]] = {}
+        self._braking: dict[float, np.ndarray] = {}  # per leader speed: _braked
+        self._braked_cache: dict[
+            tuple[float, bytes, bytes, int, bytes], tuple[np.ndarray, np.ndarray, int, bool]
+        ] = {}
+        self._plan_kinds: dict[
+            tuple[float, ...], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+        ] = {}  # per set of release points: _candidates
         # Per pedestrian, the crossings it was seen past (it never comes back).
         self._crossed: dict[str, set[str]] = {}
         self._walking: dict[str, dict[str, int]] = {}  # and its direction on each
@@ -256,8 +272,8 @@ class CommitmentShield:
                     self._beside.add(user.id)
                 if back > then and user.id not in self._beside:
                     leaders.append(Leader(back, user.speed_mps, age))
-            if user.stream_id not in self.vehicle_zones:
-                return
+            if user.stream_id not in occupied:
+                return  # no zone of it ahead of the ego (passed, or none at all)
         kind = self.kinds.get(user.kind)
         if kind is None:
             return
@@ -663,7 +679,19 @@ class CommitmentShield:
         return plans
 
     def _simulate(self, front_m: float, speed_mps: float) -> Plans:
-        releases = self.releases(front_m)
+        first, acc0, then, release = self._candidates(tuple(self.releases(front_m)))
+        fronts, settled = self._drive(front_m, speed_mps, acc0, then, release)
+        return Plans(first, fronts, settled)
+
+    def _candidates(
+        self, releases: tuple[float, ...]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The candidate commitments with these release points: per plan its first
+        action, that action's acceleration, what follows it until the release, and
+        the release (made once per set of release points; read-only)."""
+        cached = self._plan_kinds.get(releases)
+        if cached is not None:
+            return cached
         first, then, release = [], [], []
         for a in range(len(self.labels)):
             first.append(a)
@@ -675,10 +703,11 @@ class CommitmentShield:
                     then.append(self.accel[x])
                     release.append(r)
         first_a = np.array(first)
-        fronts, settled = self._drive(
-            front_m, speed_mps, self.accel[first_a], np.array(then), np.array(release)
-        )
-        return Plans(first_a, fronts, settled)
+        arrays = (first_a, self.accel[first_a], np.array(then), np.array(release))
+        for array in arrays:
+            array.setflags(write=False)
+        self._plan_kinds[releases] = arrays
+        return arrays
 
     def _drive(
         self, front_m: float, speed_mps: float, acc0: np.ndarray, then: np.ndarray, rel: np.ndarray
@@ -698,14 +727,21 @@ class CommitmentShield:
     ) -> int:
         """An estimate (from above, as a rule) of the periods by which every plan is
         at rest: the first period, the way to the release at the speed it ends
-        with (or accelerating from rest), a stop from the top speed."""
-        period = self.period_s
-        v1 = np.clip(speed_mps + acc0 * period, 0.0, self.max_speed_mps)
-        way = np.maximum(np.where(np.isfinite(rel), rel - front_m, 0.0), 0.0)
-        from_rest = np.sqrt(2.0 * way / np.maximum(then, 1e-9)) * (then > 0)
-        cruise = np.where(v1 > 0, way / np.maximum(v1, 1e-9), from_rest)
-        t = period + cruise + self.max_speed_mps / self.brake_mps2
-        return int(min(HORIZON, math.ceil(float(t.max()) / period) + 1))
+        with (or accelerating from rest), a stop from the top speed.
+
+        Per plan in plain floats (a handful of plans: numpy's per-call cost is
+        most of the time on arrays this small)."""
+        period, top = self.period_s, self.max_speed_mps
+        latest = -math.inf
+        for a, after, release in zip(acc0.tolist(), then.tolist(), rel.tolist(), strict=True):
+            v1 = min(max(speed_mps + a * period, 0.0), top)
+            way = max(release - front_m if math.isfinite(release) else 0.0, 0.0)
+            if v1 > 0:
+                cruise = way / max(v1, 1e-9)
+            else:  # from rest
+                cruise = math.sqrt(2.0 * way / max(after, 1e-9)) * (after > 0)
+            latest = max(latest, period + cruise + top / self.brake_mps2)
+        return int(min(HORIZON, math.ceil(latest / period) + 1))
 
     def _drive_for(
         self,
@@ -725,36 +761,109 @@ class CommitmentShield:
         every SUMO step, ``(plans, n_sub * periods + 1)``, up to the first period
         that ends with every plan at a standstill for good (at most ``horizon``),
         per plan whether it does, and whether all do.
+
+        Only where each plan starts braking and the final addition of the ego's
+        front depend on where the ego is; the rest is kept per speed
+        (:meth:`_cruise`, :meth:`_braked_plans`). On arrays this small (a few plans,
+        a few hundred steps) numpy's per-call cost outweighs the arithmetic.
         """
-        n, dt, top, brake = self.n_sub, self.dt, self.max_speed_mps, self.brake_mps2
-        k = np.arange(1, n * horizon + 1) * dt  # time since a phase's start, per step
-        # The first period, then ``then`` from its end on (it holds until the release).
-        v1 = np.clip(speed_mps + acc0[:, None] * k[None, :n], 0.0, top)
-        v2 = np.clip(v1[:, -1:] + then[:, None] * k[None, :-n], 0.0, top)
-        v = np.hstack([v1, v2])
-        s = front_m + dt * np.cumsum(v, axis=1)
+        n, dt = self.n_sub, self.dt
+        steps, plans = n * horizon, len(acc0)
+        _, driven = self._cruise(speed_mps, acc0, then, steps)
         # The period from whose start on it brakes: the first (from the second on)
-        # that starts at or past the release.
-        starts = s[:, n - 1 :: n][:, : horizon - 1]  # the fronts at periods 1 .. H-1
-        past = starts >= rel[:, None]
-        first_past = past.argmax(axis=1) if horizon > 1 else np.zeros(len(acc0), dtype=int)
-        brake_at = np.where(past.any(axis=1), first_past + 1, horizon)
+        # that starts at or past the release (none: the horizon, a last column).
+        past = np.ones((plans, horizon), dtype=bool)
+        starts = driven[:, n - 1 : n * (horizon - 1) : n] * dt  # periods 1 .. H-1
+        starts += front_m
+        np.greater_equal(starts, rel[:, None], out=past[:, :-1])
+        brake_at = past.argmax(axis=1) + 1
+        moved, settled, last, done = self._braked_plans(speed_mps, acc0, then, horizon, brake_at)
+        return front_m + moved[:, : n * last + 1], settled, done
+
+    def _braked_plans(
+        self,
+        speed_mps: float,
+        acc0: np.ndarray,
+        then: np.ndarray,
+        horizon: int,
+        brake_at: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, int, bool]:
+        """:meth:`_drive_for` from the period each plan brakes from on (``brake_at``;
+        the horizon: it does not), which is all that depends on where the ego is: per
+        plan how far it has moved by each SUMO step (0 now; ``dt`` times the running
+        sum of its speeds), whether it is at rest for good at the end, the periods
+        simulated, and whether all are at rest (read-only).
+
+        Kept per speed, plans, horizon and braking periods (:data:`KEEP_AT_MOST`):
+        an ego past its last release point, whose plans all brake at once, asks for
+        the same ones decision after decision.
+        """
+        key = (speed_mps, acc0.tobytes(), then.tobytes(), horizon, brake_at.tobytes())
+        cached = self._braked_cache.get(key)
+        if cached is not None:
+            return cached
+        n, dt, brake = self.n_sub, self.dt, self.brake_mps2
+        steps, plans = n * horizon, len(acc0)
+        v, _ = self._cruise(speed_mps, acc0, then, steps)
         b = n * brake_at  # its first braking SUMO step (index from 0: step b + 1)
-        rows = np.arange(len(acc0))
-        vb = np.where(brake_at < horizon, v[rows, np.minimum(b, n * horizon) - 1], 0.0)
-        since = np.arange(n * horizon)[None, :] - (b[:, None] - 1)  # steps since then
-        braking = np.clip(vb[:, None] - brake * dt * since, 0.0, top)
+        vb = v[np.arange(plans), b - 1]  # (unused for a plan not braking by the horizon)
+        since = self._step_counts[None, :steps] - (b[:, None] - 1)  # steps since then
+        braking = vb[:, None] - brake * dt * since  # below vb <= top where it is taken
+        np.maximum(braking, 0.0, out=braking)
         v = np.where(since > 0, braking, v)
-        fronts = np.hstack([np.full((len(acc0), 1), front_m), front_m + dt * np.cumsum(v, axis=1)])
+        moved = np.zeros((plans, steps + 1))
+        np.cumsum(v, axis=1, out=moved[:, 1:])
+        moved[:, 1:] *= dt
         # At rest for good at a period's end: stopped, and what follows does not
         # accelerate (the brake, or ``then`` <= 0 before the release).
-        periods = np.arange(1, horizon + 1)
         stopped = v[:, n - 1 :: n] <= 0.0
-        holds = (periods[None, :] >= brake_at[:, None]) | (then[:, None] <= 0.0)
+        holds = self._step_counts[None, 1 : horizon + 1] >= brake_at[:, None]
+        holds |= then[:, None] <= 0.0
         at_rest = stopped & holds
-        done = at_rest.all(axis=0)
-        last = int(done.argmax()) + 1 if done.any() else horizon
-        return fronts[:, : n * last + 1], at_rest[:, last - 1], bool(done.any())
+        done: list[bool] = np.asarray(at_rest.all(axis=0)).tolist()
+        last = done.index(True) + 1 if True in done else horizon
+        settled = at_rest[:, last - 1]
+        for array in (moved, settled):
+            array.setflags(write=False)
+        if len(self._braked_cache) >= KEEP_AT_MOST:
+            self._braked_cache.clear()
+        self._braked_cache[key] = out = (moved, settled, last, True in done)
+        return out
+
+    def _cruise(
+        self, speed_mps: float, acc0: np.ndarray, then: np.ndarray, steps: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Each plan's speeds at its first ``steps`` SUMO steps before any braking
+        (``acc0`` for a period, then ``then``, clipped to ``[0, max]``) and their
+        running sums (read-only).
+
+        They depend on the ego's speed, not on where it is: an ego at its top speed,
+        or at a standstill, asks for the same ones decision after decision. Kept per
+        speed and plans (:data:`KEEP_AT_MOST`), over the most steps asked for (the
+        first values of a running sum do not depend on how far it runs).
+        """
+        key = (speed_mps, acc0.tobytes(), then.tobytes())
+        cached = self._cruises.get(key)
+        if cached is None or cached[0].shape[1] < steps:
+            n, top = self.n_sub, self.max_speed_mps
+            k = self._step_times[:steps]  # time since a phase's start, per step
+            v = np.empty((len(acc0), steps))
+            v1, v2 = v[:, :n], v[:, n:]
+            np.multiply(acc0[:, None], k[None, :n], out=v1)
+            v1 += speed_mps
+            np.maximum(v1, 0.0, out=v1)
+            np.minimum(v1, top, out=v1)
+            np.multiply(then[:, None], k[None, : steps - n], out=v2)
+            v2 += v1[:, -1:]
+            np.maximum(v2, 0.0, out=v2)
+            np.minimum(v2, top, out=v2)
+            cached = (v, np.cumsum(v, axis=1))
+            for array in cached:
+                array.setflags(write=False)
+            if len(self._cruises) >= KEEP_AT_MOST:
+                self._cruises.clear()
+            self._cruises[key] = cached
+        return cached[0][:, :steps], cached[1][:, :steps]
 
     def zone_times(self, plans: Plans, zone: EgoZone) -> list[int]:
         """Per plan, the periods in which the ego may occupy ``zone`` (bit sets)."""
@@ -764,18 +873,23 @@ class CommitmentShield:
         return plans.zone_bits[span]
 
     def _zone_times(self, plans: Plans, zone: EgoZone) -> list[int]:
-        b = plans.fronts[:, :: self.n_sub]  # (plans, periods + 1)
-        n = b.shape[1] - 1
-        touch = (b[:, 1:] >= zone.entry_m - EPS_M) & (b[:, :-1] <= zone.exit_m + EPS_M)
-        last = b[:, -1]
-        inside_last = (last >= zone.entry_m - EPS_M) & (last <= zone.exit_m + EPS_M)
-        # Settled: it stays where it is; unsettled at the horizon: it may still come.
-        forever = np.where(plans.settled, inside_last, last <= zone.exit_m + EPS_M)
-        packed = np.packbits(touch, axis=1, bitorder="little")  # one row of bytes a plan
+        # A plan's fronts never decrease (its speeds are at least 0), so the periods
+        # in which it touches the zone are a run: from the first that ends at or
+        # past its entry to the last that starts at or before its exit (bisected,
+        # per plan: a few plans of a few dozen periods).
+        entry, exit_ = zone.entry_m - EPS_M, zone.exit_m + EPS_M
         out = []
-        for row, tail in zip(packed, forever, strict=True):
-            bits = int.from_bytes(row.tobytes(), "little")
-            if tail:  # every period from the last simulated one on (the bucket at least)
+        for b, settled in zip(
+            plans.fronts[:, :: self.n_sub].tolist(), plans.settled.tolist(), strict=True
+        ):
+            n = len(b) - 1  # periods
+            first = bisect.bisect_left(b, entry, 1, n + 1) - 1  # periods ending before it
+            end = bisect.bisect_right(b, exit_, 0, n)  # periods starting by its exit
+            bits = (1 << end) - (1 << first) if end > first else 0
+            # Settled: it stays where it is; unsettled at the horizon: it may still come.
+            last = b[-1]
+            if (entry <= last <= exit_) if settled else last <= exit_:
+                # Every period from the last simulated one on (the bucket at least).
                 bits |= FULL ^ ((1 << min(n, HORIZON - 1)) - 1)
             out.append(bits & FULL)
         return out
@@ -788,18 +902,32 @@ class CommitmentShield:
         steps = plans.fronts.shape[1] - 1
         for lead in leaders:
             skip = lead.age * self.n_sub
-            j = np.arange(1, skip + steps + 1)
-            v = np.maximum(lead.speed_mps - self.leader_decel_mps2 * self.dt * j, 0.0)
-            back = lead.back_m + self.dt * np.concatenate([[0.0], np.cumsum(v)])
+            back = lead.back_m + self._braked(lead.speed_mps, skip + steps)
             worst = back[skip : skip + steps + 1]
             # It is ahead of the ego now (no collision so far): at least at the ego's
             # front, at least as fast as its hardest braking since it was seen.
             v_now = max(lead.speed_mps - self.leader_decel_mps2 * self.dt * skip, 0.0)
-            v2 = np.maximum(v_now - self.leader_decel_mps2 * self.dt * j[:steps], 0.0)
-            floor = plans.fronts[0, 0] + self.dt * np.concatenate([[0.0], np.cumsum(v2)])
+            floor = plans.fronts[0, 0] + self._braked(v_now, steps)
             worst = np.maximum(worst, floor)
             ok &= (plans.fronts <= worst[None, :] - LEADER_GAP_M).all(axis=1)
         return ok
+
+    def _braked(self, speed_mps: float, steps: int) -> np.ndarray:
+        """How far a leader moving at ``speed_mps`` goes by each of the next
+        ``steps`` SUMO steps (0 now) braking as hard as it can: ``steps + 1`` values
+        (read-only). Kept per speed, over the most steps asked for (a leader waiting
+        or cruising is asked about at the same speed decision after decision; the
+        first values of a running sum do not depend on how far it runs)."""
+        cached = self._braking.get(speed_mps)
+        if cached is None or len(cached) < steps + 1:
+            j = np.arange(1, steps + 1)
+            v = np.maximum(speed_mps - self.leader_decel_mps2 * self.dt * j, 0.0)
+            cached = self.dt * np.concatenate([[0.0], np.cumsum(v)])
+            cached.setflags(write=False)
+            if len(self._braking) >= KEEP_AT_MOST:
+                self._braking.clear()
+            self._braking[speed_mps] = cached
+        return cached[: steps + 1]
 
     def obeys_signals(self, plans: Plans, front_m: float) -> np.ndarray:
         """Per plan: the ego crosses each of its stop lines ahead only in a state that
@@ -873,15 +1001,17 @@ class CommitmentShield:
             span = (zone.entry_m, zone.exit_m)
             first, union = spans.get(span, (zone, 0))
             spans[span] = (first, union | times)
+        ok = safe.tolist()  # per plan, in plain Python from here (a handful of plans)
         for zone, times in spans.values():
-            if not safe.any():
+            if not any(ok):
                 break
             for i, bits in enumerate(self.zone_times(plans, zone)):
                 if bits & times:
-                    safe[i] = False
+                    ok[i] = False
         mask = 0
-        for a in plans.first[safe]:
-            mask |= 1 << int(a)
+        for a, kept in zip(plans.first.tolist(), ok, strict=True):
+            if kept:
+                mask |= 1 << a
         return mask, stale
 
     def decide(self, ego: RoadUser, view: DelayedView | None, proposed: int) -> Verdict:

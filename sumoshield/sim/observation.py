@@ -11,9 +11,9 @@ subscriptions; this module never calls SUMO.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from sumoshield.errors import SimulationError
@@ -21,6 +21,26 @@ from sumoshield.sim.geometry import ConflictGeometry, nearest_crossing_distance
 from sumoshield.sim.ids import EGO_ID
 from sumoshield.sim.scenario import FlowSpec, RoadUserKind, Scenario
 from sumoshield.sim.snapshot import RoadUser, Snapshot
+
+
+@dataclass(frozen=True, slots=True)
+class _OnLane:
+    """What any position ``pos`` on one lane maps to for a vehicle of one stream
+    (worked out once per stream and lane: a snapshot maps every vehicle).
+
+    Attributes:
+        tracked: The stream meets the ego (else: no road user).
+        start_m: The ego path coordinate of the lane's start, ``path_m = start_m + pos``
+            (on a lane leaving the ego's lanes, where it leaves them); None: off them.
+        diverging: The lane leaves the ego's lanes.
+        rems: Per place, the lane's remaining distance to the zone and the zone's
+            length (``d = rem - pos``); None: on none of the stream's lane chains.
+    """
+
+    tracked: bool
+    start_m: float | None
+    diverging: bool
+    rems: tuple[tuple[float, float], ...] | None
 
 
 class ObservationMap:
@@ -36,6 +56,7 @@ class ObservationMap:
         self.geometry = geometry
         self.places = geometry.by_stream()
         self._flows = {f.id: f for f in scenario.flows}
+        self._lanes: dict[tuple[str, str], _OnLane] = {}  # per (stream, lane)
 
     def flow_of(self, sumo_id: str) -> FlowSpec | None:
         """The flow (or demand stream) a SUMO id belongs to: TOML flows name their road
@@ -84,69 +105,85 @@ class ObservationMap:
         others: list[RoadUser] = []
         for uid in sorted(tracked):
             flow = tracked[uid]
+            # Out of range is found before a road user is built: the same as
+            # building them all and keeping those sensed.
             if flow.kind is RoadUserKind.VEHICLE:
                 values = vehicles.get(uid)
                 user = (
                     None
                     if values is None
-                    else self.vehicle_user(uid, flow.id, flow.length_m, values, c)
+                    else self.vehicle_user(uid, flow.id, flow.length_m, values, c, ego.path_m)
                 )
             else:
                 values = persons.get(uid)
-                user = None if values is None else self.person_user(uid, flow, values, c)
-            if user is not None and self.sensed(user, flow, ego.path_m):
+                user = (
+                    None if values is None else self.person_user(uid, flow, values, c, sensed=True)
+                )
+            if user is not None:
                 others.append(user)
         return Snapshot(time_s, ego, tuple(others))
 
     def sensed(self, user: RoadUser, flow: FlowSpec, ego_path_m: float) -> bool:
         """Within the scenario's sensing range of its conflict zone."""
-        limit = self.scenario.sensing_range_m
         if user.kind is RoadUserKind.VEHICLE:
-            if user.path_m is not None and abs(user.path_m - ego_path_m) <= limit:
-                return True  # in the ego's lane, within the range of the ego
-            # Within range of any place's zone: then seen at each (more than the
-            # range promises at the farther places, never less).
-            return min([user.dist_to_zone_m, *(d for d, _ in user.places)]) <= limit
+            return self._vehicle_sensed(user.path_m, user.dist_to_zone_m, user.places, ego_path_m)
+        return self._person_sensed(flow, user.x_m, user.y_m)
+
+    def _vehicle_sensed(
+        self,
+        path_m: float | None,
+        dist_m: float,
+        places: tuple[tuple[float, float], ...],
+        ego_path_m: float,
+    ) -> bool:
+        limit = self.scenario.sensing_range_m
+        if path_m is not None and abs(path_m - ego_path_m) <= limit:
+            return True  # in the ego's lane, within the range of the ego
+        # Within range of any place's zone: then seen at each (more than the
+        # range promises at the farther places, never less).
+        return dist_m <= limit or any(d <= limit for d, _ in places)
+
+    def _person_sensed(self, flow: FlowSpec, x_m: float, y_m: float) -> bool:
         size = max(flow.length_m, flow.width_m)
-        return nearest_crossing_distance(self.geometry.crossings, size, user.x_m, user.y_m) <= limit
+        q = nearest_crossing_distance(self.geometry.crossings, size, x_m, y_m)
+        return q <= self.scenario.sensing_range_m
 
     def vehicle_user(
-        self, uid: str, stream: str, length: float, values: dict[int, Any], c: Any
+        self,
+        uid: str,
+        stream: str,
+        length: float,
+        values: dict[int, Any],
+        c: Any,
+        sensed_from_m: float | None = None,
     ) -> RoadUser | None:
-        """A vehicle's road user (None: its flow never meets the ego, or it is past its zone)."""
+        """A vehicle's road user (None: its flow never meets the ego, or it is past its
+        zone; given the ego's path coordinate ``sensed_from_m``, also when it is out of
+        the sensing range, :meth:`sensed`)."""
         lane, pos = values[c.VAR_LANE_ID], float(values[c.VAR_LANEPOSITION])
-        path_m = self.geometry.ego_path.coordinate(lane, pos)
-        diverging = False
-        places: list[tuple[float, float]] = []
-        if path_m is None and stream != EGO_ID:
-            split = self.geometry.diverging_at(lane)
-            path_m = None if split is None else split + pos  # leaving the ego's lanes
-            diverging = split is not None
+        on = self._lanes.get((stream, lane))
+        if on is None:
+            on = self._lanes[stream, lane] = self._on_lane(stream, lane)
+        if not on.tracked:
+            return None
+        path_m = None if on.start_m is None else on.start_m + pos
+        places: tuple[tuple[float, float], ...] = ()
         if stream == EGO_ID:
+            if path_m is None:
+                return None
             zone = self.geometry.ego_zone
-            dist = None if path_m is None else zone.entry_m - path_m
-            zone_length = zone.length_m
+            dist, zone_length = zone.entry_m - path_m, zone.length_m
+        elif on.rems is None:
+            raise SimulationError(
+                f"Vehicle {uid} of flow {stream!r} is on lane {lane}, which is on none "
+                "of its route's lane chains."
+            )
         else:
-            conflicts = self.places.get(stream, ())
-            if not conflicts:
-                if stream not in self.geometry.in_lane:
-                    return None
-                dist, zone_length = math.inf, 0.0  # only ever in the ego's lanes
-            else:
-                dist = conflicts[0].dist_to_zone(lane, pos)
-                zone_length = conflicts[0].zone_length_m
-                for place in conflicts[1:]:
-                    d = place.dist_to_zone(lane, pos)
-                    if d is None:
-                        dist = None
-                        break
-                    places.append((d, place.zone_length_m))
-            if dist is None:
-                raise SimulationError(
-                    f"Vehicle {uid} of flow {stream!r} is on lane {lane}, which is on none "
-                    "of its route's lane chains."
-                )
-        if dist is None:
+            dist, zone_length = on.rems[0][0] - pos, on.rems[0][1]
+            places = tuple((rem - pos, z) for rem, z in on.rems[1:])
+        if sensed_from_m is not None and not self._vehicle_sensed(
+            path_m, dist, places, sensed_from_m
+        ):
             return None
         x, y = values[c.VAR_POSITION]
         return RoadUser(
@@ -161,18 +198,50 @@ class ObservationMap:
             dist_to_zone_m=dist,
             zone_length_m=zone_length,
             path_m=path_m,
-            diverging=diverging,
-            places=tuple(places),
+            diverging=on.diverging,
+            places=places,
         )
 
-    def person_user(self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any) -> RoadUser:
-        """A pedestrian's road user, on the scenario's crossing."""
-        crossing = self.geometry.crossings[0]
+    def _on_lane(self, stream: str, lane: str) -> _OnLane:
+        """What a position on ``lane`` maps to for a vehicle of ``stream``."""
+        start = self.geometry.ego_path.offset_of(lane)
+        diverging = False
+        if start is None and stream != EGO_ID:
+            start = self.geometry.diverging_at(lane)  # leaving the ego's lanes
+            diverging = start is not None
+        if stream == EGO_ID:
+            return _OnLane(True, start, False, None)
+        conflicts = self.places.get(stream, ())
+        if not conflicts:
+            # Tracked only if it drives in the ego's lanes; it never reaches a zone.
+            return _OnLane(stream in self.geometry.in_lane, start, diverging, ((math.inf, 0.0),))
+        rems: list[tuple[float, float]] = []
+        for place in conflicts:
+            rem = place.lane_rem_of(lane)
+            if rem is None:
+                return _OnLane(True, start, diverging, None)
+            rems.append((rem, place.zone_length_m))
+        return _OnLane(True, start, diverging, tuple(rems))
+
+    def person_user(
+        self, uid: str, flow: FlowSpec, values: dict[int, Any], c: Any, sensed: bool = False
+    ) -> RoadUser | None:
+        """A pedestrian's road user, on the scenario's crossing (``sensed``: None when
+        it is out of the sensing range, :meth:`sensed`)."""
         x, y = (float(v) for v in values[c.VAR_POSITION])
-        angle = float(values[c.VAR_ANGLE])
-        user = person_road_user(uid, flow, x, y, angle, float(values[c.VAR_SPEED]), crossing)
-        edge = str(values[c.VAR_ROAD_ID])
-        return dataclasses.replace(user, edge_id=edge, edge_pos_m=float(values[c.VAR_LANEPOSITION]))
+        if sensed and not self._person_sensed(flow, x, y):
+            return None
+        return person_road_user(
+            uid,
+            flow,
+            x,
+            y,
+            float(values[c.VAR_ANGLE]),
+            float(values[c.VAR_SPEED]),
+            self.geometry.crossings[0],
+            edge_id=str(values[c.VAR_ROAD_ID]),
+            edge_pos_m=float(values[c.VAR_LANEPOSITION]),
+        )
 
 
 def person_road_user(
@@ -183,8 +252,11 @@ def person_road_user(
     angle_deg: float,
     speed_mps: float,
     crossing: Any,
+    edge_id: str | None = None,
+    edge_pos_m: float | None = None,
 ) -> RoadUser:
-    """Build a pedestrian's :class:`RoadUser` on a crossing's axis."""
+    """Build a pedestrian's :class:`RoadUser` on a crossing's axis (on SUMO's edge
+    ``edge_id`` at ``edge_pos_m``, when known)."""
     size = max(flow.length_m, flow.width_m)
     coord = crossing.crossing_coordinate(x_m, y_m)
     direction = crossing.axial_direction(angle_deg)
@@ -204,4 +276,6 @@ def person_road_user(
         zone_length_m=zone.length_m,
         crossing_coord_m=coord,
         direction=direction,
+        edge_id=edge_id,
+        edge_pos_m=edge_pos_m,
     )
