@@ -1463,8 +1463,9 @@ def compute_conflict_geometry(
     for z in zones[1:]:
         hull = hull.hull(z)
     directions = _walking_directions(net, persons, crossings[0]) if crossings else ()
-    clearance = _walk_clearance(net, persons, crossings) if crossings else ()
-    reach = _walk_reach(net, persons, crossings) if crossings else ()
+    near = _Near(crossings)
+    clearance = _walk_clearance(net, persons, near) if crossings else ()
+    reach = _walk_reach(net, persons, near) if crossings else ()
     stops = tuple(
         (tls, link, at)
         for lane_index, (tls, link) in _controlled(net, ego_path)
@@ -1550,8 +1551,47 @@ def _walk_parts(net: Any, route: tuple[str, ...]) -> list[tuple[Any, bool]] | No
     return parts
 
 
+class _Near:
+    """How near walkers on each pedestrian lane come to the crossings' regions,
+    each worked out once per geometry: the walks of a demand share their lanes (a
+    city's walker streams, hundreds of them, walk the same few sidewalks)."""
+
+    def __init__(self, crossings: tuple[CrossingConflict, ...]) -> None:
+        self.crossings = crossings
+        self._parts: dict[tuple[str, bool, str, float], float] = {}
+        self._sidewalks: dict[tuple[str, float], tuple[FloatArray, FloatArray]] = {}
+
+    def part(self, lane: Any, area: bool, c: CrossingConflict, size_m: float) -> float:
+        """How near a walker's centre on a pedestrian lane (a walking area's polygon
+        if ``area``, else a centre line, the centre anywhere across the lane) comes
+        to a crossing's region, less half a sample."""
+        key = (str(lane.getID()), area, c.crossing_lane_id, size_m)
+        if key not in self._parts:
+            pts = _points(lane.getShape(), closed=area)
+            d = pedestrian_distance(c, c.width_m, size_m, pts[:, 0], pts[:, 1])
+            d = d if area else d - lane.getWidth() / 2
+            self._parts[key] = float(np.min(d)) - WALK_SAMPLE_M / 2
+        return self._parts[key]
+
+    def sidewalk(self, lane: Any, size_m: float) -> tuple[FloatArray, FloatArray]:
+        """Sample positions along a sidewalk, and from each how near a walker's centre
+        anywhere across it comes to the nearest crossing's region (at least 0)."""
+        key = (str(lane.getID()), size_m)
+        if key not in self._sidewalks:
+            path = LanePath((lane.getID(),), (0.0,), (lane.getLength(),), (lane.getWidth(),),
+                            (tuple(tuple(p) for p in lane.getShape()),))  # fmt: skip
+            coords, points = path.samples(WALK_SAMPLE_M)
+            dist = np.min(
+                [pedestrian_distance(c, c.width_m, size_m, points[:, 0], points[:, 1])
+                 for c in self.crossings],
+                axis=0,
+            )  # fmt: skip
+            self._sidewalks[key] = (coords, np.maximum(dist - lane.getWidth() / 2, 0.0))
+        return self._sidewalks[key]
+
+
 def _walk_reach(
-    net: Any, persons: list[FlowSpec], crossings: tuple[CrossingConflict, ...]
+    net: Any, persons: list[FlowSpec], near: _Near
 ) -> tuple[tuple[str, str, float], ...]:
     """Per pedestrian flow and conflict crossing, how near its walk comes to the
     crossing's region (0 if it may walk over it): :attr:`ConflictGeometry.walk_reach`."""
@@ -1559,24 +1599,14 @@ def _walk_reach(
     for flow in persons:
         parts = _walk_parts(net, flow.route)
         size = max(flow.length_m, flow.width_m)
-        for c in crossings:
+        for c in near.crossings:
             if parts is None or any(la.getID() == c.crossing_lane_id for la, _ in parts):
                 out.append((flow.id, c.crossing_lane_id, 0.0))
                 continue
-            near = min((_part_distance(lane, area, c, size) for lane, area in parts),
-                       default=np.inf)  # fmt: skip
-            out.append((flow.id, c.crossing_lane_id, max(near, 0.0)))
+            least = min((near.part(lane, area, c, size) for lane, area in parts),
+                        default=np.inf)  # fmt: skip
+            out.append((flow.id, c.crossing_lane_id, max(least, 0.0)))
     return tuple(out)
-
-
-def _part_distance(lane: Any, area: bool, c: CrossingConflict, size_m: float) -> float:
-    """How near a walker's centre on a pedestrian lane (a walking area's polygon if
-    ``area``, else a centre line, the centre anywhere across the lane) comes to a
-    crossing's region, less half a sample."""
-    pts = _points(lane.getShape(), closed=area)
-    d = pedestrian_distance(c, c.width_m, size_m, pts[:, 0], pts[:, 1])
-    d = d if area else d - lane.getWidth() / 2
-    return float(np.min(d)) - WALK_SAMPLE_M / 2
 
 
 def _walk_direction(net: Any, before: str, edge: str) -> int:
@@ -1596,7 +1626,7 @@ def _walk_direction(net: Any, before: str, edge: str) -> int:
 
 
 def _walk_clearance(
-    net: Any, persons: list[FlowSpec], crossings: tuple[CrossingConflict, ...]
+    net: Any, persons: list[FlowSpec], near: _Near
 ) -> tuple[tuple[str, str, int, tuple[float, ...], tuple[float, ...]], ...]:
     """:attr:`ConflictGeometry.walk_clearance`.
 
@@ -1615,21 +1645,13 @@ def _walk_clearance(
         tail = np.inf  # the rest of the walk from where it enters the edge after
         for k in range(len(route) - 1, 0, -1):
             if k < len(route) - 1:
-                tail = min(tail, _junction_clearance(net, route[k], route[k + 1], crossings, size))
+                tail = min(tail, _junction_clearance(net, route[k], route[k + 1], near, size))
             lane = next((la for la in net.getEdge(route[k]).getLanes() if la.allows("pedestrian")),
                         None)  # fmt: skip
             if lane is None:
                 tail = 0.0
                 continue
-            path = LanePath((lane.getID(),), (0.0,), (lane.getLength(),), (lane.getWidth(),),
-                            (tuple(tuple(p) for p in lane.getShape()),))  # fmt: skip
-            coords, points = path.samples(WALK_SAMPLE_M)
-            dist = np.min(
-                [pedestrian_distance(c, c.width_m, size, points[:, 0], points[:, 1])
-                 for c in crossings],
-                axis=0,
-            )  # fmt: skip
-            dist = np.maximum(dist - lane.getWidth() / 2, 0.0)  # anywhere across the sidewalk
+            coords, dist = near.sidewalk(lane, size)  # anywhere across the sidewalk
             direction = _walk_direction(net, route[k - 1], route[k])
             if direction > 0:  # ahead: from each sample to the edge's end
                 ahead = np.minimum.accumulate(dist[::-1])[::-1]
@@ -1647,23 +1669,21 @@ def _walk_clearance(
     return tuple(out)
 
 
-def _junction_clearance(
-    net: Any, edge: str, after: str, crossings: tuple[CrossingConflict, ...], size_m: float
-) -> float:
+def _junction_clearance(net: Any, edge: str, after: str, near: _Near, size_m: float) -> float:
     """How near a walker's centre may come to a conflict region on the junction
     between two consecutive edges of its walk (its walking areas and crossings,
     less half a sample); 0 if that junction is not known."""
     parts = _walk_parts(net, (edge, after))
     if parts is None:
         return 0.0
-    near = np.inf
+    least = np.inf
     for lane, area in parts:
         if lane.getEdge().getFunction() not in ("walkingarea", "crossing"):
             continue
-        if any(lane.getID() == c.crossing_lane_id for c in crossings):
+        if any(lane.getID() == c.crossing_lane_id for c in near.crossings):
             return 0.0
-        near = min([near, *(_part_distance(lane, area, c, size_m) for c in crossings)])
-    return max(near, 0.0)
+        least = min([least, *(near.part(lane, area, c, size_m) for c in near.crossings)])
+    return max(least, 0.0)
 
 
 def _walking_directions(
