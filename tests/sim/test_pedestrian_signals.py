@@ -212,3 +212,19 @@ def test_the_key_takes_its_values_only(grid: Path) -> None:
     bad.write_text(grid.read_text().replace('"obeyed"', '"yes"'))
     with pytest.raises(ConfigError, match=r"'pedestrian_signals'.*'not-assumed', 'obeyed'"):
         load_scenario(bad)
+
+
+def test_the_cli_flag_overrides_the_scenario(
+    grid: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``run --pedestrian-signals not-assumed`` on a scenario that assumes it: the run's
+    assumptions say which holds."""
+    import json
+
+    from sumoshield import cli
+
+    for value, shown in (("not-assumed", False), ("obeyed", True)):
+        args = ["run", str(grid), "--pedestrian-signals", value, "--duration", "70"]
+        assert cli.main([*args, "--json", "--no-compare"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert ("signals:obeyed" in out["assumptions"]) is shown, out["assumptions"]
