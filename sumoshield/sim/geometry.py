@@ -554,20 +554,30 @@ def _vias(net: Any, edge: Any, nxt: Any) -> list[str]:
 
 
 def _near_edges(
-    net: Any, edges: tuple[str, ...], line: FloatArray, far_m: float = FAR_M
+    net: Any,
+    edges: tuple[str, ...],
+    line: FloatArray,
+    far_m: float = FAR_M,
+    known: dict[tuple[str, str | None], bool] | None = None,
 ) -> list[bool]:
     """Per route edge, whether a lane it may use there (any lane of the edge, or an
     internal lane of a connection on to the next route edge) comes within ``far_m``
     of the polyline ``line`` (the ego's path). Sampled every :data:`FAR_SAMPLE_M`,
     half of it taken off the distance. Every edge near if one is unknown
-    (:func:`route_chains` says so)."""
+    (:func:`route_chains` says so). ``known``: the answers so far, per edge and next
+    edge, for this ``line`` and ``far_m`` (a demand's routes share their edges)."""
     try:
         objs = [net.getEdge(e) for e in edges]
     except KeyError:
         return [True] * len(edges)
     lo, hi = line.min(axis=0) - far_m, line.max(axis=0) + far_m
+    known = {} if known is None else known
     out = []
     for i, edge in enumerate(objs):
+        key = (edges[i], edges[i + 1] if i + 1 < len(edges) else None)
+        if key in known:
+            out.append(known[key])
+            continue
         shapes = [lane.getShape() for lane in edge.getLanes()]
         if i + 1 < len(objs):
             shapes += [net.getLane(v).getShape() for v in _vias(net, edge, objs[i + 1])]
@@ -582,15 +592,21 @@ def _near_edges(
         near = len(cloud) > 0 and bool(
             _distances(cloud, line[:-1], line[1:]).min() - FAR_SAMPLE_M / 2 <= far_m
         )
+        known[key] = near
         out.append(near)
     return out
 
 
-def _near_part(net: Any, edges: tuple[str, ...], line: FloatArray) -> tuple[int, int] | None:
+def _near_part(
+    net: Any,
+    edges: tuple[str, ...],
+    line: FloatArray,
+    known: dict[tuple[str, str | None], bool] | None = None,
+) -> tuple[int, int] | None:
     """The stretch ``edges[i:j]`` of a route that may matter to the ego: from one edge
     before its first edge near the ego's path to one after its last; None if no
-    edge is near (:func:`_near_edges`)."""
-    near = _near_edges(net, edges, line)
+    edge is near (:func:`_near_edges`, with ``known``)."""
+    near = _near_edges(net, edges, line, known=known)
     if not any(near):
         return None
     first = near.index(True)
@@ -1406,13 +1422,14 @@ def compute_conflict_geometry(
     ego_lanes = set(ego_path.lane_ids)
     in_lane: list[str] = []
     diverging: dict[str, float] = {}
+    near_edges: dict[tuple[str, str | None], bool] = {}  # _near_edges' answers
     vehicles: list[VehicleConflict] = []
     persons = [f for f in scenario.flows if f.kind is RoadUserKind.PERSON]
     ego_line = _polyline(ego_path)
     for flow in scenario.flows:
         if flow.kind is not RoadUserKind.VEHICLE:
             continue
-        part = _near_part(net, flow.route, ego_line)
+        part = _near_part(net, flow.route, ego_line, near_edges)
         if part is None:
             continue  # nowhere near the ego's route: no zone, never in its lanes
         cut = part != (0, len(flow.route))
