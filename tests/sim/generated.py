@@ -11,6 +11,8 @@ import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
+from sumoshield.runtime.commitment import CommitmentShield
+from sumoshield.runtime.delay import DelayInjector
 from sumoshield.sim.geometry import conflict_geometry
 from sumoshield.sim.scenario import Scenario
 from sumoshield.sim.session import SumoSession
@@ -231,3 +233,20 @@ def two_junctions(root: Path, per_h: float, grid: list[str] | None = None) -> Pa
     path = root / "two_junctions.toml"
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def decide_while_waiting(
+    sim: SumoSession, shield: CommitmentShield, injector: DelayInjector, step: int
+) -> int:
+    """One decision of ``shield`` on its delayed view of the road users now, the ego
+    braking (it waits before its junction, whatever the shield allows): the checks
+    of what the shield assumes, held against SUMO, run beside it. Returns the next
+    decision's number."""
+    sim.set_ego_speed_profile(-4.5)
+    snap = sim.observe()
+    if snap is None:
+        return step
+    injector.send(step, snap.others)
+    shield.now_s = snap.time_s
+    shield.allowed(snap.ego, injector.view(step))
+    return step + 1

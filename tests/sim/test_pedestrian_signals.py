@@ -23,7 +23,13 @@ from sumoshield.runtime.delay import DelayedView, DelayInjector
 from sumoshield.runtime.loop import RunConfig, bind, run
 from sumoshield.sim.scenario import DelayMode, PedestrianSignals, RoadUserKind, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
-from tests.sim.generated import PRIORITY_GRID, grid_scenario, netgenerate, write_walkers
+from tests.sim.generated import (
+    PRIORITY_GRID,
+    decide_while_waiting,
+    grid_scenario,
+    netgenerate,
+    write_walkers,
+)
 
 LIGHTS_WITH_CROSSINGS = [
     *(o for o in PRIORITY_GRID if o not in ("-j", "priority")),
@@ -114,13 +120,7 @@ def test_walkers_stay_off_the_crossings_the_shield_closes(
         shield.signals = sim.signal_plans()
         lanes = {c.crossing_lane_id for c in bound.geometry.crossings if c.signal_links}
         while sim.time_s < sc.duration_s:
-            sim.set_ego_speed_profile(-4.5)
-            snap = sim.observe()
-            if snap is not None:
-                injector.send(step, snap.others)
-                shield.now_s = snap.time_s
-                shield.allowed(snap.ego, injector.view(step))
-                step += 1
+            step = decide_while_waiting(sim, shield, injector, step)
             for _ in range(sc.steps_per_decision):
                 sim.step()
                 ls, now = sim.api, sim.time_s
@@ -156,13 +156,7 @@ def test_the_monitor_sees_walkers_that_step_on_at_red(grid: Path) -> None:
         plans = shield.signals = sim.signal_plans()
         links = {c.crossing_lane_id: c.signal_links for c in bound.geometry.crossings}
         while sim.time_s < 200.0 and not shield._red_broken:
-            sim.set_ego_speed_profile(-4.5)
-            snap = sim.observe()
-            if snap is not None:
-                injector.send(step, snap.others)
-                shield.now_s = snap.time_s
-                shield.allowed(snap.ego, injector.view(step))
-                step += 1
+            step = decide_while_waiting(sim, shield, injector, step)
             for _ in range(sc.steps_per_decision):
                 sim.step()
                 for p in sim.api.person.getIDList():

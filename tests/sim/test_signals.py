@@ -27,7 +27,7 @@ from sumoshield.sim.signals import (
     read_plans,
     yields_until,
 )
-from tests.sim.generated import grid_scenario, netgenerate, vehicle_flow
+from tests.sim.generated import decide_while_waiting, grid_scenario, netgenerate, vehicle_flow
 from tests.sinks import Masks
 
 PLAN = SignalPlan("J", (10.0, 3.0, 12.0), ("Gr", "yr", "rG"), anchor_phase=0, anchor_end_s=10.0)
@@ -221,13 +221,7 @@ def test_vehicles_held_at_red_stay_out_of_their_zones(tls_grid: Path, others: Ot
             checked = Checked(sim)
             shield.signals = sim.signal_plans()
             while sim.time_s < sc.duration_s:
-                sim.set_ego_speed_profile(-4.5)  # it waits before its junction
-                snap = sim.observe()
-                if snap is not None:
-                    injector.send(step, snap.others)
-                    shield.now_s = snap.time_s
-                    shield.allowed(snap.ego, injector.view(step))
-                    step += 1
+                step = decide_while_waiting(sim, shield, injector, step)
                 for _ in range(sc.steps_per_decision):
                     checked.step()
         checked_total += checked.held_checked
