@@ -38,7 +38,7 @@ from sumoshield.abstraction.kinds import (
     spec_scenario_path,
     sumo_kinds,
 )
-from sumoshield.abstraction.occupancy import KindOccupancy, near_jump
+from sumoshield.abstraction.occupancy import KindOccupancy, drop, near_jump
 from sumoshield.abstraction.phantoms import Phantoms, phantom_cells
 from sumoshield.abstraction.world import World
 from sumoshield.data import locate
@@ -300,7 +300,10 @@ class ShieldCache:
     def occupancy(self, game: SumoGame) -> KindOccupancy:
         """Occupancy times of a game's cells and phantoms, computed once."""
         phantoms = self.phantoms(game, scheduled=True)
-        key = (repr(game.params), game.scenario.network, phantoms, near_jump(game.geometry))
+        key = (
+            repr(game.params), game.scenario.network, phantoms,
+            near_jump(game.geometry), drop(game.geometry),
+        )  # fmt: skip
         if key not in self._occupancy:
             self._occupancy[key] = KindOccupancy.build(game, phantoms)
         found = self._occupancy[key]

@@ -75,6 +75,12 @@ def near_jump(geometry: ConflictGeometry) -> float:
     return math.ceil(max((c.near_jump_m for c in geometry.vehicles), default=0.0) * 100) / 100
 
 
+def drop(geometry: ConflictGeometry) -> float:
+    """The largest drop of ``d`` besides driving the composed shield's vehicle moves
+    must allow (:attr:`~sumoshield.sim.geometry.VehicleConflict.drop_m`)."""
+    return math.ceil(max((c.drop_m for c in geometry.vehicles), default=0.0) * 100) / 100
+
+
 @dataclass(frozen=True, eq=False)
 class KindOccupancy:
     """Occupancy times of one kind's game, bound to a scenario.
@@ -103,13 +109,17 @@ class KindOccupancy:
         Vehicles move with the jumps of ``d`` only where they may no longer stop
         before their zone (:attr:`~sumoshield.sim.geometry.VehicleConflict.
         near_jump_m`): farther out a vehicle that is farther than mapped occupies
-        a subset of what the mapped one may (``docs/soundness.md``).
+        a subset of what the mapped one may (``docs/soundness.md``). A jump is up
+        (the vehicle commits to a way with a later zone); ``d`` drops besides
+        driving only by the lanes' differences in length (:func:`drop`), so a
+        vehicle, or a phantom, comes no nearer than it drives.
         """
         p = game.params
         if p.vehicle is not None:
             axis = dataclasses.replace(p.vehicle, jump_m=near_jump(game.geometry))
-            moves = axis.moves(-axis.decel_mps2, axis.accel_mps2, p.timing)
-            occupying = axis.occupying(p.timing)
+            down = drop(game.geometry)
+            moves = axis.moves(-axis.decel_mps2, axis.accel_mps2, p.timing, drop_m=down)
+            occupying = axis.occupying(p.timing, drop_m=down)
         else:
             assert p.pedestrian is not None
             moves, occupying = p.pedestrian.moves(p.timing), p.pedestrian.occupying(p.timing)

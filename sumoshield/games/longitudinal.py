@@ -168,21 +168,32 @@ class VehicleAxis:
             dist += v * timing.step_s
         return dist, v
 
-    def occupying(self, timing: Timing) -> BoolArray:
+    def occupying(self, timing: Timing, drop_m: float | None = None) -> BoolArray:
+        """Cells from which the road user may be in the zone within a period
+        (``drop_m``: :meth:`moves`)."""
         d_lo, d_hi, _, v_hi = self.bounds()
         reach, _ = self.travel(v_hi, self.accel_mps2, timing)
-        slack = self.jump_m + EPS
-        return (d_lo <= reach + slack) & (d_hi >= -self.extent_m - slack)
+        down = (self.jump_m if drop_m is None else drop_m) + EPS
+        return (d_lo <= reach + down) & (d_hi >= -self.extent_m - self.jump_m - EPS)
 
-    def moves(self, accel_lo: float, accel_hi: float, timing: Timing) -> Csr:
-        """Successor cells under per-step accelerations in ``[accel_lo, accel_hi]``."""
+    def moves(
+        self, accel_lo: float, accel_hi: float, timing: Timing, drop_m: float | None = None
+    ) -> Csr:
+        """Successor cells under per-step accelerations in ``[accel_lo, accel_hi]``.
+
+        ``d`` may jump by ``jump_m`` besides driving, either way; or, with
+        ``drop_m``, up by ``jump_m`` but down by ``drop_m`` only (a vehicle that
+        commits to a way with a later zone is farther than mapped, never nearer:
+        :class:`~sumoshield.sim.geometry.VehicleConflict`).
+        """
         d_lo, d_hi, v_lo, v_hi = self.bounds()
         far, v_top = self.travel(v_hi, accel_hi, timing)
         near, v_bot = self.travel(v_lo, accel_lo, timing)
-        nd_lo, nd_hi = d_lo - far - self.jump_m, d_hi - near + self.jump_m
+        down = self.jump_m if drop_m is None else drop_m
+        nd_lo, nd_hi = d_lo - far - down, d_hi - near + self.jump_m
         # A road user that cannot move stays where it is: no slack below then, or
         # a stopped vehicle would creep into the next cell in the abstraction.
-        moving = (far > 0) | (self.jump_m > 0)
+        moving = (far > 0) | (down > 0)
         k_lo = np.floor((nd_lo + self.extent_m) / self.distance_step_m - EPS * moving)
         x_hi = (np.minimum(nd_hi, 1e9) + self.extent_m) / self.distance_step_m
         # The upper end is exclusive; where the road user surely moves, allow slack.

@@ -197,6 +197,9 @@ class VehicleConflict:
             stop before the zone any more (the composed shield's: farther out, a
             vehicle farther than mapped can do no more than the mapped one, whose
             occupancy is upward closed from its first period).
+        drop_m: The largest change of ``d`` *down* besides driving: lanes of an
+            edge may differ in length (curved edges), and a lane change keeps the
+            lane position (both jumps include it; 0 where they do not differ).
         signal_links: The traffic-light links (light id, link index) by which the
             stream's chains enter the junction of its zone; empty unless every
             chain enters it through one, with its stop line before the zone.
@@ -230,6 +233,7 @@ class VehicleConflict:
     zone_length_m: float = 0.0
     jump_m: float = 0.0
     near_jump_m: float = 0.0
+    drop_m: float = 0.0
     signal_links: tuple[tuple[str, int], ...] = ()
     stop_d_m: float = 0.0
     merges: bool = False
@@ -1135,6 +1139,7 @@ def _place(
         zone_length_m=length,
         jump_m=max(spread_at.values(), default=0.0) + lane_slack,
         near_jump_m=near + lane_slack,
+        drop_m=lane_slack,
         signal_links=links,
         stop_d_m=stop_d,
         yields_to_ego=yields,

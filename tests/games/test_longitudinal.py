@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -55,6 +57,43 @@ def test_vehicle_successors_contain_simulation(accel_range: tuple[float, float])
         if s == AXIS.n_states:
             continue
         assert t in moves.row(s) or (t == AXIS.n_states and AXIS.n_states in moves.row(s))
+
+
+@pytest.mark.parametrize("drop", [0.0, 2.5])
+def test_upward_jumps_and_small_drops_are_contained(drop: float) -> None:
+    """A vehicle switching lane chains: ``d`` jumps up by up to ``jump_m`` or drops
+    by up to ``drop_m`` besides driving; ``moves(drop_m=...)`` holds every such
+    successor."""
+    axis = dataclasses.replace(AXIS, jump_m=6.0)
+    rng = np.random.default_rng(2)
+    moves = axis.moves(-9.0, 2.6, TIMING, drop_m=drop)
+    n = 100_000
+    d = rng.uniform(-axis.extent_m, axis.max_distance_m + 20, n)
+    v = rng.uniform(0, axis.max_speed_mps, n)
+    accels = rng.uniform(-9.0, 2.6, (n, TIMING.steps))
+    accels[: n // 2] = 2.6  # the farthest a period takes it
+    src = axis.cell(d, v)
+    d2, v2 = _simulate(d, v, accels, axis)
+    d2 = d2 + np.where(rng.random(n) < 0.5, rng.uniform(-drop, 0.0, n), rng.uniform(0, 6.0, n))
+    dst = axis.cell(d2, v2)
+    for s, t in zip(src, dst, strict=True):
+        if s != axis.n_states:
+            assert t in moves.row(s) or (t == axis.n_states and axis.n_states in moves.row(s))
+
+
+def test_with_upward_jumps_a_vehicle_comes_no_nearer_than_it_drives() -> None:
+    """Without ``drop_m`` a jump goes either way, so a far vehicle may come
+    ``jump_m`` nearer each period than it can drive; with ``drop_m = 0`` never."""
+    axis = dataclasses.replace(AXIS, jump_m=6.0)
+    far, _ = axis.travel(np.array([axis.max_speed_mps]), axis.accel_mps2, TIMING)
+    d_lo, _, _, _ = axis.bounds()
+    for drop, reach in ((0.0, float(far[0])), (None, float(far[0]) + 6.0)):
+        moves = axis.moves(-9.0, 2.6, TIMING, drop_m=drop)
+        top = axis.n_d - 1
+        cell = top * axis.n_v + axis.n_v - 1  # the farthest row, at the top speed
+        nearest = min(d_lo[t] for t in moves.row(cell) if t != axis.n_states)
+        assert d_lo[cell] - reach - axis.distance_step_m <= nearest
+        assert nearest <= d_lo[cell] - reach + axis.distance_step_m
 
 
 def test_braking_from_standstill_stays_put() -> None:
