@@ -178,6 +178,9 @@ class CommitmentShield:
         # departures; the road users seen so far; per stream, the first not seen.
         self._schedule = sc.demand.schedule(sc.begin_s) if sc.demand is not None else {}
         self._seen: set[str] = set()
+        # When SUMO inserted each vehicle it has (the session's live record; empty:
+        # none known, so a scheduled vehicle counts as not inserted until seen).
+        self.inserted: Mapping[str, float] = {}
         self._next: dict[str, int] = {}  # per stream
         # Per frame age, per zone: (exit, key, phantoms, those entering the range,
         # the stream if its schedule applies, a crossing's walker streams with a
@@ -354,7 +357,7 @@ class CommitmentShield:
                 out[key] = bits
                 continue
             if stream not in ahead:
-                ahead[stream] = self._next_departure(stream)
+                ahead[stream] = self._next_departure(stream, vehicles_by_s=seen_s)
             periods = ahead[stream]
             if periods is None:  # all of them seen: only those entering the range
                 out[key] = entering
@@ -376,9 +379,23 @@ class CommitmentShield:
         start = min(first + periods, HORIZON - 1)
         return FULL ^ ((1 << start) - 1)
 
-    def _next_departure(self, stream: str, inserted_by_s: float = -math.inf) -> int | None:
+    def _next_departure(
+        self, stream: str, inserted_by_s: float = -math.inf, vehicles_by_s: float = -math.inf
+    ) -> int | None:
         """Periods from now until the earliest ``depart`` of a vehicle or person of
         ``stream`` not seen yet (None: every one was seen).
+
+        ``vehicles_by_s`` (vehicles only): the time of the view. A vehicle that SUMO
+        had inserted a step before it (:attr:`inserted`, as SUMO reports its
+        departures) and that the view does not hold is not where it was inserted:
+        the view holds every vehicle within the sensing range of its zone (its
+        ``d``, which only drops by driving), so it has passed its zone or jumped
+        up beyond the range, whence it comes back only through the range's edge
+        (those phantoms are kept). So it is skipped, for good. SUMO may insert a
+        vehicle later than its ``depart`` (its insertion lane is full): until it
+        has, it keeps its insertion phantoms. Before, a vehicle that departed
+        before the ego did and never came into view kept its stream's insertion
+        phantoms for the whole run.
 
         ``inserted_by_s`` (walkers only): the time of the view. A walker that SUMO
         had inserted a period before it and that the view does not hold is not
@@ -395,7 +412,12 @@ class CommitmentShield:
         times = self._schedule[stream]
         i = self._next.get(stream, 0)
         inserted = inserted_by_s - self.period_s + 1e-9
-        while i < len(times) and (times[i][1] in self._seen or times[i][0] <= inserted):
+        by = vehicles_by_s - self.dt + 1e-9
+        while i < len(times) and (
+            times[i][1] in self._seen
+            or times[i][0] <= inserted
+            or self.inserted.get(times[i][1], math.inf) <= by
+        ):
             i += 1
         self._next[stream] = i
         if i == len(times):

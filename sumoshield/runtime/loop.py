@@ -356,6 +356,7 @@ class EgoControl:
             self.traffic = CommitmentShield(shield) if shield.composed else TrafficShield(shield)
         if isinstance(self.traffic, CommitmentShield):
             self.traffic.signals = sim.signal_plans()
+            self.traffic.inserted = sim.insertions()
         self.injector = DelayInjector(
             sc.delay_steps,
             sc.delay_mode,

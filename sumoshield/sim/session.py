@@ -90,6 +90,11 @@ class Simulator(Protocol):
         """The network's fixed-time traffic-light programs (:mod:`~sumoshield.sim.signals`)."""
         ...
 
+    def insertions(self) -> Mapping[str, float]:
+        """When SUMO inserted each vehicle of the tracked streams it has inserted so
+        far (a live mapping: id to the time after the step it departed in)."""
+        ...
+
 
 class Watched:
     """A :class:`Simulator` that hands every call to another one (``sim``): subclass
@@ -128,6 +133,9 @@ class Watched:
 
     def signal_plans(self) -> Mapping[str, SignalPlan]:
         return self.sim.signal_plans()
+
+    def insertions(self) -> Mapping[str, float]:
+        return self.sim.insertions()
 
 
 class SumoSession:
@@ -181,6 +189,7 @@ class SumoSession:
         self._conn: SumoConnection | None = None
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._tracked: dict[str, FlowSpec] = {}
+        self._inserted: dict[str, float] = {}
         self._ego_departed = False
         self._ego_arrived = False
         self._ego_speed = 0.0
@@ -313,6 +322,9 @@ class SumoSession:
             self._signals = read_plans(self.connection.api)
         return self._signals
 
+    def insertions(self) -> Mapping[str, float]:
+        return self._inserted
+
     def show_verdict(self, verdict: EgoVerdict, ghosts: Sequence[Observed] | None) -> None:
         """In sumo-gui: colour the ego by the shield's verdict and draw the observations
         it was decided on (``ghosts``; None: nothing known) with what the shield
@@ -349,6 +361,7 @@ class SumoSession:
                 continue
             crossing = self._map.crosses(flow)
             if self._map.tracks_vehicles_of(flow):
+                self._inserted[vid] = self._time
                 self._tracked[vid] = flow
                 ls.vehicle.subscribe(vid, vvars)
                 if self.connection.has_gui:

@@ -180,26 +180,34 @@ TIGHT = ["--junctions.corner-detail", "0", "--default.junctions.radius", "0.1"]
 
 
 def _route_file(
-    root: Path, streams: dict[str, tuple[list[str], float]], options: tuple[str, ...] = ()
+    root: Path,
+    streams: dict[str, tuple[list[str], float]],
+    options: tuple[str, ...] = (),
+    ego_depart_s: float = 1.0,
+    bursts: bool = False,
 ) -> Path:
+    """``bursts``: every fourth departure is three vehicles at once, which SUMO
+    inserts one after the other as the first ones make room (later than their
+    ``depart``)."""
     netgenerate(root / "g.net.xml", *PRIORITY_GRID, *options)
     rows = []
     for k in range(14):  # irregular gaps, some long (the phantoms are then gone)
         for i, (sid, (route, pos)) in enumerate(streams.items()):
             depart = 3.0 + 9.0 * k + (7.0 if k % 3 == 0 else 0.0) + (4.0 if i else 0.0)
             edges = " ".join(route)
-            rows.append((
-                depart,
-                f'<vehicle id="{sid}{k}" type="car" depart="{depart:.1f}" departPos="{pos}" '
-                f'departSpeed="max"><route edges="{edges}"/></vehicle>',
-            ))  # fmt: skip
+            for j in range(3 if bursts and k % 4 == 0 else 1):
+                rows.append((
+                    depart,
+                    f'<vehicle id="{sid}{k}_{j}" type="car" depart="{depart:.1f}" '
+                    f'departPos="{pos}" departSpeed="max"><route edges="{edges}"/></vehicle>',
+                ))  # fmt: skip
     rows.sort()
     (root / "d.rou.xml").write_text(
         '<routes>\n<vType id="car" accel="2.6" decel="4.5" emergencyDecel="9" '
         'maxSpeed="13.89" length="5" sigma="0.5"/>\n'
         + "\n".join(xml for _, xml in rows) + "\n</routes>\n"
     )  # fmt: skip
-    text = grid_scenario("g.net.xml", 150.0, 1.0, 'demand = ["d.rou.xml"]\n')
+    text = grid_scenario("g.net.xml", 150.0, ego_depart_s, 'demand = ["d.rou.xml"]\n')
     (root / "s.toml").write_text(text)
     return root / "s.toml"
 
@@ -214,10 +222,21 @@ def in_zone(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return _route_file(tmp_path_factory.mktemp("in_zone"), IN_ZONE, tuple(TIGHT))
 
 
-def _first_sightings(path: Path, others: OthersMode) -> tuple[int, int, int]:
+@pytest.fixture(scope="module")
+def late(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """SCHEDULED in bursts, the ego departing after a third of them have come and
+    gone: the shield never sees those."""
+    root = tmp_path_factory.mktemp("late")
+    return _route_file(root, SCHEDULED, ego_depart_s=45.0, bursts=True)
+
+
+def _first_sightings(
+    path: Path, others: OthersMode, insertions: bool = False
+) -> tuple[int, int, int]:
     """Each vehicle's first observation is inside its stream's phantoms of the
     decision before (asserted); returns (streams scheduled, checked, decisions at
-    which a stream's phantoms were gone)."""
+    which a stream's phantoms were gone). ``insertions``: the shield reads SUMO's
+    insertions, as a run's does."""
     sc = load_scenario(path).with_overrides(delay=0, seed=4)
     bound = bind_run(RunConfig(sc, others=others), ShieldCache(), quiet=True)
     assert bound is not None
@@ -225,21 +244,27 @@ def _first_sightings(path: Path, others: OthersMode) -> tuple[int, int, int]:
     kind = shield.kinds[RoadUserKind.VEHICLE]
     axis = kind.game.params.vehicle
     assert axis is not None
-    before: dict[str, int] = {}
+    before: dict[str, int] | None = None  # none before the first view: all is new then
     checked, empty = 0, 0
     with SumoSession(sc, others, geometry=bound.geometry) as sim:
+        if insertions:
+            shield.inserted = sim.insertions()
         while sim.time_s < sc.duration_s:
             sim.set_ego_speed_profile(-4.5)  # it waits before the junction
             snap = sim.observe()
             others = () if snap is None else snap.others
             for u in others:
-                if u.id in shield._seen or u.dist_to_zone_m == math.inf:
+                if before is None or u.id in shield._seen or u.dist_to_zone_m == math.inf:
                     continue
                 times = later(kind.times[axis.cell_of(u.dist_to_zone_m, u.speed_mps)])
                 assert times & ~before.get(u.stream_id, 0) == 0, (u.id, sim.time_s)
                 checked += 1
             shield._seen.update(u.id for u in others)
             shield.now_s = sim.time_s
+            if snap is None:  # the ego is not in the network: no view yet
+                for _ in range(sc.steps_per_decision):
+                    sim.step()
+                continue
             phantoms = shield._phantoms(0)
             before = {s: phantoms[s] for s in shield._schedule}
             empty += sum(1 for b in before.values() if b == 0 or b == 1 << 159)
@@ -258,6 +283,28 @@ def test_scheduled_vehicles_appear_inside_the_phantoms_of_the_period_before(
     inside the phantoms of the decision before it; between departures they are gone."""
     streams, checked, empty = _first_sightings(scheduled, others)
     assert streams == 2 and checked >= 24 and empty > 10, (checked, empty)
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_vehicles_inserted_before_a_view_without_them_keep_no_phantoms(
+    late: Path, others: OthersMode
+) -> None:
+    """A vehicle SUMO inserted before a view that does not hold it has passed its
+    zone or left the range, so its stream's insertion phantoms go (assumption 15);
+    one SUMO inserts later than its ``depart`` (a burst) keeps them until it is in.
+    Each first sighting is inside the phantoms of the decision before, and the
+    phantoms of the vehicles that came and went before the ego are gone at once."""
+    streams, checked, empty = _first_sightings(late, others, insertions=True)
+    _, _, kept = _first_sightings(late, others)
+    assert streams == 2 and checked >= 20 and empty > kept, (checked, empty, kept)
+    sc = load_scenario(late).with_overrides(delay=0, seed=4)
+    with SumoSession(sc, others) as sim:
+        while sim.time_s < 40.0:
+            sim.step()
+        inserted = dict(sim.insertions())
+    departs = {f"{sid}{k}_{j}" for sid in SCHEDULED for k in range(14) for j in range(3)}
+    assert len(inserted) >= 8 and set(inserted) <= departs
+    assert any(t > 3.5 for v, t in inserted.items() if v.endswith("0_1"))  # a burst waited
 
 
 @pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])

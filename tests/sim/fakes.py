@@ -80,6 +80,10 @@ class FakeSession:
         """No traffic lights."""
         return {}
 
+    def insertions(self) -> Mapping[str, float]:
+        """No insertions known (the shield keeps every scheduled vehicle's phantoms)."""
+        return {}
+
 
 def scripted_snapshots(snapshots: Sequence[Snapshot]) -> Callable[[float], Snapshot | None]:
     """A FakeSession script returning the latest snapshot whose time has come."""
