@@ -56,6 +56,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--accel", type=float, default=3.0, help="the follower's, meanwhile")
     parser.add_argument("--leader-decel", type=float, default=9.0, help="the new vehicle's")
     parser.add_argument("--look", type=float, default=100.0, help="how far back a follower")
+    parser.add_argument(
+        "--follower-tau",
+        type=float,
+        default=None,
+        help="give every vehicle this tau once inserted (as the harness gives the shielded ego "
+        "its reaction time): SUMO's insertion check then keeps that follower's secure gap",
+    )
     args = parser.parse_args(argv)
     ls = import_libsumo()
     ls.start([
@@ -69,6 +76,8 @@ def main(argv: list[str] | None = None) -> None:
             ls.simulationStep()
             for vid in ls.simulation.getDepartedIDList():
                 inserted += 1
+                if args.follower_tau is not None:
+                    ls.vehicle.setTau(vid, args.follower_tau)
                 follower, gap = ls.vehicle.getFollower(vid, args.look)
                 if not follower:
                     continue
