@@ -38,7 +38,7 @@ from sumoshield.abstraction.kinds import (
     spec_scenario_path,
     sumo_kinds,
 )
-from sumoshield.abstraction.occupancy import KindOccupancy, drop, near_jump
+from sumoshield.abstraction.occupancy import KindOccupancy, drop, near_jump, tracked_to_the_range
 from sumoshield.abstraction.phantoms import Phantoms, phantom_cells
 from sumoshield.abstraction.world import World
 from sumoshield.data import locate
@@ -298,7 +298,9 @@ class ShieldCache:
         return self._phantoms[key]
 
     def occupancy(self, game: SumoGame) -> KindOccupancy:
-        """Occupancy times of a game's cells and phantoms, computed once."""
+        """Occupancy times of a game's cells and phantoms, computed once (walkers
+        tracked as far as they are seen: :func:`tracked_to_the_range`)."""
+        game = tracked_to_the_range(game)
         phantoms = self.phantoms(game, scheduled=True)
         key = (
             repr(game.params), game.scenario.network, phantoms,

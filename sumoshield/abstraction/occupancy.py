@@ -70,6 +70,32 @@ def ego_zones(geometry: ConflictGeometry, ego_length_m: float) -> tuple[EgoZone,
     return tuple(sorted(zones, key=lambda z: (z.entry_m, z.key)))
 
 
+def tracked_to_the_range(game: SumoGame) -> SumoGame:
+    """A pedestrian game tracked as far as walkers are seen, for the composed shield.
+
+    The view holds every walker within the sensing range of the nearest crossing's
+    region (250 m by default), but the spec's pedestrian game tracks the smooth
+    coordinate only to ``pedestrian_max_distance_m`` (30 m: the per-kind tables
+    are products with the ego's states). Its last cell stands for every walker
+    farther out, as if it were at that distance, so a walker seen 40 m away, and a
+    phantom walking in from beyond the range, were taken to be 30 m away. The
+    composed shield's game is one-dimensional: tracked to the range (less ``J``,
+    the smooth coordinate's allowance; whole cells), its last cell is where a
+    walker not seen may be. Vehicles are tracked as far as they are seen already.
+    """
+    axis = game.params.pedestrian
+    if axis is None:
+        return game
+    step = axis.distance_step_m
+    far = math.floor((game.scenario.sensing_range_m - axis.displacement_m) / step + 1e-9) * step
+    if far <= axis.max_distance_m:
+        return game
+    params = dataclasses.replace(
+        game.params, pedestrian=dataclasses.replace(axis, max_distance_m=far)
+    )
+    return dataclasses.replace(game, params=params)
+
+
 def near_jump(geometry: ConflictGeometry) -> float:
     """The largest jump of ``d`` the composed shield's vehicle moves must allow."""
     return math.ceil(max((c.near_jump_m for c in geometry.vehicles), default=0.0) * 100) / 100
