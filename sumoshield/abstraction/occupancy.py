@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -98,13 +99,18 @@ def tracked_to_the_range(game: SumoGame) -> SumoGame:
 
 def near_jump(geometry: ConflictGeometry) -> float:
     """The largest jump of ``d`` the composed shield's vehicle moves must allow."""
-    return math.ceil(max((c.near_jump_m for c in geometry.vehicles), default=0.0) * 100) / 100
+    return _largest_cm(c.near_jump_m for c in geometry.vehicles)
 
 
 def drop(geometry: ConflictGeometry) -> float:
     """The largest drop of ``d`` besides driving the composed shield's vehicle moves
     must allow (:attr:`~sumoshield.sim.geometry.VehicleConflict.drop_m`)."""
-    return math.ceil(max((c.drop_m for c in geometry.vehicles), default=0.0) * 100) / 100
+    return _largest_cm(c.drop_m for c in geometry.vehicles)
+
+
+def _largest_cm(values: Iterable[float]) -> float:
+    """The largest of ``values`` (0 if none), rounded up to a centimetre."""
+    return math.ceil(max(values, default=0.0) * 100) / 100
 
 
 @dataclass(frozen=True, eq=False)
