@@ -26,11 +26,13 @@ from sumoshield.abstraction.derive import SumoGame
 from sumoshield.abstraction.phantoms import Phantoms
 from sumoshield.games.longitudinal import LongitudinalParams
 from sumoshield.games.occupancy import (
+    VehicleBounds,
     appearing,
     occupancy_times,
     passing_times,
     shift,
     upward,
+    vehicle_window,
 )
 from sumoshield.sim.geometry import ConflictGeometry, CrossingConflict, nearest_crossing_distance
 from sumoshield.sim.scenario import RoadUserKind
@@ -183,6 +185,24 @@ class KindOccupancy:
                 or self._reach.get((stream, c.crossing_lane_id), 0.0) <= 2 * axis.displacement_m
             )
         return crossings
+
+    @cached_property
+    def _bounds(self) -> VehicleBounds:
+        """The vehicle moves' bounds, as :meth:`build` makes them (for
+        :func:`~sumoshield.games.occupancy.vehicle_window`)."""
+        p = self.game.params
+        axis = p.vehicle
+        assert axis is not None
+        return VehicleBounds(
+            accel_mps2=axis.accel_mps2,
+            decel_mps2=axis.decel_mps2,
+            top_mps=axis.max_speed_mps,
+            extent_m=axis.extent_m,
+            drop_m=drop(self.game.geometry),
+            jump_m=near_jump(self.game.geometry),
+            step_s=p.timing.step_s,
+            steps=p.timing.steps,
+        )
 
     @cached_property
     def _merging(self) -> frozenset[str]:
@@ -345,7 +365,10 @@ class KindOccupancy:
             if user.dist_to_zone_m == math.inf:  # its lanes never meet the ego from here
                 return []
             cell = axis.cell_of(user.dist_to_zone_m, user.speed_mps)
-            times = self.times[cell]
+            # The cell's times less what the point itself cannot do (both sound).
+            times = self.times[cell] & vehicle_window(
+                self._bounds, user.dist_to_zone_m, user.speed_mps
+            )
             if user.stream_id in self._merging:
                 # Once it may be in the zone it may stay there, or stop just past it
                 # (out of the zone but not yet seen in the ego's lane), until it is

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -127,6 +128,112 @@ def passing_times(
         return FULL ^ ((1 << min(first, HORIZON - 1)) - 1)
     assert isinstance(last, int)
     return ((1 << (last + 1)) - 1) ^ ((1 << first) - 1)
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleBounds:
+    """What a vehicle game assumes of a vehicle's motion (its
+    :class:`~sumoshield.games.longitudinal.VehicleAxis` and moves), for
+    :func:`vehicle_window`.
+
+    Attributes:
+        accel_mps2: Largest acceleration per SUMO step.
+        decel_mps2: Largest deceleration per SUMO step.
+        top_mps: Top speed (every step's speed is clipped to ``[0, top]``).
+        extent_m: The zone's extent: in it while ``-extent <= d <= 0``.
+        drop_m: Largest drop of ``d`` per period besides driving.
+        jump_m: Largest jump of ``d`` up per period.
+        step_s: SUMO's step.
+        steps: SUMO steps per decision period.
+    """
+
+    accel_mps2: float
+    decel_mps2: float
+    top_mps: float
+    extent_m: float
+    drop_m: float
+    jump_m: float
+    step_s: float
+    steps: int
+
+
+def _driven(v: float, a: float, top: float, dt: float, s: int) -> float:
+    """Distance driven in ``s`` SUMO steps from speed ``v`` at acceleration ``a``
+    (each step's speed clipped to ``[0, top]``, then driven for ``dt``: SUMO's
+    update, and :meth:`~sumoshield.games.longitudinal.VehicleAxis.travel`'s)."""
+    v = min(max(v, 0.0), top)
+    if a > 0:
+        # Steps 1 .. k - 1 below the top, from step k on at it.
+        k = math.ceil((top - v) / (a * dt) - 1e-12) if v < top else 0
+        free = min(s, max(k - 1, 0))
+        return dt * (free * v + a * dt * free * (free + 1) / 2 + (s - free) * top)
+    if a < 0:
+        # Steps 1 .. k with a positive speed, then at rest.
+        k = math.floor(v / (-a * dt) + 1e-12)
+        moving = min(s, k)
+        return dt * (moving * v + a * dt * moving * (moving + 1) / 2)
+    return dt * s * v
+
+
+def vehicle_window(b: VehicleBounds, d_m: float, v_mps: float) -> int:
+    """The periods in which a vehicle at ``(d, v)`` may occupy its zone, from the
+    point itself rather than its cell (bits: :data:`HORIZON`, the bucket last).
+
+    The same motion as the game's moves, without rounding ``d`` and ``v`` out to
+    their cells, which every period of a cell's occupancy times rounds out again:
+
+    * at the start of period ``t`` the vehicle is no nearer than
+      ``d - D_max(t n) - t drop`` (``D_max``: driven at full acceleration), and it
+      may reach the zone within period ``t`` iff ``d <= D_max((t + 1) n) +
+      (t + 1) drop`` (:meth:`~sumoshield.games.longitudinal.VehicleAxis.occupying`'s
+      ``d_lo <= reach + drop`` for the point);
+    * it is no farther than ``d - D_min(t n) + t jump`` (``D_min``: braking as hard
+      as it may); once that is below ``-extent - jump`` it has passed the zone for
+      good. With ``jump > 0`` that bound is not monotone and is not used: it may
+      occupy from its first period on.
+
+    Both hold for every motion within the bounds, so the window is sound wherever
+    the cell's times are, and the two may be intersected.
+    """
+    n, dt = b.steps, b.step_s
+    eps = 1e-6
+
+    def near(periods: int) -> float:  # how far it may have come by then
+        return _driven(v_mps, b.accel_mps2, b.top_mps, dt, n * periods) + periods * b.drop_m
+
+    if d_m <= near(1) + eps:
+        first = 0
+    elif d_m > near(HORIZON - 1) + eps:
+        first = HORIZON - 1  # the bucket: later than tracked
+    else:  # the least T in [2, HORIZON - 1] with near(T) >= d (near is increasing)
+        lo, hi = 1, HORIZON - 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if d_m <= near(mid) + eps:
+                hi = mid
+            else:
+                lo = mid
+        first = hi - 1
+    window = FULL ^ ((1 << first) - 1)
+    if b.jump_m > 0:
+        return window
+    gone = -b.extent_m - eps
+
+    def far(periods: int) -> float:  # how far from the zone it may still be then
+        return d_m - _driven(v_mps, -b.decel_mps2, b.top_mps, dt, n * periods)
+
+    if far(HORIZON - 1) >= gone:
+        return window  # it may stop in the zone (or reach it only later)
+    lo, hi = 0, HORIZON - 1  # far(lo) >= gone > far(hi), unless far(0) < gone
+    if far(0) < gone:
+        return 0
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if far(mid) >= gone:
+            lo = mid
+        else:
+            hi = mid
+    return window & ((1 << hi) - 1)  # periods 0 .. lo: it has passed from period hi on
 
 
 def shift(times: int, k: int) -> int:
