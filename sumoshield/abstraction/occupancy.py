@@ -27,12 +27,12 @@ from sumoshield.abstraction.phantoms import Phantoms
 from sumoshield.games.longitudinal import LongitudinalParams
 from sumoshield.games.occupancy import (
     VehicleBounds,
+    VehicleWindows,
     appearing,
     occupancy_times,
     passing_times,
     shift,
     upward,
-    vehicle_window,
 )
 from sumoshield.sim.geometry import ConflictGeometry, CrossingConflict, nearest_crossing_distance
 from sumoshield.sim.scenario import RoadUserKind
@@ -187,13 +187,13 @@ class KindOccupancy:
         return crossings
 
     @cached_property
-    def _bounds(self) -> VehicleBounds:
-        """The vehicle moves' bounds, as :meth:`build` makes them (for
-        :func:`~sumoshield.games.occupancy.vehicle_window`)."""
+    def _windows(self) -> VehicleWindows:
+        """What an observed vehicle itself may do, under the bounds of the moves
+        :meth:`build` makes."""
         p = self.game.params
         axis = p.vehicle
         assert axis is not None
-        return VehicleBounds(
+        bounds = VehicleBounds(
             accel_mps2=axis.accel_mps2,
             decel_mps2=axis.decel_mps2,
             top_mps=axis.max_speed_mps,
@@ -203,6 +203,7 @@ class KindOccupancy:
             step_s=p.timing.step_s,
             steps=p.timing.steps,
         )
+        return VehicleWindows.build(bounds)
 
     @cached_property
     def _merging(self) -> frozenset[str]:
@@ -366,9 +367,7 @@ class KindOccupancy:
                 return []
             cell = axis.cell_of(user.dist_to_zone_m, user.speed_mps)
             # The cell's times less what the point itself cannot do (both sound).
-            times = self.times[cell] & vehicle_window(
-                self._bounds, user.dist_to_zone_m, user.speed_mps
-            )
+            times = self.times[cell] & self._windows.window(user.dist_to_zone_m, user.speed_mps)
             if user.stream_id in self._merging:
                 # Once it may be in the zone it may stay there, or stop just past it
                 # (out of the zone but not yet seen in the ego's lane), until it is

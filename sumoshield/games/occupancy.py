@@ -47,6 +47,7 @@ allowed set is never empty while the assumptions hold.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -134,7 +135,7 @@ def passing_times(
 class VehicleBounds:
     """What a vehicle game assumes of a vehicle's motion (its
     :class:`~sumoshield.games.longitudinal.VehicleAxis` and moves), for
-    :func:`vehicle_window`.
+    :class:`VehicleWindows`.
 
     Attributes:
         accel_mps2: Largest acceleration per SUMO step.
@@ -157,35 +158,27 @@ class VehicleBounds:
     steps: int
 
 
-def _driven(v: float, a: float, top: float, dt: float, s: int) -> float:
-    """Distance driven in ``s`` SUMO steps from speed ``v`` at acceleration ``a``
-    (each step's speed clipped to ``[0, top]``, then driven for ``dt``: SUMO's
-    update, and :meth:`~sumoshield.games.longitudinal.VehicleAxis.travel`'s)."""
-    v = min(max(v, 0.0), top)
-    if a > 0:
-        # Steps 1 .. k - 1 below the top, from step k on at it.
-        k = math.ceil((top - v) / (a * dt) - 1e-12) if v < top else 0
-        free = min(s, max(k - 1, 0))
-        return dt * (free * v + a * dt * free * (free + 1) / 2 + (s - free) * top)
-    if a < 0:
-        # Steps 1 .. k with a positive speed, then at rest.
-        k = math.floor(v / (-a * dt) + 1e-12)
-        moving = min(s, k)
-        return dt * (moving * v + a * dt * moving * (moving + 1) / 2)
-    return dt * s * v
+SPEED_GRID_MPS = 0.05
+"""The speed grid of :class:`VehicleWindows`' tables: a speed is rounded up to it
+for the first period (a faster vehicle comes no later) and down for the last (a
+slower one brakes to a stop no farther on); 0.05 m/s moves a vehicle by 2.5 cm a
+period at most."""
 
 
-def vehicle_window(b: VehicleBounds, d_m: float, v_mps: float) -> int:
+@dataclass(frozen=True, eq=False)
+class VehicleWindows:
     """The periods in which a vehicle at ``(d, v)`` may occupy its zone, from the
-    point itself rather than its cell (bits: :data:`HORIZON`, the bucket last).
+    point itself rather than its cell (:meth:`window`).
 
     The same motion as the game's moves, without rounding ``d`` and ``v`` out to
     their cells, which every period of a cell's occupancy times rounds out again:
 
     * at the start of period ``t`` the vehicle is no nearer than
-      ``d - D_max(t n) - t drop`` (``D_max``: driven at full acceleration), and it
-      may reach the zone within period ``t`` iff ``d <= D_max((t + 1) n) +
-      (t + 1) drop`` (:meth:`~sumoshield.games.longitudinal.VehicleAxis.occupying`'s
+      ``d - D_max(t n) - t drop`` (``D_max``: driven at full acceleration, each SUMO
+      step's speed clipped to ``[0, top]``: SUMO's update, and
+      :meth:`~sumoshield.games.longitudinal.VehicleAxis.travel`'s), so it may reach
+      the zone within period ``t`` iff ``d <= D_max((t + 1) n) + (t + 1) drop``
+      (:meth:`~sumoshield.games.longitudinal.VehicleAxis.occupying`'s
       ``d_lo <= reach + drop`` for the point);
     * it is no farther than ``d - D_min(t n) + t jump`` (``D_min``: braking as hard
       as it may); once that is below ``-extent - jump`` it has passed the zone for
@@ -193,47 +186,43 @@ def vehicle_window(b: VehicleBounds, d_m: float, v_mps: float) -> int:
       occupy from its first period on.
 
     Both hold for every motion within the bounds, so the window is sound wherever
-    the cell's times are, and the two may be intersected.
+    the cell's times are, and the two may be intersected. The sums are tabulated
+    per speed on :data:`SPEED_GRID_MPS` (bisected per vehicle: a few microseconds).
     """
-    n, dt = b.steps, b.step_s
-    eps = 1e-6
 
-    def near(periods: int) -> float:  # how far it may have come by then
-        return _driven(v_mps, b.accel_mps2, b.top_mps, dt, n * periods) + periods * b.drop_m
+    bounds: VehicleBounds
+    _near: list[list[float]]  # per speed row, near(T) for T = 1 .. HORIZON - 1
+    _braked: list[list[float]]  # per speed row, D_min(t n) for t = 0 .. HORIZON - 1
 
-    if d_m <= near(1) + eps:
-        first = 0
-    elif d_m > near(HORIZON - 1) + eps:
-        first = HORIZON - 1  # the bucket: later than tracked
-    else:  # the least T in [2, HORIZON - 1] with near(T) >= d (near is increasing)
-        lo, hi = 1, HORIZON - 1
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if d_m <= near(mid) + eps:
-                hi = mid
-            else:
-                lo = mid
-        first = hi - 1
-    window = FULL ^ ((1 << first) - 1)
-    if b.jump_m > 0:
-        return window
-    gone = -b.extent_m - eps
+    @staticmethod
+    def build(b: VehicleBounds) -> VehicleWindows:
+        rows = math.ceil(b.top_mps / SPEED_GRID_MPS - 1e-9) + 1
+        v0 = np.minimum(np.arange(rows) * SPEED_GRID_MPS, b.top_mps)[:, None]
+        steps = np.arange(1, b.steps * (HORIZON - 1) + 1)[None, :]
+        fast = np.clip(v0 + b.accel_mps2 * b.step_s * steps, 0.0, b.top_mps)
+        slow = np.clip(v0 - b.decel_mps2 * b.step_s * steps, 0.0, b.top_mps)
+        periods = np.arange(1, HORIZON)
+        ends = b.steps * periods - 1  # the last step of each period
+        near = np.cumsum(fast, axis=1)[:, ends] * b.step_s + periods * b.drop_m
+        braked = np.zeros((rows, HORIZON))
+        braked[:, 1:] = np.cumsum(slow, axis=1)[:, ends] * b.step_s
+        return VehicleWindows(b, near.tolist(), braked.tolist())
 
-    def far(periods: int) -> float:  # how far from the zone it may still be then
-        return d_m - _driven(v_mps, -b.decel_mps2, b.top_mps, dt, n * periods)
-
-    if far(HORIZON - 1) >= gone:
-        return window  # it may stop in the zone (or reach it only later)
-    lo, hi = 0, HORIZON - 1  # far(lo) >= gone > far(hi), unless far(0) < gone
-    if far(0) < gone:
-        return 0
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if far(mid) >= gone:
-            lo = mid
-        else:
-            hi = mid
-    return window & ((1 << hi) - 1)  # periods 0 .. lo: it has passed from period hi on
+    def window(self, d_m: float, v_mps: float) -> int:
+        """Bits: :data:`HORIZON`, the bucket last."""
+        b, eps = self.bounds, 1e-6
+        top = len(self._near) - 1
+        up = min(max(math.ceil(v_mps / SPEED_GRID_MPS - 1e-9), 0), top)
+        first = bisect.bisect_left(self._near[up], d_m - eps)  # the least T - 1
+        window = FULL ^ ((1 << min(first, HORIZON - 1)) - 1)
+        if b.jump_m > 0:
+            return window
+        down = min(max(math.floor(v_mps / SPEED_GRID_MPS + 1e-9), 0), top)
+        # The first t with d - D_min(t n) < -extent: it has passed from period t on.
+        gone = bisect.bisect_right(self._braked[down], d_m + b.extent_m + eps)
+        if gone >= HORIZON:
+            return window  # it may stop in the zone (or reach it only later)
+        return window & ((1 << gone) - 1)
 
 
 def shift(times: int, k: int) -> int:

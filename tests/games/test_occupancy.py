@@ -19,6 +19,7 @@ keep their speed or slow down each round, down to a standstill.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import random
@@ -31,6 +32,9 @@ from sumoshield.games.game import Csr
 from sumoshield.games.occupancy import (
     FULL,
     HORIZON,
+    SPEED_GRID_MPS,
+    VehicleBounds,
+    VehicleWindows,
     appearing,
     later,
     occupancy_times,
@@ -299,3 +303,87 @@ def test_passing_times_edges() -> None:
     never_leaves = passing_times(5.0, 6.0, 0.0, 1.0, 0.5)
     assert never_leaves == upward(never_leaves) and never_leaves & 1 << 9
     assert not never_leaves & 1 << 8
+
+
+def _drive(b: VehicleBounds, d: float, v: float, accels: np.ndarray, drops: np.ndarray) -> int:
+    """The periods in which one motion occupies the zone: per SUMO step an
+    acceleration (clipped speeds, SUMO's update), per period a drop of ``d`` at its
+    start; a position at a period's boundary lies in both periods."""
+    seen = 0
+    for t in range(HORIZON - 1):
+        for _ in range(2):  # before the drop and after it
+            if -b.extent_m <= d <= 0:
+                seen |= 1 << t
+            d -= drops[t]
+            drops[t] = 0.0
+        for i in range(b.steps):
+            v = min(max(v + accels[t * b.steps + i] * b.step_s, 0.0), b.top_mps)
+            d -= v * b.step_s
+            if -b.extent_m <= d <= 0:
+                seen |= 1 << t | (1 << t + 1 if i == b.steps - 1 else 0)
+        if d < -b.extent_m and v == 0.0:
+            break
+    return seen
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_vehicle_window_covers_every_motion_within_the_bounds(seed: int) -> None:
+    """Every motion within the bounds (accelerations in ``[-decel, accel]``, drops up
+    to ``drop`` a period) occupies the zone only in the window's periods; full
+    acceleration with every drop enters in its first period, and braking as hard as
+    allowed is in the zone in its last one (the window is tight)."""
+    rng = np.random.default_rng(seed)
+    steps = HORIZON * 5
+    for _ in range(25):
+        b = VehicleBounds(
+            accel_mps2=float(rng.uniform(1.0, 4.0)),
+            decel_mps2=float(rng.uniform(3.0, 9.0)),
+            top_mps=float(rng.uniform(8.0, 20.0)),
+            extent_m=float(rng.uniform(4.0, 15.0)),
+            drop_m=float(rng.choice([0.0, rng.uniform(0.0, 3.0)])),
+            jump_m=0.0,
+            step_s=0.1,
+            steps=5,
+        )
+        v = float(rng.uniform(0.0, b.top_mps))
+        if rng.random() < 0.5:  # on the tables' grid: there the window is tight
+            v = min(round(v / SPEED_GRID_MPS) * SPEED_GRID_MPS, b.top_mps)
+        # Half of them near enough that they cannot stop before the zone's end.
+        stop = v * v / (2 * b.decel_mps2) - b.extent_m
+        d = float(rng.uniform(-b.extent_m, 120.0 if rng.random() < 0.5 else max(stop, 0.0)))
+        window = VehicleWindows.build(b).window(d, v)
+        fastest = _drive(b, d, v, np.full(steps, b.accel_mps2), np.full(HORIZON, b.drop_m))
+        slowest = _drive(b, d, v, np.full(steps, -b.decel_mps2), np.zeros(HORIZON))
+        for motion in [fastest, slowest] + [
+            _drive(b, d, v, rng.uniform(-b.decel_mps2, b.accel_mps2, steps),
+                   rng.uniform(0.0, b.drop_m, HORIZON))
+            for _ in range(6)
+        ]:  # fmt: skip
+            assert motion & ~window == 0, (b, d, v, bin(motion), bin(window))
+        on_grid = abs(v / SPEED_GRID_MPS - round(v / SPEED_GRID_MPS)) < 1e-9 or v == b.top_mps
+        if on_grid and window and not window & 1 << (HORIZON - 1):
+            first, last = (window & -window).bit_length() - 1, window.bit_length() - 1
+            assert fastest >> first & 1, (b, d, v)
+            assert slowest >> last & 1, (b, d, v)
+
+
+def test_vehicle_window_edges() -> None:
+    b = VehicleBounds(2.6, 9.0, 16.7, 10.0, 0.0, 0.0, 0.1, 5)
+
+    def vehicle_window(b: VehicleBounds, d: float, v: float) -> int:
+        return VehicleWindows.build(b).window(d, v)
+
+    assert vehicle_window(b, -10.5, 5.0) == 0  # passed
+    assert vehicle_window(b, 0.0, 0.0) == FULL  # in it, stopped: it may stay
+    far = vehicle_window(b, 60.0, 13.3)  # 60 m off at 13.3 m/s: not within 3 s
+    assert far & 0b111111 == 0 and far == upward(far)
+    short = dataclasses.replace(b, extent_m=5.0)  # cannot stop in 5 m: gone within a period
+    assert vehicle_window(short, 0.0, 13.3) == 0b1
+    # Off the tables' speed grid, a vehicle that reaches the zone just as a period
+    # ends: the speed is rounded up for the first period, never down.
+    v, dt = 13.33, b.step_s
+    d = sum(min(v + b.accel_mps2 * dt * i, b.top_mps) * dt for i in range(1, 21)) - 1e-4
+    fastest = _drive(b, d, v, np.full(HORIZON * 5, b.accel_mps2), np.zeros(HORIZON))
+    assert fastest & 1 << 3 and fastest & ~vehicle_window(b, d, v) == 0
+    jumping = dataclasses.replace(b, jump_m=2.0)  # d may go up: no last period
+    assert vehicle_window(jumping, 0.0, 13.3) == FULL
