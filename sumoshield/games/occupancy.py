@@ -159,10 +159,21 @@ class VehicleBounds:
 
 
 SPEED_GRID_MPS = 0.05
-"""The speed grid of :class:`VehicleWindows`' tables: a speed is rounded up to it
-for the first period (a faster vehicle comes no later) and down for the last (a
-slower one brakes to a stop no farther on); 0.05 m/s moves a vehicle by 2.5 cm a
-period at most."""
+"""The coarsest speed grid of :class:`VehicleWindows`' tables. Each table's grid
+divides what its speed changes by in a period (full acceleration for the first
+period, full braking for the last) into whole steps of at most this: rounded to it
+(up for the first period: a faster vehicle comes no later; down for the last: a
+slower one brakes to a stop no farther on), a vehicle's speed a period later is
+still on a row its old row reaches, so its window only loses periods (the
+invariant). 0.05 m/s moves a vehicle by 2.5 cm a period at most."""
+
+
+def speed_grid(change_mps: float) -> float:
+    """The grid that divides a period's change of speed into steps of at most
+    :data:`SPEED_GRID_MPS`."""
+    if change_mps <= 0:
+        return SPEED_GRID_MPS
+    return change_mps / math.ceil(change_mps / SPEED_GRID_MPS - 1e-9)
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,37 +198,43 @@ class VehicleWindows:
 
     Both hold for every motion within the bounds, so the window is sound wherever
     the cell's times are, and the two may be intersected. The sums are tabulated
-    per speed on :data:`SPEED_GRID_MPS` (bisected per vehicle: a few microseconds).
+    per speed (:data:`SPEED_GRID_MPS`; bisected per vehicle: a few microseconds).
     """
 
     bounds: VehicleBounds
-    _near: list[list[float]]  # per speed row, near(T) for T = 1 .. HORIZON - 1
-    _braked: list[list[float]]  # per speed row, D_min(t n) for t = 0 .. HORIZON - 1
+    _up: float  # the first period's speed grid
+    _down: float  # the last period's
+    _near: list[list[float]]  # per row of _up, near(T) for T = 1 .. HORIZON - 1
+    _braked: list[list[float]]  # per row of _down, D_min(t n) for t = 0 .. HORIZON - 1
 
     @staticmethod
     def build(b: VehicleBounds) -> VehicleWindows:
-        rows = math.ceil(b.top_mps / SPEED_GRID_MPS - 1e-9) + 1
-        v0 = np.minimum(np.arange(rows) * SPEED_GRID_MPS, b.top_mps)[:, None]
+        period = b.steps * b.step_s
+        up, down = speed_grid(b.accel_mps2 * period), speed_grid(b.decel_mps2 * period)
         steps = np.arange(1, b.steps * (HORIZON - 1) + 1)[None, :]
-        fast = np.clip(v0 + b.accel_mps2 * b.step_s * steps, 0.0, b.top_mps)
-        slow = np.clip(v0 - b.decel_mps2 * b.step_s * steps, 0.0, b.top_mps)
         periods = np.arange(1, HORIZON)
         ends = b.steps * periods - 1  # the last step of each period
+
+        def start(grid: float) -> np.ndarray:  # the rows' speeds, the top the last
+            rows = math.ceil(b.top_mps / grid - 1e-9) + 1
+            return np.minimum(np.arange(rows) * grid, b.top_mps)[:, None]
+
+        fast = np.clip(start(up) + b.accel_mps2 * b.step_s * steps, 0.0, b.top_mps)
         near = np.cumsum(fast, axis=1)[:, ends] * b.step_s + periods * b.drop_m
-        braked = np.zeros((rows, HORIZON))
+        slow = np.clip(start(down) - b.decel_mps2 * b.step_s * steps, 0.0, b.top_mps)
+        braked = np.zeros((len(slow), HORIZON))
         braked[:, 1:] = np.cumsum(slow, axis=1)[:, ends] * b.step_s
-        return VehicleWindows(b, near.tolist(), braked.tolist())
+        return VehicleWindows(b, up, down, near.tolist(), braked.tolist())
 
     def window(self, d_m: float, v_mps: float) -> int:
         """Bits: :data:`HORIZON`, the bucket last."""
         b, eps = self.bounds, 1e-6
-        top = len(self._near) - 1
-        up = min(max(math.ceil(v_mps / SPEED_GRID_MPS - 1e-9), 0), top)
+        up = min(max(math.ceil(v_mps / self._up - 1e-9), 0), len(self._near) - 1)
         first = bisect.bisect_left(self._near[up], d_m - eps)  # the least T - 1
         window = FULL ^ ((1 << min(first, HORIZON - 1)) - 1)
         if b.jump_m > 0:
             return window
-        down = min(max(math.floor(v_mps / SPEED_GRID_MPS + 1e-9), 0), top)
+        down = min(max(math.floor(v_mps / self._down + 1e-9), 0), len(self._braked) - 1)
         # The first t with d - D_min(t n) < -extent: it has passed from period t on.
         gone = bisect.bisect_right(self._braked[down], d_m + b.extent_m + eps)
         if gone >= HORIZON:

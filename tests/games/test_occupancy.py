@@ -32,7 +32,6 @@ from sumoshield.games.game import Csr
 from sumoshield.games.occupancy import (
     FULL,
     HORIZON,
-    SPEED_GRID_MPS,
     VehicleBounds,
     VehicleWindows,
     appearing,
@@ -40,6 +39,7 @@ from sumoshield.games.occupancy import (
     occupancy_times,
     passing_times,
     shift,
+    speed_grid,
     upward,
 )
 
@@ -346,8 +346,9 @@ def test_vehicle_window_covers_every_motion_within_the_bounds(seed: int) -> None
             steps=5,
         )
         v = float(rng.uniform(0.0, b.top_mps))
-        if rng.random() < 0.5:  # on the tables' grid: there the window is tight
-            v = min(round(v / SPEED_GRID_MPS) * SPEED_GRID_MPS, b.top_mps)
+        grid = speed_grid(b.accel_mps2 * 0.5)
+        if rng.random() < 0.5:  # on the first period's grid: there it is tight
+            v = min(round(v / grid) * grid, b.top_mps)
         # Half of them near enough that they cannot stop before the zone's end.
         stop = v * v / (2 * b.decel_mps2) - b.extent_m
         d = float(rng.uniform(-b.extent_m, 120.0 if rng.random() < 0.5 else max(stop, 0.0)))
@@ -360,11 +361,41 @@ def test_vehicle_window_covers_every_motion_within_the_bounds(seed: int) -> None
             for _ in range(6)
         ]:  # fmt: skip
             assert motion & ~window == 0, (b, d, v, bin(motion), bin(window))
-        on_grid = abs(v / SPEED_GRID_MPS - round(v / SPEED_GRID_MPS)) < 1e-9 or v == b.top_mps
-        if on_grid and window and not window & 1 << (HORIZON - 1):
-            first, last = (window & -window).bit_length() - 1, window.bit_length() - 1
+        on_grid = abs(v / grid - round(v / grid)) < 1e-9 or v == b.top_mps
+        if on_grid and window:
+            first = (window & -window).bit_length() - 1
             assert fastest >> first & 1, (b, d, v)
-            assert slowest >> last & 1, (b, d, v)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_vehicle_window_only_loses_periods(seed: int) -> None:
+    """The invariant: a period of any motion within the bounds later, the window
+    from the new point is within the old one less a period (speeds rounded to the
+    tables' grids included: each grid divides a period's change of speed)."""
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(40):
+        b = VehicleBounds(
+            accel_mps2=float(rng.uniform(1.0, 4.0)),
+            decel_mps2=float(rng.uniform(3.0, 9.0)),
+            top_mps=float(rng.uniform(8.0, 20.0)),
+            extent_m=float(rng.uniform(4.0, 15.0)),
+            drop_m=float(rng.choice([0.0, rng.uniform(0.0, 3.0)])),
+            jump_m=0.0,
+            step_s=0.1,
+            steps=5,
+        )
+        windows = VehicleWindows.build(b)
+        for _ in range(10):
+            d, v = float(rng.uniform(-b.extent_m, 120.0)), float(rng.uniform(0.0, b.top_mps))
+            old = windows.window(d, v)
+            extremes = [np.full(b.steps, b.accel_mps2), np.full(b.steps, -b.decel_mps2)]
+            for accels in [*extremes, rng.uniform(-b.decel_mps2, b.accel_mps2, b.steps)]:
+                d2, v2 = d - float(rng.uniform(0.0, b.drop_m)), v
+                for a in accels:
+                    v2 = min(max(v2 + a * b.step_s, 0.0), b.top_mps)
+                    d2 -= v2 * b.step_s
+                new = windows.window(d2, v2)
+                assert new & ~shift(old, 1) == 0, (b, d, v, d2, v2)
 
 
 def test_vehicle_window_edges() -> None:
