@@ -48,6 +48,7 @@ allowed set is never empty while the assumptions hold.
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -208,7 +209,10 @@ class VehicleWindows:
     _braked: list[list[float]]  # per row of _down, D_min(t n) for t = 0 .. HORIZON - 1
 
     @staticmethod
+    @functools.lru_cache(maxsize=16)
     def build(b: VehicleBounds) -> VehicleWindows:
+        """The tables for ``b`` (kept per bounds: a sweep worker's runs of one
+        scenario share them; about 10 ms to make)."""
         period = b.steps * b.step_s
         up, down = speed_grid(b.accel_mps2 * period), speed_grid(b.decel_mps2 * period)
         steps = np.arange(1, b.steps * (HORIZON - 1) + 1)[None, :]
@@ -217,7 +221,8 @@ class VehicleWindows:
 
         def start(grid: float) -> np.ndarray:  # the rows' speeds, the top the last
             rows = math.ceil(b.top_mps / grid - 1e-9) + 1
-            return np.minimum(np.arange(rows) * grid, b.top_mps)[:, None]
+            speeds: np.ndarray = np.minimum(np.arange(rows) * grid, b.top_mps)
+            return speeds[:, None]
 
         fast = np.clip(start(up) + b.accel_mps2 * b.step_s * steps, 0.0, b.top_mps)
         near = np.cumsum(fast, axis=1)[:, ends] * b.step_s + periods * b.drop_m
