@@ -193,9 +193,9 @@ class VehicleWindows:
       (:meth:`~sumoshield.games.longitudinal.VehicleAxis.occupying`'s
       ``d_lo <= reach + drop`` for the point);
     * it is no farther than ``d - D_min(t n) + t jump`` (``D_min``: braking as hard
-      as it may); once that is below ``-extent - jump`` it has passed the zone for
-      good. With ``jump > 0`` that bound is not monotone and is not used: it may
-      occupy from its first period on.
+      as it may; ``jump``: up, every period); once that is below ``-extent - jump``
+      it has passed the zone, for good (the game's passed state), even if the bound
+      rises again later (a stopped vehicle that keeps jumping up).
 
     Both hold for every motion within the bounds, so the window is sound wherever
     the cell's times are, and the two may be intersected. The sums are tabulated
@@ -206,7 +206,7 @@ class VehicleWindows:
     _up: float  # the first period's speed grid
     _down: float  # the last period's
     _near: list[list[float]]  # per row of _up, near(T) for T = 1 .. HORIZON - 1
-    _braked: list[list[float]]  # per row of _down, D_min(t n) for t = 0 .. HORIZON - 1
+    _braked: list[list[float]]  # per row of _down, max over s <= t of D_min(s n) - s jump
 
     @staticmethod
     @functools.lru_cache(maxsize=16)
@@ -229,6 +229,9 @@ class VehicleWindows:
         slow = np.clip(start(down) - b.decel_mps2 * b.step_s * steps, 0.0, b.top_mps)
         braked = np.zeros((len(slow), HORIZON))
         braked[:, 1:] = np.cumsum(slow, axis=1)[:, ends] * b.step_s
+        braked -= np.arange(HORIZON) * b.jump_m
+        # Passed once is passed for good: the running maximum, which bisects.
+        np.maximum.accumulate(braked, axis=1, out=braked)
         return VehicleWindows(b, up, down, near.tolist(), braked.tolist())
 
     def window(self, d_m: float, v_mps: float) -> int:
@@ -237,11 +240,9 @@ class VehicleWindows:
         up = min(max(math.ceil(v_mps / self._up - 1e-9), 0), len(self._near) - 1)
         first = bisect.bisect_left(self._near[up], d_m - eps)  # the least T - 1
         window = FULL ^ ((1 << min(first, HORIZON - 1)) - 1)
-        if b.jump_m > 0:
-            return window
         down = min(max(math.floor(v_mps / self._down + 1e-9), 0), len(self._braked) - 1)
-        # The first t with d - D_min(t n) < -extent: it has passed from period t on.
-        gone = bisect.bisect_right(self._braked[down], d_m + b.extent_m + eps)
+        # The first t with d - D_min(t n) + t jump < -extent - jump: passed from then on.
+        gone = bisect.bisect_right(self._braked[down], d_m + b.extent_m + b.jump_m + eps)
         if gone >= HORIZON:
             return window  # it may stop in the zone (or reach it only later)
         return window & ((1 << gone) - 1)

@@ -307,22 +307,26 @@ def test_passing_times_edges() -> None:
 
 def _drive(b: VehicleBounds, d: float, v: float, accels: np.ndarray, drops: np.ndarray) -> int:
     """The periods in which one motion occupies the zone: per SUMO step an
-    acceleration (clipped speeds, SUMO's update), per period a drop of ``d`` at its
-    start; a position at a period's boundary lies in both periods."""
+    acceleration (clipped speeds, SUMO's update), per period a change of ``d`` at
+    its start (a drop, or a jump up if negative); a position at a period's boundary
+    lies in both periods. Past the zone is past for good (the game's passed state)."""
     seen = 0
+    drops = drops.copy()
     for t in range(HORIZON - 1):
         for _ in range(2):  # before the drop and after it
-            if -b.extent_m <= d <= 0:
+            if d < -b.extent_m:
+                return seen
+            if d <= 0:
                 seen |= 1 << t
             d -= drops[t]
             drops[t] = 0.0
         for i in range(b.steps):
             v = min(max(v + accels[t * b.steps + i] * b.step_s, 0.0), b.top_mps)
             d -= v * b.step_s
-            if -b.extent_m <= d <= 0:
+            if d < -b.extent_m:
+                return seen
+            if d <= 0:
                 seen |= 1 << t | (1 << t + 1 if i == b.steps - 1 else 0)
-        if d < -b.extent_m and v == 0.0:
-            break
     return seen
 
 
@@ -341,7 +345,7 @@ def test_vehicle_window_covers_every_motion_within_the_bounds(seed: int) -> None
             top_mps=float(rng.uniform(8.0, 20.0)),
             extent_m=float(rng.uniform(4.0, 15.0)),
             drop_m=float(rng.choice([0.0, rng.uniform(0.0, 3.0)])),
-            jump_m=0.0,
+            jump_m=float(rng.choice([0.0, rng.uniform(0.0, 2.0)])),
             step_s=0.1,
             steps=5,
         )
@@ -354,10 +358,10 @@ def test_vehicle_window_covers_every_motion_within_the_bounds(seed: int) -> None
         d = float(rng.uniform(-b.extent_m, 120.0 if rng.random() < 0.5 else max(stop, 0.0)))
         window = VehicleWindows.build(b).window(d, v)
         fastest = _drive(b, d, v, np.full(steps, b.accel_mps2), np.full(HORIZON, b.drop_m))
-        slowest = _drive(b, d, v, np.full(steps, -b.decel_mps2), np.zeros(HORIZON))
+        slowest = _drive(b, d, v, np.full(steps, -b.decel_mps2), np.full(HORIZON, -b.jump_m))
         for motion in [fastest, slowest] + [
             _drive(b, d, v, rng.uniform(-b.decel_mps2, b.accel_mps2, steps),
-                   rng.uniform(0.0, b.drop_m, HORIZON))
+                   rng.uniform(-b.jump_m, b.drop_m, HORIZON))
             for _ in range(6)
         ]:  # fmt: skip
             assert motion & ~window == 0, (b, d, v, bin(motion), bin(window))
@@ -380,7 +384,7 @@ def test_vehicle_window_only_loses_periods(seed: int) -> None:
             top_mps=float(rng.uniform(8.0, 20.0)),
             extent_m=float(rng.uniform(4.0, 15.0)),
             drop_m=float(rng.choice([0.0, rng.uniform(0.0, 3.0)])),
-            jump_m=0.0,
+            jump_m=float(rng.choice([0.0, rng.uniform(0.0, 2.0)])),
             step_s=0.1,
             steps=5,
         )
@@ -390,7 +394,7 @@ def test_vehicle_window_only_loses_periods(seed: int) -> None:
             old = windows.window(d, v)
             extremes = [np.full(b.steps, b.accel_mps2), np.full(b.steps, -b.decel_mps2)]
             for accels in [*extremes, rng.uniform(-b.decel_mps2, b.accel_mps2, b.steps)]:
-                d2, v2 = d - float(rng.uniform(0.0, b.drop_m)), v
+                d2, v2 = d - float(rng.uniform(-b.jump_m, b.drop_m)), v
                 for a in accels:
                     v2 = min(max(v2 + a * b.step_s, 0.0), b.top_mps)
                     d2 -= v2 * b.step_s

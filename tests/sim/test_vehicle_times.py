@@ -11,6 +11,7 @@ vehicle is in its zone. Seeds 1100-1101 were not looked at when the window was m
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 
@@ -20,11 +21,13 @@ from sumoshield.runtime.commitment import CommitmentShield
 from sumoshield.runtime.loop import RunConfig, bind
 from sumoshield.sim.scenario import RoadUserKind, load_scenario
 from sumoshield.sim.session import OthersMode, SumoSession
+from tests.sim.test_lane_changes import FLOWS, _grid3
 
 
-def contained(seed: int, others: OthersMode) -> int:
+def contained(seed: int, others: OthersMode, scenario: str | Path = "junction") -> int:
     """Steps of vehicles in their zones checked; raises on one outside its times."""
-    sc = dataclasses.replace(load_scenario("junction").with_overrides(seed=seed), duration_s=70.0)
+    base = load_scenario(scenario).with_overrides(seed=seed)
+    sc = dataclasses.replace(base, duration_s=min(base.duration_s, 70.0))
     bound = bind(RunConfig(sc), ShieldCache(), quiet=True)
     assert bound is not None
     kind = CommitmentShield(bound).kinds[RoadUserKind.VEHICLE]
@@ -70,3 +73,16 @@ def test_vehicle_times_contain_sumo(seed: int, others: OthersMode) -> None:
     # (tests/games/test_occupancy.py), since neither SUMO's drivers nor stress ones
     # drive at the bounds' very edge here.
     assert contained(seed, others) > 1000  # cars crossed their zones, observed before
+
+
+@pytest.fixture(scope="module")
+def grid3(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The three-lane grid of ``test_lane_changes``: SUMO's drivers change lanes
+    (``d`` jumps up where they commit to a later zone; near the zones, where the
+    window's last period is used, this grid has no jump: ``near_jump_m`` is 0)."""
+    return _grid3(tmp_path_factory.mktemp("grid3w"), FLOWS, 500.0, 70.0, 20.0)
+
+
+@pytest.mark.parametrize("others", [OthersMode.SUMO, OthersMode.STRESS])
+def test_vehicle_times_contain_sumo_changing_lanes(grid3: Path, others: OthersMode) -> None:
+    assert contained(1102, others, grid3) > 300
