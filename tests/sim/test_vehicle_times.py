@@ -1,7 +1,8 @@
 """The composed shield's vehicle occupancy times against SUMO.
 
-Drive the bundled junction (crossing cars on two lanes of the major road) in real
-SUMO, its drivers and stress-mode ones, the ego held back far before the junction.
+Drive the bundled junction (crossing cars on two lanes of the major road), and a
+three-lane grid whose drivers change lanes, in real SUMO, SUMO's drivers and
+stress-mode ones, the ego held back far before its first junction.
 For every observation of a crossing vehicle, :meth:`KindOccupancy.user_times`
 (the cell's times less :class:`~sumoshield.games.occupancy.VehicleWindows`, what
 the observed point itself cannot do) must hold every later SUMO step in which the
