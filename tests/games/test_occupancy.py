@@ -330,27 +330,32 @@ def _drive(b: VehicleBounds, d: float, v: float, accels: np.ndarray, drops: np.n
     return seen
 
 
+def _random_bounds(rng: np.random.Generator) -> VehicleBounds:
+    """Bounds of a vehicle game, drops and jumps up included half the time."""
+    return VehicleBounds(
+        accel_mps2=float(rng.uniform(1.0, 4.0)),
+        decel_mps2=float(rng.uniform(3.0, 9.0)),
+        top_mps=float(rng.uniform(8.0, 20.0)),
+        extent_m=float(rng.uniform(4.0, 15.0)),
+        drop_m=float(rng.choice([0.0, rng.uniform(0.0, 3.0)])),
+        jump_m=float(rng.choice([0.0, rng.uniform(0.0, 2.0)])),
+        step_s=0.1,
+        steps=5,
+    )
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_vehicle_window_covers_every_motion_within_the_bounds(seed: int) -> None:
     """Every motion within the bounds (accelerations in ``[-decel, accel]``, drops up
-    to ``drop`` a period) occupies the zone only in the window's periods; full
-    acceleration with every drop enters in its first period, and braking as hard as
-    allowed is in the zone in its last one (the window is tight)."""
+    to ``drop`` and jumps up to ``jump`` a period) occupies the zone only in the
+    window's periods; from a speed on the first period's grid, full acceleration
+    with every drop enters in the window's first period (it is tight there)."""
     rng = np.random.default_rng(seed)
     steps = HORIZON * 5
     for _ in range(25):
-        b = VehicleBounds(
-            accel_mps2=float(rng.uniform(1.0, 4.0)),
-            decel_mps2=float(rng.uniform(3.0, 9.0)),
-            top_mps=float(rng.uniform(8.0, 20.0)),
-            extent_m=float(rng.uniform(4.0, 15.0)),
-            drop_m=float(rng.choice([0.0, rng.uniform(0.0, 3.0)])),
-            jump_m=float(rng.choice([0.0, rng.uniform(0.0, 2.0)])),
-            step_s=0.1,
-            steps=5,
-        )
+        b = _random_bounds(rng)
         v = float(rng.uniform(0.0, b.top_mps))
-        grid = speed_grid(b.accel_mps2 * 0.5)
+        grid = speed_grid(b.accel_mps2 * b.steps * b.step_s)
         if rng.random() < 0.5:  # on the first period's grid: there it is tight
             v = min(round(v / grid) * grid, b.top_mps)
         # Half of them near enough that they cannot stop before the zone's end.
@@ -378,16 +383,7 @@ def test_vehicle_window_only_loses_periods(seed: int) -> None:
     tables' grids included: each grid divides a period's change of speed)."""
     rng = np.random.default_rng(100 + seed)
     for _ in range(40):
-        b = VehicleBounds(
-            accel_mps2=float(rng.uniform(1.0, 4.0)),
-            decel_mps2=float(rng.uniform(3.0, 9.0)),
-            top_mps=float(rng.uniform(8.0, 20.0)),
-            extent_m=float(rng.uniform(4.0, 15.0)),
-            drop_m=float(rng.choice([0.0, rng.uniform(0.0, 3.0)])),
-            jump_m=float(rng.choice([0.0, rng.uniform(0.0, 2.0)])),
-            step_s=0.1,
-            steps=5,
-        )
+        b = _random_bounds(rng)
         windows = VehicleWindows.build(b)
         for _ in range(10):
             d, v = float(rng.uniform(-b.extent_m, 120.0)), float(rng.uniform(0.0, b.top_mps))
